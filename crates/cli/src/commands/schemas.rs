@@ -1,0 +1,125 @@
+//! `consor schemas`: the goal of an object multiset under every schema.
+
+use crate::{bad_input, Failure};
+use consor_knowledge::{Knowledge, ObjectId};
+use consor_scene::schema::SchemaGoals;
+use consor_scene::{Partition, Schema};
+use serde_json::{json, Value};
+use std::io::{BufRead, BufWriter, Write};
+
+/// Arguments of `consor schemas`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Object names (canonical, the paper's display names, any case).
+    #[arg(required_unless_present = "jsonl", conflicts_with = "jsonl")]
+    objects: Vec<String>,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    json: bool,
+    /// Read one JSON array of object names per line on stdin, write one JSON object per line.
+    #[arg(long, conflicts_with = "json")]
+    jsonl: bool,
+}
+
+fn resolve(knowledge: &Knowledge, names: &[String]) -> Result<Vec<ObjectId>, consor_knowledge::KnowledgeError> {
+    names.iter().map(|n| knowledge.lookup(n)).collect()
+}
+
+/// The JSON object of the `--json`/`--jsonl` contract.
+fn to_json(knowledge: &Knowledge, goals: &SchemaGoals) -> Value {
+    let g = |s: Schema| goals.get(s).map(|p: &Partition| json!(p.names(knowledge)));
+    json!({
+        "class": g(Schema::Class),
+        "utility": g(Schema::Utility),
+        "affordance": g(Schema::Affordance),
+        "ooe": g(Schema::Ooe),
+        "aliased": goals.aliased,
+    })
+}
+
+/// Runs the command.
+pub fn run(args: Args) -> Result<(), Failure> {
+    let knowledge = Knowledge::builtin();
+    if args.jsonl {
+        return run_jsonl(knowledge);
+    }
+    let objects = resolve(knowledge, &args.objects).map_err(bad_input)?;
+    let goals = SchemaGoals::compute(knowledge, &objects).map_err(bad_input)?;
+    if args.json {
+        println!("{}", to_json(knowledge, &goals));
+        return Ok(());
+    }
+    print!("{}", table(knowledge, &objects, &goals));
+    Ok(())
+}
+
+fn run_jsonl(knowledge: &Knowledge) -> Result<(), Failure> {
+    let stdin = std::io::stdin().lock();
+    let mut out = BufWriter::new(std::io::stdout().lock());
+    for (i, line) in stdin.lines().enumerate() {
+        let line = line?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        let at = |m: String| bad_input(anyhow::anyhow!("<stdin>:{}: {m}", i + 1));
+        let names: Vec<String> = serde_json::from_str(&line).map_err(|e| {
+            at(format!(
+                "column {}: expected a JSON array of object names: {}",
+                e.column(),
+                consor_scene::json_message(&e)
+            ))
+        })?;
+        let objects = resolve(knowledge, &names).map_err(|e| at(e.to_string()))?;
+        let goals = SchemaGoals::compute(knowledge, &objects).map_err(|e| at(e.to_string()))?;
+        serde_json::to_writer(&mut out, &to_json(knowledge, &goals))?;
+        out.write_all(b"\n")?;
+    }
+    out.flush()?;
+    Ok(())
+}
+
+fn table(knowledge: &Knowledge, objects: &[ObjectId], goals: &SchemaGoals) -> String {
+    use std::fmt::Write as _;
+    let mut counts: Vec<(ObjectId, usize)> = Vec::new();
+    for &o in objects {
+        match counts.iter_mut().find(|(c, _)| *c == o) {
+            Some((_, n)) => *n += 1,
+            None => counts.push((o, 1)),
+        }
+    }
+    let listed: Vec<String> = counts
+        .iter()
+        .map(|&(o, n)| match n {
+            1 => knowledge.name(o).to_string(),
+            _ => format!("{} ×{n}", knowledge.name(o)),
+        })
+        .collect();
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{} objects of {} categories: {}\n",
+        objects.len(),
+        counts.len(),
+        listed.join(", ")
+    );
+    for schema in Schema::TABLE_ORDER {
+        match goals.get(schema) {
+            None => {
+                let _ = writeln!(s, "{:<11} rejected: a single container", schema.name());
+            }
+            Some(p) => {
+                let _ = writeln!(s, "{:<11} {} containers", schema.name(), p.len());
+                for (i, group) in p.names(knowledge).iter().enumerate() {
+                    let _ = writeln!(s, "{:<11}   {}: {}", "", i + 1, group.join(", "));
+                }
+            }
+        }
+    }
+    let verdict = match goals.aliased {
+        Some(true) => "yes: two schemas give different goals with the same number of containers",
+        Some(false) => "no: the number of containers tells the schemas apart",
+        None => "undefined: a schema rejects this multiset",
+    };
+    let _ = writeln!(s, "\naliased: {verdict}");
+    s
+}

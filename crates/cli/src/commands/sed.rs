@@ -1,0 +1,63 @@
+//! `consor sed`: scene edit distance between two scenes.
+
+use super::{read_input, source_name};
+use crate::{bad_input, Failure};
+use consor_scene::{parse_scene, scene_edit_distance, Scene};
+use serde::Deserialize;
+use std::io::{BufRead, BufWriter, Write};
+use std::path::PathBuf;
+
+/// Arguments of `consor sed`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// First scene (JSON file, `-` for stdin).
+    #[arg(required_unless_present = "jsonl", conflicts_with = "jsonl")]
+    a: Option<PathBuf>,
+    /// Second scene (JSON file).
+    #[arg(required_unless_present = "jsonl")]
+    b: Option<PathBuf>,
+    /// Read `{"a": SCENE, "b": SCENE}` per line on stdin, write `{"sed": N}` (null if infinite).
+    #[arg(long)]
+    jsonl: bool,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Pair {
+    a: Scene,
+    b: Scene,
+}
+
+/// Runs the command.
+pub fn run(args: Args) -> Result<(), Failure> {
+    if args.jsonl {
+        let mut out = BufWriter::new(std::io::stdout().lock());
+        for (i, line) in std::io::stdin().lock().lines().enumerate() {
+            let line = line?;
+            if line.trim().is_empty() {
+                continue;
+            }
+            let pair: Pair = serde_json::from_str(&line).map_err(|e| {
+                bad_input(anyhow::anyhow!(
+                    "<stdin>:{}:{}: {}",
+                    i + 1,
+                    e.column(),
+                    consor_scene::json_message(&e)
+                ))
+            })?;
+            let sed = scene_edit_distance(&pair.a, &pair.b);
+            serde_json::to_writer(&mut out, &serde_json::json!({ "sed": sed }))?;
+            out.write_all(b"\n")?;
+        }
+        out.flush()?;
+        return Ok(());
+    }
+    let (a, b) = (args.a.expect("clap requires a"), args.b.expect("clap requires b"));
+    let sa = parse_scene(&read_input(&a)?, &source_name(&a)).map_err(bad_input)?;
+    let sb = parse_scene(&read_input(&b)?, &source_name(&b)).map_err(bad_input)?;
+    match scene_edit_distance(&sa, &sb) {
+        Some(d) => println!("{d}"),
+        None => println!("inf"),
+    }
+    Ok(())
+}

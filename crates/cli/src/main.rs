@@ -1,0 +1,65 @@
+//! `consor`: put new objects away the way a household already organizes its things.
+//!
+//! Exit codes: 0 success, 2 bad usage or bad input (message on stderr), 1 other failures.
+
+mod commands;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Context-aware semantic object rearrangement (ConSOR, IROS 2023).
+#[derive(Parser)]
+#[command(name = "consor", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// The goal arrangement of an object multiset under each of the four schemas.
+    Schemas(commands::schemas::Args),
+    /// Scene edit distance between two scenes (`inf` when no moves can turn one into the other).
+    Sed(commands::sed::Args),
+    /// Generate the ConSOR dataset (seen train/val/test and unseen test) into a folder.
+    Dataset(commands::dataset::Args),
+}
+
+/// An error and whether it was the input's fault (exit 2) or not (exit 1).
+pub enum Failure {
+    /// Bad input: malformed JSON, unknown objects, impossible scenes.
+    Input(anyhow::Error),
+    /// Anything else.
+    Other(anyhow::Error),
+}
+
+impl<E: Into<anyhow::Error>> From<E> for Failure {
+    fn from(e: E) -> Self {
+        Failure::Other(e.into())
+    }
+}
+
+/// Marks an error as the input's fault.
+pub fn bad_input(e: impl Into<anyhow::Error>) -> Failure {
+    Failure::Input(e.into())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Schemas(a) => commands::schemas::run(a),
+        Command::Sed(a) => commands::sed::run(a),
+        Command::Dataset(a) => commands::dataset::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure::Input(e)) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
+        Err(Failure::Other(e)) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}

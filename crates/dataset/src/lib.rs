@@ -1,0 +1,76 @@
+//! The ConSOR dataset: generation by the published procedure (SPEC §4) and dataset
+//! files in consor's own format (JSON Lines) and the authors' published format.
+//!
+//! A dataset is a set of [`Example`]s: a partially arranged initial scene, the goal
+//! scene it was made from, the schema that made the goal and the edit distance
+//! between the two.
+
+mod error;
+mod files;
+mod generate;
+mod stats;
+
+pub use error::DatasetError;
+pub use files::{detect_format, load_examples, parse_examples, write_atomic, write_examples, FileFormat};
+pub use generate::{generate, DatasetConfig, GeneratedDataset, Progress};
+pub use stats::{CountPair, DatasetStats, SplitStats};
+
+use consor_scene::{Scene, Schema};
+
+/// One (initial, goal) pair.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Example {
+    /// Unique key, e.g. `class-aliased-id1045.dist3`.
+    pub key: String,
+    /// The schema that made the goal.
+    pub schema: Schema,
+    /// Whether the object set is aliased (its number of containers does not reveal the
+    /// schema).
+    pub aliased: bool,
+    /// Objects moved from the goal to the table: SED(initial, goal).
+    pub edit_distance: usize,
+    /// The partially arranged scene.
+    pub initial: Scene,
+    /// The goal scene (nothing on the table).
+    pub goal: Scene,
+}
+
+impl Example {
+    /// The key of the goal scene this example was made from (`class-aliased-id1045`).
+    pub fn goal_key(&self) -> &str {
+        self.key.split('.').next().unwrap_or(&self.key)
+    }
+}
+
+/// The four files of a generated dataset.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum SplitName {
+    /// Seen objects, training.
+    Train,
+    /// Seen objects, validation.
+    Val,
+    /// Seen objects, unseen arrangements (Table I).
+    Test,
+    /// Unseen objects (Table II).
+    UnseenTest,
+}
+
+impl SplitName {
+    /// All splits, in file order.
+    pub const ALL: [SplitName; 4] = [
+        SplitName::Train,
+        SplitName::Val,
+        SplitName::Test,
+        SplitName::UnseenTest,
+    ];
+
+    /// File stem: `train`, `val`, `test`, `unseen-test`.
+    pub fn name(self) -> &'static str {
+        match self {
+            SplitName::Train => "train",
+            SplitName::Val => "val",
+            SplitName::Test => "test",
+            SplitName::UnseenTest => "unseen-test",
+        }
+    }
+}

@@ -1,0 +1,71 @@
+use thiserror::Error;
+
+/// Why a scene is not valid, or could not be read.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum SceneError {
+    /// The scene has no container besides the table.
+    #[error("scene has no containers (besides the table)")]
+    NoContainers,
+    /// The scene holds no object at all.
+    #[error("scene is empty: it holds no objects")]
+    Empty,
+    /// The object list and the contents of the containers differ.
+    #[error("the scene's objects list has {listed} × {object} but the containers and table hold {placed}")]
+    ObjectsMismatch {
+        /// The first category whose counts differ.
+        object: String,
+        /// How often the objects list names it.
+        listed: usize,
+        /// How often the containers and the table hold it.
+        placed: usize,
+    },
+    /// A placement names a container the scene does not have.
+    #[error("container {container} does not exist: the scene has containers 1..{containers}")]
+    NoSuchContainer {
+        /// The container asked for.
+        container: usize,
+        /// Number of containers.
+        containers: usize,
+    },
+    /// The number of placements does not match the objects on the table.
+    #[error("{given} placements given for {table} objects on the table")]
+    PlacementCount {
+        /// Objects on the table.
+        table: usize,
+        /// Placements given.
+        given: usize,
+    },
+    /// Malformed JSON, or JSON that does not describe a valid scene.
+    #[error("{source_name}:{line}:{column}: {message}")]
+    Json {
+        /// File name or `<stdin>`.
+        source_name: String,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+impl SceneError {
+    /// Wraps a serde_json error with the name of what was read.
+    pub fn from_json(source_name: &str, e: &serde_json::Error) -> SceneError {
+        SceneError::Json {
+            source_name: source_name.to_string(),
+            line: e.line(),
+            column: e.column(),
+            message: json_message(e),
+        }
+    }
+}
+
+/// serde_json's message without its " at line L column C" suffix.
+pub fn json_message(e: &serde_json::Error) -> String {
+    let s = e.to_string();
+    match s.rfind(" at line ") {
+        Some(i) if e.line() > 0 => s[..i].to_string(),
+        _ => s,
+    }
+}
