@@ -23,23 +23,6 @@ pub enum DatasetError {
         /// Object sets needed of each class.
         needed: usize,
     },
-    /// Too few candidates survive the pure-class cap.
-    #[error(
-        "only {kept} {class} {pool} object sets of the {needed} needed survive the \
-         pure-class cap of {cap}; ask for fewer goal scenes"
-    )]
-    TooFewCandidates {
-        /// `seen` or `unseen`.
-        pool: &'static str,
-        /// `aliased` or `unaliased`.
-        class: &'static str,
-        /// Kept.
-        kept: usize,
-        /// Needed.
-        needed: usize,
-        /// The cap.
-        cap: usize,
-    },
     /// A category never appears in the split that must cover it.
     #[error("category {category} never appears in the {split} split; try another seed or more goal scenes")]
     Coverage {

@@ -56,8 +56,15 @@ struct PublishedRecord<'a> {
 
 /// Writes examples to `path` atomically (a temporary file in the same folder, renamed
 /// when complete), so an interrupted run never leaves a truncated file.
-pub fn write_examples(path: &Path, examples: &[Example], format: FileFormat) -> Result<(), DatasetError> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+pub fn write_examples(
+    path: &Path,
+    examples: &[Example],
+    format: FileFormat,
+) -> Result<(), DatasetError> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     let io = |e| DatasetError::io(path, e);
     let tmp = tempfile::NamedTempFile::new_in(dir).map_err(io)?;
     let mut w = BufWriter::with_capacity(1 << 20, tmp);
@@ -90,7 +97,8 @@ fn persist(tmp: tempfile::NamedTempFile, path: &Path) -> Result<(), DatasetError
         std::fs::set_permissions(tmp.path(), std::fs::Permissions::from_mode(0o644))
             .map_err(|e| DatasetError::io(path, e))?;
     }
-    tmp.persist(path).map_err(|e| DatasetError::io(path, e.error))?;
+    tmp.persist(path)
+        .map_err(|e| DatasetError::io(path, e.error))?;
     Ok(())
 }
 
@@ -117,7 +125,10 @@ fn write_published(w: &mut impl Write, examples: &[Example]) -> std::io::Result<
 /// Checks that `goal` is a goal for `initial` and that `edit_distance` is right.
 fn validate(initial: &Scene, goal: &Scene, edit_distance: usize) -> Result<(), String> {
     if !goal.is_arranged() {
-        return Err(format!("the goal scene has {} objects on the table", goal.table().len()));
+        return Err(format!(
+            "the goal scene has {} objects on the table",
+            goal.table().len()
+        ));
     }
     if initial.num_containers() != goal.num_containers() {
         return Err(format!(
@@ -230,7 +241,9 @@ impl<'de> Visitor<'de> for PublishedVisitor {
             validate(&r.initial, &r.goal, r.edit_distance)
                 .map_err(|m| de::Error::custom(format!("example {key}: {m}")))?;
             if !keys.insert(key.clone()) {
-                return Err(de::Error::custom(format!("example key {key} appears twice")));
+                return Err(de::Error::custom(format!(
+                    "example key {key} appears twice"
+                )));
             }
             out.push(Example {
                 key,
@@ -259,11 +272,19 @@ pub fn detect_format(path: &Path, text: &str) -> FileFormat {
 /// Reads a dataset file in either format (see [`detect_format`]).
 pub fn load_examples(path: &Path) -> Result<Vec<Example>, DatasetError> {
     let text = std::fs::read_to_string(path).map_err(|e| DatasetError::io(path, e))?;
-    parse_examples(&text, &path.display().to_string(), detect_format(path, &text))
+    parse_examples(
+        &text,
+        &path.display().to_string(),
+        detect_format(path, &text),
+    )
 }
 
 /// Parses dataset text of a known format; `source_name` goes into errors.
-pub fn parse_examples(text: &str, source_name: &str, format: FileFormat) -> Result<Vec<Example>, DatasetError> {
+pub fn parse_examples(
+    text: &str,
+    source_name: &str,
+    format: FileFormat,
+) -> Result<Vec<Example>, DatasetError> {
     let err = |line: usize, e: &serde_json::Error| DatasetError::Parse {
         path: source_name.to_string(),
         line,
@@ -307,7 +328,10 @@ pub fn parse_examples(text: &str, source_name: &str, format: FileFormat) -> Resu
 
 /// Writes `bytes` to `path` atomically (temporary file in the same folder, then rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), DatasetError> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     let io = |e| DatasetError::io(path, e);
     let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(io)?;
     tmp.write_all(bytes).map_err(io)?;

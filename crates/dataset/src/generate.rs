@@ -67,15 +67,6 @@ struct Candidate {
     aliased: bool,
 }
 
-/// The per-class outcome of sampling one pool.
-struct Pool {
-    name: &'static str,
-    aliased: Vec<Candidate>,
-    unaliased: Vec<Candidate>,
-    drawn: usize,
-    rejected: usize,
-}
-
 /// Generates the whole dataset: seen train/val/test and the unseen test set.
 pub fn generate(
     knowledge: &Knowledge,
@@ -91,12 +82,12 @@ pub fn generate(
     // Separate streams, so the unseen set does not change when the seen size does.
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
     let t = config.goal_scenes_per_schema;
-    let pool = sample_pool(knowledge, "seen", &seen, 2 * t, config, &mut rng, progress)?;
-    stats.record_sampling(pool.name, pool.drawn, pool.rejected);
     let cap = t * 5 / 200; // int(0.05 * target // 2) of the published generator
+    let mut sampler = Sampler::new(knowledge, "seen", &seen, config)?;
+    let classes = sampler.select(2 * t, t / 2, Some(cap), &mut rng, progress)?;
+    stats.record_sampling("seen", sampler.drawn, sampler.rejected);
     let mut by_split: BTreeMap<SplitName, Vec<GoalScene>> = BTreeMap::new();
-    for (class, candidates) in [("aliased", pool.aliased), ("unaliased", pool.unaliased)] {
-        let kept = keep(knowledge, candidates, t / 2, Some(cap), "seen", class)?;
+    for kept in classes {
         let n = kept.len();
         let train = 9 * n / 10;
         let val = (n - train) / 2;
@@ -120,10 +111,10 @@ pub fn generate(
     rng.set_stream(1);
     let u = config.unseen_goal_scenes_per_schema;
     if u > 0 {
-        let pool = sample_pool(knowledge, "unseen", &unseen, u / 2, config, &mut rng, progress)?;
-        stats.record_sampling(pool.name, pool.drawn, pool.rejected);
-        for (class, candidates) in [("aliased", pool.aliased), ("unaliased", pool.unaliased)] {
-            let kept = keep(knowledge, candidates, u / 2, None, "unseen", class)?;
+        let mut sampler = Sampler::new(knowledge, "unseen", &unseen, config)?;
+        let classes = sampler.select(u / 2, u / 2, None, &mut rng, progress)?;
+        stats.record_sampling("unseen", sampler.drawn, sampler.rejected);
+        for kept in classes {
             for (i, goals) in kept.into_iter().enumerate() {
                 by_split
                     .entry(SplitName::UnseenTest)
@@ -131,7 +122,12 @@ pub fn generate(
                     .extend(goal_scenes(goals, i, &mut rng)?);
             }
         }
-        check_coverage(knowledge, &unseen, by_split.get(&SplitName::UnseenTest), "unseen-test")?;
+        check_coverage(
+            knowledge,
+            &unseen,
+            by_split.get(&SplitName::UnseenTest),
+            "unseen-test",
+        )?;
     }
 
     let total_goals: u64 = by_split.values().map(|v| v.len() as u64).sum();
@@ -162,10 +158,10 @@ pub fn generate(
 
 fn validate(c: &DatasetConfig) -> Result<(), DatasetError> {
     let bad = |m: &str| Err(DatasetError::Config(m.to_string()));
-    if c.goal_scenes_per_schema < 20 || c.goal_scenes_per_schema % 2 != 0 {
+    if c.goal_scenes_per_schema < 20 || !c.goal_scenes_per_schema.is_multiple_of(2) {
         return bad("--goal-scenes-per-schema must be an even number of at least 20 (90/5/5 split of two aliasing classes)");
     }
-    if c.unseen_goal_scenes_per_schema % 2 != 0 {
+    if !c.unseen_goal_scenes_per_schema.is_multiple_of(2) {
         return bad("--unseen-goal-scenes-per-schema must be even (half aliased, half unaliased)");
     }
     if c.min_categories < 2 || c.min_categories > c.max_categories || c.max_instances < 1 {
@@ -181,100 +177,166 @@ fn binomial(n: u64, k: u64) -> u64 {
     (0..k).fold(1u64, |acc, i| acc * (n - i) / (i + 1))
 }
 
-/// SPEC §4 steps 1–4: draws object sets until `per_class` aliased and unaliased ones
-/// are collected, or every distinct category set has been drawn.
-fn sample_pool(
-    knowledge: &Knowledge,
+/// Draws object sets from one pool of categories (SPEC §4 steps 1–4), remembering
+/// which category sets were used.
+struct Sampler<'a> {
+    knowledge: &'a Knowledge,
     name: &'static str,
-    categories: &[ObjectId],
-    per_class: usize,
-    config: &DatasetConfig,
-    rng: &mut ChaCha8Rng,
-    progress: &mut dyn FnMut(Progress),
-) -> Result<Pool, DatasetError> {
-    let n = categories.len();
-    if n < config.max_categories {
-        return Err(DatasetError::Config(format!(
-            "{name} pool has {n} categories, fewer than {} per scene",
-            config.max_categories
-        )));
-    }
-    let sets: u64 = (config.min_categories..=config.max_categories)
-        .map(|k| binomial(n as u64, k as u64))
-        .sum();
-    let mut used: HashSet<Vec<ObjectId>> = HashSet::new();
-    let mut pool = Pool {
-        name,
-        aliased: Vec::new(),
-        unaliased: Vec::new(),
-        drawn: 0,
-        rejected: 0,
-    };
-    let stage = if name == "seen" {
-        "sampling seen object sets"
-    } else {
-        "sampling unseen object sets"
-    };
-    let total = 2 * per_class as u64;
-    while pool.aliased.len() < per_class || pool.unaliased.len() < per_class {
-        if used.len() as u64 == sets {
-            return Err(DatasetError::Exhausted {
-                pool: name,
-                sets,
-                aliased: pool.aliased.len(),
-                unaliased: pool.unaliased.len(),
-                needed: per_class,
-            });
-        }
-        let k = rng.gen_range(config.min_categories..=config.max_categories);
-        let mut set: Vec<ObjectId> = index::sample(rng, n, k).into_iter().map(|i| categories[i]).collect();
-        set.sort_unstable();
-        if !used.insert(set.clone()) {
-            continue;
-        }
-        pool.drawn += 1;
-        let mut objects: Vec<ObjectId> = set
-            .iter()
-            .flat_map(|&c| std::iter::repeat_n(c, rng.gen_range(1..=config.max_instances)))
-            .collect();
-        objects.shuffle(rng);
-        let Some(aliased) = is_aliased(knowledge, &objects)? else {
-            pool.rejected += 1;
-            continue;
-        };
-        let class = if aliased {
-            &mut pool.aliased
-        } else {
-            &mut pool.unaliased
-        };
-        if class.len() < per_class {
-            class.push(Candidate { objects, aliased });
-            progress(Progress {
-                stage,
-                done: (pool.aliased.len() + pool.unaliased.len()) as u64,
-                total,
-            });
-        }
-    }
-    Ok(pool)
+    categories: &'a [ObjectId],
+    config: &'a DatasetConfig,
+    used: HashSet<Vec<ObjectId>>,
+    sets: u64,
+    drawn: usize,
+    rejected: usize,
+    aliased: Vec<Candidate>,
+    unaliased: Vec<Candidate>,
 }
 
-/// The kept object sets of one aliasing class, each with its four dataset goals.
+impl<'a> Sampler<'a> {
+    fn new(
+        knowledge: &'a Knowledge,
+        name: &'static str,
+        categories: &'a [ObjectId],
+        config: &'a DatasetConfig,
+    ) -> Result<Self, DatasetError> {
+        let n = categories.len();
+        if n < config.max_categories {
+            return Err(DatasetError::Config(format!(
+                "{name} pool has {n} categories, fewer than {} per scene",
+                config.max_categories
+            )));
+        }
+        let sets = (config.min_categories..=config.max_categories)
+            .map(|k| binomial(n as u64, k as u64))
+            .sum();
+        Ok(Sampler {
+            knowledge,
+            name,
+            categories,
+            config,
+            used: HashSet::new(),
+            sets,
+            drawn: 0,
+            rejected: 0,
+            aliased: Vec::new(),
+            unaliased: Vec::new(),
+        })
+    }
+
+    /// Collects `candidates` object sets of each aliasing class, then keeps `needed` of
+    /// each in sampling order under the pure-class `cap`. Where the candidates run
+    /// short of non-pure sets (small targets: the published generator would fail),
+    /// sampling goes on for that class until the quota is met or the pool is
+    /// exhausted; at the default sizes the result is the published procedure's.
+    fn select(
+        &mut self,
+        candidates: usize,
+        needed: usize,
+        cap: Option<usize>,
+        rng: &mut ChaCha8Rng,
+        progress: &mut dyn FnMut(Progress),
+    ) -> Result<[Vec<KeptSet>; 2], DatasetError> {
+        let (mut want_aliased, mut want_unaliased) = (candidates, candidates);
+        loop {
+            self.fill(want_aliased, want_unaliased, rng, progress)?;
+            let aliased = keep(self.knowledge, &self.aliased, needed, cap)?;
+            let unaliased = keep(self.knowledge, &self.unaliased, needed, cap)?;
+            match (aliased, unaliased) {
+                (Ok(a), Ok(u)) => return Ok([a, u]),
+                (a, u) => {
+                    let more = needed.max(8);
+                    if a.is_err() {
+                        want_aliased += more;
+                    }
+                    if u.is_err() {
+                        want_unaliased += more;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Draws until the classes hold the wanted numbers of candidates.
+    fn fill(
+        &mut self,
+        want_aliased: usize,
+        want_unaliased: usize,
+        rng: &mut ChaCha8Rng,
+        progress: &mut dyn FnMut(Progress),
+    ) -> Result<(), DatasetError> {
+        let stage = if self.name == "seen" {
+            "sampling seen object sets"
+        } else {
+            "sampling unseen object sets"
+        };
+        let (min, max) = (self.config.min_categories, self.config.max_categories);
+        let total = (want_aliased + want_unaliased) as u64;
+        while self.aliased.len() < want_aliased || self.unaliased.len() < want_unaliased {
+            if self.used.len() as u64 == self.sets {
+                return Err(DatasetError::Exhausted {
+                    pool: self.name,
+                    sets: self.sets,
+                    aliased: self.aliased.len(),
+                    unaliased: self.unaliased.len(),
+                    needed: want_aliased.max(want_unaliased),
+                });
+            }
+            let k = rng.gen_range(min..=max);
+            let mut set: Vec<ObjectId> = index::sample(rng, self.categories.len(), k)
+                .into_iter()
+                .map(|i| self.categories[i])
+                .collect();
+            set.sort_unstable();
+            if !self.used.insert(set.clone()) {
+                continue;
+            }
+            self.drawn += 1;
+            let mut objects: Vec<ObjectId> = set
+                .iter()
+                .flat_map(|&c| std::iter::repeat_n(c, rng.gen_range(1..=self.config.max_instances)))
+                .collect();
+            objects.shuffle(rng);
+            let Some(aliased) = is_aliased(self.knowledge, &objects)? else {
+                self.rejected += 1;
+                continue;
+            };
+            let (class, want) = if aliased {
+                (&mut self.aliased, want_aliased)
+            } else {
+                (&mut self.unaliased, want_unaliased)
+            };
+            if class.len() < want {
+                class.push(Candidate { objects, aliased });
+                progress(Progress {
+                    stage,
+                    done: (self.aliased.len().min(want_aliased)
+                        + self.unaliased.len().min(want_unaliased))
+                        as u64,
+                    total,
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A kept object set with its four dataset goals.
 struct KeptSet {
-    candidate: Candidate,
+    objects: Vec<ObjectId>,
+    aliased: bool,
     goals: [Partition; 4],
 }
 
 /// SPEC §4 step 4: keeps candidates in sampling order until `needed`, admitting
-/// pure-class sets only while fewer than `cap` have been kept.
+/// pure-class sets only while fewer than `cap` have been kept; `Ok(Err(kept))` when
+/// the candidates run out first.
+#[allow(clippy::type_complexity)]
 fn keep(
     knowledge: &Knowledge,
-    candidates: Vec<Candidate>,
+    candidates: &[Candidate],
     needed: usize,
     cap: Option<usize>,
-    pool: &'static str,
-    class: &'static str,
-) -> Result<Vec<KeptSet>, DatasetError> {
+) -> Result<Result<Vec<KeptSet>, usize>, DatasetError> {
     let mut kept = Vec::with_capacity(needed);
     let mut pure = 0;
     for candidate in candidates {
@@ -289,18 +351,17 @@ fn keep(
             }
             pure += 1;
         }
-        kept.push(KeptSet { candidate, goals });
-    }
-    if kept.len() < needed {
-        return Err(DatasetError::TooFewCandidates {
-            pool,
-            class,
-            kept: kept.len(),
-            needed,
-            cap: cap.unwrap_or(usize::MAX),
+        kept.push(KeptSet {
+            objects: candidate.objects.clone(),
+            aliased: candidate.aliased,
+            goals,
         });
     }
-    Ok(kept)
+    Ok(if kept.len() == needed {
+        Ok(kept)
+    } else {
+        Err(kept.len())
+    })
 }
 
 /// One goal scene of the dataset.
@@ -312,15 +373,19 @@ pub(crate) struct GoalScene {
 }
 
 /// The four goal scenes of one kept object set, container ids shuffled.
-fn goal_scenes(set: KeptSet, id: usize, rng: &mut ChaCha8Rng) -> Result<Vec<GoalScene>, DatasetError> {
-    let uniform_list = uniform(&set.candidate.objects);
-    let class = if set.candidate.aliased { "aliased" } else { "unaliased" };
+fn goal_scenes(
+    set: KeptSet,
+    id: usize,
+    rng: &mut ChaCha8Rng,
+) -> Result<Vec<GoalScene>, DatasetError> {
+    let uniform_list = uniform(&set.objects);
+    let class = if set.aliased { "aliased" } else { "unaliased" };
     let mut out = Vec::with_capacity(4);
     for (schema, partition) in Schema::ALL.into_iter().zip(&set.goals) {
         let objects = if schema == Schema::Ooe {
             &uniform_list
         } else {
-            &set.candidate.objects
+            &set.objects
         };
         let mut ids: Vec<usize> = (1..=partition.len()).collect();
         ids.shuffle(rng);
@@ -330,7 +395,7 @@ fn goal_scenes(set: KeptSet, id: usize, rng: &mut ChaCha8Rng) -> Result<Vec<Goal
         out.push(GoalScene {
             key: format!("{schema}-{class}-id{id}"),
             schema,
-            aliased: set.candidate.aliased,
+            aliased: set.aliased,
             scene,
         });
     }
@@ -354,11 +419,18 @@ fn partial_scenes(
             .filter(|&c| containers[c].contains(&moved))
             .collect();
         let from = *holders.choose(rng).expect("a container holds it");
-        let pos = containers[from].iter().position(|&o| o == moved).expect("held");
+        let pos = containers[from]
+            .iter()
+            .position(|&o| o == moved)
+            .expect("held");
         containers[from].remove(pos);
         table.push(moved);
-        let initial = Scene::with_objects(goal.scene.objects().to_vec(), containers.clone(), table.clone())
-            .expect("moving objects keeps the multiset");
+        let initial = Scene::with_objects(
+            goal.scene.objects().to_vec(),
+            containers.clone(),
+            table.clone(),
+        )
+        .expect("moving objects keeps the multiset");
         out.push(Example {
             key: format!("{}.dist{d}", goal.key),
             schema: goal.schema,

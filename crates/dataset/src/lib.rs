@@ -11,7 +11,9 @@ mod generate;
 mod stats;
 
 pub use error::DatasetError;
-pub use files::{detect_format, load_examples, parse_examples, write_atomic, write_examples, FileFormat};
+pub use files::{
+    detect_format, load_examples, parse_examples, write_atomic, write_examples, FileFormat,
+};
 pub use generate::{generate, DatasetConfig, GeneratedDataset, Progress};
 pub use stats::{CountPair, DatasetStats, SplitStats};
 

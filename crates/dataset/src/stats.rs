@@ -87,13 +87,23 @@ impl DatasetStats {
         s.total.goal_scenes += 1;
         s.max_objects = s.max_objects.max(n);
         s.max_containers = s.max_containers.max(k);
-        s.by_schema.entry(schema).or_default().entry(class).or_default().goal_scenes += 1;
+        s.by_schema
+            .entry(schema)
+            .or_default()
+            .entry(class)
+            .or_default()
+            .goal_scenes += 1;
     }
 
     pub(crate) fn record_examples(&mut self, split: SplitName, g: &GoalScene, examples: usize) {
         let (s, schema, class) = self.cell(split, g);
         s.total.examples += examples;
-        s.by_schema.entry(schema).or_default().entry(class).or_default().examples += examples;
+        s.by_schema
+            .entry(schema)
+            .or_default()
+            .entry(class)
+            .or_default()
+            .examples += examples;
     }
 
     /// A readable summary table.

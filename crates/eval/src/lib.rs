@@ -54,7 +54,11 @@ impl Metrics {
         };
         Metrics {
             n,
-            success_rate: if n == 0 { 0.0 } else { successes as f64 / n as f64 },
+            success_rate: if n == 0 {
+                0.0
+            } else {
+                successes as f64 / n as f64
+            },
             nsed_mean,
             nsed_sd,
             infinite,

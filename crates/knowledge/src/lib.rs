@@ -183,7 +183,10 @@ impl Knowledge {
                     if other != id {
                         return Err(KnowledgeError::invalid(
                             &info.name,
-                            format!("name '{key}' is already used by {}", objects[other.index()].name),
+                            format!(
+                                "name '{key}' is already used by {}",
+                                objects[other.index()].name
+                            ),
                         ));
                     }
                 }
@@ -193,7 +196,9 @@ impl Knowledge {
         // ConceptNet concepts are accepted too, unless a name already claims them
         // (AppleSliced shares Apple's concept).
         for (i, info) in objects.iter().enumerate() {
-            lookup.entry(name_key(&info.conceptnet)).or_insert(ObjectId(i as u16));
+            lookup
+                .entry(name_key(&info.conceptnet))
+                .or_insert(ObjectId(i as u16));
         }
         let similarity = similarity::Tables::build(&objects, &wordnet);
         Ok(Knowledge {
@@ -300,7 +305,10 @@ fn validate_object(
     wordnet: &WordNet,
 ) -> Result<ObjectInfo, KnowledgeError> {
     if o.name.is_empty() {
-        return Err(KnowledgeError::invalid("objects", "an object has an empty name"));
+        return Err(KnowledgeError::invalid(
+            "objects",
+            "an object has an empty name",
+        ));
     }
     if o.vector.len() != dim {
         return Err(KnowledgeError::invalid(
@@ -314,16 +322,22 @@ fn validate_object(
             format!("vector value {pos} is not finite"),
         ));
     }
-    let norm = o.vector.iter().map(|&v| f64::from(v).powi(2)).sum::<f64>().sqrt();
+    let norm = o
+        .vector
+        .iter()
+        .map(|&v| f64::from(v).powi(2))
+        .sum::<f64>()
+        .sqrt();
     if norm == 0.0 {
         return Err(KnowledgeError::invalid(&o.name, "vector is all zeros"));
     }
-    let synset = match &o.synset {
-        None => None,
-        Some(s) => Some(wordnet.index(s).ok_or_else(|| {
-            KnowledgeError::invalid(&o.name, format!("unknown synset '{s}'"))
-        })?),
-    };
+    let synset =
+        match &o.synset {
+            None => None,
+            Some(s) => Some(wordnet.index(s).ok_or_else(|| {
+                KnowledgeError::invalid(&o.name, format!("unknown synset '{s}'"))
+            })?),
+        };
     for path in &o.retail_paths {
         if path.first().map(String::as_str) != Some("Object") {
             return Err(KnowledgeError::invalid(
@@ -335,7 +349,10 @@ fn validate_object(
     let affordances = match o.affordances {
         None => None,
         Some(v) => Some(<[bool; 6]>::try_from(v.as_slice()).map_err(|_| {
-            KnowledgeError::invalid(&o.name, format!("{} affordance labels, expected 6", v.len()))
+            KnowledgeError::invalid(
+                &o.name,
+                format!("{} affordance labels, expected 6", v.len()),
+            )
         })?),
     };
     Ok(ObjectInfo {

@@ -23,8 +23,11 @@ impl WordNet {
     pub fn new(graph: HashMap<String, Vec<String>>) -> Result<WordNet, KnowledgeError> {
         let mut names: Vec<String> = graph.keys().cloned().collect();
         names.sort();
-        let index: HashMap<String, usize> =
-            names.iter().enumerate().map(|(i, n)| (n.clone(), i)).collect();
+        let index: HashMap<String, usize> = names
+            .iter()
+            .enumerate()
+            .map(|(i, n)| (n.clone(), i))
+            .collect();
         let mut parents = Vec::with_capacity(names.len());
         for name in &names {
             let mut ps = Vec::new();
@@ -142,7 +145,11 @@ impl WordNet {
             .filter(|&s| self.min_depth[s] == deepest)
             .collect();
         candidates.sort_by(|&x, &y| self.names[x].cmp(&self.names[y]));
-        let subsumer = if candidates.contains(&a) { a } else { candidates[0] };
+        let subsumer = if candidates.contains(&a) {
+            a
+        } else {
+            candidates[0]
+        };
         let depth = self.max_depth[subsumer] + 1;
         let ds = self.ancestor_distances(subsumer);
         let path = |d: &HashMap<usize, usize>| {

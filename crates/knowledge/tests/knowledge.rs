@@ -21,19 +21,50 @@ fn shipped_file_has_the_papers_categories() {
     for o in seen.iter().chain(&unseen) {
         let info = k().object(*o);
         assert!(info.synset.is_some(), "{} has a synset", info.name);
-        assert!(!info.retail_paths.is_empty(), "{} has retail paths", info.name);
+        assert!(
+            !info.retail_paths.is_empty(),
+            "{} has retail paths",
+            info.name
+        );
         assert!(info.affordances.is_some(), "{} has affordances", info.name);
         assert_eq!(info.vector.len(), 300);
-        let norm: f64 = info.vector.iter().map(|&v| f64::from(v).powi(2)).sum::<f64>().sqrt();
-        assert!((norm - 1.0).abs() < 1e-3, "{} vector norm {norm}", info.name);
+        let norm: f64 = info
+            .vector
+            .iter()
+            .map(|&v| f64::from(v).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!(
+            (norm - 1.0).abs() < 1e-3,
+            "{} vector norm {norm}",
+            info.name
+        );
     }
     let names: Vec<&str> = unseen.iter().map(|&o| k().name(o)).collect();
     assert_eq!(
         names,
-        ["Apple", "Box", "Ladle", "Mug", "Pan", "PaperTowelRoll", "Pencil", "SprayBottle", "Vase", "WateringCan"]
+        [
+            "Apple",
+            "Box",
+            "Ladle",
+            "Mug",
+            "Pan",
+            "PaperTowelRoll",
+            "Pencil",
+            "SprayBottle",
+            "Vase",
+            "WateringCan"
+        ]
     );
-    assert_eq!(k().wordnet().name(k().object(id("Cloth")).synset.unwrap()), "fabric.n.01");
-    assert_eq!(k().wordnet().name(k().object(id("SprayBottle")).synset.unwrap()), "atomizer.n.01");
+    assert_eq!(
+        k().wordnet().name(k().object(id("Cloth")).synset.unwrap()),
+        "fabric.n.01"
+    );
+    assert_eq!(
+        k().wordnet()
+            .name(k().object(id("SprayBottle")).synset.unwrap()),
+        "atomizer.n.01"
+    );
 }
 
 /// SPEC §3's check values from the reference implementation.
@@ -43,15 +74,31 @@ fn spec_check_values() {
         ("Apple", "Potato", 0.7058823529411765, 0.5, 0.0),
         ("Cup", "Bowl", 0.8235294117647058, 0.5, 0.0),
         ("Book", "Newspaper", 0.5, 1.0, 0.5),
-        ("Cloth", "Towel", 0.8571428571428571, 0.3333333333333333, 0.0),
+        (
+            "Cloth",
+            "Towel",
+            0.8571428571428571,
+            0.3333333333333333,
+            0.0,
+        ),
         ("SoapBottle", "DishSponge", 0.23529411764705882, 0.5, 1.0),
-        ("WineBottle", "Bottle", 0.9473684210526315, 0.6153846153846154, 0.0),
+        (
+            "WineBottle",
+            "Bottle",
+            0.9473684210526315,
+            0.6153846153846154,
+            0.0,
+        ),
     ];
     for (a, b, wup, retail, jaccard) in rows {
         for (x, y) in [(id(a), id(b)), (id(b), id(a))] {
             assert_eq!(k().wup_similarity(x, y), Some(wup), "class {a}-{b}");
             assert_eq!(k().retail_similarity(x, y), Some(retail), "utility {a}-{b}");
-            assert_eq!(k().affordance_distance(x, y), Some(jaccard), "affordance {a}-{b}");
+            assert_eq!(
+                k().affordance_distance(x, y),
+                Some(jaccard),
+                "affordance {a}-{b}"
+            );
         }
     }
 }
@@ -63,9 +110,17 @@ fn wup_equals_nltk_for_every_pair() {
     let text = include_str!("data/nltk_wup.json");
     let v: serde_json::Value = serde_json::from_str(text).unwrap();
     let pairs = v["pairs"].as_array().unwrap();
-    assert!(pairs.len() >= 38 * 39 / 2, "fixture has {} pairs", pairs.len());
+    assert!(
+        pairs.len() >= 38 * 39 / 2,
+        "fixture has {} pairs",
+        pairs.len()
+    );
     for p in pairs {
-        let (a, b, s) = (p[0].as_str().unwrap(), p[1].as_str().unwrap(), p[2].as_f64().unwrap());
+        let (a, b, s) = (
+            p[0].as_str().unwrap(),
+            p[1].as_str().unwrap(),
+            p[2].as_f64().unwrap(),
+        );
         assert_eq!(k().wup_similarity(id(a), id(b)), Some(s), "{a}-{b}");
     }
 }
@@ -90,7 +145,10 @@ fn unknown_names_list_close_matches() {
         other => panic!("expected UnknownObject, got {other:?}"),
     }
     let msg = k().lookup("Tomatoe").unwrap_err().to_string();
-    assert!(msg.starts_with("unknown object 'Tomatoe'; did you mean Tomato"), "{msg}");
+    assert!(
+        msg.starts_with("unknown object 'Tomatoe'; did you mean Tomato"),
+        "{msg}"
+    );
 }
 
 fn edited(from: &str, to: &str) -> String {
@@ -103,11 +161,19 @@ fn invalid_files_are_rejected_with_reasons() {
     let bad_version = edited("\"format_version\": 1", "\"format_version\": 7");
     assert_eq!(
         Knowledge::from_json(&bad_version).unwrap_err(),
-        KnowledgeError::FormatVersion { found: 7, expected: 1 }
+        KnowledgeError::FormatVersion {
+            found: 7,
+            expected: 1
+        }
     );
     let unknown_synset = edited("\"synset\": \"bowl.n.01\"", "\"synset\": \"bowl.n.99\"");
-    let e = Knowledge::from_json(&unknown_synset).unwrap_err().to_string();
-    assert!(e.contains("Bowl") && e.contains("unknown synset 'bowl.n.99'"), "{e}");
+    let e = Knowledge::from_json(&unknown_synset)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("Bowl") && e.contains("unknown synset 'bowl.n.99'"),
+        "{e}"
+    );
     let short_vector = edited("\"vector\": [", "\"vector\": [0.5, ");
     let e = Knowledge::from_json(&short_vector).unwrap_err().to_string();
     assert!(e.contains("vector has 301 values, expected 300"), "{e}");

@@ -81,7 +81,13 @@ impl Scene {
             let (id, l, p) = listed
                 .keys()
                 .chain(placed.keys())
-                .map(|id| (*id, *listed.get(id).unwrap_or(&0), *placed.get(id).unwrap_or(&0)))
+                .map(|id| {
+                    (
+                        *id,
+                        *listed.get(id).unwrap_or(&0),
+                        *placed.get(id).unwrap_or(&0),
+                    )
+                })
                 .find(|(_, l, p)| l != p)
                 .expect("count maps differ");
             return Err(SceneError::ObjectsMismatch {

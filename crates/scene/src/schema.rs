@@ -30,11 +30,20 @@ pub enum Schema {
 
 impl Schema {
     /// The schemas in the order the published generator uses them.
-    pub const ALL: [Schema; 4] = [Schema::Class, Schema::Affordance, Schema::Ooe, Schema::Utility];
+    pub const ALL: [Schema; 4] = [
+        Schema::Class,
+        Schema::Affordance,
+        Schema::Ooe,
+        Schema::Utility,
+    ];
 
     /// The schemas in the order of the paper's tables.
-    pub const TABLE_ORDER: [Schema; 4] =
-        [Schema::Class, Schema::Utility, Schema::Ooe, Schema::Affordance];
+    pub const TABLE_ORDER: [Schema; 4] = [
+        Schema::Class,
+        Schema::Utility,
+        Schema::Ooe,
+        Schema::Affordance,
+    ];
 
     /// Name as used in files and on the command line.
     pub fn name(self) -> &'static str {
@@ -87,7 +96,11 @@ impl Schema {
 
     /// The goal partition of `objects` under this schema; `Ok(None)` when a clustering
     /// schema puts everything into one container (the published generator rejects it).
-    pub fn goal(self, knowledge: &Knowledge, objects: &[ObjectId]) -> Result<Option<Partition>, SchemaError> {
+    pub fn goal(
+        self,
+        knowledge: &Knowledge,
+        objects: &[ObjectId],
+    ) -> Result<Option<Partition>, SchemaError> {
         if objects.is_empty() {
             return Err(SchemaError::NoObjects);
         }
@@ -196,7 +209,9 @@ fn category_counts(objects: &[ObjectId]) -> (Vec<ObjectId>, Vec<usize>) {
 pub fn uniform(objects: &[ObjectId]) -> Vec<ObjectId> {
     let (cats, counts) = category_counts(objects);
     let m = counts.iter().copied().max().unwrap_or(0);
-    cats.into_iter().flat_map(|c| std::iter::repeat_n(c, m)).collect()
+    cats.into_iter()
+        .flat_map(|c| std::iter::repeat_n(c, m))
+        .collect()
 }
 
 /// Number of distinct categories.
@@ -256,7 +271,11 @@ impl Partition {
 
     /// The goal scene that puts group `i` into container `container_ids[i]`
     /// (a permutation of `1..=k`), with `objects` as the scene's object list.
-    pub fn to_scene(&self, objects: &[ObjectId], container_ids: &[usize]) -> Result<Scene, SceneError> {
+    pub fn to_scene(
+        &self,
+        objects: &[ObjectId],
+        container_ids: &[usize],
+    ) -> Result<Scene, SceneError> {
         let mut containers = vec![Vec::new(); self.len()];
         for (group, &id) in self.0.iter().zip(container_ids) {
             if id == 0 || id > self.len() {
@@ -298,7 +317,10 @@ pub struct SchemaGoals {
 
 impl SchemaGoals {
     /// Applies every schema to `objects`.
-    pub fn compute(knowledge: &Knowledge, objects: &[ObjectId]) -> Result<SchemaGoals, SchemaError> {
+    pub fn compute(
+        knowledge: &Knowledge,
+        objects: &[ObjectId],
+    ) -> Result<SchemaGoals, SchemaError> {
         let goal = |s: Schema| s.goal(knowledge, objects);
         Ok(SchemaGoals {
             class: goal(Schema::Class)?,
@@ -329,7 +351,11 @@ pub fn dataset_goals(
     let uniform_list = uniform(objects);
     let mut out = Vec::with_capacity(4);
     for s in Schema::ALL {
-        let list = if s == Schema::Ooe { &uniform_list } else { objects };
+        let list = if s == Schema::Ooe {
+            &uniform_list
+        } else {
+            objects
+        };
         match s.goal(knowledge, list)? {
             Some(p) => out.push(p),
             None => return Ok(None),
@@ -342,7 +368,10 @@ pub fn dataset_goals(
 /// containers but a non-zero edit distance, in the dataset version (one-of-everything
 /// on the uniform list) or with every schema on the uniform list. `None` when some
 /// schema rejects the multiset.
-pub fn is_aliased(knowledge: &Knowledge, objects: &[ObjectId]) -> Result<Option<bool>, SchemaError> {
+pub fn is_aliased(
+    knowledge: &Knowledge,
+    objects: &[ObjectId],
+) -> Result<Option<bool>, SchemaError> {
     let Some(normal) = dataset_goals(knowledge, objects)? else {
         return Ok(None);
     };
@@ -354,7 +383,9 @@ pub fn is_aliased(knowledge: &Knowledge, objects: &[ObjectId]) -> Result<Option<
             None => return Ok(None),
         }
     }
-    Ok(Some(has_aliased_pair(&normal) || has_aliased_pair(&on_uniform)))
+    Ok(Some(
+        has_aliased_pair(&normal) || has_aliased_pair(&on_uniform),
+    ))
 }
 
 fn has_aliased_pair(goals: &[Partition]) -> bool {

@@ -58,7 +58,7 @@ pub fn scene_edit_distance(a: &Scene, b: &Scene) -> Option<usize> {
     if oa != ob {
         return None;
     }
-    let stay = matched_objects(a.containers(), b.containers())
-        + intersection_size(a.table(), b.table());
+    let stay =
+        matched_objects(a.containers(), b.containers()) + intersection_size(a.table(), b.table());
     Some(oa.len() - stay)
 }

@@ -1,7 +1,10 @@
 //! `consor dataset`: generate the dataset of SPEC §4 into a folder.
 
 use crate::{bad_input, Failure};
-use consor_dataset::{generate, write_atomic, write_examples, DatasetConfig, DatasetError, FileFormat, Progress, SplitName};
+use consor_dataset::{
+    generate, write_atomic, write_examples, DatasetConfig, DatasetError, FileFormat, Progress,
+    SplitName,
+};
 use consor_knowledge::Knowledge;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
@@ -65,21 +68,28 @@ pub fn run(args: Args) -> Result<(), Failure> {
         }
         bar.set_position(p.done);
     };
-    let dataset = generate(Knowledge::builtin(), &config, &mut on_progress).map_err(|e| match e {
-        DatasetError::Config(_) | DatasetError::Exhausted { .. } | DatasetError::TooFewCandidates { .. } | DatasetError::Coverage { .. } => bad_input(e),
-        other => Failure::Other(other.into()),
-    })?;
+    let dataset =
+        generate(Knowledge::builtin(), &config, &mut on_progress).map_err(|e| match e {
+            DatasetError::Config(_)
+            | DatasetError::Exhausted { .. }
+            | DatasetError::Coverage { .. } => bad_input(e),
+            other => Failure::Other(other.into()),
+        })?;
     let generated = start.elapsed();
 
     bar.set_message("writing files");
     bar.reset();
     bar.set_length(SplitName::ALL.len() as u64);
     for split in SplitName::ALL {
-        let Some(examples) = dataset.splits.get(&split) else { continue };
+        let Some(examples) = dataset.splits.get(&split) else {
+            continue;
+        };
         if examples.is_empty() {
             continue;
         }
-        let path = args.out.join(format!("{}.{}", split.name(), format.extension()));
+        let path = args
+            .out
+            .join(format!("{}.{}", split.name(), format.extension()));
         write_examples(&path, examples, format)?;
         bar.inc(1);
     }

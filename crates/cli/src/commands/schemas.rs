@@ -21,7 +21,10 @@ pub struct Args {
     jsonl: bool,
 }
 
-fn resolve(knowledge: &Knowledge, names: &[String]) -> Result<Vec<ObjectId>, consor_knowledge::KnowledgeError> {
+fn resolve(
+    knowledge: &Knowledge,
+    names: &[String],
+) -> Result<Vec<ObjectId>, consor_knowledge::KnowledgeError> {
     names.iter().map(|n| knowledge.lookup(n)).collect()
 }
 

@@ -52,7 +52,10 @@ pub fn run(args: Args) -> Result<(), Failure> {
         out.flush()?;
         return Ok(());
     }
-    let (a, b) = (args.a.expect("clap requires a"), args.b.expect("clap requires b"));
+    let (a, b) = (
+        args.a.expect("clap requires a"),
+        args.b.expect("clap requires b"),
+    );
     let sa = parse_scene(&read_input(&a)?, &source_name(&a)).map_err(bad_input)?;
     let sb = parse_scene(&read_input(&b)?, &source_name(&b)).map_err(bad_input)?;
     match scene_edit_distance(&sa, &sb) {
