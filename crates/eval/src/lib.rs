@@ -2,6 +2,10 @@
 //! success rate M_SR (the fraction of examples whose prediction has SED 0 to the goal)
 //! and M_NSED (mean and SD of the SED over the examples with SED > 0).
 
+mod ceiling;
+
+pub use ceiling::{ceiling, consistent_schemas, example_ceiling};
+
 use consor_scene::Schema;
 use serde::Serialize;
 use std::collections::BTreeMap;
