@@ -126,8 +126,8 @@ fn write_published(w: &mut impl Write, examples: &[Example]) -> std::io::Result<
 fn validate(initial: &Scene, goal: &Scene, edit_distance: usize) -> Result<(), String> {
     if !goal.is_arranged() {
         return Err(format!(
-            "the goal scene has {} objects on the table",
-            goal.table().len()
+            "the goal scene has {} on the table",
+            plural(goal.table().len(), "object")
         ));
     }
     if initial.num_containers() != goal.num_containers() {
@@ -140,9 +140,18 @@ fn validate(initial: &Scene, goal: &Scene, edit_distance: usize) -> Result<(), S
     match scene_edit_distance(initial, goal) {
         None => Err("the initial and goal scenes hold different objects".to_string()),
         Some(d) if d != edit_distance => Err(format!(
-            "edit_distance is {edit_distance} but the scenes are {d} moves apart"
+            "edit_distance is {edit_distance} but the scenes are {} apart",
+            plural(d, "move")
         )),
         Some(_) => Ok(()),
+    }
+}
+
+fn plural(n: usize, word: &str) -> String {
+    if n == 1 {
+        format!("1 {word}")
+    } else {
+        format!("{n} {word}s")
     }
 }
 
@@ -159,7 +168,22 @@ struct RawConsor {
 
 impl<'de> Deserialize<'de> for Example {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let r = RawConsor::deserialize(d)?;
+        d.deserialize_map(ExampleVisitor)
+    }
+}
+
+/// Checks the example inside `visit_map`, so serde_json attaches a position.
+struct ExampleVisitor;
+
+impl<'de> Visitor<'de> for ExampleVisitor {
+    type Value = Example;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("an example object {key, schema, aliased, edit_distance, initial, goal}")
+    }
+
+    fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<Example, A::Error> {
+        let r = RawConsor::deserialize(de::value::MapAccessDeserializer::new(map))?;
         validate(&r.initial, &r.goal, r.edit_distance).map_err(de::Error::custom)?;
         Ok(Example {
             key: r.key,
@@ -177,21 +201,30 @@ struct AliasedFlag(bool);
 
 impl<'de> Deserialize<'de> for AliasedFlag {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        #[derive(Deserialize)]
-        #[serde(untagged)]
-        enum Flag {
-            Bool(bool),
-            Text(String),
-        }
-        match Flag::deserialize(d)? {
-            Flag::Bool(b) => Ok(AliasedFlag(b)),
-            Flag::Text(s) => match s.as_str() {
-                "True" | "true" => Ok(AliasedFlag(true)),
-                "False" | "false" => Ok(AliasedFlag(false)),
-                _ => Err(de::Error::custom(format!(
-                    "aliased must be \"True\" or \"False\", not \"{s}\""
-                ))),
-            },
+        d.deserialize_any(AliasedVisitor)
+    }
+}
+
+struct AliasedVisitor;
+
+impl Visitor<'_> for AliasedVisitor {
+    type Value = AliasedFlag;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("\"True\" or \"False\" for aliased")
+    }
+
+    fn visit_bool<E: de::Error>(self, b: bool) -> Result<AliasedFlag, E> {
+        Ok(AliasedFlag(b))
+    }
+
+    fn visit_str<E: de::Error>(self, s: &str) -> Result<AliasedFlag, E> {
+        match s {
+            "True" | "true" => Ok(AliasedFlag(true)),
+            "False" | "false" => Ok(AliasedFlag(false)),
+            _ => Err(E::custom(format!(
+                "aliased must be \"True\" or \"False\", not \"{s}\""
+            ))),
         }
     }
 }
@@ -292,9 +325,20 @@ pub fn parse_examples(
         message: consor_scene::json_message(e),
     };
     match format {
-        FileFormat::Published => serde_json::from_str::<PublishedFile>(text)
-            .map(|f| f.0)
-            .map_err(|e| err(e.line(), &e)),
+        FileFormat::Published => {
+            let examples = serde_json::from_str::<PublishedFile>(text)
+                .map(|f| f.0)
+                .map_err(|e| err(e.line(), &e))?;
+            if examples.is_empty() {
+                return Err(DatasetError::Parse {
+                    path: source_name.to_string(),
+                    line: 1,
+                    column: 1,
+                    message: "the file holds no examples".to_string(),
+                });
+            }
+            Ok(examples)
+        }
         FileFormat::Consor => {
             let mut out = Vec::new();
             let mut keys = HashSet::new();

@@ -18,11 +18,26 @@ pub struct ObjectName(pub ObjectId);
 
 impl<'de> Deserialize<'de> for ObjectName {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let name = <std::borrow::Cow<'de, str>>::deserialize(d)?;
+        d.deserialize_str(ObjectNameVisitor)
+    }
+}
+
+/// Resolves the name inside `visit_str`, so serde_json reports the position of the
+/// name itself rather than of what follows it.
+struct ObjectNameVisitor;
+
+impl Visitor<'_> for ObjectNameVisitor {
+    type Value = ObjectName;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("an object name (a string such as \"Bowl\")")
+    }
+
+    fn visit_str<E: de::Error>(self, name: &str) -> Result<ObjectName, E> {
         Knowledge::builtin()
-            .lookup(&name)
+            .lookup(name)
             .map(ObjectName)
-            .map_err(de::Error::custom)
+            .map_err(E::custom)
     }
 }
 
@@ -68,11 +83,15 @@ impl<'de> Visitor<'de> for ContainerMapVisitor {
                 table = Some(ids(map.next_value()?));
                 continue;
             }
-            let id: usize = key.trim().parse().map_err(|_| {
-                de::Error::custom(format!(
-                    "\"{key}\" is not a container id: use \"table\" or a number 1, 2, …"
-                ))
-            })?;
+            let plain = !key.is_empty() && key.bytes().all(|b| b.is_ascii_digit());
+            let id: usize = match key.parse() {
+                Ok(id) if plain && (id == 0 || !key.starts_with('0')) => id,
+                _ => {
+                    return Err(de::Error::custom(format!(
+                        "\"{key}\" is not a container id: use \"table\" or a number 1, 2, …"
+                    )))
+                }
+            };
             if id == 0 {
                 return Err(de::Error::custom(
                     "container id 0 is the table: name it \"table\", number containers from 1",
@@ -115,7 +134,23 @@ struct RawScene {
 
 impl<'de> Deserialize<'de> for Scene {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let raw = RawScene::deserialize(d)?;
+        d.deserialize_map(SceneVisitor)
+    }
+}
+
+/// Reads the fields with the derived `RawScene`, then checks the scene inside
+/// `visit_map`, so serde_json attaches the position to scene-level errors too.
+struct SceneVisitor;
+
+impl<'de> Visitor<'de> for SceneVisitor {
+    type Value = Scene;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str(r#"a scene: {"objects": [...], "scene": {"1": [...], "table": [...]}}"#)
+    }
+
+    fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<Scene, A::Error> {
+        let raw = RawScene::deserialize(de::value::MapAccessDeserializer::new(map))?;
         let ContainerMap { containers, table } = raw.scene;
         match raw.objects {
             Some(objects) => Scene::with_objects(ids(objects), containers, table),

@@ -64,16 +64,16 @@ fn run_jsonl(knowledge: &Knowledge) -> Result<(), Failure> {
         if line.trim().is_empty() {
             continue;
         }
-        let at = |m: String| bad_input(anyhow::anyhow!("<stdin>:{}: {m}", i + 1));
+        let at = |m: String| bad_input(anyhow::anyhow!("<stdin>:{}:{m}", i + 1));
         let names: Vec<String> = serde_json::from_str(&line).map_err(|e| {
             at(format!(
-                "column {}: expected a JSON array of object names: {}",
+                "{}: expected a JSON array of object names: {}",
                 e.column(),
                 consor_scene::json_message(&e)
             ))
         })?;
-        let objects = resolve(knowledge, &names).map_err(|e| at(e.to_string()))?;
-        let goals = SchemaGoals::compute(knowledge, &objects).map_err(|e| at(e.to_string()))?;
+        let objects = resolve(knowledge, &names).map_err(|e| at(format!(" {e}")))?;
+        let goals = SchemaGoals::compute(knowledge, &objects).map_err(|e| at(format!(" {e}")))?;
         serde_json::to_writer(&mut out, &to_json(knowledge, &goals))?;
         out.write_all(b"\n")?;
     }
@@ -111,7 +111,12 @@ fn table(knowledge: &Knowledge, objects: &[ObjectId], goals: &SchemaGoals) -> St
                 let _ = writeln!(s, "{:<11} rejected: a single container", schema.name());
             }
             Some(p) => {
-                let _ = writeln!(s, "{:<11} {} containers", schema.name(), p.len());
+                let noun = if p.len() == 1 {
+                    "container"
+                } else {
+                    "containers"
+                };
+                let _ = writeln!(s, "{:<11} {} {noun}", schema.name(), p.len());
                 for (i, group) in p.names(knowledge).iter().enumerate() {
                     let _ = writeln!(s, "{:<11}   {}: {}", "", i + 1, group.join(", "));
                 }

@@ -1,0 +1,800 @@
+//! The `consor` binary's contracts: output formats, exit codes and messages.
+
+use consor_knowledge::{Knowledge, ObjectId};
+use consor_scene::schema::is_aliased;
+use serde_json::{json, Value};
+use std::io::Write;
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+
+// ------------------------------------------------------------------ running it
+
+/// Runs `consor ARGS` with `stdin` (empty when `None`).
+fn consor(args: &[&str], stdin: Option<&str>) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_consor"))
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start consor");
+    let mut pipe = child.stdin.take().unwrap();
+    let input = stdin.unwrap_or("").to_string();
+    // a thread, so a large input cannot dead-lock against a full stdout pipe
+    let writer = std::thread::spawn(move || {
+        // consor may exit before reading everything (a bad line): ignore EPIPE
+        let _ = pipe.write_all(input.as_bytes());
+    });
+    let out = child.wait_with_output().expect("run consor");
+    writer.join().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !stderr.contains("panicked"),
+        "consor {args:?} panicked: {stderr}"
+    );
+    out
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8(o.stdout.clone()).expect("UTF-8 stdout")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8(o.stderr.clone()).expect("UTF-8 stderr")
+}
+
+/// Asserts success and returns stdout.
+fn ok(args: &[&str], stdin: Option<&str>) -> String {
+    let o = consor(args, stdin);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "consor {args:?} failed: {}",
+        stderr(&o)
+    );
+    stdout(&o)
+}
+
+/// Asserts exit code 2 and returns stderr.
+fn bad_input(args: &[&str], stdin: Option<&str>) -> String {
+    let o = consor(args, stdin);
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "consor {args:?}: stdout {:?} stderr {:?}",
+        stdout(&o),
+        stderr(&o)
+    );
+    let e = stderr(&o);
+    assert!(
+        !e.trim().is_empty(),
+        "consor {args:?}: exit 2 without a message"
+    );
+    e
+}
+
+// ------------------------------------------------------------------ an independent model of the schemas
+
+fn id(name: &str) -> ObjectId {
+    Knowledge::builtin()
+        .lookup(name)
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn canonical(name: &str) -> String {
+    Knowledge::builtin().name(id(name)).to_string()
+}
+
+/// Groups as the contract writes them: each sorted by canonical name, the groups sorted.
+fn canonical_groups(mut groups: Vec<Vec<String>>) -> Value {
+    groups.iter_mut().for_each(|g| g.sort());
+    groups.sort();
+    json!(groups)
+}
+
+/// Single-linkage clustering of the categories, cut at `threshold` (strictly below
+/// links), written per SPEC §3 from the knowledge's similarity functions; null when
+/// everything ends up in one container.
+fn clustering(
+    names: &[&str],
+    distance: impl Fn(ObjectId, ObjectId) -> f64,
+    threshold: f64,
+) -> Value {
+    let mut cats: Vec<ObjectId> = Vec::new();
+    let mut counts: Vec<usize> = Vec::new();
+    for n in names {
+        let i = id(n);
+        match cats.iter().position(|&c| c == i) {
+            Some(p) => counts[p] += 1,
+            None => {
+                cats.push(i);
+                counts.push(1);
+            }
+        }
+    }
+    // union-find
+    let mut parent: Vec<usize> = (0..cats.len()).collect();
+    fn root(p: &mut [usize], mut i: usize) -> usize {
+        while p[i] != i {
+            i = p[i];
+        }
+        i
+    }
+    for a in 0..cats.len() {
+        for b in a + 1..cats.len() {
+            if distance(cats[a], cats[b]) < threshold {
+                let (ra, rb) = (root(&mut parent, a), root(&mut parent, b));
+                parent[ra] = rb;
+            }
+        }
+    }
+    let mut groups: Vec<(usize, Vec<String>)> = Vec::new();
+    for i in 0..cats.len() {
+        let r = root(&mut parent, i);
+        let names = std::iter::repeat_n(Knowledge::builtin().name(cats[i]).to_string(), counts[i]);
+        match groups.iter_mut().find(|(g, _)| *g == r) {
+            Some((_, g)) => g.extend(names),
+            None => groups.push((r, names.collect())),
+        }
+    }
+    if groups.len() < 2 {
+        return Value::Null;
+    }
+    canonical_groups(groups.into_iter().map(|(_, g)| g).collect())
+}
+
+/// One-of-everything on the list as given: instance j of each category in container j.
+fn ooe(names: &[&str]) -> Value {
+    let mut groups: Vec<Vec<String>> = Vec::new();
+    let mut seen: Vec<(String, usize)> = Vec::new();
+    for n in names {
+        let c = canonical(n);
+        let j = match seen.iter_mut().find(|(s, _)| *s == c) {
+            Some((_, k)) => {
+                *k += 1;
+                *k - 1
+            }
+            None => {
+                seen.push((c.clone(), 1));
+                0
+            }
+        };
+        if groups.len() <= j {
+            groups.push(Vec::new());
+        }
+        groups[j].push(c);
+    }
+    canonical_groups(groups)
+}
+
+/// The `--json` object for `names`, from the model above (aliased from the library).
+fn expected_schemas(names: &[&str]) -> Value {
+    let k = Knowledge::builtin();
+    let ids: Vec<ObjectId> = names.iter().map(|n| id(n)).collect();
+    json!({
+        "class": clustering(names, |a, b| 1.0 - k.wup_similarity(a, b).unwrap(), 0.3),
+        "utility": clustering(names, |a, b| 1.0 - k.retail_similarity(a, b).unwrap(), 0.59),
+        "affordance": clustering(names, |a, b| k.affordance_distance(a, b).unwrap(), 0.4),
+        "ooe": ooe(names),
+        "aliased": is_aliased(k, &ids).unwrap(),
+    })
+}
+
+/// The shape of the contract: exactly the five keys; each G null or a list of sorted
+/// lists of canonical names, sorted, holding the input's objects.
+fn assert_schemas_shape(v: &Value, names: &[&str]) {
+    let obj = v
+        .as_object()
+        .unwrap_or_else(|| panic!("not an object: {v}"));
+    let mut keys: Vec<&str> = obj.keys().map(String::as_str).collect();
+    keys.sort();
+    assert_eq!(
+        keys,
+        ["affordance", "aliased", "class", "ooe", "utility"],
+        "{v}"
+    );
+    let mut want: Vec<String> = names.iter().map(|n| canonical(n)).collect();
+    want.sort();
+    for s in ["class", "utility", "affordance", "ooe"] {
+        let g = &obj[s];
+        if g.is_null() {
+            assert_ne!(s, "ooe", "ooe is never rejected: {v}");
+            continue;
+        }
+        let groups: Vec<Vec<String>> =
+            serde_json::from_value(g.clone()).unwrap_or_else(|e| panic!("{s}: {e}: {g}"));
+        for grp in &groups {
+            assert!(!grp.is_empty(), "{s}: empty container: {v}");
+            assert!(
+                grp.windows(2).all(|w| w[0] <= w[1]),
+                "{s}: container not sorted: {v}"
+            );
+        }
+        assert!(
+            groups.windows(2).all(|w| w[0] <= w[1]),
+            "{s}: containers not sorted: {v}"
+        );
+        if s != "ooe" {
+            assert!(
+                groups.len() >= 2,
+                "{s}: a single container is rejected (null): {v}"
+            );
+        }
+        let mut all: Vec<String> = groups.concat();
+        all.sort();
+        assert_eq!(all, want, "{s}: objects differ: {v}");
+    }
+    assert!(
+        obj["aliased"].is_boolean() || obj["aliased"].is_null(),
+        "{v}"
+    );
+    let any_rejected = ["class", "utility", "affordance"]
+        .iter()
+        .any(|s| obj[*s].is_null());
+    if any_rejected {
+        assert!(
+            obj["aliased"].is_null(),
+            "aliased must be null when a schema rejects: {v}"
+        );
+    }
+}
+
+// ------------------------------------------------------------------ consor schemas
+
+const README_LIST: &[&str] = &[
+    "Bowl",
+    "Cup",
+    "Apple",
+    "Potato",
+    "Book",
+    "Newspaper",
+    "Bowl",
+];
+
+#[test]
+fn schemas_hand_verified_cases() {
+    let k = Knowledge::builtin();
+    let sim = |a: &str, b: &str| {
+        (
+            k.wup_similarity(id(a), id(b)).unwrap(),
+            k.retail_similarity(id(a), id(b)).unwrap(),
+            k.affordance_distance(id(a), id(b)).unwrap(),
+        )
+    };
+    // Apple–Potato and Bowl–Cup are linked under every clustering schema, no cross pair
+    // is: class 1 − WuP (0.294, 0.176 < 0.3), utility 1 − retail (0.5 < 0.59),
+    // affordance Jaccard (0 < 0.4); the cross pairs are ≥ 0.579, ≥ 0.81, 0.5.
+    let (w, r, a) = sim("Apple", "Potato");
+    assert!((w - 0.706).abs() < 1e-3 && 1.0 - w < 0.3 && 1.0 - r < 0.59 && a < 0.4);
+    let (w, r, a) = sim("Bowl", "Cup");
+    assert!((w - 0.824).abs() < 1e-3 && 1.0 - w < 0.3 && 1.0 - r < 0.59 && a < 0.4);
+    for (x, y) in [
+        ("Apple", "Cup"),
+        ("Apple", "Bowl"),
+        ("Potato", "Cup"),
+        ("Potato", "Bowl"),
+    ] {
+        let (w, r, a) = sim(x, y);
+        assert!(1.0 - w >= 0.3 && 1.0 - r >= 0.59 && a >= 0.4, "{x}-{y}");
+    }
+    let two = json!([["Apple", "Potato"], ["Bowl", "Cup"]]);
+    let want = json!({
+        "class": two, "utility": two, "affordance": two,
+        "ooe": [["Apple", "Bowl", "Cup", "Potato"]],
+        // three schemas agree, ooe has one container: nothing to confuse
+        "aliased": false,
+    });
+    let out = ok(
+        &["schemas", "--jsonl"],
+        Some("[\"Apple\",\"Potato\",\"Cup\",\"Bowl\"]\n"),
+    );
+    assert_eq!(serde_json::from_str::<Value>(out.trim()).unwrap(), want);
+
+    // Bowl and Cup are linked under every clustering schema: one container, rejected;
+    // ooe on the list as given: the second Bowl alone
+    let out = ok(
+        &["schemas", "--jsonl"],
+        Some("[\"Bowl\", \"Bowl\", \"Cup\"]\n"),
+    );
+    let want = json!({"class": null, "utility": null, "affordance": null, "ooe": [["Bowl"], ["Bowl", "Cup"]], "aliased": null});
+    assert_eq!(serde_json::from_str::<Value>(out.trim()).unwrap(), want);
+}
+
+#[test]
+fn schemas_jsonl_one_object_per_line() {
+    let lists: &[&[&str]] = &[
+        &["Apple", "Potato", "Cup", "Bowl"],
+        &["Bowl", "Bowl", "Cup"],
+        // aliased: class and affordance both give 3 containers, differently
+        &["AluminumFoil", "BasketBall", "Bread", "Egg"],
+        // other spellings
+        &[
+            "bowl",
+            "Soap Dispenser",
+            "basket ball",
+            "Cup",
+            "Candle",
+            "toilet paper",
+            "Book",
+        ],
+        README_LIST,
+        &["Cup"],
+        &["Book", "Newspaper", "Pen", "Pencil", "Pen"],
+        &[
+            "Apple", "Tomato", "Potato", "Bowl", "Plate", "Egg", "Bread", "Lettuce",
+        ],
+    ];
+    // a blank line is skipped
+    let mut input = String::new();
+    for (i, l) in lists.iter().enumerate() {
+        input.push_str(&serde_json::to_string(l).unwrap());
+        input.push('\n');
+        if i == 2 {
+            input.push_str("   \n");
+        }
+    }
+    let out = ok(&["schemas", "--jsonl"], Some(&input));
+    let lines: Vec<&str> = out.lines().collect();
+    assert_eq!(lines.len(), lists.len(), "{out}");
+    for (line, names) in lines.iter().zip(lists) {
+        let v: Value = serde_json::from_str(line).unwrap_or_else(|e| panic!("{e}: {line}"));
+        assert_schemas_shape(&v, names);
+        assert_eq!(v, expected_schemas(names), "{names:?}");
+    }
+    let aliased: Vec<Value> = lines
+        .iter()
+        .map(|l| serde_json::from_str::<Value>(l).unwrap()["aliased"].clone())
+        .collect();
+    assert_eq!(aliased[..3], [json!(false), Value::Null, json!(true)]);
+    // the aliased example, by hand: same container count, different goals
+    let v: Value = serde_json::from_str(lines[2]).unwrap();
+    assert_eq!(
+        v["class"].as_array().unwrap().len(),
+        v["affordance"].as_array().unwrap().len()
+    );
+    assert_ne!(v["class"], v["affordance"]);
+    // the spellings came out canonical and sorted
+    let v: Value = serde_json::from_str(lines[3]).unwrap();
+    assert_eq!(
+        v["ooe"],
+        json!([[
+            "BasketBall",
+            "Book",
+            "Bowl",
+            "Candle",
+            "Cup",
+            "SoapBottle",
+            "ToiletPaper"
+        ]])
+    );
+    // empty input: no output
+    assert_eq!(ok(&["schemas", "--jsonl"], Some("")), "");
+}
+
+#[test]
+fn schemas_jsonl_bad_lines_exit_2_naming_the_line() {
+    let good = "[\"Bowl\", \"Apple\"]\n";
+    let cases: &[(&str, String, &str)] = &[
+        (
+            "unknown object",
+            format!("{good}{good}[\"Bowl\", \"Bowel\"]\n"),
+            "did you mean Bowl",
+        ),
+        (
+            "malformed JSON",
+            format!("{good}[\"Bowl\", \n"),
+            "<stdin>:2",
+        ),
+        (
+            "not an array",
+            format!("{good}\n{{\"objects\": [\"Bowl\"]}}\n"),
+            "<stdin>:3",
+        ),
+        (
+            "number in the list",
+            format!("[\"Bowl\", 3]\n{good}"),
+            "<stdin>:1",
+        ),
+        ("empty list", format!("{good}[]\n"), "no objects"),
+        // CD has no WordNet synset: the class schema cannot be applied
+        (
+            "object without knowledge",
+            format!("{good}{good}{good}[\"CD\", \"Bowl\"]\n"),
+            "<stdin>:4: the class schema needs knowledge that CD does not have",
+        ),
+    ];
+    for (what, input, needle) in cases {
+        let e = bad_input(&["schemas", "--jsonl"], Some(input));
+        assert!(e.contains(needle), "{what}: {e}");
+        assert!(e.contains("<stdin>:"), "{what}: {e}");
+    }
+    let e = bad_input(&["schemas", "--jsonl"], Some(&cases[0].1));
+    assert!(
+        e.contains("<stdin>:3:") && e.contains("unknown object 'Bowel'"),
+        "{e}"
+    );
+    let e = bad_input(&["schemas", "--jsonl"], Some(&cases[4].1));
+    assert!(e.contains("<stdin>:2:"), "{e}");
+}
+
+#[test]
+fn schemas_json_and_table() {
+    let names = ["Bowl", "Cup", "Apple", "Potato"];
+    let out = ok(
+        &["schemas", "--json", "Bowl", "Cup", "Apple", "Potato"],
+        None,
+    );
+    assert_eq!(out.lines().count(), 1, "{out}");
+    let v: Value = serde_json::from_str(out.trim()).unwrap();
+    assert_schemas_shape(&v, &names);
+    assert_eq!(v, expected_schemas(&names));
+    let via_jsonl = ok(
+        &["schemas", "--jsonl"],
+        Some("[\"Bowl\", \"Cup\", \"Apple\", \"Potato\"]\n"),
+    );
+    assert_eq!(v, serde_json::from_str::<Value>(via_jsonl.trim()).unwrap());
+
+    let table = ok(&["schemas", "Bowl", "Cup", "Apple", "Potato"], None);
+    assert!(
+        table.starts_with("4 objects of 4 categories: Bowl, Cup, Apple, Potato"),
+        "{table}"
+    );
+    for word in ["class", "utility", "affordance", "ooe", "aliased: no"] {
+        assert!(table.contains(word), "{word}: {table}");
+    }
+    assert!(
+        table.contains("1: Apple, Potato") && table.contains("2: Bowl, Cup"),
+        "{table}"
+    );
+    let table = ok(
+        &["schemas"]
+            .iter()
+            .copied()
+            .chain(README_LIST.iter().copied())
+            .collect::<Vec<_>>(),
+        None,
+    );
+    assert!(
+        table
+            .starts_with("7 objects of 6 categories: Bowl ×2, Cup, Apple, Potato, Book, Newspaper"),
+        "{table}"
+    );
+    assert!(table.contains("3: Bowl, Bowl, Cup"), "{table}");
+    let rejected = ok(&["schemas", "Bowl", "Cup"], None);
+    assert!(rejected.contains("rejected"), "{rejected}");
+    assert!(rejected.contains("aliased: undefined"), "{rejected}");
+}
+
+#[test]
+fn schemas_unknown_name_suggests() {
+    let e = bad_input(&["schemas", "Bowel"], None);
+    assert!(e.contains("unknown object 'Bowel'"), "{e}");
+    assert!(e.contains("did you mean Bowl"), "{e}");
+    let e = bad_input(&["schemas", "--json", "Cup", "Spoonn"], None);
+    assert!(e.contains("did you mean Spoon"), "{e}");
+}
+
+#[test]
+fn usage_errors_exit_2() {
+    for args in [
+        &["schemas", "--bogus", "Bowl"][..],
+        &["schemas"][..],
+        &["schemas", "--json", "--jsonl"][..],
+        &["sed", "only-one.json"][..],
+        &["frobnicate"][..],
+        &["dataset"][..],
+        &["dataset", "--out", "x", "--seed", "minus-one"][..],
+        &["dataset", "--out", "x", "--format", "csv"][..],
+    ] {
+        let o = consor(args, None);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stdout(&o).is_empty(), "{args:?}");
+        assert!(!stderr(&o).is_empty(), "{args:?}");
+    }
+}
+
+// ------------------------------------------------------------------ consor sed
+
+fn write(dir: &Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.display().to_string()
+}
+
+#[test]
+fn sed_of_two_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let cases: &[(&str, &str, &str)] = &[
+        // Cup stays in 1 or (better) containers swap: Bowl and Apple stay, Cup moves
+        (
+            r#"{"scene": {"1": ["Bowl", "Cup"], "2": ["Apple"]}}"#,
+            r#"{"scene": {"1": ["Apple", "Cup"], "2": ["Bowl"]}}"#,
+            "1",
+        ),
+        // the same arrangement with the containers renamed
+        (
+            r#"{"scene": {"1": ["Bowl", "Cup"], "2": ["Apple"]}}"#,
+            r#"{"scene": {"2": ["Bowl", "Cup"], "1": ["Apple"]}}"#,
+            "0",
+        ),
+        // a table object to put away
+        (
+            r#"{"scene": {"1": ["Bowl"], "2": ["Apple"], "table": ["Cup"]}}"#,
+            r#"{"scene": {"1": ["Apple"], "2": ["Cup", "Bowl"]}}"#,
+            "1",
+        ),
+        // 6 objects; the best matchings keep 3 (A1→B2 keeps Bowl+Cup, A2→B1 or B3 one)
+        (
+            r#"{"scene": {"1": ["Bowl", "Bowl", "Cup"], "2": ["Apple", "Potato"], "3": ["Book"]}}"#,
+            r#"{"objects": ["Bowl", "Apple", "Bowl", "Cup", "Book", "Potato"], "scene": {"1": ["Bowl", "Apple"], "2": ["Bowl", "Cup", "Book"], "3": ["Potato"]}}"#,
+            "3",
+        ),
+        // different numbers of containers
+        (
+            r#"{"scene": {"1": ["Bowl", "Cup"], "2": ["Apple"]}}"#,
+            r#"{"scene": {"1": ["Bowl", "Cup", "Apple"], "2": [], "3": []}}"#,
+            "inf",
+        ),
+        // different objects
+        (
+            r#"{"scene": {"1": ["Bowl", "Cup"], "2": ["Apple"]}}"#,
+            r#"{"scene": {"1": ["Bowl", "Cup"], "2": ["Potato"]}}"#,
+            "inf",
+        ),
+        (
+            r#"{"scene": {"1": ["Bowl", "Cup"], "2": ["Apple"]}}"#,
+            r#"{"scene": {"1": ["Bowl", "Cup"], "2": ["Apple", "Apple"]}}"#,
+            "inf",
+        ),
+    ];
+    for (i, (a, b, want)) in cases.iter().enumerate() {
+        let pa = write(d, &format!("a{i}.json"), a);
+        let pb = write(d, &format!("b{i}.json"), b);
+        assert_eq!(
+            ok(&["sed", &pa, &pb], None),
+            format!("{want}\n"),
+            "{a} vs {b}"
+        );
+        assert_eq!(
+            ok(&["sed", &pb, &pa], None),
+            format!("{want}\n"),
+            "symmetric: {b} vs {a}"
+        );
+        // `-` reads the first scene from stdin
+        assert_eq!(
+            ok(&["sed", "-", &pb], Some(a)),
+            format!("{want}\n"),
+            "stdin: {a} vs {b}"
+        );
+    }
+}
+
+#[test]
+fn sed_malformed_file_exit_2_with_position() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let good = write(d, "good.json", r#"{"scene": {"1": ["Bowl"]}}"#);
+    let bad = write(
+        d,
+        "bad.json",
+        "{\"scene\": {\n  \"1\": [\"Bowl\", \"Cup\"],\n  \"x\": [\"Apple\"]}}\n",
+    );
+    let e = bad_input(&["sed", &good, &bad], None);
+    assert!(
+        e.contains(&format!("{bad}:3:5: \"x\" is not a container id")),
+        "{e}"
+    );
+    let e = bad_input(&["sed", &bad, &good], None);
+    assert!(e.contains(&format!("{bad}:3:5:")), "{e}");
+    let truncated = write(d, "truncated.json", "{\"scene\": {\"1\": [\"Bowl\"");
+    let e = bad_input(&["sed", &good, &truncated], None);
+    assert!(
+        e.contains(&format!("{truncated}:1:")) && e.contains("EOF"),
+        "{e}"
+    );
+    let unknown = write(d, "unknown.json", "{\"scene\": {\"1\": [\"Bowel\"]}}");
+    let e = bad_input(&["sed", &unknown, &good], None);
+    assert!(
+        e.contains(&format!("{unknown}:1:24:")) && e.contains("did you mean Bowl"),
+        "{e}"
+    );
+    let e = bad_input(&["sed", "-", &good], Some("[1, 2"));
+    assert!(e.contains("<stdin>:1:"), "{e}");
+    let missing = d.join("missing.json").display().to_string();
+    let e = bad_input(&["sed", &good, &missing], None);
+    assert!(e.contains("missing.json"), "{e}");
+}
+
+#[test]
+fn sed_jsonl() {
+    let pair = |a: &str, b: &str| format!("{{\"a\": {a}, \"b\": {b}}}\n");
+    let x = r#"{"scene": {"1": ["Bowl", "Cup"], "2": ["Apple"]}}"#;
+    let y = r#"{"scene": {"1": ["Apple", "Cup"], "2": ["Bowl"]}}"#;
+    let z = r#"{"scene": {"2": ["Bowl", "Cup"], "1": ["Apple"]}}"#;
+    let w = r#"{"scene": {"1": ["Bowl", "Cup", "Apple"], "2": [], "3": []}}"#;
+    let input = [
+        pair(x, y),
+        pair(x, z),
+        "\n".to_string(),
+        pair(x, w),
+        pair(y, x),
+    ]
+    .concat();
+    let out = ok(&["sed", "--jsonl"], Some(&input));
+    let got: Vec<Value> = out
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(
+        got,
+        [
+            json!({"sed": 1}),
+            json!({"sed": 0}),
+            json!({"sed": null}),
+            json!({"sed": 1})
+        ],
+        "{out}"
+    );
+    for v in &got {
+        assert_eq!(v.as_object().unwrap().len(), 1, "{v}");
+    }
+    // a bad line: exit 2, naming line and column
+    let input = [pair(x, y), pair(x, r#"{"scene": {"1": ["Bowel"]}}"#)].concat();
+    let e = bad_input(&["sed", "--jsonl"], Some(&input));
+    assert!(
+        e.contains("<stdin>:2:") && e.contains("did you mean Bowl"),
+        "{e}"
+    );
+    let e = bad_input(
+        &["sed", "--jsonl"],
+        Some(&format!("{}{{\"a\": {x}}}\n", pair(x, y))),
+    );
+    assert!(
+        e.contains("<stdin>:2:") && e.contains("missing field `b`"),
+        "{e}"
+    );
+    let e = bad_input(&["sed", "--jsonl"], Some("xyz\n"));
+    assert!(e.contains("<stdin>:1:1:"), "{e}");
+}
+
+// ------------------------------------------------------------------ consor dataset
+
+const SPLITS: [&str; 4] = ["train", "val", "test", "unseen-test"];
+
+fn dataset(out: &Path, seed: &str, extra: &[&str]) -> Output {
+    let out = out.display().to_string();
+    let mut args = vec![
+        "dataset",
+        "--out",
+        &out,
+        "--goal-scenes-per-schema",
+        "40",
+        "--unseen-goal-scenes-per-schema",
+        "8",
+        "--seed",
+        seed,
+    ];
+    args.extend_from_slice(extra);
+    consor(&args, None)
+}
+
+fn read(p: &Path) -> Vec<u8> {
+    std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+#[test]
+fn dataset_is_reproducible_and_both_formats_agree() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (a, b, c, p) = (
+        tmp.path().join("a"),
+        tmp.path().join("b"),
+        tmp.path().join("c"),
+        tmp.path().join("p"),
+    );
+    for dir in [&a, &b] {
+        let o = dataset(dir, "7", &[]);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        assert!(stdout(&o).contains("train"), "{}", stdout(&o));
+    }
+    let mut names: Vec<String> = SPLITS.iter().map(|s| format!("{s}.jsonl")).collect();
+    names.push("stats.json".to_string());
+    for n in &names {
+        let (x, y) = (read(&a.join(n)), read(&b.join(n)));
+        assert!(!x.is_empty(), "{n} is empty");
+        assert!(x == y, "{n} differs between two runs with seed 7");
+    }
+    let mut listed: Vec<String> = std::fs::read_dir(&a)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    listed.sort();
+    let mut want = names.clone();
+    want.sort();
+    assert_eq!(listed, want, "files in the output folder");
+    let stats: Value =
+        serde_json::from_slice(&read(&a.join("stats.json"))).expect("stats.json is JSON");
+    assert!(stats.is_object(), "{stats}");
+
+    let o = dataset(&c, "8", &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(
+        read(&c.join("train.jsonl")) != read(&a.join("train.jsonl")),
+        "seed 8 gave seed 7's train.jsonl"
+    );
+
+    let o = dataset(&p, "7", &["--format", "published"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    for s in SPLITS {
+        assert!(
+            !p.join(format!("{s}.jsonl")).exists(),
+            "{s}.jsonl in the published folder"
+        );
+        let published = consor_dataset::load_examples(&p.join(format!("{s}.json"))).unwrap();
+        let jsonl = consor_dataset::load_examples(&a.join(format!("{s}.jsonl"))).unwrap();
+        assert!(!jsonl.is_empty(), "{s}");
+        assert_eq!(published.len(), jsonl.len(), "{s}");
+        for (x, y) in published.iter().zip(&jsonl) {
+            assert_eq!(x.key, y.key, "{s}");
+            assert_eq!(x.schema, y.schema, "{s} {}", x.key);
+            assert_eq!(x.aliased, y.aliased, "{s} {}", x.key);
+            assert_eq!(x.edit_distance, y.edit_distance, "{s} {}", x.key);
+            assert_eq!(x.initial, y.initial, "{s} {}", x.key);
+            assert_eq!(x.goal, y.goal, "{s} {}", x.key);
+        }
+        let text = String::from_utf8(read(&p.join(format!("{s}.json")))).unwrap();
+        assert!(
+            text.starts_with("{\n    \""),
+            "{s}.json is not indented by 4"
+        );
+    }
+    assert!(
+        read(&p.join("stats.json")) == read(&a.join("stats.json")),
+        "stats.json depends on the format"
+    );
+}
+
+#[test]
+fn dataset_bad_configuration_exit_2() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("y").display().to_string();
+    let e = bad_input(
+        &[
+            "dataset",
+            "--out",
+            &out,
+            "--goal-scenes-per-schema",
+            "3",
+            "--unseen-goal-scenes-per-schema",
+            "8",
+        ],
+        None,
+    );
+    assert!(e.contains("--goal-scenes-per-schema"), "{e}");
+    let e = bad_input(&["dataset", "--out", &out, "--unknown-flag"], None);
+    assert!(e.contains("--unknown-flag"), "{e}");
+    assert!(!tmp.path().join("y").join("train.jsonl").exists());
+}
+
+#[test]
+
+fn sed_scene_level_errors_name_a_real_position() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let good = write(d, "good.json", r#"{"scene": {"1": ["Bowl"]}}"#);
+    for (name, text) in [
+        (
+            "no-containers.json",
+            "{\"scene\": {\n  \"table\": [\"Bowl\"]\n}}\n",
+        ),
+        (
+            "mismatch.json",
+            "{\"objects\": [\"Cup\"],\n \"scene\": {\"1\": [\"Bowl\"]}}\n",
+        ),
+    ] {
+        let p = write(d, name, text);
+        let e = bad_input(&["sed", &good, &p], None);
+        assert!(e.contains(&format!("{p}:")), "{e}");
+        assert!(!e.contains(&format!("{p}:0:0:")), "no position: {e}");
+    }
+}
