@@ -128,6 +128,8 @@ impl Schema {
                             self.distance(knowledge, categories[i], categories[j])? < t;
                     }
                 }
+                // Single linkage cut at t is exactly the connected components of the
+                // graph of links d < t; a dendrogram (kodama) would only add a cut step.
                 let starts: Vec<usize> = (0..n).collect();
                 let linked = &linked;
                 let components =
