@@ -23,6 +23,8 @@ enum Command {
     Sed(commands::sed::Args),
     /// Generate the ConSOR dataset (seen train/val/test and unseen test) into a folder.
     Dataset(commands::dataset::Args),
+    /// Train a ConSOR model on a generated dataset.
+    Train(commands::train::Args),
 }
 
 /// An error and whether it was the input's fault (exit 2) or not (exit 1).
@@ -50,6 +52,7 @@ fn main() -> ExitCode {
         Command::Schemas(a) => commands::schemas::run(a),
         Command::Sed(a) => commands::sed::run(a),
         Command::Dataset(a) => commands::dataset::run(a),
+        Command::Train(a) => commands::train::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,1 +1,26 @@
-//! stub
+//! The learned part of consor: the ConSOR Transformer on burn.
+//!
+//! A partially arranged scene becomes tokens ([`encoding`]), the network
+//! ([`network::ConsorNet`]) maps them to unit embeddings, and each table object goes to
+//! the container whose centroid is most similar ([`placement`]).
+
+pub mod batch;
+pub mod config;
+pub mod encoding;
+pub mod loss;
+pub mod network;
+pub mod model;
+pub mod placement;
+pub mod train;
+
+mod error;
+
+pub use error::ModelError;
+pub use model::{Arrangement, Model, PlacedObject};
+
+/// The CPU device consor runs on: burn's NdArray backend, measured faster than Flex on
+/// this model (../shared/STACK.md); deprecated upstream, so the choice lives here alone.
+#[allow(deprecated)]
+pub fn cpu_device() -> burn::tensor::Device {
+    burn::tensor::Device::ndarray()
+}

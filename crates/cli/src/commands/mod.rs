@@ -3,6 +3,7 @@
 pub mod dataset;
 pub mod schemas;
 pub mod sed;
+pub mod train;
 
 use crate::{bad_input, Failure};
 use std::io::Read;
@@ -27,4 +28,24 @@ pub fn source_name(path: &Path) -> String {
     } else {
         path.display().to_string()
     }
+}
+
+/// Finds a split's file in a dataset folder, in either format.
+pub fn split_file(dir: &Path, split: &str) -> Result<std::path::PathBuf, Failure> {
+    for ext in ["jsonl", "json"] {
+        let p = dir.join(format!("{split}.{ext}"));
+        if p.exists() {
+            return Ok(p);
+        }
+    }
+    Err(bad_input(anyhow::anyhow!(
+        "{} has no {split}.jsonl or {split}.json; make one with `consor dataset --out {}`",
+        dir.display(),
+        dir.display()
+    )))
+}
+
+/// Loads a dataset file, as bad input on failure.
+pub fn load(path: &Path) -> Result<Vec<consor_dataset::Example>, Failure> {
+    consor_dataset::load_examples(path).map_err(bad_input)
 }

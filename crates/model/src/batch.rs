@@ -1,0 +1,70 @@
+//! Padded batches of encoded scenes as tensors.
+
+use crate::encoding::EncodedScene;
+use burn::prelude::*;
+
+/// A batch: token features with their padding mask, and what the losses need.
+#[derive(Debug, Clone)]
+pub struct Batch {
+    /// `[B, N, F]` token features, zero-padded.
+    pub features: Tensor<3>,
+    /// `[B, N]`, true at padding.
+    pub pad: Tensor<2, Bool>,
+    /// `[B, N]`, 1 at real tokens.
+    pub valid: Tensor<2>,
+    /// `[B, N]`, 1 at tokens on the table.
+    pub table: Tensor<2>,
+    /// `[B, K, N]`, 1 where token n is in initial container k (placeholders included).
+    pub membership: Tensor<3>,
+    /// `[B, K]`, 1 for the scene's containers (k may be less than K).
+    pub container_valid: Tensor<2>,
+    /// `[B, N, K]` one-hot goal container of each real token (training only).
+    pub goal: Option<Tensor<3>>,
+    /// Tokens per scene.
+    pub lengths: Vec<usize>,
+}
+
+/// Pads and stacks scenes; `with_goal` also builds the goal one-hot (every scene must
+/// then carry goal labels).
+pub fn collate(scenes: &[&EncodedScene], with_goal: bool, device: &Device) -> Batch {
+    let b = scenes.len();
+    let n = scenes.iter().map(|s| s.len()).max().unwrap_or(0).max(1);
+    let k = scenes.iter().map(|s| s.num_containers).max().unwrap_or(0).max(1);
+    let f = scenes.first().map_or(1, |s| s.dim);
+    let mut features = vec![0f32; b * n * f];
+    let mut pad = vec![true; b * n];
+    let mut valid = vec![0f32; b * n];
+    let mut table = vec![0f32; b * n];
+    let mut membership = vec![0f32; b * k * n];
+    let mut container_valid = vec![0f32; b * k];
+    let mut goal = vec![0f32; if with_goal { b * n * k } else { 0 }];
+    for (i, s) in scenes.iter().enumerate() {
+        let len = s.len();
+        features[i * n * f..(i * n + len) * f].copy_from_slice(&s.features);
+        for t in 0..len {
+            pad[i * n + t] = false;
+            valid[i * n + t] = 1.0;
+            match s.container[t] {
+                0 => table[i * n + t] = 1.0,
+                c => membership[(i * k + c - 1) * n + t] = 1.0,
+            }
+            if with_goal {
+                let g = s.goal.as_ref().expect("training scenes carry goal labels")[t];
+                goal[(i * n + t) * k + g - 1] = 1.0;
+            }
+        }
+        container_valid[i * k..i * k + s.num_containers].fill(1.0);
+    }
+    let t3 = |v: Vec<f32>, shape: [usize; 3]| Tensor::<3>::from_data(TensorData::new(v, shape), device);
+    let t2 = |v: Vec<f32>, shape: [usize; 2]| Tensor::<2>::from_data(TensorData::new(v, shape), device);
+    Batch {
+        features: t3(features, [b, n, f]),
+        pad: Tensor::<2, Bool>::from_data(TensorData::new(pad, [b, n]), device),
+        valid: t2(valid, [b, n]),
+        table: t2(table, [b, n]),
+        membership: t3(membership, [b, k, n]),
+        container_valid: t2(container_valid, [b, k]),
+        goal: with_goal.then(|| t3(goal, [b, n, k])),
+        lengths: scenes.iter().map(|s| s.len()).collect(),
+    }
+}

@@ -1,0 +1,222 @@
+//! From a scene to the model's input tokens (SPEC §6), without the ML framework.
+//!
+//! One token per object instance of the initial scene and one placeholder token per
+//! empty container: `[Numberbatch 300 ; PE(initial container) 4 ; PE(instance) 8]`.
+//! The instance index is the paper's per-category counter (first bowl 0, second 1),
+//! so the default input carries no information about the goal and no meaning in its
+//! order. [`TokenOrder::Published`] reproduces the published data loader's leak for
+//! comparison only: tokens container by container with each table object right after
+//! the objects of its *goal* container, and the instance PE replaced by the position.
+
+use consor_knowledge::Knowledge;
+use consor_scene::{Scene, TABLE};
+use rand::seq::SliceRandom;
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+
+/// Width of the container positional encoding.
+pub const CONTAINER_PE: usize = 4;
+/// Width of the instance positional encoding.
+pub const INSTANCE_PE: usize = 8;
+
+/// How tokens are ordered and what the instance encoding holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum TokenOrder {
+    /// Containers in id order, then the table; the instance PE is the per-category
+    /// counter (the default: no goal information).
+    Canonical,
+    /// A random permutation of the canonical tokens (same information).
+    Shuffled,
+    /// The published loader's leaky order (needs the goal; comparison only).
+    Published,
+}
+
+/// Sinusoidal encoding of SPEC §6: `freq_j = 1e-4^(2·⌊j/2⌋/d)`, `cos(p·freq)` on even
+/// `j`, `sin` on odd.
+pub fn positional_encoding(p: usize, d: usize, out: &mut [f32]) {
+    for (j, o) in out.iter_mut().enumerate().take(d) {
+        let freq = 1e-4f64.powf(2.0 * (j / 2) as f64 / d as f64);
+        let v = p as f64 * freq;
+        *o = if j % 2 == 0 { v.cos() } else { v.sin() } as f32;
+    }
+}
+
+/// One scene as tokens.
+#[derive(Debug, Clone)]
+pub struct EncodedScene {
+    /// Token features, `len × dim` row-major.
+    pub features: Vec<f32>,
+    /// Width of one token.
+    pub dim: usize,
+    /// Initial container of each token (0 = table; a placeholder's is its container).
+    pub container: Vec<usize>,
+    /// Goal container of each token, when a goal was given (training).
+    pub goal: Option<Vec<usize>>,
+    /// Token of each table object, in the order of the scene's table list.
+    pub table_tokens: Vec<usize>,
+    /// Number of containers `k`.
+    pub num_containers: usize,
+}
+
+impl EncodedScene {
+    /// Number of tokens.
+    pub fn len(&self) -> usize {
+        self.container.len()
+    }
+
+    /// True when there is no token (never for a valid scene).
+    pub fn is_empty(&self) -> bool {
+        self.container.is_empty()
+    }
+}
+
+/// Token width for a knowledge base: vector + container PE + instance PE.
+pub fn token_dim(knowledge: &Knowledge) -> usize {
+    knowledge.vector_dim() + CONTAINER_PE + INSTANCE_PE
+}
+
+struct Token {
+    word: Option<consor_knowledge::ObjectId>,
+    container: usize,
+    instance: usize,
+    goal: usize,
+    table_slot: Option<usize>,
+}
+
+/// For each table object (in table order), a goal container: each container takes as
+/// many of a category as its goal holds beyond what the initial scene already has.
+pub fn table_goals(initial: &Scene, goal: &Scene) -> Vec<usize> {
+    let k = initial.num_containers();
+    let mut deficit: Vec<Vec<consor_knowledge::ObjectId>> = (1..=k)
+        .map(|c| {
+            let mut need = goal.container(c).to_vec();
+            for o in initial.container(c) {
+                if let Some(i) = need.iter().position(|x| x == o) {
+                    need.swap_remove(i);
+                }
+            }
+            need
+        })
+        .collect();
+    initial
+        .table()
+        .iter()
+        .map(|o| {
+            for (c, need) in deficit.iter_mut().enumerate() {
+                if let Some(i) = need.iter().position(|x| x == o) {
+                    need.swap_remove(i);
+                    return c + 1;
+                }
+            }
+            // Not a goal of this scene (SED > number of table objects): any container.
+            1
+        })
+        .collect()
+}
+
+/// Encodes `initial`; `goal` labels the tokens (needed for [`TokenOrder::Published`]);
+/// `rng` shuffles for [`TokenOrder::Shuffled`].
+pub fn encode(
+    knowledge: &Knowledge,
+    initial: &Scene,
+    goal: Option<&Scene>,
+    order: TokenOrder,
+    rng: Option<&mut dyn rand::RngCore>,
+) -> EncodedScene {
+    let k = initial.num_containers();
+    let table_goal = goal.map(|g| table_goals(initial, g));
+    let mut tokens: Vec<Token> = Vec::with_capacity(initial.objects().len() + k);
+    let mut table_slot = 0;
+    for p in initial.placements() {
+        let (goal_c, slot) = if p.container == TABLE {
+            let g = table_goal.as_ref().map_or(0, |t| t[table_slot]);
+            table_slot += 1;
+            (g, Some(table_slot - 1))
+        } else {
+            (p.container, None)
+        };
+        tokens.push(Token {
+            word: Some(p.object.category),
+            container: p.container,
+            instance: p.object.instance,
+            goal: goal_c,
+            table_slot: slot,
+        });
+    }
+    for c in 1..=k {
+        if initial.container(c).is_empty() {
+            tokens.push(Token {
+                word: None,
+                container: c,
+                instance: 0,
+                goal: c,
+                table_slot: None,
+            });
+        }
+    }
+    // placements() puts the table last in table order; placeholders after it. Keep the
+    // canonical order: containers by id with their placeholder, then the table.
+    tokens.sort_by_key(|t| if t.container == TABLE { (usize::MAX, 0) } else { (t.container, 0) });
+    let positional_instance = match order {
+        TokenOrder::Canonical => false,
+        TokenOrder::Shuffled => {
+            if let Some(rng) = rng {
+                tokens.shuffle(&mut RngAdapter(rng));
+            }
+            false
+        }
+        TokenOrder::Published => {
+            // Container by container; each table object right after its goal container.
+            tokens.sort_by_key(|t| (t.goal, t.container == TABLE));
+            true
+        }
+    };
+    let dim = token_dim(knowledge);
+    let vd = knowledge.vector_dim();
+    let placeholder = 1.0 / (vd as f32).sqrt();
+    let mut features = vec![0f32; tokens.len() * dim];
+    let mut table_tokens = vec![0; initial.table().len()];
+    for (i, t) in tokens.iter().enumerate() {
+        let row = &mut features[i * dim..(i + 1) * dim];
+        match t.word {
+            Some(o) => row[..vd].copy_from_slice(&knowledge.object(o).vector),
+            None => row[..vd].fill(placeholder),
+        }
+        positional_encoding(t.container, CONTAINER_PE, &mut row[vd..vd + CONTAINER_PE]);
+        let inst = if positional_instance { i } else { t.instance };
+        positional_encoding(inst, INSTANCE_PE, &mut row[vd + CONTAINER_PE..]);
+        if let Some(s) = t.table_slot {
+            table_tokens[s] = i;
+        }
+    }
+    EncodedScene {
+        features,
+        dim,
+        container: tokens.iter().map(|t| t.container).collect(),
+        goal: goal.map(|_| tokens.iter().map(|t| t.goal).collect()),
+        table_tokens,
+        num_containers: k,
+    }
+}
+
+/// `rand`'s shuffle needs a sized `Rng`; this wraps a `dyn RngCore`.
+struct RngAdapter<'a>(&'a mut dyn rand::RngCore);
+
+impl rand::RngCore for RngAdapter<'_> {
+    fn next_u32(&mut self) -> u32 {
+        self.0.next_u32()
+    }
+    fn next_u64(&mut self) -> u64 {
+        self.0.next_u64()
+    }
+    fn fill_bytes(&mut self, dest: &mut [u8]) {
+        self.0.fill_bytes(dest)
+    }
+    fn try_fill_bytes(&mut self, dest: &mut [u8]) -> Result<(), rand::Error> {
+        self.0.try_fill_bytes(dest)
+    }
+}
+
+#[allow(dead_code)]
+fn _assert_rng<R: Rng>(_: R) {}

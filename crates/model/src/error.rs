@@ -1,0 +1,44 @@
+use thiserror::Error;
+
+/// What can go wrong with a model: its checkpoint, its input or its training.
+#[derive(Debug, Error)]
+pub enum ModelError {
+    /// The file is not a consor checkpoint.
+    #[error("{path}: not a consor checkpoint (bad magic bytes); train one with `consor train`")]
+    NotACheckpoint {
+        /// The file.
+        path: String,
+    },
+    /// The checkpoint was written by an incompatible consor.
+    #[error("{path}: checkpoint format version {found}, this consor reads version {expected}; retrain or use the consor that wrote it")]
+    FormatVersion {
+        /// The file.
+        path: String,
+        /// Version in the file.
+        found: u32,
+        /// Version read here.
+        expected: u32,
+    },
+    /// The checkpoint is truncated or damaged.
+    #[error("{path}: corrupt checkpoint: {reason}")]
+    Corrupt {
+        /// The file.
+        path: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The configuration cannot work.
+    #[error("invalid model configuration: {0}")]
+    Config(String),
+    /// The data cannot be used for this.
+    #[error("{0}")]
+    Data(String),
+    /// Reading or writing failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The cause.
+        source: std::io::Error,
+    },
+}

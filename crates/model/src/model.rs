@@ -1,0 +1,278 @@
+//! A trained model: configuration + network, with checkpoint files and placement of
+//! whole scenes.
+
+use crate::batch::collate;
+use crate::config::ModelConfig;
+use crate::encoding::{encode, token_dim, EncodedScene, TokenOrder};
+use crate::network::ConsorNet;
+use crate::placement::{place, Choice};
+use crate::ModelError;
+use burn::prelude::*;
+use burn::store::{BurnpackStore, ModuleSnapshot};
+use burn::tensor::Bytes;
+use consor_knowledge::{Knowledge, ObjectId};
+use consor_scene::Scene;
+use serde::{Deserialize, Serialize};
+use std::io::Write;
+use std::path::Path;
+
+/// Checkpoint format version written and read by this consor.
+pub const CHECKPOINT_FORMAT: u32 = 1;
+const MAGIC: &[u8; 8] = b"CONSORCK";
+
+/// What a checkpoint says about itself, before the weights.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CheckpointHeader {
+    /// [`CHECKPOINT_FORMAT`] at writing.
+    pub format_version: u32,
+    /// The network and its input.
+    pub model: ModelConfig,
+    /// Token width the network was built for.
+    pub token_dim: usize,
+    /// Version of consor that wrote it.
+    pub consor_version: String,
+    /// Free text: how it was trained.
+    pub provenance: String,
+}
+
+/// A model ready to place objects.
+#[derive(Debug, Clone)]
+pub struct Model {
+    /// The network's configuration.
+    pub config: ModelConfig,
+    /// The network, on `device`.
+    pub net: ConsorNet,
+    /// Where it runs.
+    pub device: Device,
+    /// How it was made.
+    pub provenance: String,
+}
+
+/// One placed table object.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlacedObject {
+    /// Its category.
+    pub object: ObjectId,
+    /// Centroid choice and similarities.
+    pub choice: Choice,
+}
+
+/// The outcome of arranging a scene.
+#[derive(Debug, Clone)]
+pub struct Arrangement {
+    /// The scene with every table object placed.
+    pub scene: Scene,
+    /// Per table object, in the initial scene's table order.
+    pub placed: Vec<PlacedObject>,
+}
+
+impl Model {
+    /// Wraps a network.
+    pub fn new(config: ModelConfig, net: ConsorNet, device: Device, provenance: String) -> Self {
+        Model {
+            config,
+            net,
+            device,
+            provenance,
+        }
+    }
+
+    /// Encodes a scene the way this model reads it; the published order needs the goal.
+    pub fn encode(
+        &self,
+        knowledge: &Knowledge,
+        initial: &Scene,
+        goal: Option<&Scene>,
+    ) -> Result<EncodedScene, ModelError> {
+        self.encode_with(knowledge, initial, goal, self.config.token_order)
+    }
+
+    /// Encodes with an explicit token order (to test a model on other orders).
+    pub fn encode_with(
+        &self,
+        knowledge: &Knowledge,
+        initial: &Scene,
+        goal: Option<&Scene>,
+        order: TokenOrder,
+    ) -> Result<EncodedScene, ModelError> {
+        if order == TokenOrder::Published && goal.is_none() {
+            return Err(ModelError::Data(
+                "the published token order is derived from the goal (it leaks the answer): \
+                 it exists only to reproduce that flaw on a dataset, not to arrange scenes"
+                    .into(),
+            ));
+        }
+        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
+        Ok(encode(knowledge, initial, goal, order, Some(&mut rng)))
+    }
+
+    /// Unit embeddings of each scene's tokens (`len × d_embedding`, row-major).
+    pub fn embed(&self, scenes: &[&EncodedScene]) -> Vec<Vec<f32>> {
+        if scenes.is_empty() {
+            return Vec::new();
+        }
+        let batch = collate(scenes, false, &self.device);
+        let out = self.net.forward(batch.features, batch.pad);
+        let [b, n, d] = out.dims();
+        let data = out.into_data();
+        let flat: &[f32] = data.as_slice().expect("f32 embeddings");
+        (0..b)
+            .map(|i| flat[i * n * d..(i * n + scenes[i].len()) * d].to_vec())
+            .collect()
+    }
+
+    /// Places the table objects of many encoded scenes, `batch_size` at a time.
+    pub fn choose(&self, scenes: &[&EncodedScene], batch_size: usize) -> Vec<Vec<Choice>> {
+        let d = self.config.d_embedding;
+        let mut out = Vec::with_capacity(scenes.len());
+        for chunk in scenes.chunks(batch_size.max(1)) {
+            for (emb, s) in self.embed(chunk).iter().zip(chunk) {
+                out.push(place(emb, d, s, self.config.placement));
+            }
+        }
+        out
+    }
+
+    /// Places every table object of a partially arranged scene.
+    pub fn arrange(&self, knowledge: &Knowledge, initial: &Scene) -> Result<Arrangement, ModelError> {
+        let encoded = self.encode(knowledge, initial, None)?;
+        let choices = self.choose(&[&encoded], 1).pop().unwrap_or_default();
+        let targets: Vec<usize> = choices.iter().map(|c| c.container).collect();
+        let scene = initial
+            .place_table_objects(&targets)
+            .map_err(|e| ModelError::Data(e.to_string()))?;
+        let placed = initial
+            .table()
+            .iter()
+            .zip(choices)
+            .map(|(&object, choice)| PlacedObject { object, choice })
+            .collect();
+        Ok(Arrangement { scene, placed })
+    }
+
+    /// The checkpoint bytes: magic, format version, header length, JSON header, weights.
+    pub fn to_bytes(&self) -> Result<Vec<u8>, ModelError> {
+        let header = CheckpointHeader {
+            format_version: CHECKPOINT_FORMAT,
+            model: self.config.clone(),
+            token_dim: self.token_dim_of_net(),
+            consor_version: env!("CARGO_PKG_VERSION").to_string(),
+            provenance: self.provenance.clone(),
+        };
+        let header = serde_json::to_vec(&header).expect("header serialises");
+        let mut store = BurnpackStore::from_bytes(None);
+        self.net
+            .save_into(&mut store)
+            .map_err(|e| ModelError::Data(format!("cannot serialise the weights: {e}")))?;
+        let weights = store
+            .get_bytes()
+            .map_err(|e| ModelError::Data(format!("cannot serialise the weights: {e}")))?;
+        let mut out = Vec::with_capacity(24 + header.len() + weights.len());
+        out.extend_from_slice(MAGIC);
+        out.extend_from_slice(&CHECKPOINT_FORMAT.to_le_bytes());
+        out.extend_from_slice(&(header.len() as u64).to_le_bytes());
+        out.extend_from_slice(&header);
+        out.extend_from_slice(&weights);
+        Ok(out)
+    }
+
+    fn token_dim_of_net(&self) -> usize {
+        match &self.net.input {
+            Some(l) => l.weight.dims()[0],
+            None => self.config.d_model,
+        }
+    }
+
+    /// Writes the checkpoint atomically.
+    pub fn save(&self, path: &Path) -> Result<(), ModelError> {
+        write_atomic(path, &self.to_bytes()?)
+    }
+
+    /// Reads a checkpoint file.
+    pub fn load(path: &Path, device: &Device) -> Result<Model, ModelError> {
+        let bytes = std::fs::read(path).map_err(|source| ModelError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Model::from_bytes(&bytes, &path.display().to_string(), device)
+    }
+
+    /// Reads checkpoint bytes; `name` goes into errors.
+    pub fn from_bytes(bytes: &[u8], name: &str, device: &Device) -> Result<Model, ModelError> {
+        let corrupt = |reason: &str| ModelError::Corrupt {
+            path: name.to_string(),
+            reason: reason.to_string(),
+        };
+        if bytes.len() < 20 || &bytes[..8] != MAGIC {
+            return Err(ModelError::NotACheckpoint {
+                path: name.to_string(),
+            });
+        }
+        let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
+        if version != CHECKPOINT_FORMAT {
+            return Err(ModelError::FormatVersion {
+                path: name.to_string(),
+                found: version,
+                expected: CHECKPOINT_FORMAT,
+            });
+        }
+        let len = u64::from_le_bytes(bytes[12..20].try_into().expect("8 bytes")) as usize;
+        let header_end = 20usize
+            .checked_add(len)
+            .filter(|&e| e <= bytes.len())
+            .ok_or_else(|| corrupt("truncated header"))?;
+        let header: CheckpointHeader = serde_json::from_slice(&bytes[20..header_end])
+            .map_err(|e| corrupt(&format!("unreadable header: {e}")))?;
+        header.model.validate().map_err(|e| corrupt(&e))?;
+        let mut net = ConsorNet::new(&header.model, header.token_dim, device);
+        let mut store =
+            BurnpackStore::from_bytes(Some(Bytes::from_bytes_vec(bytes[header_end..].to_vec())));
+        let result = net
+            .load_from(&mut store)
+            .map_err(|e| corrupt(&format!("unreadable weights: {e}")))?;
+        if !result.errors.is_empty() || !result.missing.is_empty() {
+            return Err(corrupt(&format!(
+                "weights do not fit the network: {} errors, {} missing",
+                result.errors.len(),
+                result.missing.len()
+            )));
+        }
+        Ok(Model {
+            config: header.model,
+            net,
+            device: device.clone(),
+            provenance: header.provenance,
+        })
+    }
+
+    /// Token width the model expects from this knowledge base.
+    pub fn check_knowledge(&self, knowledge: &Knowledge) -> Result<(), ModelError> {
+        let want = self.token_dim_of_net();
+        if token_dim(knowledge) != want {
+            return Err(ModelError::Config(format!(
+                "the model reads tokens of width {want}, the knowledge gives {}",
+                token_dim(knowledge)
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Writes bytes atomically (a temporary file in the same folder, then rename).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ModelError> {
+    let io = |source| ModelError::Io {
+        path: path.display().to_string(),
+        source,
+    };
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(io)?;
+    tmp.write_all(bytes).map_err(io)?;
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(tmp.path(), std::fs::Permissions::from_mode(0o644)).map_err(io)?;
+    }
+    tmp.persist(path).map_err(|e| io(e.error))?;
+    Ok(())
+}

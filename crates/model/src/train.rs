@@ -1,0 +1,326 @@
+//! Training (SPEC §6): batches bucketed by length, Adam, validation success rate after
+//! every epoch, the best checkpoint kept, early stopping, and resumption from the last
+//! finished epoch with the optimizer state.
+//!
+//! A run folder holds `config.json`, `last.ckpt`, `best.ckpt`, `optimizer.bpk`,
+//! `state.json` and `log.csv` (one row per epoch). Every file is written atomically
+//! after each epoch, so an interruption loses at most the epoch in progress.
+
+use crate::batch::collate;
+use crate::config::{LossKind, TrainConfig};
+use crate::encoding::{encode, token_dim, EncodedScene};
+use crate::loss::{prototype_loss, triplet_loss};
+use crate::model::{write_atomic, Model};
+use crate::network::ConsorNet;
+use crate::ModelError;
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, OptimizerRecord};
+use burn::prelude::*;
+use burn::tensor::Bytes;
+use consor_dataset::Example;
+use consor_knowledge::Knowledge;
+use consor_scene::scene_edit_distance;
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Progress of training, for a progress bar.
+#[derive(Debug, Clone, Copy)]
+pub enum TrainEvent {
+    /// A batch finished.
+    Batch {
+        /// Epoch (1-based).
+        epoch: usize,
+        /// Batches done in this epoch.
+        done: usize,
+        /// Batches in the epoch.
+        total: usize,
+        /// Mean loss so far in this epoch.
+        loss: f64,
+        /// Training scenes per second so far in this epoch.
+        scenes_per_s: f64,
+    },
+    /// Validation is running.
+    Validating {
+        /// Epoch (1-based).
+        epoch: usize,
+    },
+    /// An epoch finished.
+    Epoch(EpochRecord),
+}
+
+/// One row of `log.csv`.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+pub struct EpochRecord {
+    /// Epoch (1-based).
+    pub epoch: usize,
+    /// Mean training loss.
+    pub train_loss: f64,
+    /// Validation success rate.
+    pub val_success_rate: f64,
+    /// Learning rate used.
+    pub learning_rate: f64,
+    /// Training scenes per second.
+    pub scenes_per_s: f64,
+    /// Seconds for the epoch, validation included.
+    pub seconds: f64,
+}
+
+/// `state.json`: where a run stands.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct RunState {
+    epochs_done: usize,
+    best_val: f64,
+    best_epoch: usize,
+    stale_epochs: usize,
+    log: Vec<EpochRecord>,
+}
+
+/// How a run ended.
+#[derive(Debug, Clone)]
+pub struct TrainSummary {
+    /// Every epoch of the run (earlier sessions included).
+    pub log: Vec<EpochRecord>,
+    /// Best validation success rate and its epoch.
+    pub best: (f64, usize),
+    /// Where the best checkpoint is.
+    pub best_checkpoint: PathBuf,
+    /// True when early stopping ended the run.
+    pub stopped_early: bool,
+}
+
+/// Encodes examples for training (with goal labels).
+pub fn encode_examples(
+    knowledge: &Knowledge,
+    examples: &[Example],
+    config: &TrainConfig,
+) -> Vec<EncodedScene> {
+    let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+    examples
+        .iter()
+        .map(|e| {
+            encode(
+                knowledge,
+                &e.initial,
+                Some(&e.goal),
+                config.model.token_order,
+                Some(&mut rng),
+            )
+        })
+        .collect()
+}
+
+/// Success rate of `model` on encoded examples (placements vs goals).
+pub fn success_rate(model: &Model, encoded: &[EncodedScene], examples: &[Example]) -> f64 {
+    let refs: Vec<&EncodedScene> = encoded.iter().collect();
+    let choices = model.choose(&refs, 256);
+    let ok = examples
+        .iter()
+        .zip(&choices)
+        .filter(|(e, c)| {
+            let targets: Vec<usize> = c.iter().map(|c| c.container).collect();
+            e.initial
+                .place_table_objects(&targets)
+                .ok()
+                .and_then(|p| scene_edit_distance(&p, &e.goal))
+                == Some(0)
+        })
+        .count();
+    ok as f64 / examples.len().max(1) as f64
+}
+
+/// Batches of example indices of similar length, in a seeded random order.
+pub fn bucketed_batches(lengths: &[usize], batch: usize, rng: &mut ChaCha8Rng) -> Vec<Vec<usize>> {
+    let mut idx: Vec<usize> = (0..lengths.len()).collect();
+    idx.shuffle(rng);
+    for window in idx.chunks_mut(batch * 32) {
+        window.sort_by_key(|&i| lengths[i]);
+    }
+    let mut batches: Vec<Vec<usize>> = idx.chunks(batch).map(<[usize]>::to_vec).collect();
+    batches.shuffle(rng);
+    batches
+}
+
+fn io(path: &Path) -> impl Fn(std::io::Error) -> ModelError + '_ {
+    move |source| ModelError::Io {
+        path: path.display().to_string(),
+        source,
+    }
+}
+
+fn lr_at(config: &TrainConfig, epoch: usize) -> f64 {
+    if !config.cosine_decay || config.epochs <= 1 {
+        return config.learning_rate;
+    }
+    let t = (epoch - 1) as f64 / (config.epochs - 1) as f64;
+    let floor = 0.05;
+    config.learning_rate * (floor + (1.0 - floor) * 0.5 * (1.0 + (std::f64::consts::PI * t).cos()))
+}
+
+/// Trains a model into `run_dir`; with `resume`, continues the run found there.
+pub fn train(
+    knowledge: &Knowledge,
+    train_set: &[Example],
+    val_set: &[Example],
+    config: &TrainConfig,
+    run_dir: &Path,
+    resume: bool,
+    progress: &mut dyn FnMut(TrainEvent),
+) -> Result<TrainSummary, ModelError> {
+    config.model.validate().map_err(ModelError::Config)?;
+    if train_set.is_empty() || val_set.is_empty() {
+        return Err(ModelError::Data("training needs non-empty train and val sets".into()));
+    }
+    std::fs::create_dir_all(run_dir).map_err(io(run_dir))?;
+    let config_path = run_dir.join("config.json");
+    let state_path = run_dir.join("state.json");
+    let last_path = run_dir.join("last.ckpt");
+    let best_path = run_dir.join("best.ckpt");
+    let optim_path = run_dir.join("optimizer.bpk");
+    let device = crate::cpu_device().autodiff();
+    let infer_device = crate::cpu_device();
+
+    let (mut net, mut optim, mut state) = if resume && state_path.exists() {
+        let saved: TrainConfig = serde_json::from_slice(&std::fs::read(&config_path).map_err(io(&config_path))?)
+            .map_err(|e| ModelError::Data(format!("{}: {e}", config_path.display())))?;
+        if &saved != config {
+            return Err(ModelError::Config(format!(
+                "{} was made with other settings; resume it with the same flags, or train into a new folder",
+                run_dir.display()
+            )));
+        }
+        let state: RunState = serde_json::from_slice(&std::fs::read(&state_path).map_err(io(&state_path))?)
+            .map_err(|e| ModelError::Data(format!("{}: {e}", state_path.display())))?;
+        let last = Model::load(&last_path, &device)?;
+        let record = OptimizerRecord::from_bytes(Bytes::from_bytes_vec(
+            std::fs::read(&optim_path).map_err(io(&optim_path))?,
+        ))
+        .map_err(|e| ModelError::Corrupt {
+            path: optim_path.display().to_string(),
+            reason: e.to_string(),
+        })?;
+        let optim: ModuleOptimizer = AdamConfig::new().init().load_record(record);
+        (last.net, optim, state)
+    } else {
+        if state_path.exists() {
+            return Err(ModelError::Config(format!(
+                "{} already holds a run; pass --resume to continue it, or choose another --out",
+                run_dir.display()
+            )));
+        }
+        device.seed(config.seed);
+        let net = ConsorNet::new(&config.model, token_dim(knowledge), &device);
+        let config_json = serde_json::to_vec_pretty(config).expect("config serialises");
+        write_atomic(&config_path, &config_json)?;
+        let state = RunState {
+            epochs_done: 0,
+            best_val: -1.0,
+            best_epoch: 0,
+            stale_epochs: 0,
+            log: Vec::new(),
+        };
+        (net, AdamConfig::new().init(), state)
+    };
+
+    let encoded = encode_examples(knowledge, train_set, config);
+    let val_encoded = encode_examples(knowledge, val_set, config);
+    let lengths: Vec<usize> = encoded.iter().map(EncodedScene::len).collect();
+    let provenance = |epoch: usize| {
+        format!(
+            "consor train: {} train / {} val examples, loss {:?}, epoch {epoch}, seed {}",
+            train_set.len(),
+            val_set.len(),
+            config.loss,
+            config.seed
+        )
+    };
+    let mut stopped_early = false;
+    for epoch in state.epochs_done + 1..=config.epochs {
+        if state.stale_epochs >= config.patience {
+            stopped_early = true;
+            break;
+        }
+        let started = Instant::now();
+        let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+        rng.set_stream(epoch as u64);
+        device.seed(config.seed.wrapping_mul(1000).wrapping_add(epoch as u64));
+        let batches = bucketed_batches(&lengths, config.batch_size, &mut rng);
+        let lr = lr_at(config, epoch);
+        let (mut loss_sum, mut scenes) = (0.0, 0usize);
+        for (i, b) in batches.iter().enumerate() {
+            let scenes_b: Vec<&EncodedScene> = b.iter().map(|&j| &encoded[j]).collect();
+            let batch = collate(&scenes_b, true, &device);
+            let emb = net.forward(batch.features.clone(), batch.pad.clone());
+            let loss = match config.loss {
+                LossKind::Prototype => prototype_loss(&emb, &batch, config.temperature),
+                LossKind::Triplet => triplet_loss(&emb, &batch, config.margin),
+                LossKind::Both => {
+                    prototype_loss(&emb, &batch, config.temperature) + triplet_loss(&emb, &batch, config.margin)
+                }
+            };
+            let value = f64::from(loss.clone().into_scalar::<f32>());
+            let grads = GradientsParams::from_grads(loss.backward(), &net);
+            net = optim.step(lr, net, grads);
+            loss_sum += value * b.len() as f64;
+            scenes += b.len();
+            progress(TrainEvent::Batch {
+                epoch,
+                done: i + 1,
+                total: batches.len(),
+                loss: loss_sum / scenes as f64,
+                scenes_per_s: scenes as f64 / started.elapsed().as_secs_f64(),
+            });
+        }
+        let train_seconds = started.elapsed().as_secs_f64();
+        progress(TrainEvent::Validating { epoch });
+        let model = Model::new(config.model.clone(), net.valid(), infer_device.clone(), provenance(epoch));
+        let val = success_rate(&model, &val_encoded, val_set);
+        let record = EpochRecord {
+            epoch,
+            train_loss: loss_sum / scenes.max(1) as f64,
+            val_success_rate: val,
+            learning_rate: lr,
+            scenes_per_s: scenes as f64 / train_seconds,
+            seconds: started.elapsed().as_secs_f64(),
+        };
+        // Save everything of this epoch before reporting it.
+        if val > state.best_val {
+            state.best_val = val;
+            state.best_epoch = epoch;
+            state.stale_epochs = 0;
+            model.save(&best_path)?;
+        } else {
+            state.stale_epochs += 1;
+        }
+        model.save(&last_path)?;
+        let optim_bytes = optim.to_record().into_bytes().map_err(|e| ModelError::Data(e.to_string()))?;
+        write_atomic(&optim_path, &optim_bytes)?;
+        state.epochs_done = epoch;
+        state.log.push(record);
+        write_atomic(&run_dir.join("log.csv"), log_csv(&state.log).as_bytes())?;
+        write_atomic(&state_path, &serde_json::to_vec_pretty(&state).expect("state serialises"))?;
+        progress(TrainEvent::Epoch(record));
+    }
+    if state.stale_epochs >= config.patience && state.epochs_done < config.epochs {
+        stopped_early = true;
+    }
+    Ok(TrainSummary {
+        log: state.log,
+        best: (state.best_val, state.best_epoch),
+        best_checkpoint: best_path,
+        stopped_early,
+    })
+}
+
+fn log_csv(log: &[EpochRecord]) -> String {
+    let mut s = String::from("epoch,train_loss,val_success_rate,learning_rate,scenes_per_s,seconds\n");
+    for r in log {
+        s += &format!(
+            "{},{:.6},{:.6},{:.6e},{:.1},{:.1}\n",
+            r.epoch, r.train_loss, r.val_success_rate, r.learning_rate, r.scenes_per_s, r.seconds
+        );
+    }
+    s
+}
