@@ -25,6 +25,12 @@ enum Command {
     Dataset(commands::dataset::Args),
     /// Train a ConSOR model on a generated dataset.
     Train(commands::train::Args),
+    /// Evaluate a model on a dataset file: M_SR, M_NSED and the consistency ceiling.
+    Eval(commands::eval::Args),
+    /// Put away every object on the table of a partially arranged scene.
+    Arrange(commands::arrange::Args),
+    /// Measure training, placement and evaluation speed on this machine.
+    Bench(commands::bench::Args),
 }
 
 /// An error and whether it was the input's fault (exit 2) or not (exit 1).
@@ -47,12 +53,21 @@ pub fn bad_input(e: impl Into<anyhow::Error>) -> Failure {
 }
 
 fn main() -> ExitCode {
+    // Die quietly on a closed pipe (`consor … | head`) like other Unix tools, instead of
+    // panicking in println!.
+    #[cfg(unix)]
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Schemas(a) => commands::schemas::run(a),
         Command::Sed(a) => commands::sed::run(a),
         Command::Dataset(a) => commands::dataset::run(a),
         Command::Train(a) => commands::train::run(a),
+        Command::Eval(a) => commands::eval::run(a),
+        Command::Arrange(a) => commands::arrange::run(a),
+        Command::Bench(a) => commands::bench::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -3,8 +3,10 @@
 //! and M_NSED (mean and SD of the SED over the examples with SED > 0).
 
 mod ceiling;
+mod evaluate;
 
 pub use ceiling::{ceiling, consistent_schemas, example_ceiling};
+pub use evaluate::{evaluate, evaluate_method, Evaluation, GroupResult, Method};
 
 use consor_scene::Schema;
 use serde::Serialize;

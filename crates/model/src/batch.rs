@@ -29,7 +29,12 @@ pub struct Batch {
 pub fn collate(scenes: &[&EncodedScene], with_goal: bool, device: &Device) -> Batch {
     let b = scenes.len();
     let n = scenes.iter().map(|s| s.len()).max().unwrap_or(0).max(1);
-    let k = scenes.iter().map(|s| s.num_containers).max().unwrap_or(0).max(1);
+    let k = scenes
+        .iter()
+        .map(|s| s.num_containers)
+        .max()
+        .unwrap_or(0)
+        .max(1);
     let f = scenes.first().map_or(1, |s| s.dim);
     let mut features = vec![0f32; b * n * f];
     let mut pad = vec![true; b * n];
@@ -55,8 +60,10 @@ pub fn collate(scenes: &[&EncodedScene], with_goal: bool, device: &Device) -> Ba
         }
         container_valid[i * k..i * k + s.num_containers].fill(1.0);
     }
-    let t3 = |v: Vec<f32>, shape: [usize; 3]| Tensor::<3>::from_data(TensorData::new(v, shape), device);
-    let t2 = |v: Vec<f32>, shape: [usize; 2]| Tensor::<2>::from_data(TensorData::new(v, shape), device);
+    let t3 =
+        |v: Vec<f32>, shape: [usize; 3]| Tensor::<3>::from_data(TensorData::new(v, shape), device);
+    let t2 =
+        |v: Vec<f32>, shape: [usize; 2]| Tensor::<2>::from_data(TensorData::new(v, shape), device);
     Batch {
         features: t3(features, [b, n, f]),
         pad: Tensor::<2, Bool>::from_data(TensorData::new(pad, [b, n]), device),

@@ -135,6 +135,11 @@ pub struct TrainConfig {
     pub seed: u64,
     /// Cosine decay of the learning rate to 5 % over the epochs (false: constant).
     pub cosine_decay: bool,
+    /// Standard deviation of Gaussian noise added to the word vectors in training
+    /// (0: none), so that the network learns smooth functions of them and transfers
+    /// to unseen categories.
+    #[serde(default)]
+    pub input_noise: f64,
 }
 
 impl TrainConfig {
@@ -152,6 +157,7 @@ impl TrainConfig {
                 patience: 30,
                 seed: 1,
                 cosine_decay: false,
+                input_noise: 0.0,
             },
             Preset::Consor => TrainConfig {
                 model: ModelConfig::consor(),
@@ -164,6 +170,7 @@ impl TrainConfig {
                 patience: 6,
                 seed: 1,
                 cosine_decay: true,
+                input_noise: 0.0,
             },
         }
     }

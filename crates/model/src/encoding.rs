@@ -157,7 +157,13 @@ pub fn encode(
     }
     // placements() puts the table last in table order; placeholders after it. Keep the
     // canonical order: containers by id with their placeholder, then the table.
-    tokens.sort_by_key(|t| if t.container == TABLE { (usize::MAX, 0) } else { (t.container, 0) });
+    tokens.sort_by_key(|t| {
+        if t.container == TABLE {
+            (usize::MAX, 0)
+        } else {
+            (t.container, 0)
+        }
+    });
     let positional_instance = match order {
         TokenOrder::Canonical => false,
         TokenOrder::Shuffled => {

@@ -5,18 +5,19 @@
 //! the container whose centroid is most similar ([`placement`]).
 
 pub mod batch;
+pub mod bench;
 pub mod config;
 pub mod encoding;
 pub mod loss;
-pub mod network;
 pub mod model;
+pub mod network;
 pub mod placement;
 pub mod train;
 
 mod error;
 
 pub use error::ModelError;
-pub use model::{Arrangement, Model, PlacedObject};
+pub use model::{Arrangement, Model, ModelMethod, PlacedObject};
 
 /// The CPU device consor runs on: burn's NdArray backend, measured faster than Flex on
 /// this model (../shared/STACK.md); deprecated upstream, so the choice lives here alone.

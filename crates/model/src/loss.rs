@@ -9,7 +9,7 @@ use burn::tensor::activation::{log_softmax, relu};
 pub fn centroid_similarity(emb: &Tensor<3>, batch: &Batch) -> Tensor<3> {
     let counts = batch.membership.clone().sum_dim(2).clamp_min(1.0); // [B, K, 1]
     let centroids = batch.membership.clone().matmul(emb.clone()) / counts; // [B, K, D]
-    // sqrt(x + ε): the gradient of sqrt at 0 (padded containers) would be NaN.
+                                                                           // sqrt(x + ε): the gradient of sqrt at 0 (padded containers) would be NaN.
     let norm = (centroids.clone().powf_scalar(2.0).sum_dim(2) + 1e-12).sqrt();
     let centroids = centroids / norm;
     let sim = emb.clone().matmul(centroids.swap_dims(1, 2)); // [B, N, K]
@@ -46,6 +46,11 @@ pub fn triplet_loss(emb: &Tensor<3>, batch: &Batch, margin: f64) -> Tensor<1> {
     let d_an = dist.unsqueeze_dim::<4>(2);
     let mask = positive.unsqueeze_dim::<4>(3) * negative.unsqueeze_dim::<4>(2);
     let losses = relu(d_ap - d_an + margin) * mask;
-    let nonzero = losses.clone().greater_elem(1e-12).float().sum().clamp_min(1.0);
+    let nonzero = losses
+        .clone()
+        .greater_elem(1e-12)
+        .float()
+        .sum()
+        .clamp_min(1.0);
     losses.sum() / nonzero
 }

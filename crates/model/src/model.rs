@@ -122,20 +122,28 @@ impl Model {
             .collect()
     }
 
-    /// Places the table objects of many encoded scenes, `batch_size` at a time.
+    /// Places the table objects of many encoded scenes, `batch_size` at a time; scenes of
+    /// similar length share a batch (less padding), results come back in input order.
     pub fn choose(&self, scenes: &[&EncodedScene], batch_size: usize) -> Vec<Vec<Choice>> {
         let d = self.config.d_embedding;
-        let mut out = Vec::with_capacity(scenes.len());
-        for chunk in scenes.chunks(batch_size.max(1)) {
-            for (emb, s) in self.embed(chunk).iter().zip(chunk) {
-                out.push(place(emb, d, s, self.config.placement));
+        let mut order: Vec<usize> = (0..scenes.len()).collect();
+        order.sort_by_key(|&i| scenes[i].len());
+        let mut out: Vec<Vec<Choice>> = vec![Vec::new(); scenes.len()];
+        for chunk in order.chunks(batch_size.max(1)) {
+            let batch: Vec<&EncodedScene> = chunk.iter().map(|&i| scenes[i]).collect();
+            for ((emb, s), &i) in self.embed(&batch).iter().zip(&batch).zip(chunk) {
+                out[i] = place(emb, d, s, self.config.placement);
             }
         }
         out
     }
 
     /// Places every table object of a partially arranged scene.
-    pub fn arrange(&self, knowledge: &Knowledge, initial: &Scene) -> Result<Arrangement, ModelError> {
+    pub fn arrange(
+        &self,
+        knowledge: &Knowledge,
+        initial: &Scene,
+    ) -> Result<Arrangement, ModelError> {
         let encoded = self.encode(knowledge, initial, None)?;
         let choices = self.choose(&[&encoded], 1).pop().unwrap_or_default();
         let targets: Vec<usize> = choices.iter().map(|c| c.container).collect();
@@ -265,7 +273,10 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ModelError> {
         path: path.display().to_string(),
         source,
     };
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(io)?;
     tmp.write_all(bytes).map_err(io)?;
     #[cfg(unix)]
@@ -275,4 +286,47 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ModelError> {
     }
     tmp.persist(path).map_err(|e| io(e.error))?;
     Ok(())
+}
+
+/// A model as an evaluation method, reading its input in a given token order (its own
+/// by default; another one to show what the order carries).
+pub struct ModelMethod<'a> {
+    /// The model.
+    pub model: &'a Model,
+    /// The knowledge to encode with.
+    pub knowledge: &'a Knowledge,
+    /// Token order of the input.
+    pub order: TokenOrder,
+    /// A name for reports.
+    pub name: String,
+}
+
+impl consor_eval::Method for ModelMethod<'_> {
+    fn name(&self) -> String {
+        self.name.clone()
+    }
+
+    fn predict(&self, examples: &[consor_dataset::Example]) -> Vec<Scene> {
+        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(7);
+        let encoded: Vec<EncodedScene> = examples
+            .iter()
+            .map(|e| {
+                // Only the published order looks at the goal (that is its flaw).
+                let goal = (self.order == TokenOrder::Published).then_some(&e.goal);
+                encode(self.knowledge, &e.initial, goal, self.order, Some(&mut rng))
+            })
+            .collect();
+        let refs: Vec<&EncodedScene> = encoded.iter().collect();
+        let choices = self.model.choose(&refs, 256);
+        examples
+            .iter()
+            .zip(choices)
+            .map(|(e, c)| {
+                let targets: Vec<usize> = c.iter().map(|c| c.container).collect();
+                e.initial
+                    .place_table_objects(&targets)
+                    .expect("one valid container per table object")
+            })
+            .collect()
+    }
 }

@@ -17,7 +17,12 @@ pub struct Choice {
 }
 
 /// Places the table objects of `scene` from its token embeddings (`len × d`, row-major).
-pub fn place(embeddings: &[f32], d: usize, scene: &EncodedScene, rule: PlacementRule) -> Vec<Choice> {
+pub fn place(
+    embeddings: &[f32],
+    d: usize,
+    scene: &EncodedScene,
+    rule: PlacementRule,
+) -> Vec<Choice> {
     let k = scene.num_containers;
     let mut centroids = vec![0f32; k * d];
     let mut counts = vec![0usize; k];
@@ -53,7 +58,11 @@ pub fn place(embeddings: &[f32], d: usize, scene: &EncodedScene, rule: Placement
             let mut best = (0usize, f32::NEG_INFINITY);
             let mut second: Option<f32> = None;
             for c in 0..k {
-                let s: f32 = e.iter().zip(&centroids[c * d..(c + 1) * d]).map(|(a, b)| a * b).sum();
+                let s: f32 = e
+                    .iter()
+                    .zip(&centroids[c * d..(c + 1) * d])
+                    .map(|(a, b)| a * b)
+                    .sum();
                 if s > best.1 {
                     if best.1 > f32::NEG_INFINITY {
                         second = Some(second.map_or(best.1, |x: f32| x.max(best.1)));

@@ -6,7 +6,7 @@
 //! `state.json` and `log.csv` (one row per epoch). Every file is written atomically
 //! after each epoch, so an interruption loses at most the epoch in progress.
 
-use crate::batch::collate;
+use crate::batch::{collate, Batch};
 use crate::config::{LossKind, TrainConfig};
 use crate::encoding::{encode, token_dim, EncodedScene};
 use crate::loss::{prototype_loss, triplet_loss};
@@ -16,6 +16,7 @@ use crate::ModelError;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, OptimizerRecord};
 use burn::prelude::*;
 use burn::tensor::Bytes;
+use burn::tensor::Distribution;
 use consor_dataset::Example;
 use consor_knowledge::Knowledge;
 use consor_scene::scene_edit_distance;
@@ -171,7 +172,9 @@ pub fn train(
 ) -> Result<TrainSummary, ModelError> {
     config.model.validate().map_err(ModelError::Config)?;
     if train_set.is_empty() || val_set.is_empty() {
-        return Err(ModelError::Data("training needs non-empty train and val sets".into()));
+        return Err(ModelError::Data(
+            "training needs non-empty train and val sets".into(),
+        ));
     }
     std::fs::create_dir_all(run_dir).map_err(io(run_dir))?;
     let config_path = run_dir.join("config.json");
@@ -183,16 +186,18 @@ pub fn train(
     let infer_device = crate::cpu_device();
 
     let (mut net, mut optim, mut state) = if resume && state_path.exists() {
-        let saved: TrainConfig = serde_json::from_slice(&std::fs::read(&config_path).map_err(io(&config_path))?)
-            .map_err(|e| ModelError::Data(format!("{}: {e}", config_path.display())))?;
+        let saved: TrainConfig =
+            serde_json::from_slice(&std::fs::read(&config_path).map_err(io(&config_path))?)
+                .map_err(|e| ModelError::Data(format!("{}: {e}", config_path.display())))?;
         if &saved != config {
             return Err(ModelError::Config(format!(
                 "{} was made with other settings; resume it with the same flags, or train into a new folder",
                 run_dir.display()
             )));
         }
-        let state: RunState = serde_json::from_slice(&std::fs::read(&state_path).map_err(io(&state_path))?)
-            .map_err(|e| ModelError::Data(format!("{}: {e}", state_path.display())))?;
+        let state: RunState =
+            serde_json::from_slice(&std::fs::read(&state_path).map_err(io(&state_path))?)
+                .map_err(|e| ModelError::Data(format!("{}: {e}", state_path.display())))?;
         let last = Model::load(&last_path, &device)?;
         let record = OptimizerRecord::from_bytes(Bytes::from_bytes_vec(
             std::fs::read(&optim_path).map_err(io(&optim_path))?,
@@ -236,6 +241,7 @@ pub fn train(
             config.seed
         )
     };
+    let word_dims = knowledge.vector_dim();
     let mut stopped_early = false;
     for epoch in state.epochs_done + 1..=config.epochs {
         if state.stale_epochs >= config.patience {
@@ -252,12 +258,19 @@ pub fn train(
         for (i, b) in batches.iter().enumerate() {
             let scenes_b: Vec<&EncodedScene> = b.iter().map(|&j| &encoded[j]).collect();
             let batch = collate(&scenes_b, true, &device);
-            let emb = net.forward(batch.features.clone(), batch.pad.clone());
+            let features = with_noise(
+                batch.features.clone(),
+                &batch,
+                config.input_noise,
+                word_dims,
+            );
+            let emb = net.forward(features, batch.pad.clone());
             let loss = match config.loss {
                 LossKind::Prototype => prototype_loss(&emb, &batch, config.temperature),
                 LossKind::Triplet => triplet_loss(&emb, &batch, config.margin),
                 LossKind::Both => {
-                    prototype_loss(&emb, &batch, config.temperature) + triplet_loss(&emb, &batch, config.margin)
+                    prototype_loss(&emb, &batch, config.temperature)
+                        + triplet_loss(&emb, &batch, config.margin)
                 }
             };
             let value = f64::from(loss.clone().into_scalar::<f32>());
@@ -275,7 +288,12 @@ pub fn train(
         }
         let train_seconds = started.elapsed().as_secs_f64();
         progress(TrainEvent::Validating { epoch });
-        let model = Model::new(config.model.clone(), net.valid(), infer_device.clone(), provenance(epoch));
+        let model = Model::new(
+            config.model.clone(),
+            net.valid(),
+            infer_device.clone(),
+            provenance(epoch),
+        );
         let val = success_rate(&model, &val_encoded, val_set);
         let record = EpochRecord {
             epoch,
@@ -295,12 +313,18 @@ pub fn train(
             state.stale_epochs += 1;
         }
         model.save(&last_path)?;
-        let optim_bytes = optim.to_record().into_bytes().map_err(|e| ModelError::Data(e.to_string()))?;
+        let optim_bytes = optim
+            .to_record()
+            .into_bytes()
+            .map_err(|e| ModelError::Data(e.to_string()))?;
         write_atomic(&optim_path, &optim_bytes)?;
         state.epochs_done = epoch;
         state.log.push(record);
         write_atomic(&run_dir.join("log.csv"), log_csv(&state.log).as_bytes())?;
-        write_atomic(&state_path, &serde_json::to_vec_pretty(&state).expect("state serialises"))?;
+        write_atomic(
+            &state_path,
+            &serde_json::to_vec_pretty(&state).expect("state serialises"),
+        )?;
         progress(TrainEvent::Epoch(record));
     }
     if state.stale_epochs >= config.patience && state.epochs_done < config.epochs {
@@ -314,8 +338,24 @@ pub fn train(
     })
 }
 
+/// Adds `N(0, std²)` noise to the word-vector part of real tokens.
+fn with_noise(features: Tensor<3>, batch: &Batch, std: f64, word_dims: usize) -> Tensor<3> {
+    if std <= 0.0 {
+        return features;
+    }
+    let [b, n, f] = features.dims();
+    let device = features.device();
+    let noise = Tensor::<3>::random([b, n, f], Distribution::Normal(0.0, std), &device);
+    let mut dims = vec![0f32; f];
+    dims[..word_dims].fill(1.0);
+    let dims = Tensor::<1>::from_data(TensorData::new(dims, [f]), &device).reshape([1, 1, f]);
+    let real = batch.valid.clone().unsqueeze_dim::<3>(2);
+    features + noise * dims * real
+}
+
 fn log_csv(log: &[EpochRecord]) -> String {
-    let mut s = String::from("epoch,train_loss,val_success_rate,learning_rate,scenes_per_s,seconds\n");
+    let mut s =
+        String::from("epoch,train_loss,val_success_rate,learning_rate,scenes_per_s,seconds\n");
     for r in log {
         s += &format!(
             "{},{:.6},{:.6},{:.6e},{:.1},{:.1}\n",

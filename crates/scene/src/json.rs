@@ -130,6 +130,9 @@ impl<'de> Visitor<'de> for ContainerMapVisitor {
 struct RawScene {
     objects: Option<Vec<ObjectName>>,
     scene: ContainerMap,
+    /// `consor arrange --json` adds its placements; reading its output back ignores them.
+    #[allow(dead_code)]
+    placements: Option<serde::de::IgnoredAny>,
 }
 
 impl<'de> Deserialize<'de> for Scene {

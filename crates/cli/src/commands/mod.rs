@@ -1,6 +1,10 @@
 //! One module per subcommand.
 
+pub mod arrange;
+pub mod bench;
 pub mod dataset;
+pub mod eval;
+pub mod models;
 pub mod schemas;
 pub mod sed;
 pub mod train;

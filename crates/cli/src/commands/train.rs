@@ -64,6 +64,9 @@ pub struct Args {
     /// Feed-forward width.
     #[arg(long)]
     d_ff: Option<usize>,
+    /// Gaussian noise on the word vectors in training (standard deviation).
+    #[arg(long)]
+    input_noise: Option<f64>,
     /// Use at most this many training examples (quick experiments).
     #[arg(long)]
     limit: Option<usize>,
@@ -90,6 +93,7 @@ impl Args {
         c.model.placement = self.placement.unwrap_or(c.model.placement);
         c.model.dropout = self.dropout.unwrap_or(c.model.dropout);
         c.learning_rate = self.lr.unwrap_or(c.learning_rate);
+        c.input_noise = self.input_noise.unwrap_or(c.input_noise);
         c
     }
 }
@@ -97,7 +101,10 @@ impl Args {
 /// Runs the command.
 pub fn run(args: Args) -> Result<(), Failure> {
     let config = args.config();
-    config.model.validate().map_err(|e| bad_input(anyhow::anyhow!(e)))?;
+    config
+        .model
+        .validate()
+        .map_err(|e| bad_input(anyhow::anyhow!(e)))?;
     let mut train_set = load(&split_file(&args.data, "train")?)?;
     if let Some(n) = args.limit {
         train_set.truncate(n);
@@ -171,7 +178,11 @@ pub fn run(args: Args) -> Result<(), Failure> {
         100.0 * summary.best.0,
         summary.best.1,
         summary.log.len(),
-        if summary.stopped_early { " (stopped early)" } else { "" },
+        if summary.stopped_early {
+            " (stopped early)"
+        } else {
+            ""
+        },
         summary.best_checkpoint.display()
     );
     Ok(())

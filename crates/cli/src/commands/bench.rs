@@ -1,0 +1,91 @@
+//! `consor bench`: how fast training, placement and evaluation run on this machine,
+//! against the machine's own matrix-multiply rate.
+
+use crate::Failure;
+use consor_dataset::{generate, DatasetConfig, SplitName};
+use consor_knowledge::Knowledge;
+use consor_model::bench::bench;
+use consor_model::config::{Preset, TrainConfig};
+
+/// Arguments of `consor bench`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Model settings to measure.
+    #[arg(long, value_enum, default_value_t = Preset::Consor)]
+    preset: Preset,
+    /// Training batches to time.
+    #[arg(long, default_value_t = 60)]
+    train_batches: usize,
+    /// Single scenes to place for the latency percentiles.
+    #[arg(long, default_value_t = 500)]
+    place_scenes: usize,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs the command.
+pub fn run(args: Args) -> Result<(), Failure> {
+    let knowledge = Knowledge::builtin();
+    let data = DatasetConfig {
+        goal_scenes_per_schema: 200,
+        unseen_goal_scenes_per_schema: 0,
+        ..DatasetConfig::default()
+    };
+    let dataset = generate(knowledge, &data, &mut |_| {})?;
+    let config = TrainConfig::preset(args.preset);
+    let train = &dataset.splits[&SplitName::Train];
+    let test: Vec<_> = train.iter().rev().take(2000).cloned().collect();
+    let r = bench(
+        knowledge,
+        &config,
+        train,
+        &test,
+        args.train_batches,
+        args.place_scenes,
+    );
+    if args.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "train_scenes_per_s": r.train_scenes_per_s,
+                "place_p50_ms": r.place_p50_ms,
+                "place_p99_ms": r.place_p99_ms,
+                "eval_scenes_per_s": r.eval_scenes_per_s,
+                "matmul_gflops": r.matmul_gflops,
+                "mfu": r.mfu,
+            })
+        );
+        return Ok(());
+    }
+    println!(
+        "consor bench ({:?} preset, real scenes of a generated dataset, burn NdArray on the CPU)\n",
+        args.preset
+    );
+    println!(
+        "  training           {:>9.0} scenes/s   (batch {}, goal ≥ 300)",
+        r.train_scenes_per_s, config.batch_size
+    );
+    println!(
+        "  placement p50      {:>9.3} ms         (one scene, goal ≤ 1 ms)",
+        r.place_p50_ms
+    );
+    println!(
+        "  placement p99      {:>9.3} ms         ({} scenes)",
+        r.place_p99_ms, r.place_scenes
+    );
+    println!(
+        "  evaluation         {:>9.0} scenes/s   (batched, goal ≥ 2000)",
+        r.eval_scenes_per_s
+    );
+    println!("  1024³ f32 matmul   {:>9.1} GFLOP/s", r.matmul_gflops);
+    println!(
+        "  training rate      {:>9.1} GFLOP/s    (counted from the batch shapes)",
+        r.train_gflops
+    );
+    println!(
+        "  MFU                {:>9.1} %          (training rate / matmul rate)",
+        100.0 * r.mfu
+    );
+    Ok(())
+}

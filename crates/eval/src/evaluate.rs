@@ -1,0 +1,147 @@
+//! Evaluating a method's predictions on a dataset: the metrics of SPEC §5 with the
+//! consistency ceiling of the same examples beside them.
+
+use crate::{ceiling::example_ceiling, Metrics, Outcome};
+use consor_dataset::Example;
+use consor_knowledge::Knowledge;
+use consor_scene::{scene_edit_distance, Scene, Schema};
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// Something that arranges the initial scenes of examples.
+pub trait Method {
+    /// A short name (`consor`, `abdo-cf`, `oracle` …).
+    fn name(&self) -> String;
+    /// One predicted scene per example, with every table object placed.
+    fn predict(&self, examples: &[Example]) -> Vec<Scene>;
+}
+
+/// Metrics of one group of examples with its ceiling.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct GroupResult {
+    /// Number of examples.
+    pub n: usize,
+    /// M_SR.
+    pub success_rate: f64,
+    /// M_NSED mean (failures with finite SED).
+    pub nsed_mean: Option<f64>,
+    /// M_NSED SD.
+    pub nsed_sd: Option<f64>,
+    /// The consistency ceiling of the same examples.
+    pub ceiling: f64,
+}
+
+/// The result of `consor eval`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Evaluation {
+    /// The method's name.
+    pub method: String,
+    /// Number of examples.
+    pub examples: usize,
+    /// Per schema (table order).
+    pub by_schema: BTreeMap<Schema, GroupResult>,
+    /// All examples.
+    pub overall: GroupResult,
+}
+
+fn group(metrics: &Metrics, ceilings: &[f64]) -> GroupResult {
+    GroupResult {
+        n: metrics.n,
+        success_rate: metrics.success_rate,
+        nsed_mean: metrics.nsed_mean,
+        nsed_sd: metrics.nsed_sd,
+        ceiling: if ceilings.is_empty() {
+            0.0
+        } else {
+            ceilings.iter().sum::<f64>() / ceilings.len() as f64
+        },
+    }
+}
+
+/// Scores predictions against the examples' goals.
+pub fn evaluate(
+    knowledge: &Knowledge,
+    method: &str,
+    examples: &[Example],
+    predictions: &[Scene],
+) -> Evaluation {
+    assert_eq!(
+        examples.len(),
+        predictions.len(),
+        "one prediction per example"
+    );
+    let outcomes: Vec<Outcome> = examples
+        .iter()
+        .zip(predictions)
+        .map(|(e, p)| Outcome {
+            schema: e.schema,
+            sed: scene_edit_distance(p, &e.goal),
+        })
+        .collect();
+    let ceilings: Vec<f64> = examples
+        .iter()
+        .map(|e| example_ceiling(knowledge, &e.initial))
+        .collect();
+    let mut by_schema = BTreeMap::new();
+    for s in Schema::TABLE_ORDER {
+        let idx: Vec<usize> = (0..examples.len())
+            .filter(|&i| examples[i].schema == s)
+            .collect();
+        if idx.is_empty() {
+            continue;
+        }
+        let m = Metrics::of(idx.iter().map(|&i| &outcomes[i]));
+        let c: Vec<f64> = idx.iter().map(|&i| ceilings[i]).collect();
+        by_schema.insert(s, group(&m, &c));
+    }
+    Evaluation {
+        method: method.to_string(),
+        examples: examples.len(),
+        by_schema,
+        overall: group(&Metrics::of(&outcomes), &ceilings),
+    }
+}
+
+/// Evaluates a method on examples.
+pub fn evaluate_method(
+    knowledge: &Knowledge,
+    method: &dyn Method,
+    examples: &[Example],
+) -> Evaluation {
+    let predictions = method.predict(examples);
+    evaluate(knowledge, &method.name(), examples, &predictions)
+}
+
+impl Evaluation {
+    /// A readable table: per schema M_SR, M_NSED (SD), ceiling and the gap to it.
+    pub fn table(&self) -> String {
+        use std::fmt::Write;
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "{:<11} {:>6} {:>8} {:>14} {:>8} {:>8}",
+            "schema", "n", "M_SR", "M_NSED (SD)", "ceiling", "gap"
+        );
+        let row = |s: &mut String, name: &str, g: &GroupResult| {
+            let nsed = match (g.nsed_mean, g.nsed_sd) {
+                (Some(m), Some(sd)) => format!("{m:.2} ({sd:.2})"),
+                _ => "–".to_string(),
+            };
+            let _ = writeln!(
+                s,
+                "{:<11} {:>6} {:>7.1}% {:>14} {:>7.1}% {:>7.1}",
+                name,
+                g.n,
+                100.0 * g.success_rate,
+                nsed,
+                100.0 * g.ceiling,
+                100.0 * (g.ceiling - g.success_rate)
+            );
+        };
+        for (schema, g) in &self.by_schema {
+            row(&mut s, schema.name(), g);
+        }
+        row(&mut s, "overall", &self.overall);
+        s
+    }
+}

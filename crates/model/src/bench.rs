@@ -1,0 +1,175 @@
+//! `consor bench`: training throughput, placement latency, evaluation throughput and
+//! model FLOPs utilisation against a large matrix multiply on the same backend, all
+//! measured in one run.
+
+use crate::batch::collate;
+use crate::config::{LossKind, TrainConfig};
+use crate::encoding::EncodedScene;
+use crate::loss::{prototype_loss, triplet_loss};
+use crate::model::{Model, ModelMethod};
+use crate::network::ConsorNet;
+use crate::train::{bucketed_batches, encode_examples};
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::prelude::*;
+use consor_dataset::Example;
+use consor_eval::Method;
+use consor_knowledge::Knowledge;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+use std::time::Instant;
+
+/// What `consor bench --json` prints.
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchReport {
+    /// Training scenes per second (batch 64, bucketed by length).
+    pub train_scenes_per_s: f64,
+    /// Median latency of arranging one scene, milliseconds.
+    pub place_p50_ms: f64,
+    /// 99th percentile of that latency.
+    pub place_p99_ms: f64,
+    /// Scenes per second of batched evaluation (encoding, network, placement).
+    pub eval_scenes_per_s: f64,
+    /// GFLOP/s of a 1024³ f32 matrix multiply on the same backend.
+    pub matmul_gflops: f64,
+    /// Achieved training FLOP rate / `matmul_gflops`.
+    pub mfu: f64,
+    /// Training GFLOP/s achieved (FLOPs counted from the batch shapes).
+    pub train_gflops: f64,
+    /// Scenes in the latency measurement.
+    pub place_scenes: usize,
+}
+
+/// Forward FLOPs of the network on a `[b, n]` batch (multiply-adds count 2).
+pub fn forward_flops(
+    config: &crate::config::ModelConfig,
+    token_dim: usize,
+    b: usize,
+    n: usize,
+    k: usize,
+) -> f64 {
+    let (b, n, k) = (b as f64, n as f64, k as f64);
+    let d = config.d_model as f64;
+    let ff = config.d_ff as f64;
+    let e = config.d_embedding as f64;
+    let input = if config.d_model != token_dim {
+        2.0 * b * n * token_dim as f64 * d
+    } else {
+        0.0
+    };
+    let per_layer =
+        4.0 * 2.0 * b * n * d * d + 2.0 * 2.0 * b * n * n * d + 2.0 * 2.0 * b * n * d * ff;
+    let head = 2.0 * b * n * d * e;
+    let placement = 2.0 * 2.0 * b * n * k * e;
+    input + config.n_layers as f64 * per_layer + head + placement
+}
+
+fn matmul_gflops(device: &Device) -> f64 {
+    let n = 1024;
+    let a = Tensor::<2>::random([n, n], burn::tensor::Distribution::Default, device);
+    let b = Tensor::<2>::random([n, n], burn::tensor::Distribution::Default, device);
+    let _ = a.clone().matmul(b.clone()).into_data(); // warm-up
+    let reps = 5;
+    let t = Instant::now();
+    for _ in 0..reps {
+        let _ = a.clone().matmul(b.clone()).into_data();
+    }
+    2.0 * (n as f64).powi(3) * reps as f64 / t.elapsed().as_secs_f64() / 1e9
+}
+
+/// Runs every measurement; `train_batches` batches of training, `place_scenes` single
+/// scenes, and the test examples for evaluation throughput.
+pub fn bench(
+    knowledge: &Knowledge,
+    config: &TrainConfig,
+    train_set: &[Example],
+    test_set: &[Example],
+    train_batches: usize,
+    place_scenes: usize,
+) -> BenchReport {
+    let cpu = crate::cpu_device();
+    let matmul = matmul_gflops(&cpu);
+
+    // Training: real scenes, batch 64, bucketed by length, the real loss and Adam.
+    let device = cpu.clone().autodiff();
+    device.seed(config.seed);
+    let token_dim = crate::encoding::token_dim(knowledge);
+    let mut net = ConsorNet::new(&config.model, token_dim, &device);
+    let mut optim = AdamConfig::new().init();
+    let encoded = encode_examples(knowledge, train_set, config);
+    let lengths: Vec<usize> = encoded.iter().map(EncodedScene::len).collect();
+    let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+    let batches = bucketed_batches(&lengths, config.batch_size, &mut rng);
+    let warmup = 3.min(batches.len());
+    let (mut scenes, mut flops) = (0usize, 0.0);
+    let mut started = Instant::now();
+    for (i, b) in batches
+        .iter()
+        .cycle()
+        .take(train_batches + warmup)
+        .enumerate()
+    {
+        if i == warmup {
+            started = Instant::now();
+            scenes = 0;
+            flops = 0.0;
+        }
+        let refs: Vec<&EncodedScene> = b.iter().map(|&j| &encoded[j]).collect();
+        let batch = collate(&refs, true, &device);
+        let [bb, n, _] = batch.features.dims();
+        let k = batch.container_valid.dims()[1];
+        let emb = net.forward(batch.features.clone(), batch.pad.clone());
+        let loss = match config.loss {
+            LossKind::Prototype => prototype_loss(&emb, &batch, config.temperature),
+            LossKind::Triplet => triplet_loss(&emb, &batch, config.margin),
+            LossKind::Both => {
+                prototype_loss(&emb, &batch, config.temperature)
+                    + triplet_loss(&emb, &batch, config.margin)
+            }
+        };
+        let grads = GradientsParams::from_grads(loss.backward(), &net);
+        net = optim.step(config.learning_rate, net, grads);
+        scenes += bb;
+        // Backward costs about twice the forward pass.
+        flops += 3.0 * forward_flops(&config.model, token_dim, bb, n, k);
+    }
+    let train_s = started.elapsed().as_secs_f64();
+    let train_scenes_per_s = scenes as f64 / train_s;
+    let train_gflops = flops / train_s / 1e9;
+
+    // Inference with the trained-for-a-moment network (the weights do not change the cost).
+    let model = Model::new(config.model.clone(), net.valid(), cpu, "bench".into());
+    let mut latencies = Vec::with_capacity(place_scenes);
+    for e in test_set.iter().cycle().take(place_scenes + 20).skip(0) {
+        let t = Instant::now();
+        let _ = model
+            .arrange(knowledge, &e.initial)
+            .expect("bench scenes are valid");
+        latencies.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    let mut latencies: Vec<f64> = latencies.split_off(20.min(latencies.len()));
+    latencies.sort_by(f64::total_cmp);
+    let pct = |p: f64| latencies[((latencies.len() as f64 - 1.0) * p).round() as usize];
+
+    let method = ModelMethod {
+        model: &model,
+        knowledge,
+        order: config.model.token_order,
+        name: "consor".into(),
+    };
+    let _ = method.predict(&test_set[..test_set.len().min(256)]);
+    let t = Instant::now();
+    let _ = method.predict(test_set);
+    let eval_scenes_per_s = test_set.len() as f64 / t.elapsed().as_secs_f64();
+
+    BenchReport {
+        train_scenes_per_s,
+        place_p50_ms: pct(0.5),
+        place_p99_ms: pct(0.99),
+        eval_scenes_per_s,
+        matmul_gflops: matmul,
+        mfu: train_gflops / matmul,
+        train_gflops,
+        place_scenes: latencies.len(),
+    }
+}

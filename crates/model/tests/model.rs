@@ -1,0 +1,251 @@
+//! The model on tiny generated data: it learns, padding and token order do not leak
+//! into the outputs, checkpoints round-trip, runs resume, bad checkpoints are refused.
+
+use consor_dataset::{generate, DatasetConfig, Example, SplitName};
+use consor_knowledge::Knowledge;
+use consor_model::batch::collate;
+use consor_model::config::{Preset, TrainConfig};
+use consor_model::encoding::{encode, token_dim, TokenOrder};
+use consor_model::network::ConsorNet;
+use consor_model::train::{encode_examples, success_rate, train};
+use consor_model::{cpu_device, Model, ModelError};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::sync::OnceLock;
+
+fn k() -> &'static Knowledge {
+    Knowledge::builtin()
+}
+
+fn data() -> &'static consor_dataset::GeneratedDataset {
+    static D: OnceLock<consor_dataset::GeneratedDataset> = OnceLock::new();
+    D.get_or_init(|| {
+        let c = DatasetConfig {
+            seed: 5,
+            goal_scenes_per_schema: 40,
+            unseen_goal_scenes_per_schema: 0,
+            ..DatasetConfig::default()
+        };
+        generate(k(), &c, &mut |_| {}).unwrap()
+    })
+}
+
+fn split(s: SplitName) -> &'static [Example] {
+    &data().splits[&s]
+}
+
+fn tiny() -> TrainConfig {
+    let mut c = TrainConfig::preset(Preset::Consor);
+    c.model.d_model = 32;
+    c.model.n_layers = 1;
+    c.model.n_heads = 2;
+    c.model.d_ff = 64;
+    c.model.dropout = 0.0;
+    c.epochs = 3;
+    c.batch_size = 32;
+    c.learning_rate = 3e-3;
+    c.cosine_decay = false;
+    c
+}
+
+fn fresh_model(config: &TrainConfig) -> Model {
+    let device = cpu_device();
+    device.seed(3);
+    let net = ConsorNet::new(&config.model, token_dim(k()), &device);
+    Model::new(config.model.clone(), net, device, "test".into())
+}
+
+/// Success rate of placing every table object into a uniformly random container.
+fn chance(examples: &[Example]) -> f64 {
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let ok = examples
+        .iter()
+        .filter(|e| {
+            let t: Vec<usize> = e
+                .initial
+                .table()
+                .iter()
+                .map(|_| rng.gen_range(1..=e.initial.num_containers()))
+                .collect();
+            consor_scene::scene_edit_distance(&e.initial.place_table_objects(&t).unwrap(), &e.goal)
+                == Some(0)
+        })
+        .count();
+    ok as f64 / examples.len() as f64
+}
+
+#[test]
+fn training_reduces_the_loss_beats_chance_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let train_set = split(SplitName::Train);
+    let val_set = split(SplitName::Val);
+    let mut config = tiny();
+    config.epochs = 2;
+    let first = train(k(), train_set, val_set, &config, &run, false, &mut |_| {}).unwrap();
+    assert_eq!(first.log.len(), 2);
+    // A second plain run into the same folder is refused; --resume continues it.
+    let again = train(k(), train_set, val_set, &config, &run, false, &mut |_| {});
+    assert!(matches!(again, Err(ModelError::Config(_))));
+    let other = TrainConfig {
+        epochs: 3,
+        ..config.clone()
+    };
+    let mismatch = train(k(), train_set, val_set, &other, &run, true, &mut |_| {});
+    assert!(
+        matches!(mismatch, Err(ModelError::Config(_))),
+        "settings must match to resume"
+    );
+    // Resuming with epochs raised needs the same settings: store them as the run's.
+    std::fs::write(run.join("config.json"), serde_json::to_vec(&other).unwrap()).unwrap();
+    let mut epochs_seen = Vec::new();
+    let resumed = train(k(), train_set, val_set, &other, &run, true, &mut |e| {
+        if let consor_model::train::TrainEvent::Epoch(r) = e {
+            epochs_seen.push(r.epoch);
+        }
+    })
+    .unwrap();
+    assert_eq!(epochs_seen, [3], "only the missing epoch runs");
+    assert_eq!(resumed.log.len(), 3);
+    assert_eq!(
+        resumed.log[..2]
+            .iter()
+            .map(|r| r.train_loss)
+            .collect::<Vec<_>>(),
+        first.log.iter().map(|r| r.train_loss).collect::<Vec<_>>()
+    );
+    let losses: Vec<f64> = resumed.log.iter().map(|r| r.train_loss).collect();
+    assert!(losses[2] < losses[0], "loss falls: {losses:?}");
+    let best = Model::load(&resumed.best_checkpoint, &cpu_device()).unwrap();
+    let enc = encode_examples(k(), val_set, &config);
+    let sr = success_rate(&best, &enc, val_set);
+    let c = chance(val_set);
+    assert!(sr > c + 0.1, "success {sr} vs chance {c}");
+}
+
+#[test]
+fn padding_does_not_change_the_real_tokens() {
+    let config = tiny();
+    let model = fresh_model(&config);
+    let e = &split(SplitName::Test)[0];
+    let long = split(SplitName::Test)
+        .iter()
+        .max_by_key(|e| e.initial.objects().len())
+        .unwrap();
+    let a = encode(k(), &e.initial, None, TokenOrder::Canonical, None);
+    let b = encode(k(), &long.initial, None, TokenOrder::Canonical, None);
+    assert!(b.len() > a.len());
+    let alone = model.embed(&[&a]).remove(0);
+    let padded = model.embed(&[&a, &b]).remove(0);
+    assert_eq!(alone.len(), padded.len());
+    for (x, y) in alone.iter().zip(&padded) {
+        assert!((x - y).abs() < 1e-5, "{x} vs {y}");
+    }
+}
+
+#[test]
+fn evaluation_is_deterministic_and_order_free() {
+    let mut config = tiny();
+    config.model.dropout = 0.5; // dropout must be off at inference
+    let model = fresh_model(&config);
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    for e in split(SplitName::Test).iter().take(40) {
+        let canonical = encode(k(), &e.initial, None, TokenOrder::Canonical, None);
+        let c1 = model.choose(&[&canonical], 1).remove(0);
+        let c2 = model.choose(&[&canonical], 1).remove(0);
+        assert_eq!(c1, c2, "deterministic");
+        let shuffled = encode(k(), &e.initial, None, TokenOrder::Shuffled, Some(&mut rng));
+        let c3 = model.choose(&[&shuffled], 1).remove(0);
+        let containers = |c: &[consor_model::placement::Choice]| {
+            c.iter().map(|x| x.container).collect::<Vec<_>>()
+        };
+        assert_eq!(
+            containers(&c1),
+            containers(&c3),
+            "a permutation of the tokens places the same"
+        );
+    }
+}
+
+#[test]
+fn checkpoints_round_trip_and_bad_ones_are_refused() {
+    let config = tiny();
+    let model = fresh_model(&config);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("m.ckpt");
+    model.save(&path).unwrap();
+    let loaded = Model::load(&path, &cpu_device()).unwrap();
+    assert_eq!(loaded.config, model.config);
+    let e = &split(SplitName::Test)[3];
+    let s = encode(k(), &e.initial, None, TokenOrder::Canonical, None);
+    assert_eq!(model.embed(&[&s]), loaded.embed(&[&s]));
+
+    let bytes = std::fs::read(&path).unwrap();
+    let name = "m.ckpt";
+    let dev = cpu_device();
+    assert!(matches!(
+        Model::from_bytes(b"hello", name, &dev),
+        Err(ModelError::NotACheckpoint { .. })
+    ));
+    let mut v = bytes.clone();
+    v[8] = 9;
+    assert!(matches!(
+        Model::from_bytes(&v, name, &dev),
+        Err(ModelError::FormatVersion { found: 9, .. })
+    ));
+    let truncated = &bytes[..bytes.len() / 2];
+    let e = Model::from_bytes(truncated, name, &dev).unwrap_err();
+    assert!(matches!(e, ModelError::Corrupt { .. }), "{e}");
+    assert!(
+        e.to_string().starts_with("m.ckpt: corrupt checkpoint"),
+        "{e}"
+    );
+    let mut garbled = bytes.clone();
+    let h = 24;
+    garbled[h] = b'#';
+    assert!(matches!(
+        Model::from_bytes(&garbled, name, &dev),
+        Err(ModelError::Corrupt { .. })
+    ));
+    // A checkpoint whose header describes another network does not load its weights.
+    let mut other = tiny();
+    other.model.d_model = 48;
+    let wrong = fresh_model(&other).to_bytes().unwrap();
+    let header_len = u64::from_le_bytes(wrong[12..20].try_into().unwrap()) as usize;
+    let mut mixed = wrong[..20 + header_len].to_vec();
+    let own_header_len = u64::from_le_bytes(bytes[12..20].try_into().unwrap()) as usize;
+    mixed.extend_from_slice(&bytes[20 + own_header_len..]);
+    assert!(matches!(
+        Model::from_bytes(&mixed, name, &dev),
+        Err(ModelError::Corrupt { .. })
+    ));
+}
+
+#[test]
+fn the_published_order_needs_the_goal_and_leaks_it() {
+    let config = tiny();
+    let mut leaky = config.model.clone();
+    leaky.token_order = TokenOrder::Published;
+    let model = fresh_model(&config);
+    let m = Model::new(leaky, model.net.clone(), cpu_device(), "t".into());
+    let e = &split(SplitName::Test)[5];
+    assert!(matches!(
+        m.arrange(k(), &e.initial),
+        Err(ModelError::Data(_))
+    ));
+    // In the published order each table object follows the objects of its goal
+    // container: "the container of the nearest preceding placed token" reads the goal
+    // off the order without any model (SPEC §9).
+    let enc = encode(k(), &e.initial, Some(&e.goal), TokenOrder::Published, None);
+    let goals = enc.goal.clone().unwrap();
+    let mut last_container = 0;
+    for (t, &c) in enc.container.iter().enumerate() {
+        if c != 0 {
+            last_container = c;
+        } else {
+            assert_eq!(goals[t], last_container);
+        }
+    }
+    assert!(enc.container.contains(&0));
+    let _ = collate(&[&enc], true, &cpu_device());
+}
