@@ -24,7 +24,7 @@ enum Command {
     /// Generate the ConSOR dataset (seen train/val/test and unseen test) into a folder.
     Dataset(commands::dataset::Args),
     /// Train a ConSOR model on a generated dataset.
-    Train(commands::train::Args),
+    Train(Box<commands::train::Args>),
     /// Evaluate a model on a dataset file: M_SR, M_NSED and the consistency ceiling.
     Eval(commands::eval::Args),
     /// Put away every object on the table of a partially arranged scene.
@@ -64,7 +64,7 @@ fn main() -> ExitCode {
         Command::Schemas(a) => commands::schemas::run(a),
         Command::Sed(a) => commands::sed::run(a),
         Command::Dataset(a) => commands::dataset::run(a),
-        Command::Train(a) => commands::train::run(a),
+        Command::Train(a) => commands::train::run(*a),
         Command::Eval(a) => commands::eval::run(a),
         Command::Arrange(a) => commands::arrange::run(a),
         Command::Bench(a) => commands::bench::run(a),

@@ -93,10 +93,10 @@ pub fn bench(
     // Training: real scenes, batch 64, bucketed by length, the real loss and Adam.
     let device = cpu.clone().autodiff();
     device.seed(config.seed);
-    let token_dim = crate::encoding::token_dim(knowledge);
+    let token_dim = crate::encoding::token_dim(knowledge, config.model.identity_dim);
     let mut net = ConsorNet::new(&config.model, token_dim, &device);
     let mut optim = AdamConfig::new().init();
-    let encoded = encode_examples(knowledge, train_set, config);
+    let encoded = encode_examples(knowledge, train_set, config, true);
     let lengths: Vec<usize> = encoded.iter().map(EncodedScene::len).collect();
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
     let batches = bucketed_batches(&lengths, config.batch_size, &mut rng);
@@ -140,7 +140,7 @@ pub fn bench(
     // Inference with the trained-for-a-moment network (the weights do not change the cost).
     let model = Model::new(config.model.clone(), net.valid(), cpu, "bench".into());
     let mut latencies = Vec::with_capacity(place_scenes);
-    for e in test_set.iter().cycle().take(place_scenes + 20).skip(0) {
+    for e in test_set.iter().cycle().take(place_scenes + 20) {
         let t = Instant::now();
         let _ = model
             .arrange(knowledge, &e.initial)

@@ -49,6 +49,10 @@ pub struct ModelConfig {
     pub token_order: TokenOrder,
     /// Placement rule.
     pub placement: PlacementRule,
+    /// Width of the per-scene category identity code (0: the paper's tokens); see
+    /// [`crate::encoding::InputSpec`].
+    #[serde(default)]
+    pub identity_dim: usize,
 }
 
 impl ModelConfig {
@@ -65,6 +69,7 @@ impl ModelConfig {
             norm_first: false,
             token_order: TokenOrder::Canonical,
             placement: PlacementRule::Cosine,
+            identity_dim: 0,
         }
     }
 
@@ -80,12 +85,29 @@ impl ModelConfig {
             norm_first: false,
             token_order: TokenOrder::Canonical,
             placement: PlacementRule::Cosine,
+            identity_dim: 0,
+        }
+    }
+
+    /// What the tokens hold.
+    pub fn input(&self) -> crate::encoding::InputSpec {
+        crate::encoding::InputSpec {
+            order: self.token_order,
+            identity_dim: self.identity_dim,
+        }
+    }
+
+    /// The same input in another token order.
+    pub fn input_in(&self, order: TokenOrder) -> crate::encoding::InputSpec {
+        crate::encoding::InputSpec {
+            order,
+            identity_dim: self.identity_dim,
         }
     }
 
     /// Checks the values fit together.
     pub fn validate(&self) -> Result<(), String> {
-        if self.d_model == 0 || self.n_heads == 0 || self.d_model % self.n_heads != 0 {
+        if self.d_model == 0 || self.n_heads == 0 || !self.d_model.is_multiple_of(self.n_heads) {
             return Err(format!(
                 "d_model {} must be a positive multiple of n_heads {}",
                 self.d_model, self.n_heads
@@ -140,6 +162,10 @@ pub struct TrainConfig {
     /// to unseen categories.
     #[serde(default)]
     pub input_noise: f64,
+    /// Each epoch, redraw which objects of each training example's goal are on the
+    /// table (same goal, same number moved) and relabel its containers at random.
+    #[serde(default)]
+    pub augment: bool,
 }
 
 impl TrainConfig {
@@ -158,6 +184,7 @@ impl TrainConfig {
                 seed: 1,
                 cosine_decay: false,
                 input_noise: 0.0,
+                augment: false,
             },
             Preset::Consor => TrainConfig {
                 model: ModelConfig::consor(),
@@ -171,6 +198,7 @@ impl TrainConfig {
                 seed: 1,
                 cosine_decay: true,
                 input_noise: 0.0,
+                augment: false,
             },
         }
     }

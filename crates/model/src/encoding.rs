@@ -71,9 +71,50 @@ impl EncodedScene {
     }
 }
 
-/// Token width for a knowledge base: vector + container PE + instance PE.
-pub fn token_dim(knowledge: &Knowledge) -> usize {
-    knowledge.vector_dim() + CONTAINER_PE + INSTANCE_PE
+/// Token width for a knowledge base: vector + container PE + instance PE + identity code.
+pub fn token_dim(knowledge: &Knowledge, identity_dim: usize) -> usize {
+    knowledge.vector_dim() + CONTAINER_PE + INSTANCE_PE + identity_dim
+}
+
+/// What goes into the tokens.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct InputSpec {
+    /// Token order.
+    pub order: TokenOrder,
+    /// Width of the per-scene category identity code (0: none, the paper's tokens).
+    ///
+    /// Each distinct category of a scene gets a code vector, the same for all its
+    /// instances: random per scene in training, a fixed one per category otherwise. It
+    /// says only which tokens share a category (which the word vectors say too), in a
+    /// form that does not depend on the category, so "one of everything" transfers to
+    /// unseen categories. It carries no goal information.
+    pub identity_dim: usize,
+}
+
+/// The identity code of a category: random from `rng`, or fixed per category.
+fn identity_code<R: rand::RngCore + ?Sized>(
+    o: consor_knowledge::ObjectId,
+    rng: Option<&mut R>,
+    out: &mut [f32],
+) {
+    match rng {
+        Some(r) => fill_unit(r, out),
+        None => {
+            let mut fixed = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(
+                0x1D_C0DE ^ u64::from(o.0),
+            );
+            fill_unit(&mut fixed, out)
+        }
+    }
+}
+
+/// A random unit vector.
+fn fill_unit<R: rand::RngCore + ?Sized>(rng: &mut R, out: &mut [f32]) {
+    for x in out.iter_mut() {
+        *x = rng.gen_range(-1.0f32..1.0);
+    }
+    let norm = out.iter().map(|x| x * x).sum::<f32>().sqrt().max(1e-6);
+    out.iter_mut().for_each(|x| *x /= norm);
 }
 
 struct Token {
@@ -116,14 +157,17 @@ pub fn table_goals(initial: &Scene, goal: &Scene) -> Vec<usize> {
 }
 
 /// Encodes `initial`; `goal` labels the tokens (needed for [`TokenOrder::Published`]);
-/// `rng` shuffles for [`TokenOrder::Shuffled`].
+/// `rng` shuffles for [`TokenOrder::Shuffled`]; `code_rng` draws random identity codes
+/// (training), else each category's fixed code is used.
 pub fn encode(
     knowledge: &Knowledge,
     initial: &Scene,
     goal: Option<&Scene>,
-    order: TokenOrder,
+    spec: InputSpec,
     rng: Option<&mut dyn rand::RngCore>,
+    mut code_rng: Option<&mut dyn rand::RngCore>,
 ) -> EncodedScene {
+    let order = spec.order;
     let k = initial.num_containers();
     let table_goal = goal.map(|g| table_goals(initial, g));
     let mut tokens: Vec<Token> = Vec::with_capacity(initial.objects().len() + k);
@@ -178,8 +222,19 @@ pub fn encode(
             true
         }
     };
-    let dim = token_dim(knowledge);
+    let dim = token_dim(knowledge, spec.identity_dim);
     let vd = knowledge.vector_dim();
+    let pe_end = vd + CONTAINER_PE + INSTANCE_PE;
+    let mut codes: Vec<(consor_knowledge::ObjectId, Vec<f32>)> = Vec::new();
+    if spec.identity_dim > 0 {
+        for o in initial.objects() {
+            if !codes.iter().any(|(c, _)| c == o) {
+                let mut v = vec![0f32; spec.identity_dim];
+                identity_code(*o, code_rng.as_deref_mut(), &mut v);
+                codes.push((*o, v));
+            }
+        }
+    }
     let placeholder = 1.0 / (vd as f32).sqrt();
     let mut features = vec![0f32; tokens.len() * dim];
     let mut table_tokens = vec![0; initial.table().len()];
@@ -191,7 +246,12 @@ pub fn encode(
         }
         positional_encoding(t.container, CONTAINER_PE, &mut row[vd..vd + CONTAINER_PE]);
         let inst = if positional_instance { i } else { t.instance };
-        positional_encoding(inst, INSTANCE_PE, &mut row[vd + CONTAINER_PE..]);
+        positional_encoding(inst, INSTANCE_PE, &mut row[vd + CONTAINER_PE..pe_end]);
+        if let Some(o) = t.word {
+            if let Some((_, code)) = codes.iter().find(|(c, _)| *c == o) {
+                row[pe_end..].copy_from_slice(code);
+            }
+        }
         if let Some(s) = t.table_slot {
             table_tokens[s] = i;
         }
@@ -223,6 +283,3 @@ impl rand::RngCore for RngAdapter<'_> {
         self.0.try_fill_bytes(dest)
     }
 }
-
-#[allow(dead_code)]
-fn _assert_rng<R: Rng>(_: R) {}

@@ -104,7 +104,14 @@ impl Model {
             ));
         }
         let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
-        Ok(encode(knowledge, initial, goal, order, Some(&mut rng)))
+        Ok(encode(
+            knowledge,
+            initial,
+            goal,
+            self.config.input_in(order),
+            Some(&mut rng),
+            None,
+        ))
     }
 
     /// Unit embeddings of each scene's tokens (`len × d_embedding`, row-major).
@@ -257,10 +264,10 @@ impl Model {
     /// Token width the model expects from this knowledge base.
     pub fn check_knowledge(&self, knowledge: &Knowledge) -> Result<(), ModelError> {
         let want = self.token_dim_of_net();
-        if token_dim(knowledge) != want {
+        let have = token_dim(knowledge, self.config.identity_dim);
+        if have != want {
             return Err(ModelError::Config(format!(
-                "the model reads tokens of width {want}, the knowledge gives {}",
-                token_dim(knowledge)
+                "the model reads tokens of width {want}, the knowledge gives {have}"
             )));
         }
         Ok(())
@@ -313,7 +320,8 @@ impl consor_eval::Method for ModelMethod<'_> {
             .map(|e| {
                 // Only the published order looks at the goal (that is its flaw).
                 let goal = (self.order == TokenOrder::Published).then_some(&e.goal);
-                encode(self.knowledge, &e.initial, goal, self.order, Some(&mut rng))
+                let spec = self.model.config.input_in(self.order);
+                encode(self.knowledge, &e.initial, goal, spec, Some(&mut rng), None)
             })
             .collect();
         let refs: Vec<&EncodedScene> = encoded.iter().collect();

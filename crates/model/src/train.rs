@@ -92,13 +92,16 @@ pub struct TrainSummary {
     pub stopped_early: bool,
 }
 
-/// Encodes examples for training (with goal labels).
+/// Encodes examples with goal labels; `training` draws random identity codes (see
+/// [`crate::encoding::InputSpec`]), else the fixed ones inference uses.
 pub fn encode_examples(
     knowledge: &Knowledge,
     examples: &[Example],
     config: &TrainConfig,
+    training: bool,
 ) -> Vec<EncodedScene> {
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+    let mut code_rng = ChaCha8Rng::seed_from_u64(config.seed ^ 0xC0DE);
     examples
         .iter()
         .map(|e| {
@@ -106,11 +109,50 @@ pub fn encode_examples(
                 knowledge,
                 &e.initial,
                 Some(&e.goal),
-                config.model.token_order,
+                config.model.input(),
                 Some(&mut rng),
+                training.then_some(&mut code_rng as &mut dyn rand::RngCore),
             )
         })
         .collect()
+}
+
+/// A fresh partial scene of the same goal: `e.edit_distance` random objects on the
+/// table, container ids permuted at random (the goal relabelled alike).
+pub fn augmented(e: &Example, rng: &mut ChaCha8Rng) -> Example {
+    use consor_scene::Scene;
+    let k = e.goal.num_containers();
+    let mut perm: Vec<usize> = (0..k).collect();
+    perm.shuffle(rng);
+    let mut goal_containers = vec![Vec::new(); k];
+    for (i, c) in e.goal.containers().iter().enumerate() {
+        goal_containers[perm[i]] = c.clone();
+    }
+    // Draw the moved objects as (container, position) slots.
+    let mut slots: Vec<(usize, usize)> = goal_containers
+        .iter()
+        .enumerate()
+        .flat_map(|(c, objs)| (0..objs.len()).map(move |i| (c, i)))
+        .collect();
+    slots.shuffle(rng);
+    let mut moved = slots[..e.edit_distance.min(slots.len())].to_vec();
+    moved.sort_unstable_by(|a, b| b.cmp(a));
+    let mut containers = goal_containers.clone();
+    let mut table = Vec::with_capacity(moved.len());
+    for (c, i) in moved {
+        table.push(containers[c].remove(i));
+    }
+    table.shuffle(rng);
+    let objects = e.goal.objects().to_vec();
+    let goal =
+        Scene::with_objects(objects.clone(), goal_containers, Vec::new()).expect("relabelled goal");
+    let initial =
+        Scene::with_objects(objects, containers, table).expect("objects moved to the table");
+    Example {
+        initial,
+        goal,
+        ..e.clone()
+    }
 }
 
 /// Success rate of `model` on encoded examples (placements vs goals).
@@ -216,7 +258,11 @@ pub fn train(
             )));
         }
         device.seed(config.seed);
-        let net = ConsorNet::new(&config.model, token_dim(knowledge), &device);
+        let net = ConsorNet::new(
+            &config.model,
+            token_dim(knowledge, config.model.identity_dim),
+            &device,
+        );
         let config_json = serde_json::to_vec_pretty(config).expect("config serialises");
         write_atomic(&config_path, &config_json)?;
         let state = RunState {
@@ -229,9 +275,8 @@ pub fn train(
         (net, AdamConfig::new().init(), state)
     };
 
-    let encoded = encode_examples(knowledge, train_set, config);
-    let val_encoded = encode_examples(knowledge, val_set, config);
-    let lengths: Vec<usize> = encoded.iter().map(EncodedScene::len).collect();
+    let encoded = encode_examples(knowledge, train_set, config, true);
+    let val_encoded = encode_examples(knowledge, val_set, config, false);
     let provenance = |epoch: usize| {
         format!(
             "consor train: {} train / {} val examples, loss {:?}, epoch {epoch}, seed {}",
@@ -252,6 +297,18 @@ pub fn train(
         let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
         rng.set_stream(epoch as u64);
         device.seed(config.seed.wrapping_mul(1000).wrapping_add(epoch as u64));
+        let fresh;
+        let encoded: &[EncodedScene] = if config.augment && epoch > 1 {
+            let mut arng = ChaCha8Rng::seed_from_u64(config.seed ^ 0xA06);
+            arng.set_stream(epoch as u64);
+            let examples: Vec<Example> =
+                train_set.iter().map(|e| augmented(e, &mut arng)).collect();
+            fresh = encode_examples(knowledge, &examples, config, true);
+            &fresh
+        } else {
+            &encoded
+        };
+        let lengths: Vec<usize> = encoded.iter().map(EncodedScene::len).collect();
         let batches = bucketed_batches(&lengths, config.batch_size, &mut rng);
         let lr = lr_at(config, epoch);
         let (mut loss_sum, mut scenes) = (0.0, 0usize);

@@ -5,7 +5,7 @@ use consor_dataset::{generate, DatasetConfig, Example, SplitName};
 use consor_knowledge::Knowledge;
 use consor_model::batch::collate;
 use consor_model::config::{Preset, TrainConfig};
-use consor_model::encoding::{encode, token_dim, TokenOrder};
+use consor_model::encoding::{encode, token_dim, InputSpec, TokenOrder};
 use consor_model::network::ConsorNet;
 use consor_model::train::{encode_examples, success_rate, train};
 use consor_model::{cpu_device, Model, ModelError};
@@ -48,10 +48,21 @@ fn tiny() -> TrainConfig {
     c
 }
 
+fn spec(order: TokenOrder) -> InputSpec {
+    InputSpec {
+        order,
+        identity_dim: 0,
+    }
+}
+
 fn fresh_model(config: &TrainConfig) -> Model {
     let device = cpu_device();
     device.seed(3);
-    let net = ConsorNet::new(&config.model, token_dim(k()), &device);
+    let net = ConsorNet::new(
+        &config.model,
+        token_dim(k(), config.model.identity_dim),
+        &device,
+    );
     Model::new(config.model.clone(), net, device, "test".into())
 }
 
@@ -117,7 +128,7 @@ fn training_reduces_the_loss_beats_chance_and_resumes() {
     let losses: Vec<f64> = resumed.log.iter().map(|r| r.train_loss).collect();
     assert!(losses[2] < losses[0], "loss falls: {losses:?}");
     let best = Model::load(&resumed.best_checkpoint, &cpu_device()).unwrap();
-    let enc = encode_examples(k(), val_set, &config);
+    let enc = encode_examples(k(), val_set, &config, false);
     let sr = success_rate(&best, &enc, val_set);
     let c = chance(val_set);
     assert!(sr > c + 0.1, "success {sr} vs chance {c}");
@@ -132,8 +143,22 @@ fn padding_does_not_change_the_real_tokens() {
         .iter()
         .max_by_key(|e| e.initial.objects().len())
         .unwrap();
-    let a = encode(k(), &e.initial, None, TokenOrder::Canonical, None);
-    let b = encode(k(), &long.initial, None, TokenOrder::Canonical, None);
+    let a = encode(
+        k(),
+        &e.initial,
+        None,
+        spec(TokenOrder::Canonical),
+        None,
+        None,
+    );
+    let b = encode(
+        k(),
+        &long.initial,
+        None,
+        spec(TokenOrder::Canonical),
+        None,
+        None,
+    );
     assert!(b.len() > a.len());
     let alone = model.embed(&[&a]).remove(0);
     let padded = model.embed(&[&a, &b]).remove(0);
@@ -150,11 +175,25 @@ fn evaluation_is_deterministic_and_order_free() {
     let model = fresh_model(&config);
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     for e in split(SplitName::Test).iter().take(40) {
-        let canonical = encode(k(), &e.initial, None, TokenOrder::Canonical, None);
+        let canonical = encode(
+            k(),
+            &e.initial,
+            None,
+            spec(TokenOrder::Canonical),
+            None,
+            None,
+        );
         let c1 = model.choose(&[&canonical], 1).remove(0);
         let c2 = model.choose(&[&canonical], 1).remove(0);
         assert_eq!(c1, c2, "deterministic");
-        let shuffled = encode(k(), &e.initial, None, TokenOrder::Shuffled, Some(&mut rng));
+        let shuffled = encode(
+            k(),
+            &e.initial,
+            None,
+            spec(TokenOrder::Shuffled),
+            Some(&mut rng),
+            None,
+        );
         let c3 = model.choose(&[&shuffled], 1).remove(0);
         let containers = |c: &[consor_model::placement::Choice]| {
             c.iter().map(|x| x.container).collect::<Vec<_>>()
@@ -177,7 +216,14 @@ fn checkpoints_round_trip_and_bad_ones_are_refused() {
     let loaded = Model::load(&path, &cpu_device()).unwrap();
     assert_eq!(loaded.config, model.config);
     let e = &split(SplitName::Test)[3];
-    let s = encode(k(), &e.initial, None, TokenOrder::Canonical, None);
+    let s = encode(
+        k(),
+        &e.initial,
+        None,
+        spec(TokenOrder::Canonical),
+        None,
+        None,
+    );
     assert_eq!(model.embed(&[&s]), loaded.embed(&[&s]));
 
     let bytes = std::fs::read(&path).unwrap();
@@ -236,7 +282,14 @@ fn the_published_order_needs_the_goal_and_leaks_it() {
     // In the published order each table object follows the objects of its goal
     // container: "the container of the nearest preceding placed token" reads the goal
     // off the order without any model (SPEC §9).
-    let enc = encode(k(), &e.initial, Some(&e.goal), TokenOrder::Published, None);
+    let enc = encode(
+        k(),
+        &e.initial,
+        Some(&e.goal),
+        spec(TokenOrder::Published),
+        None,
+        None,
+    );
     let goals = enc.goal.clone().unwrap();
     let mut last_container = 0;
     for (t, &c) in enc.container.iter().enumerate() {
@@ -248,4 +301,65 @@ fn the_published_order_needs_the_goal_and_leaks_it() {
     }
     assert!(enc.container.contains(&0));
     let _ = collate(&[&enc], true, &cpu_device());
+}
+
+#[test]
+fn augmented_examples_keep_goal_and_depth() {
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    for e in split(SplitName::Train).iter().take(200) {
+        let a = consor_model::train::augmented(e, &mut rng);
+        assert_eq!(a.edit_distance, e.edit_distance);
+        assert_eq!(a.initial.table().len(), e.edit_distance);
+        assert_eq!(
+            consor_scene::scene_edit_distance(&a.initial, &a.goal),
+            Some(e.edit_distance)
+        );
+        assert_eq!(
+            consor_scene::scene_edit_distance(&a.goal, &e.goal),
+            Some(0),
+            "same goal up to labels"
+        );
+    }
+}
+
+#[test]
+fn identity_codes_mark_categories_and_nothing_else() {
+    let spec = InputSpec {
+        order: TokenOrder::Canonical,
+        identity_dim: 8,
+    };
+    let e = split(SplitName::Test)
+        .iter()
+        .find(|e| e.schema == consor_scene::Schema::Ooe && e.edit_distance > 2)
+        .unwrap();
+    let a = encode(k(), &e.initial, None, spec, None, None);
+    let b = encode(k(), &e.initial, None, spec, None, None);
+    assert_eq!(a.features, b.features, "fixed codes at inference");
+    let code = |s: &consor_model::encoding::EncodedScene, t: usize| {
+        s.features[(t + 1) * s.dim - 8..(t + 1) * s.dim].to_vec()
+    };
+    // Tokens of one category share a code; different categories differ.
+    let placements = e.initial.placements();
+    let mut by_token = Vec::new();
+    for c in (1..=e.initial.num_containers()).chain([0]) {
+        for p in placements.iter().filter(|p| p.container == c) {
+            by_token.push(p.object.category);
+        }
+        if c != 0 && e.initial.container(c).is_empty() {
+            by_token.push(consor_knowledge::ObjectId(u16::MAX));
+        }
+    }
+    assert_eq!(by_token.len(), a.len());
+    for i in 0..a.len() {
+        for j in 0..a.len() {
+            if by_token[i].0 == u16::MAX || by_token[j].0 == u16::MAX {
+                continue;
+            }
+            assert_eq!(by_token[i] == by_token[j], code(&a, i) == code(&a, j));
+        }
+    }
+    // Training draws fresh codes.
+    let mut rng = ChaCha8Rng::seed_from_u64(2);
+    let c = encode(k(), &e.initial, None, spec, None, Some(&mut rng));
+    assert_ne!(code(&a, 0), code(&c, 0));
 }

@@ -64,6 +64,12 @@ pub struct Args {
     /// Feed-forward width.
     #[arg(long)]
     d_ff: Option<usize>,
+    /// Width of the per-scene category identity code (0: the paper's tokens).
+    #[arg(long)]
+    identity_dim: Option<usize>,
+    /// Redraw each example's table objects and container labels every epoch.
+    #[arg(long)]
+    augment: bool,
     /// Gaussian noise on the word vectors in training (standard deviation).
     #[arg(long)]
     input_noise: Option<f64>,
@@ -94,6 +100,8 @@ impl Args {
         c.model.dropout = self.dropout.unwrap_or(c.model.dropout);
         c.learning_rate = self.lr.unwrap_or(c.learning_rate);
         c.input_noise = self.input_noise.unwrap_or(c.input_noise);
+        set(&mut c.model.identity_dim, self.identity_dim);
+        c.augment |= self.augment;
         c
     }
 }
