@@ -93,7 +93,7 @@ pub fn bench(
     // Training: real scenes, batch 64, bucketed by length, the real loss and Adam.
     let device = cpu.clone().autodiff();
     device.seed(config.seed);
-    let token_dim = crate::encoding::token_dim(knowledge, config.model.identity_dim);
+    let token_dim = crate::encoding::token_dim(knowledge, &config.model.input());
     let mut net = ConsorNet::new(&config.model, token_dim, &device);
     let mut optim = AdamConfig::new().init();
     let encoded = encode_examples(knowledge, train_set, config, true);

@@ -53,6 +53,10 @@ pub struct ModelConfig {
     /// [`crate::encoding::InputSpec`].
     #[serde(default)]
     pub identity_dim: usize,
+    /// Width of the per-scene container code (0: none); see
+    /// [`crate::encoding::InputSpec`].
+    #[serde(default)]
+    pub container_code_dim: usize,
 }
 
 impl ModelConfig {
@@ -70,6 +74,7 @@ impl ModelConfig {
             token_order: TokenOrder::Canonical,
             placement: PlacementRule::Cosine,
             identity_dim: 0,
+            container_code_dim: 0,
         }
     }
 
@@ -86,6 +91,7 @@ impl ModelConfig {
             token_order: TokenOrder::Canonical,
             placement: PlacementRule::Cosine,
             identity_dim: 0,
+            container_code_dim: 0,
         }
     }
 
@@ -94,6 +100,7 @@ impl ModelConfig {
         crate::encoding::InputSpec {
             order: self.token_order,
             identity_dim: self.identity_dim,
+            container_code_dim: self.container_code_dim,
         }
     }
 
@@ -102,6 +109,7 @@ impl ModelConfig {
         crate::encoding::InputSpec {
             order,
             identity_dim: self.identity_dim,
+            container_code_dim: self.container_code_dim,
         }
     }
 

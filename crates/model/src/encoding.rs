@@ -71,9 +71,13 @@ impl EncodedScene {
     }
 }
 
-/// Token width for a knowledge base: vector + container PE + instance PE + identity code.
-pub fn token_dim(knowledge: &Knowledge, identity_dim: usize) -> usize {
-    knowledge.vector_dim() + CONTAINER_PE + INSTANCE_PE + identity_dim
+/// Token width: vector + container PE + instance PE + identity and container codes.
+pub fn token_dim(knowledge: &Knowledge, spec: &InputSpec) -> usize {
+    knowledge.vector_dim()
+        + CONTAINER_PE
+        + INSTANCE_PE
+        + spec.identity_dim
+        + spec.container_code_dim
 }
 
 /// What goes into the tokens.
@@ -89,20 +93,20 @@ pub struct InputSpec {
     /// form that does not depend on the category, so "one of everything" transfers to
     /// unseen categories. It carries no goal information.
     pub identity_dim: usize,
+    /// Width of the per-scene container code (0: none): every token of an initial
+    /// container (its placeholder included) gets that container's code, table tokens
+    /// none; random per scene in training, fixed per container id otherwise. It says
+    /// which tokens share a container more plainly than the container PE.
+    pub container_code_dim: usize,
 }
 
-/// The identity code of a category: random from `rng`, or fixed per category.
-fn identity_code<R: rand::RngCore + ?Sized>(
-    o: consor_knowledge::ObjectId,
-    rng: Option<&mut R>,
-    out: &mut [f32],
-) {
+/// A code vector: random from `rng`, or fixed for `key`.
+fn code<R: rand::RngCore + ?Sized>(key: u64, rng: Option<&mut R>, out: &mut [f32]) {
     match rng {
         Some(r) => fill_unit(r, out),
         None => {
-            let mut fixed = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(
-                0x1D_C0DE ^ u64::from(o.0),
-            );
+            let mut fixed =
+                <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0x1D_C0DE ^ key);
             fill_unit(&mut fixed, out)
         }
     }
@@ -222,15 +226,25 @@ pub fn encode(
             true
         }
     };
-    let dim = token_dim(knowledge, spec.identity_dim);
+    let dim = token_dim(knowledge, &spec);
     let vd = knowledge.vector_dim();
     let pe_end = vd + CONTAINER_PE + INSTANCE_PE;
     let mut codes: Vec<(consor_knowledge::ObjectId, Vec<f32>)> = Vec::new();
+    let container_codes: Vec<Vec<f32>> = (1..=k)
+        .map(|c| {
+            let mut v = vec![0f32; spec.container_code_dim];
+            if spec.container_code_dim > 0 {
+                code(1 << 32 | c as u64, code_rng.as_deref_mut(), &mut v);
+            }
+            v
+        })
+        .collect();
+    let id_end = pe_end + spec.identity_dim;
     if spec.identity_dim > 0 {
         for o in initial.objects() {
             if !codes.iter().any(|(c, _)| c == o) {
                 let mut v = vec![0f32; spec.identity_dim];
-                identity_code(*o, code_rng.as_deref_mut(), &mut v);
+                code(u64::from(o.0), code_rng.as_deref_mut(), &mut v);
                 codes.push((*o, v));
             }
         }
@@ -249,8 +263,11 @@ pub fn encode(
         positional_encoding(inst, INSTANCE_PE, &mut row[vd + CONTAINER_PE..pe_end]);
         if let Some(o) = t.word {
             if let Some((_, code)) = codes.iter().find(|(c, _)| *c == o) {
-                row[pe_end..].copy_from_slice(code);
+                row[pe_end..id_end].copy_from_slice(code);
             }
+        }
+        if t.container != TABLE {
+            row[id_end..].copy_from_slice(&container_codes[t.container - 1]);
         }
         if let Some(s) = t.table_slot {
             table_tokens[s] = i;

@@ -264,7 +264,7 @@ impl Model {
     /// Token width the model expects from this knowledge base.
     pub fn check_knowledge(&self, knowledge: &Knowledge) -> Result<(), ModelError> {
         let want = self.token_dim_of_net();
-        let have = token_dim(knowledge, self.config.identity_dim);
+        let have = token_dim(knowledge, &self.config.input());
         if have != want {
             return Err(ModelError::Config(format!(
                 "the model reads tokens of width {want}, the knowledge gives {have}"

@@ -260,7 +260,7 @@ pub fn train(
         device.seed(config.seed);
         let net = ConsorNet::new(
             &config.model,
-            token_dim(knowledge, config.model.identity_dim),
+            token_dim(knowledge, &config.model.input()),
             &device,
         );
         let config_json = serde_json::to_vec_pretty(config).expect("config serialises");

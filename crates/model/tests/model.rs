@@ -52,6 +52,7 @@ fn spec(order: TokenOrder) -> InputSpec {
     InputSpec {
         order,
         identity_dim: 0,
+        container_code_dim: 0,
     }
 }
 
@@ -60,7 +61,7 @@ fn fresh_model(config: &TrainConfig) -> Model {
     device.seed(3);
     let net = ConsorNet::new(
         &config.model,
-        token_dim(k(), config.model.identity_dim),
+        token_dim(k(), &config.model.input()),
         &device,
     );
     Model::new(config.model.clone(), net, device, "test".into())
@@ -327,6 +328,7 @@ fn identity_codes_mark_categories_and_nothing_else() {
     let spec = InputSpec {
         order: TokenOrder::Canonical,
         identity_dim: 8,
+        container_code_dim: 0,
     };
     let e = split(SplitName::Test)
         .iter()

@@ -67,6 +67,9 @@ pub struct Args {
     /// Width of the per-scene category identity code (0: the paper's tokens).
     #[arg(long)]
     identity_dim: Option<usize>,
+    /// Width of the per-scene container code (0: none).
+    #[arg(long)]
+    container_code_dim: Option<usize>,
     /// Redraw each example's table objects and container labels every epoch.
     #[arg(long)]
     augment: bool,
@@ -101,6 +104,7 @@ impl Args {
         c.learning_rate = self.lr.unwrap_or(c.learning_rate);
         c.input_noise = self.input_noise.unwrap_or(c.input_noise);
         set(&mut c.model.identity_dim, self.identity_dim);
+        set(&mut c.model.container_code_dim, self.container_code_dim);
         c.augment |= self.augment;
         c
     }

@@ -1,0 +1,145 @@
+//! `consor train`, `eval`, `arrange` end to end on a tiny dataset: the flags and the
+//! JSON shapes other programs rely on.
+
+use serde_json::Value;
+use std::path::Path;
+use std::process::Command;
+
+fn consor(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_consor"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn ok(args: &[&str]) -> String {
+    let o = consor(args);
+    assert!(
+        o.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8(o.stdout).unwrap()
+}
+
+fn s(p: &Path) -> String {
+    p.display().to_string()
+}
+
+#[test]
+fn train_eval_arrange() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    let run = dir.path().join("run");
+    ok(&[
+        "dataset",
+        "--out",
+        &s(&data),
+        "--goal-scenes-per-schema",
+        "40",
+        "--unseen-goal-scenes-per-schema",
+        "0",
+    ]);
+    let train_args = [
+        "train",
+        "--data",
+        &s(&data),
+        "--out",
+        &s(&run),
+        "--epochs",
+        "1",
+        "--limit",
+        "300",
+        "--d-model",
+        "32",
+        "--layers",
+        "1",
+        "--d-ff",
+        "64",
+    ];
+    let out = ok(&train_args);
+    assert!(out.contains("best validation success rate"), "{out}");
+    for f in [
+        "best.ckpt",
+        "last.ckpt",
+        "optimizer.bpk",
+        "log.csv",
+        "state.json",
+        "config.json",
+    ] {
+        assert!(run.join(f).exists(), "{f}");
+    }
+    // A second run into the same folder needs --resume.
+    let again = consor(&train_args);
+    assert_eq!(again.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&again.stderr).contains("--resume"));
+
+    let model = run.join("best.ckpt");
+    let test = data.join("test.jsonl");
+    let v: Value = serde_json::from_str(&ok(&[
+        "eval",
+        "--data",
+        &s(&test),
+        "--model",
+        &s(&model),
+        "--json",
+    ]))
+    .unwrap();
+    assert_eq!(v["method"], "consor");
+    let n = v["examples"].as_u64().unwrap();
+    assert!(n > 0);
+    let mut total = 0;
+    for (schema, g) in v["by_schema"].as_object().unwrap() {
+        assert!(["class", "utility", "affordance", "ooe"].contains(&schema.as_str()));
+        for key in ["n", "success_rate", "nsed_mean", "nsed_sd", "ceiling"] {
+            assert!(g.get(key).is_some(), "{schema} lacks {key}");
+        }
+        let c = g["ceiling"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&c));
+        total += g["n"].as_u64().unwrap();
+    }
+    assert_eq!(total, n);
+    assert_eq!(v["overall"]["n"].as_u64().unwrap(), n);
+    let table = ok(&["eval", "--data", &s(&test), "--model", &s(&model)]);
+    assert!(
+        table.contains("ceiling") && table.contains("overall"),
+        "{table}"
+    );
+
+    let scene = dir.path().join("scene.json");
+    std::fs::write(
+        &scene,
+        r#"{"scene": {"1": ["Apple", "Potato"], "2": ["Cup"], "table": ["Tomato", "Bowl"]}}"#,
+    )
+    .unwrap();
+    let v: Value = serde_json::from_str(&ok(&[
+        "arrange",
+        &s(&scene),
+        "--model",
+        &s(&model),
+        "--json",
+    ]))
+    .unwrap();
+    assert_eq!(v["scene"]["table"], serde_json::json!([]));
+    assert_eq!(v["placements"].as_array().unwrap().len(), 2);
+    // The output reads back as a scene.
+    let placed = dir.path().join("placed.json");
+    std::fs::write(&placed, v.to_string()).unwrap();
+    assert!(ok(&["sed", &s(&placed), &s(&placed)]).trim() == "0");
+    let text = ok(&["arrange", &s(&scene), "--model", &s(&model)]);
+    assert!(
+        text.contains("+Tomato") && text.contains("container 2"),
+        "{text}"
+    );
+
+    // Bad checkpoints and scenes are input errors, not panics.
+    let garbage = dir.path().join("garbage.ckpt");
+    std::fs::write(&garbage, "not a model").unwrap();
+    let o = consor(&["arrange", &s(&scene), "--model", &s(&garbage)]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("not a consor checkpoint"));
+    let empty_table = dir.path().join("done.json");
+    std::fs::write(&empty_table, r#"{"scene": {"1": ["Apple"], "table": []}}"#).unwrap();
+    let o = consor(&["arrange", &s(&empty_table), "--model", &s(&model)]);
+    assert_eq!(o.status.code(), Some(2));
+}
