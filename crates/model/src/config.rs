@@ -101,6 +101,7 @@ impl ModelConfig {
             order: self.token_order,
             identity_dim: self.identity_dim,
             container_code_dim: self.container_code_dim,
+            positional_instance: self.token_order == TokenOrder::Published,
         }
     }
 
@@ -110,6 +111,7 @@ impl ModelConfig {
             order,
             identity_dim: self.identity_dim,
             container_code_dim: self.container_code_dim,
+            positional_instance: self.token_order == TokenOrder::Published,
         }
     }
 

@@ -98,6 +98,10 @@ pub struct InputSpec {
     /// none; random per scene in training, fixed per container id otherwise. It says
     /// which tokens share a container more plainly than the container PE.
     pub container_code_dim: usize,
+    /// The instance PE holds the token's position in the sequence instead of the
+    /// per-category counter: the published loader's convention, used by models trained
+    /// in the published order whatever order they are fed.
+    pub positional_instance: bool,
 }
 
 /// A code vector: random from `rng`, or fixed for `key`.
@@ -212,7 +216,7 @@ pub fn encode(
             (t.container, 0)
         }
     });
-    let positional_instance = match order {
+    let leaky_order = match order {
         TokenOrder::Canonical => false,
         TokenOrder::Shuffled => {
             if let Some(rng) = rng {
@@ -226,6 +230,7 @@ pub fn encode(
             true
         }
     };
+    let positional_instance = spec.positional_instance || leaky_order;
     let dim = token_dim(knowledge, &spec);
     let vd = knowledge.vector_dim();
     let pe_end = vd + CONTAINER_PE + INSTANCE_PE;

@@ -53,6 +53,7 @@ fn spec(order: TokenOrder) -> InputSpec {
         order,
         identity_dim: 0,
         container_code_dim: 0,
+        positional_instance: false,
     }
 }
 
@@ -329,6 +330,7 @@ fn identity_codes_mark_categories_and_nothing_else() {
         order: TokenOrder::Canonical,
         identity_dim: 8,
         container_code_dim: 0,
+        positional_instance: false,
     };
     let e = split(SplitName::Test)
         .iter()
