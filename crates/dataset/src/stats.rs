@@ -106,35 +106,40 @@ impl DatasetStats {
             .examples += examples;
     }
 
-    /// A readable summary table.
+    /// A readable summary table: per split and schema, goal scenes and examples of
+    /// each aliasing class.
     pub fn summary(&self) -> String {
         use std::fmt::Write;
         let mut out = String::new();
         let _ = writeln!(
             out,
-            "{:<12} {:>11} {:>9}   per schema (goal scenes aliased/unaliased)",
-            "split", "goal scenes", "examples"
+            "{:<12} {:<11} {:>19} {:>19}",
+            "split", "schema", "aliased goals/ex.", "unaliased goals/ex."
         );
         for split in SplitName::ALL {
             let Some(s) = self.splits.get(split.name()) else {
                 continue;
             };
-            let per: Vec<String> = s
-                .by_schema
-                .iter()
-                .map(|(schema, by)| {
-                    let a = by.get("aliased").map_or(0, |c| c.goal_scenes);
-                    let u = by.get("unaliased").map_or(0, |c| c.goal_scenes);
-                    format!("{schema} {a}/{u}")
-                })
-                .collect();
+            for (schema, by) in &s.by_schema {
+                let cell = |class: &str| {
+                    let c = by.get(class).copied().unwrap_or_default();
+                    format!("{} / {}", c.goal_scenes, c.examples)
+                };
+                let _ = writeln!(
+                    out,
+                    "{:<12} {:<11} {:>19} {:>19}",
+                    split.name(),
+                    schema,
+                    cell("aliased"),
+                    cell("unaliased")
+                );
+            }
             let _ = writeln!(
                 out,
-                "{:<12} {:>11} {:>9}   {}",
+                "{:<12} {:<11} {:>39}",
                 split.name(),
-                s.total.goal_scenes,
-                s.total.examples,
-                per.join(", ")
+                "total",
+                format!("{} goal scenes / {} examples", s.total.goal_scenes, s.total.examples)
             );
         }
         let _ = write!(
