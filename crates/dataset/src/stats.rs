@@ -139,7 +139,10 @@ impl DatasetStats {
                 "{:<12} {:<11} {:>39}",
                 split.name(),
                 "total",
-                format!("{} goal scenes / {} examples", s.total.goal_scenes, s.total.examples)
+                format!(
+                    "{} goal scenes / {} examples",
+                    s.total.goal_scenes, s.total.examples
+                )
             );
         }
         let _ = write!(

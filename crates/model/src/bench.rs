@@ -3,9 +3,9 @@
 //! measured in one run.
 
 use crate::batch::collate;
-use crate::config::{LossKind, TrainConfig};
+use crate::config::TrainConfig;
 use crate::encoding::EncodedScene;
-use crate::loss::{prototype_loss, triplet_loss};
+use crate::loss::objective;
 use crate::model::{Model, ModelMethod};
 use crate::network::ConsorNet;
 use crate::train::{bucketed_batches, encode_examples};
@@ -119,14 +119,7 @@ pub fn bench(
         let [bb, n, _] = batch.features.dims();
         let k = batch.container_valid.dims()[1];
         let emb = net.forward(batch.features.clone(), batch.pad.clone());
-        let loss = match config.loss {
-            LossKind::Prototype => prototype_loss(&emb, &batch, config.temperature),
-            LossKind::Triplet => triplet_loss(&emb, &batch, config.margin),
-            LossKind::Both => {
-                prototype_loss(&emb, &batch, config.temperature)
-                    + triplet_loss(&emb, &batch, config.margin)
-            }
-        };
+        let loss = objective(config, &emb, &batch);
         let grads = GradientsParams::from_grads(loss.backward(), &net);
         net = optim.step(config.learning_rate, net, grads);
         scenes += bb;

@@ -1,6 +1,7 @@
 //! The training objectives, each one batched tensor expression over the whole batch.
 
 use crate::batch::Batch;
+use crate::config::{LossKind, TrainConfig};
 use burn::prelude::*;
 use burn::tensor::activation::{log_softmax, relu};
 
@@ -53,4 +54,15 @@ pub fn triplet_loss(emb: &Tensor<3>, batch: &Batch, margin: f64) -> Tensor<1> {
         .sum()
         .clamp_min(1.0);
     losses.sum() / nonzero
+}
+
+/// The training objective a configuration asks for.
+pub fn objective(config: &TrainConfig, emb: &Tensor<3>, batch: &Batch) -> Tensor<1> {
+    match config.loss {
+        LossKind::Prototype => prototype_loss(emb, batch, config.temperature),
+        LossKind::Triplet => triplet_loss(emb, batch, config.margin),
+        LossKind::Both => {
+            prototype_loss(emb, batch, config.temperature) + triplet_loss(emb, batch, config.margin)
+        }
+    }
 }

@@ -13,7 +13,6 @@ use burn::tensor::Bytes;
 use consor_knowledge::{Knowledge, ObjectId};
 use consor_scene::Scene;
 use serde::{Deserialize, Serialize};
-use std::io::Write;
 use std::path::Path;
 
 /// Checkpoint format version written and read by this consor.
@@ -276,23 +275,13 @@ impl Model {
 
 /// Writes bytes atomically (a temporary file in the same folder, then rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ModelError> {
-    let io = |source| ModelError::Io {
+    consor_dataset::write_atomic(path, bytes).map_err(|e| ModelError::Io {
         path: path.display().to_string(),
-        source,
-    };
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(io)?;
-    tmp.write_all(bytes).map_err(io)?;
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        std::fs::set_permissions(tmp.path(), std::fs::Permissions::from_mode(0o644)).map_err(io)?;
-    }
-    tmp.persist(path).map_err(|e| io(e.error))?;
-    Ok(())
+        source: match e {
+            consor_dataset::DatasetError::Io { source, .. } => source,
+            other => std::io::Error::other(other.to_string()),
+        },
+    })
 }
 
 /// A model as an evaluation method, reading its input in a given token order (its own

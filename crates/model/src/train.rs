@@ -7,9 +7,9 @@
 //! after each epoch, so an interruption loses at most the epoch in progress.
 
 use crate::batch::{collate, Batch};
-use crate::config::{LossKind, TrainConfig};
+use crate::config::TrainConfig;
 use crate::encoding::{encode, token_dim, EncodedScene};
-use crate::loss::{prototype_loss, triplet_loss};
+use crate::loss::objective;
 use crate::model::{write_atomic, Model};
 use crate::network::ConsorNet;
 use crate::ModelError;
@@ -322,14 +322,7 @@ pub fn train(
                 word_dims,
             );
             let emb = net.forward(features, batch.pad.clone());
-            let loss = match config.loss {
-                LossKind::Prototype => prototype_loss(&emb, &batch, config.temperature),
-                LossKind::Triplet => triplet_loss(&emb, &batch, config.margin),
-                LossKind::Both => {
-                    prototype_loss(&emb, &batch, config.temperature)
-                        + triplet_loss(&emb, &batch, config.margin)
-                }
-            };
+            let loss = objective(config, &emb, &batch);
             let value = f64::from(loss.clone().into_scalar::<f32>());
             let grads = GradientsParams::from_grads(loss.backward(), &net);
             net = optim.step(lr, net, grads);
