@@ -231,11 +231,21 @@ pub fn train(
         let saved: TrainConfig =
             serde_json::from_slice(&std::fs::read(&config_path).map_err(io(&config_path))?)
                 .map_err(|e| ModelError::Data(format!("{}: {e}", config_path.display())))?;
-        if &saved != config {
+        // Patience only decides when to stop, so a resumed run may change it.
+        let same_but_patience = TrainConfig {
+            patience: config.patience,
+            ..saved.clone()
+        };
+        if same_but_patience != *config {
             return Err(ModelError::Config(format!(
-                "{} was made with other settings; resume it with the same flags, or train into a new folder",
+                "{} was made with other settings; resume it with the same flags (only \
+                 --patience may change), or train into a new folder",
                 run_dir.display()
             )));
+        }
+        if saved.patience != config.patience {
+            let json = serde_json::to_vec_pretty(config).expect("config serialises");
+            write_atomic(&config_path, &json)?;
         }
         let state: RunState =
             serde_json::from_slice(&std::fs::read(&state_path).map_err(io(&state_path))?)

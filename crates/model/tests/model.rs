@@ -127,6 +127,13 @@ fn training_reduces_the_loss_beats_chance_and_resumes() {
             .collect::<Vec<_>>(),
         first.log.iter().map(|r| r.train_loss).collect::<Vec<_>>()
     );
+    // Patience alone may change on resume; nothing is left to train here.
+    let patient = TrainConfig {
+        patience: 99,
+        ..other.clone()
+    };
+    let done = train(k(), train_set, val_set, &patient, &run, true, &mut |_| {}).unwrap();
+    assert_eq!(done.log.len(), 3);
     let losses: Vec<f64> = resumed.log.iter().map(|r| r.train_loss).collect();
     assert!(losses[2] < losses[0], "loss falls: {losses:?}");
     let best = Model::load(&resumed.best_checkpoint, &cpu_device()).unwrap();
