@@ -90,7 +90,7 @@ impl ModelConfig {
             norm_first: false,
             token_order: TokenOrder::Canonical,
             placement: PlacementRule::Cosine,
-            identity_dim: 0,
+            identity_dim: 16,
             container_code_dim: 0,
         }
     }
@@ -208,7 +208,7 @@ impl TrainConfig {
                 seed: 1,
                 cosine_decay: true,
                 input_noise: 0.0,
-                augment: false,
+                augment: true,
             },
         }
     }

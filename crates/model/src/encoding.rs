@@ -216,21 +216,20 @@ pub fn encode(
             (t.container, 0)
         }
     });
-    let leaky_order = match order {
-        TokenOrder::Canonical => false,
+    match order {
+        TokenOrder::Canonical => {}
         TokenOrder::Shuffled => {
             if let Some(rng) = rng {
                 tokens.shuffle(&mut RngAdapter(rng));
             }
-            false
         }
         TokenOrder::Published => {
             // Container by container; each table object right after its goal container.
             tokens.sort_by_key(|t| (t.goal, t.container == TABLE));
-            true
         }
-    };
-    let positional_instance = spec.positional_instance || leaky_order;
+    }
+    // The instance PE follows the model's convention, whatever the order.
+    let positional_instance = spec.positional_instance;
     let dim = token_dim(knowledge, &spec);
     let vd = knowledge.vector_dim();
     let pe_end = vd + CONTAINER_PE + INSTANCE_PE;

@@ -41,6 +41,7 @@ fn tiny() -> TrainConfig {
     c.model.n_heads = 2;
     c.model.d_ff = 64;
     c.model.dropout = 0.0;
+    c.model.identity_dim = 0; // the tests below build the paper's tokens by hand
     c.epochs = 3;
     c.batch_size = 32;
     c.learning_rate = 3e-3;

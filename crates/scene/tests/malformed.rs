@@ -254,7 +254,7 @@ const CASES: &[Case] = &[
         "{\n  \"scnee\": {\"1\": [\"Bowl\"]}\n}",
         2,
         9,
-        "unknown field `scnee`, expected `objects` or `scene`",
+        "unknown field `scnee`, expected one of `objects`, `scene`",
     ),
     case(
         "duplicate_scene",
