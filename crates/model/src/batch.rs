@@ -20,8 +20,6 @@ pub struct Batch {
     pub container_valid: Tensor<2>,
     /// `[B, N, K]` one-hot goal container of each real token (training only).
     pub goal: Option<Tensor<3>>,
-    /// Tokens per scene.
-    pub lengths: Vec<usize>,
 }
 
 /// Pads and stacks scenes; `with_goal` also builds the goal one-hot (every scene must
@@ -72,6 +70,5 @@ pub fn collate(scenes: &[&EncodedScene], with_goal: bool, device: &Device) -> Ba
         membership: t3(membership, [b, k, n]),
         container_valid: t2(container_valid, [b, k]),
         goal: with_goal.then(|| t3(goal, [b, n, k])),
-        lengths: scenes.iter().map(|s| s.len()).collect(),
     }
 }

@@ -220,7 +220,7 @@ pub fn encode(
         TokenOrder::Canonical => {}
         TokenOrder::Shuffled => {
             if let Some(rng) = rng {
-                tokens.shuffle(&mut RngAdapter(rng));
+                tokens.shuffle(rng);
             }
         }
         TokenOrder::Published => {
@@ -284,23 +284,5 @@ pub fn encode(
         goal: goal.map(|_| tokens.iter().map(|t| t.goal).collect()),
         table_tokens,
         num_containers: k,
-    }
-}
-
-/// `rand`'s shuffle needs a sized `Rng`; this wraps a `dyn RngCore`.
-struct RngAdapter<'a>(&'a mut dyn rand::RngCore);
-
-impl rand::RngCore for RngAdapter<'_> {
-    fn next_u32(&mut self) -> u32 {
-        self.0.next_u32()
-    }
-    fn next_u64(&mut self) -> u64 {
-        self.0.next_u64()
-    }
-    fn fill_bytes(&mut self, dest: &mut [u8]) {
-        self.0.fill_bytes(dest)
-    }
-    fn try_fill_bytes(&mut self, dest: &mut [u8]) -> Result<(), rand::Error> {
-        self.0.try_fill_bytes(dest)
     }
 }

@@ -187,15 +187,6 @@ impl Scene {
             table: Vec::new(),
         })
     }
-
-    /// The same scene with the objects inside every container and the table sorted by
-    /// name (how the published files store them).
-    pub fn sorted(&self) -> Scene {
-        let mut s = self.clone();
-        s.containers.iter_mut().for_each(|c| c.sort());
-        s.table.sort();
-        s
-    }
 }
 
 fn counts<'a>(it: impl Iterator<Item = &'a ObjectId>) -> BTreeMap<ObjectId, usize> {
