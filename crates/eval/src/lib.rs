@@ -4,8 +4,10 @@
 
 mod ceiling;
 mod evaluate;
+mod oracle;
 
 pub use ceiling::{ceiling, consistent_schemas, example_ceiling};
+pub use oracle::Oracle;
 pub use evaluate::{evaluate, evaluate_method, Evaluation, GroupResult, Method};
 
 use consor_scene::Schema;

@@ -10,6 +10,7 @@
 //! set uses it (seen), only its zero-shot test (unseen), or neither (other).
 
 mod error;
+mod features;
 mod similarity;
 mod wordnet;
 
@@ -93,6 +94,7 @@ pub struct Knowledge {
     affordance_labels: Vec<String>,
     vector_dim: usize,
     similarity: similarity::Tables,
+    features: features::Features,
 }
 
 #[derive(Deserialize)]
@@ -201,7 +203,9 @@ impl Knowledge {
                 .or_insert(ObjectId(i as u16));
         }
         let similarity = similarity::Tables::build(&objects, &wordnet);
+        let features = features::Features::build(&objects, &wordnet);
         Ok(Knowledge {
+            features,
             objects,
             lookup,
             wordnet,
@@ -291,6 +295,19 @@ impl Knowledge {
     /// the objects' paths; `None` when one has no retail path.
     pub fn retail_similarity(&self, a: ObjectId, b: ObjectId) -> Option<f64> {
         self.similarity.retail(a, b)
+    }
+
+    /// Width of [`Knowledge::features`].
+    pub fn feature_dim(&self) -> usize {
+        self.features.dim
+    }
+
+    /// The category's knowledge as a feature vector: its WordNet ancestors, retail
+    /// nodes and affordance labels, each group L2-normalised (zero where unknown).
+    /// Only nodes shared by some but not all categories count.
+    pub fn features(&self, id: ObjectId) -> &[f32] {
+        let d = self.features.dim;
+        &self.features.values[id.index() * d..(id.index() + 1) * d]
     }
 
     /// Jaccard distance of the affordance labels (0 when equal); `None` when unknown.

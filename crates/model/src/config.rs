@@ -57,6 +57,10 @@ pub struct ModelConfig {
     /// [`crate::encoding::InputSpec`].
     #[serde(default)]
     pub container_code_dim: usize,
+    /// Append the categories' knowledge features to the tokens; see
+    /// [`crate::encoding::InputSpec`].
+    #[serde(default)]
+    pub knowledge_features: bool,
 }
 
 impl ModelConfig {
@@ -75,6 +79,7 @@ impl ModelConfig {
             placement: PlacementRule::Cosine,
             identity_dim: 0,
             container_code_dim: 0,
+            knowledge_features: false,
         }
     }
 
@@ -92,6 +97,7 @@ impl ModelConfig {
             placement: PlacementRule::Cosine,
             identity_dim: 16,
             container_code_dim: 0,
+            knowledge_features: false,
         }
     }
 
@@ -102,6 +108,7 @@ impl ModelConfig {
             identity_dim: self.identity_dim,
             container_code_dim: self.container_code_dim,
             positional_instance: self.token_order == TokenOrder::Published,
+            knowledge_features: self.knowledge_features,
         }
     }
 
@@ -112,6 +119,7 @@ impl ModelConfig {
             identity_dim: self.identity_dim,
             container_code_dim: self.container_code_dim,
             positional_instance: self.token_order == TokenOrder::Published,
+            knowledge_features: self.knowledge_features,
         }
     }
 

@@ -71,13 +71,19 @@ impl EncodedScene {
     }
 }
 
-/// Token width: vector + container PE + instance PE + identity and container codes.
+/// Token width: vector + container PE + instance PE + identity and container codes +
+/// knowledge features.
 pub fn token_dim(knowledge: &Knowledge, spec: &InputSpec) -> usize {
     knowledge.vector_dim()
         + CONTAINER_PE
         + INSTANCE_PE
         + spec.identity_dim
         + spec.container_code_dim
+        + if spec.knowledge_features {
+            knowledge.feature_dim()
+        } else {
+            0
+        }
 }
 
 /// What goes into the tokens.
@@ -102,6 +108,10 @@ pub struct InputSpec {
     /// per-category counter: the published loader's convention, used by models trained
     /// in the published order whatever order they are fed.
     pub positional_instance: bool,
+    /// Append each category's knowledge features ([`Knowledge::features`]: WordNet
+    /// ancestors, retail nodes, affordances) to its tokens; placeholders get zeros.
+    /// Object knowledge only, the same for every scene: no goal information.
+    pub knowledge_features: bool,
 }
 
 /// A code vector: random from `rng`, or fixed for `key`.
@@ -244,6 +254,7 @@ pub fn encode(
         })
         .collect();
     let id_end = pe_end + spec.identity_dim;
+    let code_end = id_end + spec.container_code_dim;
     if spec.identity_dim > 0 {
         for o in initial.objects() {
             if !codes.iter().any(|(c, _)| c == o) {
@@ -271,7 +282,10 @@ pub fn encode(
             }
         }
         if t.container != TABLE {
-            row[id_end..].copy_from_slice(&container_codes[t.container - 1]);
+            row[id_end..code_end].copy_from_slice(&container_codes[t.container - 1]);
+        }
+        if let (true, Some(o)) = (spec.knowledge_features, t.word) {
+            row[code_end..].copy_from_slice(knowledge.features(o));
         }
         if let Some(s) = t.table_slot {
             table_tokens[s] = i;

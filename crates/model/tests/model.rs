@@ -55,6 +55,7 @@ fn spec(order: TokenOrder) -> InputSpec {
         identity_dim: 0,
         container_code_dim: 0,
         positional_instance: false,
+        knowledge_features: false,
     }
 }
 
@@ -339,6 +340,7 @@ fn identity_codes_mark_categories_and_nothing_else() {
         identity_dim: 8,
         container_code_dim: 0,
         positional_instance: false,
+        knowledge_features: false,
     };
     let e = split(SplitName::Test)
         .iter()

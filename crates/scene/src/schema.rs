@@ -291,6 +291,42 @@ impl Partition {
         Scene::with_objects(objects.to_vec(), containers, Vec::new())
     }
 
+    /// Where each table object of `initial` goes if the scene is to end up as this
+    /// partition: containers are matched to groups as SED matches them, and each table
+    /// object goes to the first container whose group still lacks its category (to
+    /// container 1 if none does, when the partition does not fit the scene).
+    pub fn targets(&self, initial: &Scene) -> Vec<crate::ContainerId> {
+        let k = initial.num_containers();
+        let mut groups = self.0.clone();
+        groups.resize(k.max(groups.len()), Vec::new());
+        groups.truncate(k);
+        let matching = crate::sed::container_matching(initial.containers(), &groups);
+        let mut missing: Vec<Vec<ObjectId>> = (0..k)
+            .map(|c| {
+                let mut need = groups[matching[c]].clone();
+                for o in &initial.containers()[c] {
+                    if let Some(i) = need.iter().position(|x| x == o) {
+                        need.swap_remove(i);
+                    }
+                }
+                need
+            })
+            .collect();
+        initial
+            .table()
+            .iter()
+            .map(|o| {
+                for (c, need) in missing.iter_mut().enumerate() {
+                    if let Some(i) = need.iter().position(|x| x == o) {
+                        need.swap_remove(i);
+                        return c + 1;
+                    }
+                }
+                1
+            })
+            .collect()
+    }
+
     /// Names of the groups' objects.
     pub fn names(&self, knowledge: &Knowledge) -> Vec<Vec<String>> {
         self.0

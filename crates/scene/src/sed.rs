@@ -45,6 +45,22 @@ pub fn matched_objects(a: &[Vec<ObjectId>], b: &[Vec<ObjectId>]) -> usize {
     total as usize
 }
 
+/// The best one-to-one matching of [`matched_objects`]: `matching[i]` is the container
+/// of `b` that container `i` of `a` is matched to.
+pub fn container_matching(a: &[Vec<ObjectId>], b: &[Vec<ObjectId>]) -> Vec<usize> {
+    assert_eq!(a.len(), b.len(), "matching needs equal container counts");
+    if a.is_empty() {
+        return Vec::new();
+    }
+    let k = a.len();
+    let weights: Vec<i64> = a
+        .iter()
+        .flat_map(|ca| b.iter().map(move |cb| intersection_size(ca, cb) as i64))
+        .collect();
+    let matrix = Matrix::from_vec(k, k, weights).expect("k × k weights");
+    kuhn_munkres(&matrix).1
+}
+
 /// Scene edit distance; `None` (infinite) when the scenes have different numbers of
 /// containers or different object multisets.
 pub fn scene_edit_distance(a: &Scene, b: &Scene) -> Option<usize> {

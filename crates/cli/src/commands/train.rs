@@ -70,6 +70,10 @@ pub struct Args {
     /// Width of the per-scene container code (0: none).
     #[arg(long)]
     container_code_dim: Option<usize>,
+    /// Append the categories' knowledge features (WordNet ancestors, retail nodes,
+    /// affordances) to the tokens: true or false (default: the preset's).
+    #[arg(long)]
+    knowledge_features: Option<bool>,
     /// Redraw each example's table objects and container labels every epoch.
     #[arg(long)]
     augment: bool,
@@ -105,6 +109,7 @@ impl Args {
         c.input_noise = self.input_noise.unwrap_or(c.input_noise);
         set(&mut c.model.identity_dim, self.identity_dim);
         set(&mut c.model.container_code_dim, self.container_code_dim);
+        c.model.knowledge_features = self.knowledge_features.unwrap_or(c.model.knowledge_features);
         c.augment |= self.augment;
         c
     }

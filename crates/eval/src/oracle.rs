@@ -1,0 +1,59 @@
+//! The schema oracle: a rule-based method that knows the data's generator.
+//!
+//! It applies the four schema rules to the scene's objects, keeps the schemas that
+//! agree with the scene ([`consistent_schemas`]), and completes the scene as the most
+//! common kept partition (ties: the first in [`Schema::ALL`] order). Where the kept
+//! schemas all agree it cannot fail, and its expected success rate under equally
+//! likely schemas is the consistency ceiling; it shows how far a learned model is from
+//! a solution that knows the rules.
+
+use crate::{consistent_schemas, Method};
+use consor_dataset::Example;
+use consor_knowledge::Knowledge;
+use consor_scene::{Partition, Scene};
+
+/// The schema oracle of SPEC §9's consistency ceiling.
+pub struct Oracle<'a> {
+    knowledge: &'a Knowledge,
+}
+
+impl<'a> Oracle<'a> {
+    /// The oracle with this object knowledge.
+    pub fn new(knowledge: &'a Knowledge) -> Self {
+        Oracle { knowledge }
+    }
+
+    /// The partition the oracle completes `initial` to; `None` when no schema fits.
+    pub fn choose(&self, initial: &Scene) -> Option<Partition> {
+        let kept = consistent_schemas(self.knowledge, initial);
+        let mut best: Option<(&Partition, usize)> = None;
+        for (_, p) in &kept {
+            let votes = kept.iter().filter(|(_, q)| q == p).count();
+            if best.is_none_or(|(_, v)| votes > v) {
+                best = Some((p, votes));
+            }
+        }
+        best.map(|(p, _)| p.clone())
+    }
+
+    /// `initial` with every table object placed (into container 1 when no schema fits).
+    pub fn arrange(&self, initial: &Scene) -> Scene {
+        let targets = match self.choose(initial) {
+            Some(p) => p.targets(initial),
+            None => vec![1; initial.table().len()],
+        };
+        initial
+            .place_table_objects(&targets)
+            .unwrap_or_else(|_| initial.clone())
+    }
+}
+
+impl Method for Oracle<'_> {
+    fn name(&self) -> String {
+        "oracle".into()
+    }
+
+    fn predict(&self, examples: &[Example]) -> Vec<Scene> {
+        examples.iter().map(|e| self.arrange(&e.initial)).collect()
+    }
+}
