@@ -25,8 +25,10 @@ enum Command {
     Dataset(commands::dataset::Args),
     /// Train a ConSOR model on a generated dataset.
     Train(Box<commands::train::Args>),
-    /// Evaluate a model on a dataset file: M_SR, M_NSED and the consistency ceiling.
-    Eval(commands::eval::Args),
+    /// Fit a baseline (Abdo-CF) on a generated dataset's training split.
+    TrainBaseline(commands::train_baseline::Args),
+    /// Evaluate a method on a dataset file: M_SR, M_NSED and the consistency ceiling.
+    Eval(Box<commands::eval::Args>),
     /// Put away every object on the table of a partially arranged scene.
     Arrange(commands::arrange::Args),
     /// Measure training, placement and evaluation speed on this machine.
@@ -65,7 +67,8 @@ fn main() -> ExitCode {
         Command::Sed(a) => commands::sed::run(a),
         Command::Dataset(a) => commands::dataset::run(a),
         Command::Train(a) => commands::train::run(*a),
-        Command::Eval(a) => commands::eval::run(a),
+        Command::TrainBaseline(a) => commands::train_baseline::run(a),
+        Command::Eval(a) => commands::eval::run(*a),
         Command::Arrange(a) => commands::arrange::run(a),
         Command::Bench(a) => commands::bench::run(a),
     };

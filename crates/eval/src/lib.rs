@@ -7,8 +7,8 @@ mod evaluate;
 mod oracle;
 
 pub use ceiling::{ceiling, consistent_schemas, example_ceiling};
-pub use oracle::Oracle;
 pub use evaluate::{evaluate, evaluate_method, Evaluation, GroupResult, Method};
+pub use oracle::Oracle;
 
 use consor_scene::Schema;
 use serde::Serialize;

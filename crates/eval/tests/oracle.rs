@@ -34,7 +34,12 @@ fn oracle_never_fails_where_the_context_decides_and_tracks_the_ceiling() {
         let ev = evaluate_method(k, &oracle, examples);
         assert_eq!(ev.method, "oracle");
         let gap = (ev.overall.success_rate - ev.overall.ceiling).abs();
-        assert!(gap < 0.03, "{split:?}: oracle {} vs ceiling {}", ev.overall.success_rate, ev.overall.ceiling);
+        assert!(
+            gap < 0.03,
+            "{split:?}: oracle {} vs ceiling {}",
+            ev.overall.success_rate,
+            ev.overall.ceiling
+        );
     }
     assert!(decided > 100);
 }

@@ -20,6 +20,8 @@ pub struct Batch {
     pub container_valid: Tensor<2>,
     /// `[B, N, K]` one-hot goal container of each real token (training only).
     pub goal: Option<Tensor<3>>,
+    /// `[B, N, N, R]` pair relations, zero at padding, when the scenes carry them.
+    pub relations: Option<Tensor<4>>,
 }
 
 /// Pads and stacks scenes; `with_goal` also builds the goal one-hot (every scene must
@@ -41,6 +43,9 @@ pub fn collate(scenes: &[&EncodedScene], with_goal: bool, device: &Device) -> Ba
     let mut membership = vec![0f32; b * k * n];
     let mut container_valid = vec![0f32; b * k];
     let mut goal = vec![0f32; if with_goal { b * n * k } else { 0 }];
+    let with_relations = scenes.iter().all(|s| s.relations.is_some()) && !scenes.is_empty();
+    let r = crate::encoding::RELATION_DIM;
+    let mut relations = vec![0f32; if with_relations { b * n * n * r } else { 0 }];
     for (i, s) in scenes.iter().enumerate() {
         let len = s.len();
         features[i * n * f..(i * n + len) * f].copy_from_slice(&s.features);
@@ -57,6 +62,12 @@ pub fn collate(scenes: &[&EncodedScene], with_goal: bool, device: &Device) -> Ba
             }
         }
         container_valid[i * k..i * k + s.num_containers].fill(1.0);
+        if let (true, Some(rel)) = (with_relations, &s.relations) {
+            for t in 0..len {
+                let dst = ((i * n + t) * n) * r;
+                relations[dst..dst + len * r].copy_from_slice(&rel[t * len * r..(t + 1) * len * r]);
+            }
+        }
     }
     let t3 =
         |v: Vec<f32>, shape: [usize; 3]| Tensor::<3>::from_data(TensorData::new(v, shape), device);
@@ -70,5 +81,7 @@ pub fn collate(scenes: &[&EncodedScene], with_goal: bool, device: &Device) -> Ba
         membership: t3(membership, [b, k, n]),
         container_valid: t2(container_valid, [b, k]),
         goal: with_goal.then(|| t3(goal, [b, n, k])),
+        relations: with_relations
+            .then(|| Tensor::<4>::from_data(TensorData::new(relations, [b, n, n, r]), device)),
     }
 }

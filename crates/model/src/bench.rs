@@ -118,7 +118,11 @@ pub fn bench(
         let batch = collate(&refs, true, &device);
         let [bb, n, _] = batch.features.dims();
         let k = batch.container_valid.dims()[1];
-        let emb = net.forward(batch.features.clone(), batch.pad.clone());
+        let emb = net.forward(
+            batch.features.clone(),
+            batch.pad.clone(),
+            batch.relations.clone(),
+        );
         let loss = objective(config, &emb, &batch);
         let grads = GradientsParams::from_grads(loss.backward(), &net);
         net = optim.step(config.learning_rate, net, grads);

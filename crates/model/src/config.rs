@@ -61,6 +61,12 @@ pub struct ModelConfig {
     /// [`crate::encoding::InputSpec`].
     #[serde(default)]
     pub knowledge_features: bool,
+    /// Pair relations as attention biases; see [`crate::encoding::InputSpec`].
+    #[serde(default)]
+    pub relations: bool,
+    /// Leave the word vectors out of the tokens; see [`crate::encoding::InputSpec`].
+    #[serde(default)]
+    pub no_word_vectors: bool,
 }
 
 impl ModelConfig {
@@ -80,6 +86,8 @@ impl ModelConfig {
             identity_dim: 0,
             container_code_dim: 0,
             knowledge_features: false,
+            relations: false,
+            no_word_vectors: false,
         }
     }
 
@@ -98,6 +106,8 @@ impl ModelConfig {
             identity_dim: 16,
             container_code_dim: 0,
             knowledge_features: false,
+            relations: false,
+            no_word_vectors: false,
         }
     }
 
@@ -109,6 +119,8 @@ impl ModelConfig {
             container_code_dim: self.container_code_dim,
             positional_instance: self.token_order == TokenOrder::Published,
             knowledge_features: self.knowledge_features,
+            relations: self.relations,
+            no_word_vectors: self.no_word_vectors,
         }
     }
 
@@ -120,6 +132,8 @@ impl ModelConfig {
             container_code_dim: self.container_code_dim,
             positional_instance: self.token_order == TokenOrder::Published,
             knowledge_features: self.knowledge_features,
+            relations: self.relations,
+            no_word_vectors: self.no_word_vectors,
         }
     }
 

@@ -18,6 +18,9 @@ use serde::{Deserialize, Serialize};
 pub const CONTAINER_PE: usize = 4;
 /// Width of the instance positional encoding.
 pub const INSTANCE_PE: usize = 8;
+/// Features of a token pair ([`InputSpec::relations`]): same category, same initial
+/// container, Wu–Palmer similarity, retail similarity, affordance similarity.
+pub const RELATION_DIM: usize = 5;
 
 /// How tokens are ordered and what the instance encoding holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -57,6 +60,8 @@ pub struct EncodedScene {
     pub table_tokens: Vec<usize>,
     /// Number of containers `k`.
     pub num_containers: usize,
+    /// `len × len × RELATION_DIM` pair features, when the spec asks for them.
+    pub relations: Option<Vec<f32>>,
 }
 
 impl EncodedScene {
@@ -74,7 +79,7 @@ impl EncodedScene {
 /// Token width: vector + container PE + instance PE + identity and container codes +
 /// knowledge features.
 pub fn token_dim(knowledge: &Knowledge, spec: &InputSpec) -> usize {
-    knowledge.vector_dim()
+    word_dim(knowledge, spec)
         + CONTAINER_PE
         + INSTANCE_PE
         + spec.identity_dim
@@ -84,6 +89,15 @@ pub fn token_dim(knowledge: &Knowledge, spec: &InputSpec) -> usize {
         } else {
             0
         }
+}
+
+/// Width of the word-vector part of a token (0 without word vectors).
+pub fn word_dim(knowledge: &Knowledge, spec: &InputSpec) -> usize {
+    if spec.no_word_vectors {
+        0
+    } else {
+        knowledge.vector_dim()
+    }
 }
 
 /// What goes into the tokens.
@@ -112,6 +126,16 @@ pub struct InputSpec {
     /// ancestors, retail nodes, affordances) to its tokens; placeholders get zeros.
     /// Object knowledge only, the same for every scene: no goal information.
     pub knowledge_features: bool,
+    /// Give the encoder the relation of every token pair ([`RELATION_DIM`] features:
+    /// same category, same initial container, and the three schema similarities of
+    /// their categories, 0 for placeholders) as an attention bias. Relations do not
+    /// name any category, so what is learned about them holds for unseen objects too;
+    /// they come from the initial scene and the object knowledge, not from the goal.
+    pub relations: bool,
+    /// Leave the Numberbatch vectors out of the tokens, so that nothing in the input
+    /// names a category (with [`InputSpec::relations`] the model then sees only how
+    /// objects relate, which holds for unseen categories as for seen ones).
+    pub no_word_vectors: bool,
 }
 
 /// A code vector: random from `rng`, or fixed for `key`.
@@ -241,7 +265,7 @@ pub fn encode(
     // The instance PE follows the model's convention, whatever the order.
     let positional_instance = spec.positional_instance;
     let dim = token_dim(knowledge, &spec);
-    let vd = knowledge.vector_dim();
+    let vd = word_dim(knowledge, &spec);
     let pe_end = vd + CONTAINER_PE + INSTANCE_PE;
     let mut codes: Vec<(consor_knowledge::ObjectId, Vec<f32>)> = Vec::new();
     let container_codes: Vec<Vec<f32>> = (1..=k)
@@ -264,12 +288,13 @@ pub fn encode(
             }
         }
     }
-    let placeholder = 1.0 / (vd as f32).sqrt();
+    let placeholder = 1.0 / (knowledge.vector_dim() as f32).sqrt();
     let mut features = vec![0f32; tokens.len() * dim];
     let mut table_tokens = vec![0; initial.table().len()];
     for (i, t) in tokens.iter().enumerate() {
         let row = &mut features[i * dim..(i + 1) * dim];
         match t.word {
+            _ if vd == 0 => {}
             Some(o) => row[..vd].copy_from_slice(&knowledge.object(o).vector),
             None => row[..vd].fill(placeholder),
         }
@@ -291,7 +316,25 @@ pub fn encode(
             table_tokens[s] = i;
         }
     }
+    let relations = spec.relations.then(|| {
+        let n = tokens.len();
+        let mut r = vec![0f32; n * n * RELATION_DIM];
+        for (i, a) in tokens.iter().enumerate() {
+            for (j, b) in tokens.iter().enumerate() {
+                let cell = &mut r[(i * n + j) * RELATION_DIM..(i * n + j + 1) * RELATION_DIM];
+                cell[1] = f32::from(u8::from(a.container != TABLE && a.container == b.container));
+                if let (Some(x), Some(y)) = (a.word, b.word) {
+                    cell[0] = f32::from(u8::from(x == y));
+                    cell[2] = knowledge.wup_similarity(x, y).unwrap_or(0.0) as f32;
+                    cell[3] = knowledge.retail_similarity(x, y).unwrap_or(0.0) as f32;
+                    cell[4] = knowledge.affordance_distance(x, y).map_or(0.0, |d| 1.0 - d) as f32;
+                }
+            }
+        }
+        r
+    });
     EncodedScene {
+        relations,
         features,
         dim,
         container: tokens.iter().map(|t| t.container).collect(),

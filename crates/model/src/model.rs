@@ -119,7 +119,7 @@ impl Model {
             return Vec::new();
         }
         let batch = collate(scenes, false, &self.device);
-        let out = self.net.forward(batch.features, batch.pad);
+        let out = self.net.forward(batch.features, batch.pad, batch.relations);
         let [b, n, d] = out.dims();
         let data = out.into_data();
         let flat: &[f32] = data.as_slice().expect("f32 embeddings");

@@ -1,23 +1,91 @@
 //! The ConSOR encoder: Transformer encoder layers over the tokens, then
 //! ReLU → Linear → L2 normalisation per token (SPEC §6).
+//!
+//! With [`ModelConfig::relations`] the layers are [`RelationalLayer`]s instead: the same
+//! post-norm layer, with a learned per-head bias from each token pair's relation
+//! features added to the attention scores.
 
 use crate::config::ModelConfig;
+use crate::encoding::RELATION_DIM;
 use burn::nn::transformer::{
     TransformerEncoder, TransformerEncoderConfig, TransformerEncoderInput,
 };
-use burn::nn::{Linear, LinearConfig};
+use burn::nn::{Dropout, DropoutConfig, LayerNorm, LayerNormConfig, Linear, LinearConfig};
 use burn::prelude::*;
-use burn::tensor::activation::relu;
+use burn::tensor::activation::{relu, softmax};
 
 /// The network.
 #[derive(Module, Debug)]
 pub struct ConsorNet {
     /// Projection of the tokens to `d_model`, when it differs from the token width.
     pub input: Option<Linear>,
-    /// The encoder layers.
+    /// The encoder layers (none when the relational layers are used).
     pub encoder: TransformerEncoder,
+    /// Relational encoder layers (empty unless the config asks for relations).
+    pub relational: Vec<RelationalLayer>,
     /// The output head.
     pub head: Linear,
+}
+
+/// A post-norm Transformer encoder layer whose attention scores get a bias from the
+/// token pairs' relation features (burn's encoder layer has no such input).
+#[derive(Module, Debug)]
+pub struct RelationalLayer {
+    query: Linear,
+    key: Linear,
+    value: Linear,
+    output: Linear,
+    /// Relation features → one bias per head.
+    relation_bias: Linear,
+    ff_in: Linear,
+    ff_out: Linear,
+    norm_attention: LayerNorm,
+    norm_ff: LayerNorm,
+    dropout: Dropout,
+    n_heads: usize,
+}
+
+impl RelationalLayer {
+    fn new(config: &ModelConfig, device: &Device) -> Self {
+        let d = config.d_model;
+        let linear = |i, o| LinearConfig::new(i, o).init(device);
+        RelationalLayer {
+            query: linear(d, d),
+            key: linear(d, d),
+            value: linear(d, d),
+            output: linear(d, d),
+            relation_bias: linear(RELATION_DIM, config.n_heads),
+            ff_in: linear(d, config.d_ff),
+            ff_out: linear(config.d_ff, d),
+            norm_attention: LayerNormConfig::new(d).init(device),
+            norm_ff: LayerNormConfig::new(d).init(device),
+            dropout: DropoutConfig::new(config.dropout).init(),
+            n_heads: config.n_heads,
+        }
+    }
+
+    /// `[B, N, D]` tokens, `[B, N]` padding, `[B, N, N, R]` relations → `[B, N, D]`.
+    fn forward(&self, x: Tensor<3>, pad: Tensor<2, Bool>, relations: Tensor<4>) -> Tensor<3> {
+        let [b, n, d] = x.dims();
+        let h = self.n_heads;
+        let dk = d / h;
+        let heads = |t: Tensor<3>| t.reshape([b, n, h, dk]).swap_dims(1, 2);
+        let q = heads(self.query.forward(x.clone()));
+        let k = heads(self.key.forward(x.clone()));
+        let v = heads(self.value.forward(x.clone()));
+        let bias = self.relation_bias.forward(relations).permute([0, 3, 1, 2]);
+        let scores = q.matmul(k.transpose()).div_scalar((dk as f32).sqrt()) + bias;
+        let scores = scores.mask_fill(pad.reshape([b, 1, 1, n]), -1.0e4);
+        let weights = self.dropout.forward(softmax(scores, 3));
+        let context = weights.matmul(v).swap_dims(1, 2).reshape([b, n, d]);
+        let x = self
+            .norm_attention
+            .forward(x + self.dropout.forward(self.output.forward(context)));
+        let ff = self
+            .ff_out
+            .forward(self.dropout.forward(relu(self.ff_in.forward(x.clone()))));
+        self.norm_ff.forward(x + self.dropout.forward(ff))
+    }
 }
 
 impl ConsorNet {
@@ -25,33 +93,59 @@ impl ConsorNet {
     pub fn new(config: &ModelConfig, token_dim: usize, device: &Device) -> Self {
         let input = (config.d_model != token_dim)
             .then(|| LinearConfig::new(token_dim, config.d_model).init(device));
+        let plain_layers = if config.relations { 0 } else { config.n_layers };
         let encoder = TransformerEncoderConfig::new(
             config.d_model,
             config.d_ff,
             config.n_heads,
-            config.n_layers,
+            plain_layers,
         )
         .with_dropout(config.dropout)
         .with_norm_first(config.norm_first)
         .with_activation(burn::nn::activation::ActivationConfig::Relu)
         .init(device);
+        let relational = if config.relations {
+            (0..config.n_layers)
+                .map(|_| RelationalLayer::new(config, device))
+                .collect()
+        } else {
+            Vec::new()
+        };
         let head = LinearConfig::new(config.d_model, config.d_embedding).init(device);
         ConsorNet {
             input,
             encoder,
+            relational,
             head,
         }
     }
 
-    /// `[B, N, F]` tokens and `[B, N]` padding mask → `[B, N, D]` unit embeddings.
-    pub fn forward(&self, features: Tensor<3>, pad: Tensor<2, Bool>) -> Tensor<3> {
-        let x = match &self.input {
+    /// `[B, N, F]` tokens, `[B, N]` padding mask and, for a relational network,
+    /// `[B, N, N, R]` pair relations → `[B, N, D]` unit embeddings.
+    ///
+    /// # Panics
+    /// When a relational network gets no relations (the encoding and the network come
+    /// from the same config, so this is a programming error).
+    pub fn forward(
+        &self,
+        features: Tensor<3>,
+        pad: Tensor<2, Bool>,
+        relations: Option<Tensor<4>>,
+    ) -> Tensor<3> {
+        let mut x = match &self.input {
             Some(p) => p.forward(features),
             None => features,
         };
-        let x = self
-            .encoder
-            .forward(TransformerEncoderInput::new(x).mask_pad(pad));
+        if self.relational.is_empty() {
+            x = self
+                .encoder
+                .forward(TransformerEncoderInput::new(x).mask_pad(pad));
+        } else {
+            let relations = relations.expect("a relational network needs the pair relations");
+            for layer in &self.relational {
+                x = layer.forward(x, pad.clone(), relations.clone());
+            }
+        }
         let x = self.head.forward(relu(x));
         let norm = (x.clone().powf_scalar(2.0).sum_dim(2) + 1e-12).sqrt();
         x / norm

@@ -296,7 +296,7 @@ pub fn train(
             config.seed
         )
     };
-    let word_dims = knowledge.vector_dim();
+    let word_dims = crate::encoding::word_dim(knowledge, &config.model.input());
     let mut stopped_early = false;
     for epoch in state.epochs_done + 1..=config.epochs {
         if state.stale_epochs >= config.patience {
@@ -331,7 +331,7 @@ pub fn train(
                 config.input_noise,
                 word_dims,
             );
-            let emb = net.forward(features, batch.pad.clone());
+            let emb = net.forward(features, batch.pad.clone(), batch.relations.clone());
             let loss = objective(config, &emb, &batch);
             let value = f64::from(loss.clone().into_scalar::<f32>());
             let grads = GradientsParams::from_grads(loss.backward(), &net);

@@ -56,6 +56,8 @@ fn spec(order: TokenOrder) -> InputSpec {
         container_code_dim: 0,
         positional_instance: false,
         knowledge_features: false,
+        relations: false,
+        no_word_vectors: false,
     }
 }
 
@@ -341,6 +343,8 @@ fn identity_codes_mark_categories_and_nothing_else() {
         container_code_dim: 0,
         positional_instance: false,
         knowledge_features: false,
+        relations: false,
+        no_word_vectors: false,
     };
     let e = split(SplitName::Test)
         .iter()

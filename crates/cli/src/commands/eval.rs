@@ -2,13 +2,11 @@
 //! dataset file.
 
 use super::load;
-use super::models::{load_model, model_name};
+use super::methods::{evaluate_named, LlmArgs, MethodName, Setup};
+use super::models::model_name;
 use crate::Failure;
-use consor_eval::evaluate_method;
-use consor_knowledge::Knowledge;
 use consor_model::encoding::TokenOrder;
-use consor_model::ModelMethod;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Arguments of `consor eval`.
 #[derive(clap::Args)]
@@ -16,12 +14,21 @@ pub struct Args {
     /// Dataset file (consor `.jsonl` or the published `.json`).
     #[arg(long)]
     data: PathBuf,
-    /// Checkpoint (default: the shipped one).
+    /// The method to evaluate.
+    #[arg(long, value_enum, default_value_t = MethodName::Consor)]
+    method: MethodName,
+    /// consor: checkpoint (default: the shipped one); abdo-cf: the fitted model file;
+    /// llm: the model name sent to the endpoint.
     #[arg(long)]
-    model: Option<PathBuf>,
-    /// Feed the inputs in this token order instead of the model's own.
+    model: Option<String>,
+    /// consor: feed the inputs in this token order instead of the model's own.
     #[arg(long, value_enum)]
     token_order: Option<TokenOrder>,
+    /// Evaluate only the first N examples (e.g. to bound an LLM run's cost).
+    #[arg(long)]
+    limit: Option<usize>,
+    #[command(flatten)]
+    llm: LlmArgs,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
@@ -29,24 +36,31 @@ pub struct Args {
 
 /// Runs the command.
 pub fn run(args: Args) -> Result<(), Failure> {
-    let knowledge = Knowledge::builtin();
-    let examples = load(&args.data)?;
-    let model = load_model(args.model.as_deref())?;
-    let order = args.token_order.unwrap_or(model.config.token_order);
-    let method = ModelMethod {
-        model: &model,
-        knowledge,
-        order,
-        name: "consor".to_string(),
+    let mut examples = load(&args.data)?;
+    if let Some(n) = args.limit {
+        examples.truncate(n);
+    }
+    let setup = Setup {
+        model: args.model.as_deref(),
+        token_order: args.token_order,
+        llm: &args.llm,
+        data: &args.data,
     };
-    let result = evaluate_method(knowledge, &method, &examples);
+    let result = evaluate_named(args.method, &setup, &examples)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&result)?);
     } else {
+        let what = match args.method {
+            MethodName::Consor => format!(
+                "consor ({}, {:?} token order)",
+                model_name(args.model.as_deref().map(Path::new)),
+                args.token_order.unwrap_or(TokenOrder::Canonical)
+            ),
+            MethodName::Llm => format!("llm ({})", args.model.as_deref().unwrap_or("replay")),
+            m => m.name().to_string(),
+        };
         println!(
-            "consor ({}, {:?} token order) on {}: {} examples\n",
-            model_name(args.model.as_deref()),
-            order,
+            "{what} on {}: {} examples\n",
             args.data.display(),
             result.examples
         );

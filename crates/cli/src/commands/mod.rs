@@ -4,10 +4,12 @@ pub mod arrange;
 pub mod bench;
 pub mod dataset;
 pub mod eval;
+pub mod methods;
 pub mod models;
 pub mod schemas;
 pub mod sed;
 pub mod train;
+pub mod train_baseline;
 
 use crate::{bad_input, Failure};
 use std::io::Read;

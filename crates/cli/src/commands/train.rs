@@ -74,6 +74,13 @@ pub struct Args {
     /// affordances) to the tokens: true or false (default: the preset's).
     #[arg(long)]
     knowledge_features: Option<bool>,
+    /// Give the encoder each token pair's relation (same category, same container,
+    /// the three schema similarities) as an attention bias: true or false.
+    #[arg(long)]
+    relations: Option<bool>,
+    /// Leave the word vectors out of the tokens: true or false.
+    #[arg(long)]
+    no_word_vectors: Option<bool>,
     /// Redraw each example's table objects and container labels every epoch.
     #[arg(long)]
     augment: bool,
@@ -109,7 +116,11 @@ impl Args {
         c.input_noise = self.input_noise.unwrap_or(c.input_noise);
         set(&mut c.model.identity_dim, self.identity_dim);
         set(&mut c.model.container_code_dim, self.container_code_dim);
-        c.model.knowledge_features = self.knowledge_features.unwrap_or(c.model.knowledge_features);
+        c.model.knowledge_features = self
+            .knowledge_features
+            .unwrap_or(c.model.knowledge_features);
+        c.model.relations = self.relations.unwrap_or(c.model.relations);
+        c.model.no_word_vectors = self.no_word_vectors.unwrap_or(c.model.no_word_vectors);
         c.augment |= self.augment;
         c
     }

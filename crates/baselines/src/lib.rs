@@ -1,0 +1,13 @@
+//! The paper's baselines (SPEC §7), as [`consor_eval::Method`]s:
+//!
+//! - [`abdo_cf`]: Abdo et al.'s collaborative filtering of pairwise ratings, placing by
+//!   spectral clustering with the true schema given, and a variant that keeps the
+//!   context;
+//! - [`llm`]: a few-shot prompt sent to any OpenAI-compatible chat-completions endpoint,
+//!   logged so that a run can be resumed and re-scored without the endpoint.
+
+pub mod abdo_cf;
+mod error;
+pub mod llm;
+
+pub use error::BaselineError;

@@ -1,0 +1,220 @@
+//! The methods `consor eval --method` and `consor compare` can run, and how each is
+//! set up from the command line.
+
+use super::models::load_model;
+use super::{load, split_file};
+use crate::{bad_input, Failure};
+use consor_baselines::abdo_cf::{AbdoCf, AbdoCfMethod, FitConfig, Variant};
+use consor_baselines::llm::{self, LlmConfig, RunSummary};
+use consor_dataset::Example;
+use consor_eval::{evaluate, evaluate_method, Evaluation, Oracle};
+use consor_knowledge::Knowledge;
+use consor_model::encoding::TokenOrder;
+use consor_model::ModelMethod;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// A method to evaluate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum MethodName {
+    /// The ConSOR model (a checkpoint; the shipped one by default).
+    Consor,
+    /// Abdo et al.'s collaborative filtering, given the true schema (published placement).
+    AbdoCf,
+    /// Abdo-CF keeping the objects already placed.
+    AbdoCfContext,
+    /// The schema oracle: knows the four rules (its success rate is the ceiling).
+    Oracle,
+    /// A few-shot prompt to an OpenAI-compatible chat-completions endpoint.
+    Llm,
+}
+
+impl MethodName {
+    /// Name in tables and JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            MethodName::Consor => "consor",
+            MethodName::AbdoCf => "abdo-cf",
+            MethodName::AbdoCfContext => "abdo-cf-context",
+            MethodName::Oracle => "oracle",
+            MethodName::Llm => "llm",
+        }
+    }
+}
+
+/// Options of the LLM baseline.
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct LlmArgs {
+    /// OpenAI-compatible endpoint, e.g. http://127.0.0.1:8080/v1 (llama.cpp server,
+    /// vLLM, Ollama's /v1) or https://api.openai.com/v1.
+    #[arg(long)]
+    pub endpoint: Option<String>,
+    /// Environment variable holding the API key (sent as a bearer token, never logged).
+    #[arg(long, default_value = "CONSOR_LLM_API_KEY")]
+    pub api_key_env: String,
+    /// Score a recorded log without calling any endpoint.
+    #[arg(long)]
+    pub replay: Option<PathBuf>,
+    /// Where requests and replies are appended (default: llm-<data file stem>.jsonl in
+    /// the current folder); an existing log is resumed.
+    #[arg(long)]
+    pub log: Option<PathBuf>,
+    /// Training file the prompt's solved examples come from (default: train.jsonl or
+    /// train.json beside the data file).
+    #[arg(long)]
+    pub shots_from: Option<PathBuf>,
+    /// Requests in flight at once.
+    #[arg(long, default_value_t = 4)]
+    pub concurrency: usize,
+    /// Seconds one request may take.
+    #[arg(long, default_value_t = 60)]
+    pub timeout_s: u64,
+    /// Retries after timeouts, connection errors, 429 and 5xx.
+    #[arg(long, default_value_t = 4)]
+    pub max_retries: u32,
+}
+
+/// Everything a method may need.
+pub struct Setup<'a> {
+    /// `--model`: checkpoint (consor), Abdo-CF file, or the LLM's model name.
+    pub model: Option<&'a str>,
+    /// Token order for consor.
+    pub token_order: Option<TokenOrder>,
+    /// LLM options.
+    pub llm: &'a LlmArgs,
+    /// The data file (for default paths).
+    pub data: &'a Path,
+}
+
+/// Runs a method on examples and scores it.
+pub fn evaluate_named(
+    name: MethodName,
+    setup: &Setup,
+    examples: &[Example],
+) -> Result<Evaluation, Failure> {
+    let knowledge = Knowledge::builtin();
+    match name {
+        MethodName::Consor => {
+            let model = load_model(setup.model.map(Path::new))?;
+            let method = ModelMethod {
+                model: &model,
+                knowledge,
+                order: setup.token_order.unwrap_or(model.config.token_order),
+                name: "consor".to_string(),
+            };
+            Ok(evaluate_method(knowledge, &method, examples))
+        }
+        MethodName::AbdoCf | MethodName::AbdoCfContext => {
+            let path = setup.model.ok_or_else(|| {
+                bad_input(anyhow::anyhow!(
+                    "--method {} needs --model FILE (made by `consor train-baseline abdo-cf`)",
+                    name.name()
+                ))
+            })?;
+            let model = AbdoCf::load(knowledge, Path::new(path)).map_err(bad_input)?;
+            evaluate_abdo(&model, name, examples)
+        }
+        MethodName::Oracle => Ok(evaluate_method(
+            knowledge,
+            &Oracle::new(knowledge),
+            examples,
+        )),
+        MethodName::Llm => {
+            let (eval, summary) = evaluate_llm(setup, examples)?;
+            eprintln!(
+                "llm: {} asked, {} from the log, {} unanswered, {} retries",
+                summary.requested, summary.from_log, summary.unanswered, summary.retries
+            );
+            Ok(eval)
+        }
+    }
+}
+
+/// Abdo-CF on examples (an error names any category it was not trained on).
+pub fn evaluate_abdo(
+    model: &AbdoCf,
+    name: MethodName,
+    examples: &[Example],
+) -> Result<Evaluation, Failure> {
+    let knowledge = Knowledge::builtin();
+    model.check(knowledge, examples).map_err(bad_input)?;
+    let variant = if name == MethodName::AbdoCfContext {
+        Variant::Context
+    } else {
+        Variant::Published
+    };
+    let method = AbdoCfMethod { model, variant };
+    Ok(evaluate_method(knowledge, &method, examples))
+}
+
+/// Fits Abdo-CF on a dataset folder's training split.
+pub fn fit_abdo(dir: &Path, seed: u64) -> Result<AbdoCf, Failure> {
+    let train = load(&split_file(dir, "train")?)?;
+    let config = FitConfig {
+        seed,
+        ..FitConfig::default()
+    };
+    AbdoCf::fit(Knowledge::builtin(), &train, &config).map_err(bad_input)
+}
+
+/// The LLM baseline: a replay of a log, or a (resumable) run against the endpoint.
+pub fn evaluate_llm(
+    setup: &Setup,
+    examples: &[Example],
+) -> Result<(Evaluation, RunSummary), Failure> {
+    let knowledge = Knowledge::builtin();
+    let args = setup.llm;
+    let (predictions, summary) = if let Some(log) = &args.replay {
+        llm::replay(knowledge, log, examples).map_err(bad_input)?
+    } else {
+        let endpoint = args.endpoint.as_deref().ok_or_else(|| {
+            bad_input(anyhow::anyhow!(
+                "--method llm needs --endpoint URL and --model NAME, or --replay LOG"
+            ))
+        })?;
+        let model = setup
+            .model
+            .ok_or_else(|| bad_input(anyhow::anyhow!("--method llm needs --model NAME")))?;
+        let shots_file = match &args.shots_from {
+            Some(p) => p.clone(),
+            None => {
+                let dir = setup
+                    .data
+                    .parent()
+                    .filter(|p| !p.as_os_str().is_empty())
+                    .unwrap_or(Path::new("."));
+                split_file(dir, "train")?
+            }
+        };
+        let shots = llm::choose_shots(&load(&shots_file)?).map_err(bad_input)?;
+        let mut config = LlmConfig::new(endpoint, model);
+        config.api_key = std::env::var(&args.api_key_env)
+            .ok()
+            .filter(|k| !k.is_empty());
+        config.concurrency = args.concurrency;
+        config.timeout = Duration::from_secs(args.timeout_s.max(1));
+        config.max_retries = args.max_retries;
+        let log = args.log.clone().unwrap_or_else(|| {
+            let stem = setup
+                .data
+                .file_stem()
+                .map_or("data".into(), |s| s.to_string_lossy().into_owned());
+            PathBuf::from(format!("llm-{stem}.jsonl"))
+        });
+        let bar = ProgressBar::new(examples.len() as u64);
+        bar.set_style(
+            ProgressStyle::with_template("llm [{bar:30}] {pos}/{len} ({elapsed}, eta {eta})")
+                .expect("valid template")
+                .progress_chars("=> "),
+        );
+        let out = llm::run(knowledge, &config, &shots, examples, &log, &|n| {
+            bar.set_position(n as u64)
+        })
+        .map_err(bad_input)?;
+        bar.finish_and_clear();
+        eprintln!("llm log: {}", log.display());
+        out
+    };
+    Ok((evaluate(knowledge, "llm", examples, &predictions), summary))
+}
