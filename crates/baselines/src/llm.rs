@@ -101,8 +101,9 @@ fn question(knowledge: &Knowledge, initial: &Scene) -> String {
     s
 }
 
-/// The solved answer of an example: every container with its final contents.
-fn answer(knowledge: &Knowledge, example: &Example) -> String {
+/// The solved answer of an example, as the prompt writes it: every container with its
+/// final contents.
+pub fn answer(knowledge: &Knowledge, example: &Example) -> String {
     let labels = labelled(knowledge, &example.initial);
     let targets = Partition::new(example.goal.containers().to_vec()).targets(&example.initial);
     let mut table_i = 0;

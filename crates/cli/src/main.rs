@@ -29,6 +29,8 @@ enum Command {
     TrainBaseline(commands::train_baseline::Args),
     /// Evaluate a method on a dataset file: M_SR, M_NSED and the consistency ceiling.
     Eval(Box<commands::eval::Args>),
+    /// Every method on the seen and unseen test sets: the paper's Tables I and II.
+    Compare(Box<commands::compare::Args>),
     /// Put away every object on the table of a partially arranged scene.
     Arrange(commands::arrange::Args),
     /// Measure training, placement and evaluation speed on this machine.
@@ -69,6 +71,7 @@ fn main() -> ExitCode {
         Command::Train(a) => commands::train::run(*a),
         Command::TrainBaseline(a) => commands::train_baseline::run(a),
         Command::Eval(a) => commands::eval::run(*a),
+        Command::Compare(a) => commands::compare::run(*a),
         Command::Arrange(a) => commands::arrange::run(a),
         Command::Bench(a) => commands::bench::run(a),
     };

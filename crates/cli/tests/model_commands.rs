@@ -143,3 +143,119 @@ fn train_eval_arrange() {
     let o = consor(&["arrange", &s(&empty_table), "--model", &s(&model)]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+#[test]
+fn baselines_oracle_and_compare() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    ok(&[
+        "dataset",
+        "--out",
+        &s(&data),
+        "--goal-scenes-per-schema",
+        "40",
+        "--unseen-goal-scenes-per-schema",
+        "10",
+    ]);
+    let abdo = dir.path().join("abdo.json");
+    let out = ok(&[
+        "train-baseline",
+        "abdo-cf",
+        "--data",
+        &s(&data),
+        "--out",
+        &s(&abdo),
+    ]);
+    assert!(out.contains("known ratings"), "{out}");
+    let test = data.join("test.jsonl");
+    let unseen = data.join("unseen-test.jsonl");
+    let eval = |method: &str| -> Value {
+        serde_json::from_str(&ok(&[
+            "eval",
+            "--method",
+            method,
+            "--model",
+            &s(&abdo),
+            "--data",
+            &s(&test),
+            "--json",
+        ]))
+        .unwrap()
+    };
+    let a = eval("abdo-cf");
+    assert_eq!(a["method"], "abdo-cf");
+    assert!(a["by_schema"]["ooe"]["success_rate"].as_f64().unwrap() < 0.1);
+    assert_eq!(eval("abdo-cf-context")["method"], "abdo-cf-context");
+    // Abdo-CF refuses unseen objects by name.
+    let o = consor(&[
+        "eval",
+        "--method",
+        "abdo-cf",
+        "--model",
+        &s(&abdo),
+        "--data",
+        &s(&unseen),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("unseen objects"));
+    // The oracle's success rate is the ceiling's (up to how ties fall).
+    let v: Value = serde_json::from_str(&ok(&[
+        "eval",
+        "--method",
+        "oracle",
+        "--data",
+        &s(&test),
+        "--json",
+    ]))
+    .unwrap();
+    let (sr, c) = (
+        v["overall"]["success_rate"].as_f64().unwrap(),
+        v["overall"]["ceiling"].as_f64().unwrap(),
+    );
+    assert!((sr - c).abs() < 0.05, "oracle {sr} vs ceiling {c}");
+    // The LLM without an endpoint or log is a usage error naming what is missing.
+    let o = consor(&["eval", "--method", "llm", "--data", &s(&test)]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--endpoint"));
+
+    let v: Value = serde_json::from_str(&ok(&[
+        "compare",
+        "--data-dir",
+        &s(&data),
+        "--methods",
+        "abdo-cf,oracle,llm",
+        "--abdo-cf",
+        &s(&abdo),
+        "--llm-log-dir",
+        &s(&dir.path().join("no-logs")),
+        "--json",
+    ]))
+    .unwrap();
+    let seen = &v["seen"]["methods"];
+    assert_eq!(seen["abdo-cf"], a);
+    assert!(seen["llm"]["not_run"]
+        .as_str()
+        .unwrap()
+        .contains("no LLM endpoint"));
+    assert!(v["unseen"]["methods"]["abdo-cf"]["not_run"].is_string());
+    assert!(v["unseen"]["methods"]["oracle"]["overall"]["success_rate"].is_number());
+    assert_eq!(
+        v["published"]["seen"]["Abdo-CF (paper)"]["ooe"]["success_rate"],
+        0.0
+    );
+    let text = ok(&[
+        "compare",
+        "--data-dir",
+        &s(&data),
+        "--methods",
+        "oracle",
+        "--llm-log-dir",
+        &s(dir.path()),
+    ]);
+    assert!(
+        text.contains("Table I")
+            && text.contains("Table II")
+            && text.contains("consistency ceiling"),
+        "{text}"
+    );
+}

@@ -9,7 +9,7 @@
 //! the objects of its *goal* container, and the instance PE replaced by the position.
 
 use consor_knowledge::Knowledge;
-use consor_scene::{Scene, TABLE};
+use consor_scene::{Scene, Schema, TABLE};
 use rand::seq::SliceRandom;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -19,8 +19,10 @@ pub const CONTAINER_PE: usize = 4;
 /// Width of the instance positional encoding.
 pub const INSTANCE_PE: usize = 8;
 /// Features of a token pair ([`InputSpec::relations`]): same category, same initial
-/// container, Wu–Palmer similarity, retail similarity, affordance similarity.
-pub const RELATION_DIM: usize = 5;
+/// container, the Wu–Palmer, retail and affordance similarities of their categories,
+/// and for each of the three whether it links the pair (distance below the schema's
+/// threshold).
+pub const RELATION_DIM: usize = 8;
 
 /// How tokens are ordered and what the instance encoding holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -127,8 +129,8 @@ pub struct InputSpec {
     /// Object knowledge only, the same for every scene: no goal information.
     pub knowledge_features: bool,
     /// Give the encoder the relation of every token pair ([`RELATION_DIM`] features:
-    /// same category, same initial container, and the three schema similarities of
-    /// their categories, 0 for placeholders) as an attention bias. Relations do not
+    /// same category, same initial container, the three schema similarities of their
+    /// categories and whether each links them; 0 for placeholders) as an attention bias. Relations do not
     /// name any category, so what is learned about them holds for unseen objects too;
     /// they come from the initial scene and the object knowledge, not from the goal.
     pub relations: bool,
@@ -325,9 +327,17 @@ pub fn encode(
                 cell[1] = f32::from(u8::from(a.container != TABLE && a.container == b.container));
                 if let (Some(x), Some(y)) = (a.word, b.word) {
                     cell[0] = f32::from(u8::from(x == y));
-                    cell[2] = knowledge.wup_similarity(x, y).unwrap_or(0.0) as f32;
-                    cell[3] = knowledge.retail_similarity(x, y).unwrap_or(0.0) as f32;
-                    cell[4] = knowledge.affordance_distance(x, y).map_or(0.0, |d| 1.0 - d) as f32;
+                    for (s, schema) in [Schema::Class, Schema::Utility, Schema::Affordance]
+                        .into_iter()
+                        .enumerate()
+                    {
+                        if let (Ok(d), Some(t)) =
+                            (schema.distance(knowledge, x, y), schema.threshold())
+                        {
+                            cell[2 + s] = (1.0 - d) as f32;
+                            cell[5 + s] = f32::from(u8::from(d < t));
+                        }
+                    }
                 }
             }
         }

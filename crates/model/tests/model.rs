@@ -149,73 +149,81 @@ fn training_reduces_the_loss_beats_chance_and_resumes() {
 
 #[test]
 fn padding_does_not_change_the_real_tokens() {
-    let config = tiny();
-    let model = fresh_model(&config);
-    let e = &split(SplitName::Test)[0];
-    let long = split(SplitName::Test)
-        .iter()
-        .max_by_key(|e| e.initial.objects().len())
-        .unwrap();
-    let a = encode(
-        k(),
-        &e.initial,
-        None,
-        spec(TokenOrder::Canonical),
-        None,
-        None,
-    );
-    let b = encode(
-        k(),
-        &long.initial,
-        None,
-        spec(TokenOrder::Canonical),
-        None,
-        None,
-    );
-    assert!(b.len() > a.len());
-    let alone = model.embed(&[&a]).remove(0);
-    let padded = model.embed(&[&a, &b]).remove(0);
-    assert_eq!(alone.len(), padded.len());
-    for (x, y) in alone.iter().zip(&padded) {
-        assert!((x - y).abs() < 1e-5, "{x} vs {y}");
+    for relational in [false, true] {
+        let mut config = tiny();
+        config.model.relations = relational;
+        config.model.no_word_vectors = relational;
+        let model = fresh_model(&config);
+        let e = &split(SplitName::Test)[0];
+        let long = split(SplitName::Test)
+            .iter()
+            .max_by_key(|e| e.initial.objects().len())
+            .unwrap();
+        let a = encode(
+            k(),
+            &e.initial,
+            None,
+            config.model.input_in(TokenOrder::Canonical),
+            None,
+            None,
+        );
+        let b = encode(
+            k(),
+            &long.initial,
+            None,
+            config.model.input_in(TokenOrder::Canonical),
+            None,
+            None,
+        );
+        assert!(b.len() > a.len());
+        let alone = model.embed(&[&a]).remove(0);
+        let padded = model.embed(&[&a, &b]).remove(0);
+        assert_eq!(alone.len(), padded.len());
+        for (x, y) in alone.iter().zip(&padded) {
+            assert!((x - y).abs() < 1e-5, "{x} vs {y}");
+        }
     }
 }
 
 #[test]
 fn evaluation_is_deterministic_and_order_free() {
-    let mut config = tiny();
-    config.model.dropout = 0.5; // dropout must be off at inference
-    let model = fresh_model(&config);
-    let mut rng = ChaCha8Rng::seed_from_u64(1);
-    for e in split(SplitName::Test).iter().take(40) {
-        let canonical = encode(
-            k(),
-            &e.initial,
-            None,
-            spec(TokenOrder::Canonical),
-            None,
-            None,
-        );
-        let c1 = model.choose(&[&canonical], 1).remove(0);
-        let c2 = model.choose(&[&canonical], 1).remove(0);
-        assert_eq!(c1, c2, "deterministic");
-        let shuffled = encode(
-            k(),
-            &e.initial,
-            None,
-            spec(TokenOrder::Shuffled),
-            Some(&mut rng),
-            None,
-        );
-        let c3 = model.choose(&[&shuffled], 1).remove(0);
-        let containers = |c: &[consor_model::placement::Choice]| {
-            c.iter().map(|x| x.container).collect::<Vec<_>>()
-        };
-        assert_eq!(
-            containers(&c1),
-            containers(&c3),
-            "a permutation of the tokens places the same"
-        );
+    for relational in [false, true] {
+        let mut config = tiny();
+        config.model.relations = relational;
+        config.model.no_word_vectors = relational;
+        config.model.dropout = 0.5; // dropout must be off at inference
+        let model = fresh_model(&config);
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        for e in split(SplitName::Test).iter().take(40) {
+            let canonical = encode(
+                k(),
+                &e.initial,
+                None,
+                config.model.input_in(TokenOrder::Canonical),
+                None,
+                None,
+            );
+            let c1 = model.choose(&[&canonical], 1).remove(0);
+            let c2 = model.choose(&[&canonical], 1).remove(0);
+            assert_eq!(c1, c2, "deterministic");
+            let shuffled = encode(
+                k(),
+                &e.initial,
+                None,
+                config.model.input_in(TokenOrder::Shuffled),
+                Some(&mut rng),
+                None,
+            );
+            let c3 = model.choose(&[&shuffled], 1).remove(0);
+            let containers = |c: &[consor_model::placement::Choice]| {
+                c.iter().map(|x| x.container).collect::<Vec<_>>()
+            };
+            assert_eq!(
+                containers(&c1),
+                containers(&c3),
+                "a permutation of the tokens places the same"
+            );
+        }
     }
 }
 
@@ -380,4 +388,46 @@ fn identity_codes_mark_categories_and_nothing_else() {
     let mut rng = ChaCha8Rng::seed_from_u64(2);
     let c = encode(k(), &e.initial, None, spec, None, Some(&mut rng));
     assert_ne!(code(&a, 0), code(&c, 0));
+}
+
+#[test]
+fn relations_say_how_objects_relate_and_nothing_about_the_goal() {
+    use consor_model::encoding::RELATION_DIM;
+    let id = |n: &str| k().lookup(n).unwrap();
+    let initial = consor_scene::Scene::new(
+        vec![vec![id("Apple"), id("Cup")], vec![]],
+        vec![id("Potato"), id("Apple")],
+    )
+    .unwrap();
+    let goal = consor_scene::Scene::new(
+        vec![
+            vec![id("Apple"), id("Potato"), id("Apple")],
+            vec![id("Cup")],
+        ],
+        vec![],
+    )
+    .unwrap();
+    let mut spec = spec(TokenOrder::Canonical);
+    spec.relations = true;
+    let with_goal = encode(k(), &initial, Some(&goal), spec, None, None);
+    let without = encode(k(), &initial, None, spec, None, None);
+    assert_eq!(with_goal.relations, without.relations);
+    let n = without.len();
+    let r = without.relations.unwrap();
+    assert_eq!(n, 5); // 4 objects + the empty container's placeholder
+    assert_eq!(r.len(), n * n * RELATION_DIM);
+    let cell = |i: usize, j: usize| &r[(i * n + j) * RELATION_DIM..(i * n + j + 1) * RELATION_DIM];
+    // Canonical order: Apple, Cup (container 1), placeholder (2), Potato, Apple (table).
+    assert_eq!(cell(0, 4)[0], 1.0, "same category");
+    assert_eq!(cell(0, 1)[1], 1.0, "same container");
+    assert_eq!(cell(0, 4)[1], 0.0, "the table is not a container");
+    // Apple–Potato: WuP 0.7059 links them under class, equal affordances link them too.
+    let ap = cell(0, 3);
+    assert!((ap[2] - 0.705_882_4).abs() < 1e-6, "{ap:?}");
+    assert_eq!((ap[5], ap[7]), (1.0, 1.0));
+    // Cup–Potato are not linked under class.
+    assert_eq!(cell(1, 3)[5], 0.0);
+    // The placeholder relates to nothing but its own container.
+    assert!(cell(2, 0).iter().all(|&x| x == 0.0));
+    assert_eq!(cell(2, 2)[1], 1.0);
 }

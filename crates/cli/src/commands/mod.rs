@@ -2,6 +2,7 @@
 
 pub mod arrange;
 pub mod bench;
+pub mod compare;
 pub mod dataset;
 pub mod eval;
 pub mod methods;

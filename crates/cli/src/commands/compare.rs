@@ -1,0 +1,352 @@
+//! `consor compare`: every method on the seen and the unseen test sets, printed as the
+//! paper's Table I and Table II with the ceiling and the published numbers beside ours.
+
+use super::methods::{
+    evaluate_abdo, evaluate_llm, evaluate_named, fit_abdo, LlmArgs, MethodName, Setup,
+};
+use super::{load, split_file};
+use crate::{bad_input, Failure};
+use consor_baselines::abdo_cf::AbdoCf;
+use consor_eval::{Evaluation, GroupResult};
+use consor_knowledge::Knowledge;
+use consor_scene::Schema;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+/// Arguments of `consor compare`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Dataset folder with test and unseen-test files (`consor dataset --out DIR`).
+    #[arg(long)]
+    data_dir: PathBuf,
+    /// Methods, comma-separated.
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        default_value = "consor,abdo-cf,abdo-cf-context,oracle,llm"
+    )]
+    methods: Vec<MethodName>,
+    /// ConSOR checkpoint (default: the shipped one).
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Fitted Abdo-CF model (default: fitted now on the folder's train split, seed 1).
+    #[arg(long)]
+    abdo_cf: Option<PathBuf>,
+    /// LLM endpoint (OpenAI-compatible); without it the LLM row is replayed from
+    /// --llm-log-dir if its logs exist, else marked as not run.
+    #[arg(long)]
+    endpoint: Option<String>,
+    /// LLM model name.
+    #[arg(long)]
+    llm_model: Option<String>,
+    /// Environment variable holding the LLM API key.
+    #[arg(long, default_value = "CONSOR_LLM_API_KEY")]
+    api_key_env: String,
+    /// Folder of the LLM logs (`test.jsonl`, `unseen-test.jsonl`).
+    #[arg(long, default_value = "out/llm")]
+    llm_log_dir: PathBuf,
+    /// Use only the first N examples of each test set.
+    #[arg(long)]
+    limit: Option<usize>,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
+}
+
+/// One method's row: its evaluation, or why it was not run.
+#[derive(Serialize)]
+#[serde(untagged)]
+enum Row {
+    Ran(Evaluation),
+    NotRun { not_run: String },
+}
+
+/// One table.
+#[derive(Serialize)]
+struct Table {
+    data: String,
+    examples: usize,
+    ceiling: BTreeMap<String, f64>,
+    #[serde(serialize_with = "in_order")]
+    methods: Vec<(String, Row)>,
+}
+
+/// The methods as a JSON object, in the order they were asked for.
+fn in_order<S: serde::Serializer>(rows: &[(String, Row)], s: S) -> Result<S::Ok, S::Error> {
+    use serde::ser::SerializeMap;
+    let mut map = s.serialize_map(Some(rows.len()))?;
+    for (name, row) in rows {
+        map.serialize_entry(name, row)?;
+    }
+    map.end()
+}
+
+/// A published figure: success rate and M_NSED where the paper gives one.
+#[derive(Serialize, Clone, Copy)]
+struct Published {
+    success_rate: f64,
+    nsed_mean: Option<f64>,
+}
+
+const fn p(sr: f64, nsed: Option<f64>) -> Published {
+    Published {
+        success_rate: sr,
+        nsed_mean: nsed,
+    }
+}
+
+/// SPEC §8, in table order (class, utility, ooe, affordance).
+fn published(seen: bool) -> Vec<(&'static str, [Published; 4])> {
+    if seen {
+        vec![
+            (
+                "ConSOR (paper, leaky input order)",
+                [
+                    p(0.99, Some(1.4)),
+                    p(0.99, Some(1.2)),
+                    p(1.0, None),
+                    p(0.98, Some(1.0)),
+                ],
+            ),
+            (
+                "Abdo-CF (paper)",
+                [
+                    p(0.89, Some(3.9)),
+                    p(0.93, Some(3.6)),
+                    p(0.0, Some(15.4)),
+                    p(0.90, Some(3.4)),
+                ],
+            ),
+            (
+                "GPT-3 (paper)",
+                [
+                    p(0.36, Some(3.1)),
+                    p(0.41, Some(3.2)),
+                    p(0.04, Some(9.8)),
+                    p(0.40, Some(3.3)),
+                ],
+            ),
+        ]
+    } else {
+        vec![
+            (
+                "ConSOR (paper, leaky input order)",
+                [p(0.99, None), p(0.91, None), p(1.0, None), p(0.97, None)],
+            ),
+            (
+                "GPT-3 (paper)",
+                [p(0.40, None), p(0.61, None), p(0.03, None), p(0.44, None)],
+            ),
+        ]
+    }
+}
+
+/// Runs the command.
+pub fn run(args: Args) -> Result<(), Failure> {
+    let knowledge = Knowledge::builtin();
+    let abdo: Option<AbdoCf> = if args
+        .methods
+        .iter()
+        .any(|m| matches!(m, MethodName::AbdoCf | MethodName::AbdoCfContext))
+    {
+        Some(match &args.abdo_cf {
+            Some(path) => AbdoCf::load(knowledge, path).map_err(bad_input)?,
+            None => {
+                eprintln!("fitting Abdo-CF on {} (seed 1) …", args.data_dir.display());
+                fit_abdo(&args.data_dir, 1)?
+            }
+        })
+    } else {
+        None
+    };
+    let mut tables = BTreeMap::new();
+    for (split, seen) in [("test", true), ("unseen-test", false)] {
+        let file = split_file(&args.data_dir, split)?;
+        let mut examples = load(&file)?;
+        if let Some(n) = args.limit {
+            examples.truncate(n);
+        }
+        let model = args.model.as_ref().map(|p| p.display().to_string());
+        let log = args.llm_log_dir.join(format!("{split}.jsonl"));
+        let mut methods = Vec::new();
+        let mut ceiling = BTreeMap::new();
+        for &m in &args.methods {
+            eprintln!("{}: {} on {} examples …", split, m.name(), examples.len());
+            let row = match m {
+                MethodName::AbdoCf | MethodName::AbdoCfContext if !seen => Row::NotRun {
+                    not_run: "Abdo-CF has no ratings for unseen objects (as in the paper)".into(),
+                },
+                MethodName::AbdoCf | MethodName::AbdoCfContext => Row::Ran(evaluate_abdo(
+                    abdo.as_ref().expect("fitted above"),
+                    m,
+                    &examples,
+                )?),
+                MethodName::Llm => {
+                    let llm = LlmArgs {
+                        endpoint: args.endpoint.clone(),
+                        api_key_env: args.api_key_env.clone(),
+                        replay: (args.endpoint.is_none() && log.exists()).then(|| log.clone()),
+                        log: Some(log.clone()),
+                        shots_from: Some(split_file(&args.data_dir, "train")?),
+                        concurrency: 4,
+                        timeout_s: 60,
+                        max_retries: 4,
+                    };
+                    if llm.endpoint.is_none() && llm.replay.is_none() {
+                        Row::NotRun {
+                            not_run: format!(
+                                "no LLM endpoint given (--endpoint) and no log at {}",
+                                log.display()
+                            ),
+                        }
+                    } else {
+                        if llm.endpoint.is_some() {
+                            std::fs::create_dir_all(&args.llm_log_dir)?;
+                        }
+                        let setup = Setup {
+                            model: args.llm_model.as_deref(),
+                            token_order: None,
+                            llm: &llm,
+                            data: &file,
+                        };
+                        Row::Ran(evaluate_llm(&setup, &examples)?.0)
+                    }
+                }
+                _ => {
+                    let none = LlmArgs::default();
+                    let setup = Setup {
+                        model: model.as_deref(),
+                        token_order: None,
+                        llm: &none,
+                        data: &file,
+                    };
+                    Row::Ran(evaluate_named(m, &setup, &examples)?)
+                }
+            };
+            if let Row::Ran(ev) = &row {
+                for (s, g) in &ev.by_schema {
+                    ceiling.insert(s.name().to_string(), g.ceiling);
+                }
+                ceiling.insert("overall".to_string(), ev.overall.ceiling);
+            }
+            methods.push((m.name().to_string(), row));
+        }
+        if ceiling.is_empty() {
+            let c = consor_eval::ceiling(knowledge, examples.iter().map(|e| &e.initial));
+            ceiling.insert("overall".to_string(), c);
+        }
+        tables.insert(
+            if seen { "seen" } else { "unseen" },
+            Table {
+                data: file.display().to_string(),
+                examples: examples.len(),
+                ceiling,
+                methods,
+            },
+        );
+    }
+    if args.json {
+        let published: BTreeMap<&str, BTreeMap<&str, BTreeMap<&str, Published>>> = [true, false]
+            .into_iter()
+            .map(|seen| {
+                let rows = published(seen)
+                    .into_iter()
+                    .map(|(name, v)| {
+                        let by: BTreeMap<&str, Published> = Schema::TABLE_ORDER
+                            .iter()
+                            .zip(v)
+                            .map(|(s, x)| (s.name(), x))
+                            .collect();
+                        (name, by)
+                    })
+                    .collect();
+                (if seen { "seen" } else { "unseen" }, rows)
+            })
+            .collect();
+        let out = serde_json::json!({ "seen": tables["seen"], "unseen": tables["unseen"], "published": published });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        print!(
+            "{}",
+            render(
+                &tables["seen"],
+                "Table I: seen objects, unseen arrangements",
+                true
+            )
+        );
+        println!();
+        print!(
+            "{}",
+            render(&tables["unseen"], "Table II: unseen objects", false)
+        );
+    }
+    Ok(())
+}
+
+fn cell(g: &GroupResult) -> String {
+    match g.nsed_mean {
+        Some(m) => format!(
+            "{:.1} % / {:.2} ({:.2})",
+            100.0 * g.success_rate,
+            m,
+            g.nsed_sd.unwrap_or(0.0)
+        ),
+        None => format!("{:.1} % / –", 100.0 * g.success_rate),
+    }
+}
+
+/// The paper's layout: one row per method, M_SR / M_NSED (SD) per schema.
+fn render(t: &Table, title: &str, seen: bool) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "{title} ({}, {} examples)", t.data, t.examples);
+    let _ = writeln!(s, "M_SR / M_NSED (SD)");
+    let w = 24;
+    let _ = write!(s, "{:<34}", "method");
+    for sc in Schema::TABLE_ORDER {
+        let _ = write!(s, " {:>w$}", sc.name());
+    }
+    let _ = writeln!(s, " {:>9}", "overall");
+    for (name, row) in &t.methods {
+        let _ = write!(s, "{name:<34}");
+        match row {
+            Row::Ran(ev) => {
+                for sc in Schema::TABLE_ORDER {
+                    let c = ev.by_schema.get(&sc).map_or("–".to_string(), cell);
+                    let _ = write!(s, " {c:>w$}");
+                }
+                let _ = writeln!(s, " {:>8.1} %", 100.0 * ev.overall.success_rate);
+            }
+            Row::NotRun { not_run } => {
+                let _ = writeln!(s, " not run: {not_run}");
+            }
+        }
+    }
+    let _ = write!(s, "{:<34}", "consistency ceiling");
+    for sc in Schema::TABLE_ORDER {
+        let c = t
+            .ceiling
+            .get(sc.name())
+            .map_or("–".to_string(), |c| format!("{:.1} %", 100.0 * c));
+        let _ = write!(s, " {c:>w$}");
+    }
+    let o = t
+        .ceiling
+        .get("overall")
+        .map_or("–".to_string(), |c| format!("{:.1} %", 100.0 * c));
+    let _ = writeln!(s, " {o:>9}");
+    for (name, v) in published(seen) {
+        let _ = write!(s, "{name:<34}");
+        for x in v {
+            let c = match x.nsed_mean {
+                Some(m) => format!("{:.0} % / {m:.1}", 100.0 * x.success_rate),
+                None => format!("{:.0} %", 100.0 * x.success_rate),
+            };
+            let _ = write!(s, " {c:>w$}");
+        }
+        let _ = writeln!(s);
+    }
+    s
+}
