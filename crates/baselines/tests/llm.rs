@@ -6,7 +6,6 @@ use consor_dataset::{generate, DatasetConfig, Example, GeneratedDataset, SplitNa
 use consor_knowledge::Knowledge;
 use consor_scene::{scene_edit_distance, Scene};
 use std::collections::HashMap;
-use std::io::Read;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, OnceLock};
 use std::time::Duration;
