@@ -33,6 +33,11 @@ enum Command {
     Compare(Box<commands::compare::Args>),
     /// Put away every object on the table of a partially arranged scene.
     Arrange(commands::arrange::Args),
+    /// The paper's evaluation as REPORT.md with figures: tables, context breakdown,
+    /// the order leak, t-SNE, the training-size curve.
+    Report(Box<commands::report::Args>),
+    /// Draw a scene (or a prediction against its goal) as SVG or PNG.
+    Draw(commands::draw::Args),
     /// Measure training, placement and evaluation speed on this machine.
     Bench(commands::bench::Args),
 }
@@ -73,6 +78,8 @@ fn main() -> ExitCode {
         Command::Eval(a) => commands::eval::run(*a),
         Command::Compare(a) => commands::compare::run(*a),
         Command::Arrange(a) => commands::arrange::run(a),
+        Command::Report(a) => commands::report::run(*a),
+        Command::Draw(a) => commands::draw::run(a),
         Command::Bench(a) => commands::bench::run(a),
     };
     match result {

@@ -67,6 +67,10 @@ pub struct ModelConfig {
     /// Leave the word vectors out of the tokens; see [`crate::encoding::InputSpec`].
     #[serde(default)]
     pub no_word_vectors: bool,
+    /// Place one object at a time, most confident first, re-encoding the scene after
+    /// each placement (inference only; see [`crate::Model::place_scenes`]).
+    #[serde(default)]
+    pub sequential: bool,
 }
 
 impl ModelConfig {
@@ -88,6 +92,7 @@ impl ModelConfig {
             knowledge_features: false,
             relations: false,
             no_word_vectors: false,
+            sequential: false,
         }
     }
 
@@ -108,6 +113,7 @@ impl ModelConfig {
             knowledge_features: false,
             relations: false,
             no_word_vectors: false,
+            sequential: false,
         }
     }
 

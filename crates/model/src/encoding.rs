@@ -64,6 +64,8 @@ pub struct EncodedScene {
     pub num_containers: usize,
     /// `len × len × RELATION_DIM` pair features, when the spec asks for them.
     pub relations: Option<Vec<f32>>,
+    /// The category of each token (`None` for a placeholder).
+    pub words: Vec<Option<consor_knowledge::ObjectId>>,
 }
 
 impl EncodedScene {
@@ -344,6 +346,7 @@ pub fn encode(
         r
     });
     EncodedScene {
+        words: tokens.iter().map(|t| t.word).collect(),
         relations,
         features,
         dim,

@@ -150,12 +150,15 @@ impl Model {
         knowledge: &Knowledge,
         initial: &Scene,
     ) -> Result<Arrangement, ModelError> {
-        let encoded = self.encode(knowledge, initial, None)?;
-        let choices = self.choose(&[&encoded], 1).pop().unwrap_or_default();
-        let targets: Vec<usize> = choices.iter().map(|c| c.container).collect();
-        let scene = initial
-            .place_table_objects(&targets)
-            .map_err(|e| ModelError::Data(e.to_string()))?;
+        let order = self.config.token_order;
+        if order == TokenOrder::Published {
+            // Fails with the reason: the published order needs the goal.
+            self.encode(knowledge, initial, None)?;
+        }
+        let (scene, choices) = self
+            .place_scenes(knowledge, std::slice::from_ref(initial), &[], order)
+            .pop()
+            .unwrap_or_else(|| (initial.clone(), Vec::new()));
         let placed = initial
             .table()
             .iter()
@@ -163,6 +166,89 @@ impl Model {
             .map(|(&object, choice)| PlacedObject { object, choice })
             .collect();
         Ok(Arrangement { scene, placed })
+    }
+
+    /// Places the table objects of many scenes; `goals` (one per scene) only for the
+    /// published order, which reads them. With [`ModelConfig::sequential`] each round
+    /// places only the most confident object of every scene (largest margin between
+    /// its best and second-best container) and re-encodes the scene, so later
+    /// placements see earlier ones; otherwise all at once from the initial scene.
+    /// Returns each arranged scene with the choice made for each of its initial table
+    /// objects.
+    pub fn place_scenes(
+        &self,
+        knowledge: &Knowledge,
+        scenes: &[Scene],
+        goals: &[Scene],
+        order: TokenOrder,
+    ) -> Vec<(Scene, Vec<Choice>)> {
+        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(7);
+        let spec = self.config.input_in(order);
+        let mut encode_all = |current: &[&Scene], idx: &[usize]| -> Vec<EncodedScene> {
+            current
+                .iter()
+                .zip(idx)
+                .map(|(s, &i)| {
+                    let goal = (order == TokenOrder::Published).then(|| &goals[i]);
+                    encode(knowledge, s, goal, spec, Some(&mut rng), None)
+                })
+                .collect()
+        };
+        if !self.config.sequential || order == TokenOrder::Published {
+            let refs: Vec<&Scene> = scenes.iter().collect();
+            let idx: Vec<usize> = (0..scenes.len()).collect();
+            let encoded = encode_all(&refs, &idx);
+            let enc_refs: Vec<&EncodedScene> = encoded.iter().collect();
+            return scenes
+                .iter()
+                .zip(self.choose(&enc_refs, 256))
+                .map(|(s, c)| {
+                    let targets: Vec<usize> = c.iter().map(|c| c.container).collect();
+                    let placed = s
+                        .place_table_objects(&targets)
+                        .expect("one valid container per table object");
+                    (placed, c)
+                })
+                .collect();
+        }
+        let mut current: Vec<Scene> = scenes.to_vec();
+        // Initial table index of each object still on the table.
+        let mut remaining: Vec<Vec<usize>> =
+            scenes.iter().map(|s| (0..s.table().len()).collect()).collect();
+        let mut chosen: Vec<Vec<Option<Choice>>> =
+            scenes.iter().map(|s| vec![None; s.table().len()]).collect();
+        loop {
+            let active: Vec<usize> = (0..current.len())
+                .filter(|&i| !current[i].table().is_empty())
+                .collect();
+            if active.is_empty() {
+                break;
+            }
+            let refs: Vec<&Scene> = active.iter().map(|&i| &current[i]).collect();
+            let encoded = encode_all(&refs, &active);
+            let enc_refs: Vec<&EncodedScene> = encoded.iter().collect();
+            for (&i, c) in active.iter().zip(self.choose(&enc_refs, 256)) {
+                let margin = |x: &Choice| x.score - x.runner_up.unwrap_or(f32::NEG_INFINITY);
+                let (j, best) = c
+                    .iter()
+                    .enumerate()
+                    .max_by(|a, b| margin(a.1).total_cmp(&margin(b.1)).then(b.0.cmp(&a.0)))
+                    .map(|(j, x)| (j, *x))
+                    .expect("a scene with table objects has choices");
+                let s = &current[i];
+                let mut containers = s.containers().to_vec();
+                let mut table = s.table().to_vec();
+                containers[best.container - 1].push(table.remove(j));
+                current[i] = Scene::with_objects(s.objects().to_vec(), containers, table)
+                    .expect("moving a table object into a container keeps the scene valid");
+                chosen[i][remaining[i].remove(j)] = Some(best);
+            }
+        }
+        current
+            .into_iter()
+            .zip(chosen)
+            .map(|(s, c)| (s, c.into_iter().flatten().collect()))
+            .collect()
     }
 
     /// The checkpoint bytes: magic, format version, header length, JSON header, weights.
@@ -303,27 +389,17 @@ impl consor_eval::Method for ModelMethod<'_> {
     }
 
     fn predict(&self, examples: &[consor_dataset::Example]) -> Vec<Scene> {
-        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(7);
-        let encoded: Vec<EncodedScene> = examples
-            .iter()
-            .map(|e| {
-                // Only the published order looks at the goal (that is its flaw).
-                let goal = (self.order == TokenOrder::Published).then_some(&e.goal);
-                let spec = self.model.config.input_in(self.order);
-                encode(self.knowledge, &e.initial, goal, spec, Some(&mut rng), None)
-            })
-            .collect();
-        let refs: Vec<&EncodedScene> = encoded.iter().collect();
-        let choices = self.model.choose(&refs, 256);
-        examples
-            .iter()
-            .zip(choices)
-            .map(|(e, c)| {
-                let targets: Vec<usize> = c.iter().map(|c| c.container).collect();
-                e.initial
-                    .place_table_objects(&targets)
-                    .expect("one valid container per table object")
-            })
+        let initials: Vec<Scene> = examples.iter().map(|e| e.initial.clone()).collect();
+        // Only the published order looks at the goal (that is its flaw).
+        let goals: Vec<Scene> = if self.order == TokenOrder::Published {
+            examples.iter().map(|e| e.goal.clone()).collect()
+        } else {
+            Vec::new()
+        };
+        self.model
+            .place_scenes(self.knowledge, &initials, &goals, self.order)
+            .into_iter()
+            .map(|(s, _)| s)
             .collect()
     }
 }

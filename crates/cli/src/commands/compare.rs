@@ -209,6 +209,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
                         let setup = Setup {
                             model: args.llm_model.as_deref(),
                             token_order: None,
+                            sequential: None,
                             llm: &llm,
                             data: &file,
                         };
@@ -220,6 +221,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
                     let setup = Setup {
                         model: model.as_deref(),
                         token_order: None,
+                            sequential: None,
                         llm: &none,
                         data: &file,
                     };

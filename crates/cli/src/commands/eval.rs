@@ -24,6 +24,10 @@ pub struct Args {
     /// consor: feed the inputs in this token order instead of the model's own.
     #[arg(long, value_enum)]
     token_order: Option<TokenOrder>,
+    /// consor: place one object at a time, most confident first, re-encoding after each
+    /// (true) or all at once (false); default: the checkpoint's setting.
+    #[arg(long)]
+    sequential: Option<bool>,
     /// Evaluate only the first N examples (e.g. to bound an LLM run's cost).
     #[arg(long)]
     limit: Option<usize>,
@@ -43,6 +47,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     let setup = Setup {
         model: args.model.as_deref(),
         token_order: args.token_order,
+        sequential: args.sequential,
         llm: &args.llm,
         data: &args.data,
     };

@@ -81,6 +81,8 @@ pub struct Setup<'a> {
     pub model: Option<&'a str>,
     /// Token order for consor.
     pub token_order: Option<TokenOrder>,
+    /// consor: place one object at a time (overrides the checkpoint's setting).
+    pub sequential: Option<bool>,
     /// LLM options.
     pub llm: &'a LlmArgs,
     /// The data file (for default paths).
@@ -96,7 +98,10 @@ pub fn evaluate_named(
     let knowledge = Knowledge::builtin();
     match name {
         MethodName::Consor => {
-            let model = load_model(setup.model.map(Path::new))?;
+            let mut model = load_model(setup.model.map(Path::new))?;
+            if let Some(seq) = setup.sequential {
+                model.config.sequential = seq;
+            }
             let method = ModelMethod {
                 model: &model,
                 knowledge,
