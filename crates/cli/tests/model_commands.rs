@@ -259,3 +259,105 @@ fn baselines_oracle_and_compare() {
         "{text}"
     );
 }
+
+#[test]
+fn report_quick_makes_every_file_and_matches_eval() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    ok(&[
+        "dataset",
+        "--out",
+        &s(&data),
+        "--goal-scenes-per-schema",
+        "40",
+        "--unseen-goal-scenes-per-schema",
+        "10",
+    ]);
+    let run = dir.path().join("run");
+    ok(&[
+        "train",
+        "--data",
+        &s(&data),
+        "--out",
+        &s(&run),
+        "--epochs",
+        "1",
+        "--limit",
+        "300",
+        "--d-model",
+        "32",
+        "--layers",
+        "1",
+        "--d-ff",
+        "64",
+    ]);
+    let models = dir.path().join("models");
+    std::fs::create_dir_all(&models).unwrap();
+    std::fs::copy(run.join("best.ckpt"), models.join("consor.ckpt")).unwrap();
+    let out = dir.path().join("report");
+    let o = consor(&[
+        "report",
+        "--data-dir",
+        &s(&data),
+        "--models",
+        &s(&models),
+        "--out",
+        &s(&out),
+        "--quick",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let md = std::fs::read_to_string(out.join("REPORT.md")).unwrap();
+    // Every referenced file exists; every PNG decodes.
+    let mut referenced = 0;
+    for part in md.split("](").skip(1) {
+        let target = &part[..part.find(')').unwrap()];
+        let path = out.join(target);
+        assert!(path.exists(), "REPORT.md references missing {target}");
+        referenced += 1;
+        if target.ends_with(".png") {
+            let decoder = png::Decoder::new(std::fs::File::open(&path).unwrap());
+            let mut reader = decoder.read_info().unwrap();
+            let mut buf = vec![0; reader.output_buffer_size()];
+            let info = reader.next_frame(&mut buf).unwrap();
+            assert!(info.width > 100 && info.height > 100, "{target}");
+        }
+    }
+    for section in [
+        "Table I",
+        "Table II",
+        "Where the context runs out",
+        "leaks the goal",
+        "four schemas",
+        "amount of training data",
+        "Run times",
+    ] {
+        assert!(md.contains(section), "missing section {section}");
+    }
+    assert!(referenced >= 2 * (4 + 12 + 2), "{referenced} references");
+    // The tables' numbers are those of `consor eval --json` on the same data.
+    let results: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    let test = data.join("test.jsonl");
+    let eval: Value = serde_json::from_str(&ok(&[
+        "eval",
+        "--data",
+        &s(&test),
+        "--model",
+        &s(&models.join("consor.ckpt")),
+        "--json",
+    ]))
+    .unwrap();
+    assert_eq!(results["test"]["consor"], eval);
+    let oracle: Value = serde_json::from_str(&ok(&[
+        "eval",
+        "--method",
+        "oracle",
+        "--data",
+        &s(&test),
+        "--json",
+    ]))
+    .unwrap();
+    assert_eq!(results["test"]["oracle"], oracle);
+    let sr = eval["by_schema"]["class"]["success_rate"].as_f64().unwrap();
+    assert!(md.contains(&format!("{:.1} %", 100.0 * sr)));
+}

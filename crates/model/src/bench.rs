@@ -24,7 +24,8 @@ use std::time::Instant;
 pub struct BenchReport {
     /// Training scenes per second (batch 64, bucketed by length).
     pub train_scenes_per_s: f64,
-    /// Median latency of arranging one scene, milliseconds.
+    /// Median latency of arranging one scene (sequential placement, the default),
+    /// milliseconds.
     pub place_p50_ms: f64,
     /// 99th percentile of that latency.
     pub place_p99_ms: f64,
@@ -36,6 +37,13 @@ pub struct BenchReport {
     pub mfu: f64,
     /// Training GFLOP/s achieved (FLOPs counted from the batch shapes).
     pub train_gflops: f64,
+    /// The same with every object placed at once from the initial scene (the paper's
+    /// procedure).
+    pub one_shot_place_p50_ms: f64,
+    /// 99th percentile of the one-shot latency.
+    pub one_shot_place_p99_ms: f64,
+    /// Batched one-shot evaluation, scenes per second.
+    pub one_shot_eval_scenes_per_s: f64,
     /// Scenes in the latency measurement.
     pub place_scenes: usize,
 }
@@ -57,8 +65,16 @@ pub fn forward_flops(
     } else {
         0.0
     };
-    let per_layer =
-        4.0 * 2.0 * b * n * d * d + 2.0 * 2.0 * b * n * n * d + 2.0 * 2.0 * b * n * d * ff;
+    // Relational layers add the per-head bias of every token pair.
+    let relation_bias = if config.relations {
+        2.0 * b * n * n * crate::encoding::RELATION_DIM as f64 * config.n_heads as f64
+    } else {
+        0.0
+    };
+    let per_layer = 4.0 * 2.0 * b * n * d * d
+        + 2.0 * 2.0 * b * n * n * d
+        + 2.0 * 2.0 * b * n * d * ff
+        + relation_bias;
     let head = 2.0 * b * n * d * e;
     let placement = 2.0 * 2.0 * b * n * k * e;
     input + config.n_layers as f64 * per_layer + head + placement
@@ -135,38 +151,46 @@ pub fn bench(
     let train_gflops = flops / train_s / 1e9;
 
     // Inference with the trained-for-a-moment network (the weights do not change the cost).
-    let model = Model::new(config.model.clone(), net.valid(), cpu, "bench".into());
-    let mut latencies = Vec::with_capacity(place_scenes);
-    for e in test_set.iter().cycle().take(place_scenes + 20) {
+    let mut model = Model::new(config.model.clone(), net.valid(), cpu, "bench".into());
+    let mut measure = |sequential: bool| -> (f64, f64, f64, usize) {
+        model.sequential = sequential;
+        let mut latencies = Vec::with_capacity(place_scenes);
+        for e in test_set.iter().cycle().take(place_scenes + 20) {
+            let t = Instant::now();
+            let _ = model
+                .arrange(knowledge, &e.initial)
+                .expect("bench scenes are valid");
+            latencies.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+        let mut latencies: Vec<f64> = latencies.split_off(20.min(latencies.len()));
+        latencies.sort_by(f64::total_cmp);
+        let pct = |p: f64| latencies[((latencies.len() as f64 - 1.0) * p).round() as usize];
+        let method = ModelMethod {
+            model: &model,
+            knowledge,
+            order: config.model.token_order,
+            name: "consor".into(),
+        };
+        let _ = method.predict(&test_set[..test_set.len().min(256)]);
         let t = Instant::now();
-        let _ = model
-            .arrange(knowledge, &e.initial)
-            .expect("bench scenes are valid");
-        latencies.push(t.elapsed().as_secs_f64() * 1e3);
-    }
-    let mut latencies: Vec<f64> = latencies.split_off(20.min(latencies.len()));
-    latencies.sort_by(f64::total_cmp);
-    let pct = |p: f64| latencies[((latencies.len() as f64 - 1.0) * p).round() as usize];
-
-    let method = ModelMethod {
-        model: &model,
-        knowledge,
-        order: config.model.token_order,
-        name: "consor".into(),
+        let _ = method.predict(test_set);
+        let eval = test_set.len() as f64 / t.elapsed().as_secs_f64();
+        (pct(0.5), pct(0.99), eval, latencies.len())
     };
-    let _ = method.predict(&test_set[..test_set.len().min(256)]);
-    let t = Instant::now();
-    let _ = method.predict(test_set);
-    let eval_scenes_per_s = test_set.len() as f64 / t.elapsed().as_secs_f64();
+    let (p50, p99, eval_scenes_per_s, n) = measure(true);
+    let (one_p50, one_p99, one_eval, _) = measure(false);
 
     BenchReport {
         train_scenes_per_s,
-        place_p50_ms: pct(0.5),
-        place_p99_ms: pct(0.99),
+        place_p50_ms: p50,
+        place_p99_ms: p99,
         eval_scenes_per_s,
+        one_shot_place_p50_ms: one_p50,
+        one_shot_place_p99_ms: one_p99,
+        one_shot_eval_scenes_per_s: one_eval,
         matmul_gflops: matmul,
         mfu: train_gflops / matmul,
         train_gflops,
-        place_scenes: latencies.len(),
+        place_scenes: n,
     }
 }

@@ -67,10 +67,6 @@ pub struct ModelConfig {
     /// Leave the word vectors out of the tokens; see [`crate::encoding::InputSpec`].
     #[serde(default)]
     pub no_word_vectors: bool,
-    /// Place one object at a time, most confident first, re-encoding the scene after
-    /// each placement (inference only; see [`crate::Model::place_scenes`]).
-    #[serde(default)]
-    pub sequential: bool,
 }
 
 impl ModelConfig {
@@ -92,7 +88,6 @@ impl ModelConfig {
             knowledge_features: false,
             relations: false,
             no_word_vectors: false,
-            sequential: false,
         }
     }
 
@@ -111,9 +106,8 @@ impl ModelConfig {
             identity_dim: 16,
             container_code_dim: 0,
             knowledge_features: false,
-            relations: false,
-            no_word_vectors: false,
-            sequential: false,
+            relations: true,
+            no_word_vectors: true,
         }
     }
 

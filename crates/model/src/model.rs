@@ -46,6 +46,10 @@ pub struct Model {
     pub device: Device,
     /// How it was made.
     pub provenance: String,
+    /// Place table objects one at a time, most confident first, re-encoding the scene
+    /// after each (true, the default), or all at once from the initial scene as the
+    /// paper does (false). See [`Model::place_scenes`].
+    pub sequential: bool,
 }
 
 /// One placed table object.
@@ -74,6 +78,7 @@ impl Model {
             net,
             device,
             provenance,
+            sequential: true,
         }
     }
 
@@ -169,7 +174,7 @@ impl Model {
     }
 
     /// Places the table objects of many scenes; `goals` (one per scene) only for the
-    /// published order, which reads them. With [`ModelConfig::sequential`] each round
+    /// published order, which reads them. When [`Model::sequential`] is set (the default) each round
     /// places only the most confident object of every scene (largest margin between
     /// its best and second-best container) and re-encodes the scene, so later
     /// placements see earlier ones; otherwise all at once from the initial scene.
@@ -194,7 +199,7 @@ impl Model {
                 })
                 .collect()
         };
-        if !self.config.sequential || order == TokenOrder::Published {
+        if !self.sequential || order == TokenOrder::Published {
             let refs: Vec<&Scene> = scenes.iter().collect();
             let idx: Vec<usize> = (0..scenes.len()).collect();
             let encoded = encode_all(&refs, &idx);
@@ -213,8 +218,10 @@ impl Model {
         }
         let mut current: Vec<Scene> = scenes.to_vec();
         // Initial table index of each object still on the table.
-        let mut remaining: Vec<Vec<usize>> =
-            scenes.iter().map(|s| (0..s.table().len()).collect()).collect();
+        let mut remaining: Vec<Vec<usize>> = scenes
+            .iter()
+            .map(|s| (0..s.table().len()).collect())
+            .collect();
         let mut chosen: Vec<Vec<Option<Choice>>> =
             scenes.iter().map(|s| vec![None; s.table().len()]).collect();
         loop {
@@ -343,6 +350,7 @@ impl Model {
             net,
             device: device.clone(),
             provenance: header.provenance,
+            sequential: true,
         })
     }
 

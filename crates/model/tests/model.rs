@@ -42,6 +42,8 @@ fn tiny() -> TrainConfig {
     c.model.d_ff = 64;
     c.model.dropout = 0.0;
     c.model.identity_dim = 0; // the tests below build the paper's tokens by hand
+    c.model.relations = false;
+    c.model.no_word_vectors = false;
     c.epochs = 3;
     c.batch_size = 32;
     c.learning_rate = 3e-3;
@@ -430,4 +432,32 @@ fn relations_say_how_objects_relate_and_nothing_about_the_goal() {
     // The placeholder relates to nothing but its own container.
     assert!(cell(2, 0).iter().all(|&x| x == 0.0));
     assert_eq!(cell(2, 2)[1], 1.0);
+}
+
+#[test]
+fn sequential_placement_places_everything_and_ignores_token_order() {
+    let mut config = tiny();
+    config.model.relations = true;
+    config.model.no_word_vectors = true;
+    let model = fresh_model(&config);
+    assert!(model.sequential, "sequential placement is the default");
+    let examples: Vec<Example> = split(SplitName::Test).iter().take(30).cloned().collect();
+    let initials: Vec<consor_scene::Scene> = examples.iter().map(|e| e.initial.clone()).collect();
+    let canonical = model.place_scenes(k(), &initials, &[], TokenOrder::Canonical);
+    let shuffled = model.place_scenes(k(), &initials, &[], TokenOrder::Shuffled);
+    for ((a, b), e) in canonical.iter().zip(&shuffled).zip(&examples) {
+        assert!(a.0.is_arranged());
+        assert_eq!(
+            a.1.len(),
+            e.initial.table().len(),
+            "one choice per table object"
+        );
+        for c in 1..=e.initial.num_containers() {
+            assert!(a.0.container(c).starts_with(e.initial.container(c)));
+        }
+        assert_eq!(consor_scene::scene_edit_distance(&a.0, &b.0), Some(0));
+    }
+    // One scene alone is placed as in a batch.
+    let alone = model.place_scenes(k(), &initials[3..4], &[], TokenOrder::Canonical);
+    assert_eq!(alone[0].0, canonical[3].0);
 }

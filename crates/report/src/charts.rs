@@ -56,7 +56,11 @@ impl Figure for LineChart {
 
     fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), String> {
         let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-        let (lo, hi) = x_bounds(self.series.iter().flat_map(|s| s.points.iter().map(|p| p.0)));
+        let (lo, hi) = x_bounds(
+            self.series
+                .iter()
+                .flat_map(|s| s.points.iter().map(|p| p.0)),
+        );
         let (lo, hi) = if self.log_x {
             (lo.max(1e-9).ln(), hi.max(1e-9).ln())
         } else {
@@ -200,7 +204,9 @@ impl Figure for BoxPlot {
                 // Whiskers end at the fences or at the data, whichever is nearer.
                 let (min, max) = values
                     .iter()
-                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                        (a.min(v), b.max(v))
+                    });
                 let (lo, q1, med, q3, hi) = (
                     f64::from(q[0]).max(min),
                     f64::from(q[1]),
@@ -227,7 +233,9 @@ impl Figure for BoxPlot {
                     vec![(xm, q1), (xm, lo)],
                     vec![(x0, q1), (x1, q1), (x1, q3), (x0, q3), (x0, q1)],
                 ] {
-                    chart.draw_series(std::iter::once(PathElement::new(seg, s))).map_err(e)?;
+                    chart
+                        .draw_series(std::iter::once(PathElement::new(seg, s)))
+                        .map_err(e)?;
                 }
             }
         }

@@ -63,17 +63,20 @@ impl SceneDrawing {
         };
         let containers = (0..k)
             .map(|c| {
-                let mut already: Vec<ObjectId> = initial
+                let mut already: Vec<ObjectId> =
+                    initial.containers().get(c).cloned().unwrap_or_default();
+                let mut room: Vec<ObjectId> = goal
                     .containers()
-                    .get(c)
+                    .get(matching[c])
                     .cloned()
                     .unwrap_or_default();
-                let mut room: Vec<ObjectId> =
-                    goal.containers().get(matching[c]).cloned().unwrap_or_default();
                 prediction.containers()[c]
                     .iter()
                     .map(|o| {
-                        let in_goal = room.iter().position(|x| x == o).map(|i| room.swap_remove(i));
+                        let in_goal = room
+                            .iter()
+                            .position(|x| x == o)
+                            .map(|i| room.swap_remove(i));
                         let mark = if let Some(i) = already.iter().position(|x| x == o) {
                             already.swap_remove(i);
                             Mark::Plain
@@ -99,7 +102,12 @@ impl SceneDrawing {
     }
 
     fn rows(&self) -> usize {
-        self.containers.iter().map(Vec::len).max().unwrap_or(0).max(3)
+        self.containers
+            .iter()
+            .map(Vec::len)
+            .max()
+            .unwrap_or(0)
+            .max(3)
     }
 }
 
@@ -149,8 +157,12 @@ impl Figure for SceneDrawing {
                     .map_err(e)?;
             }
             let label = TextStyle::from((FAMILY, 12).into_font()).color(&RGBColor(90, 90, 90));
-            area.draw_text(&format!("container {}", c + 1), &label, (x0 + 8, bottom + 6))
-                .map_err(e)?;
+            area.draw_text(
+                &format!("container {}", c + 1),
+                &label,
+                (x0 + 8, bottom + 6),
+            )
+            .map_err(e)?;
         }
         let ty = bottom + 30;
         area.draw(&Rectangle::new(
@@ -160,7 +172,8 @@ impl Figure for SceneDrawing {
         .map_err(e)?;
         let label = TextStyle::from((FAMILY, 12).into_font()).color(&RGBColor(90, 90, 90));
         if self.table.is_empty() {
-            area.draw_text("table: empty", &label, (GAP, ty + 10)).map_err(e)?;
+            area.draw_text("table: empty", &label, (GAP, ty + 10))
+                .map_err(e)?;
         }
         for (i, (name, mark)) in self.table.iter().enumerate() {
             let col = (i % 3) as i32;

@@ -17,6 +17,10 @@ pub struct Args {
     /// Checkpoint (default: the shipped one).
     #[arg(long)]
     model: Option<PathBuf>,
+    /// Place one object at a time, most confident first, re-encoding after each (true,
+    /// the default) or all at once from the initial scene as the paper does (false).
+    #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
+    sequential: bool,
     /// Print the arranged scene as JSON, with the placements.
     #[arg(long)]
     json: bool,
@@ -33,7 +37,8 @@ pub fn run(args: Args) -> Result<(), Failure> {
             source_name(&args.scene)
         )));
     }
-    let model = load_model(args.model.as_deref())?;
+    let mut model = load_model(args.model.as_deref())?;
+    model.sequential = args.sequential;
     model
         .check_knowledge(knowledge)
         .map_err(|e| Failure::Other(e.into()))?;

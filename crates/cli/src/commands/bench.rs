@@ -54,6 +54,10 @@ pub fn run(args: Args) -> Result<(), Failure> {
                 "eval_scenes_per_s": r.eval_scenes_per_s,
                 "matmul_gflops": r.matmul_gflops,
                 "mfu": r.mfu,
+                "placement": "sequential",
+                "one_shot_place_p50_ms": r.one_shot_place_p50_ms,
+                "one_shot_place_p99_ms": r.one_shot_place_p99_ms,
+                "one_shot_eval_scenes_per_s": r.one_shot_eval_scenes_per_s,
             })
         );
         return Ok(());
@@ -67,7 +71,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
         r.train_scenes_per_s, config.batch_size
     );
     println!(
-        "  placement p50      {:>9.3} ms         (one scene, goal ≤ 1 ms)",
+        "  placement p50      {:>9.3} ms         (one scene, sequential placement, goal ≤ 1 ms)",
         r.place_p50_ms
     );
     println!(
@@ -77,6 +81,10 @@ pub fn run(args: Args) -> Result<(), Failure> {
     println!(
         "  evaluation         {:>9.0} scenes/s   (batched, goal ≥ 2000)",
         r.eval_scenes_per_s
+    );
+    println!(
+        "  one-shot placement {:>9.3} ms p50, {:.3} ms p99, evaluation {:.0} scenes/s (all objects at once, the paper's procedure)",
+        r.one_shot_place_p50_ms, r.one_shot_place_p99_ms, r.one_shot_eval_scenes_per_s
     );
     println!("  1024³ f32 matmul   {:>9.1} GFLOP/s", r.matmul_gflops);
     println!(

@@ -221,7 +221,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
                     let setup = Setup {
                         model: model.as_deref(),
                         token_order: None,
-                            sequential: None,
+                        sequential: None,
                         llm: &none,
                         data: &file,
                     };

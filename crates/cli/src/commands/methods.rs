@@ -100,7 +100,7 @@ pub fn evaluate_named(
         MethodName::Consor => {
             let mut model = load_model(setup.model.map(Path::new))?;
             if let Some(seq) = setup.sequential {
-                model.config.sequential = seq;
+                model.sequential = seq;
             }
             let method = ModelMethod {
                 model: &model,

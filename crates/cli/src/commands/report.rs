@@ -18,7 +18,7 @@ use consor_model::config::TrainConfig;
 use consor_model::encoding::TokenOrder;
 use consor_model::train::{train, TrainEvent};
 use consor_model::{Model, ModelMethod};
-use consor_report::{save, BoxPlot, LineChart, SceneDrawing, Scatter, Series};
+use consor_report::{save, BoxPlot, LineChart, Scatter, SceneDrawing, Series};
 use consor_scene::{scene_edit_distance, Partition, Scene, Schema};
 use indicatif::{ProgressBar, ProgressStyle};
 use rand::SeedableRng;
@@ -78,6 +78,9 @@ fn cell(g: &GroupResult) -> String {
     }
 }
 
+/// Methods that were not run, with the reason.
+type NotRun = Vec<(String, String)>;
+
 /// A method's predictions and scores on one test set.
 struct Scored {
     name: String,
@@ -99,20 +102,35 @@ fn score(knowledge: &Knowledge, method: &dyn Method, examples: &[Example]) -> Sc
 fn published(seen: bool) -> Vec<(&'static str, [&'static str; 4])> {
     if seen {
         vec![
-            ("ConSOR (paper, leaky input order)", ["99 % / 1.4", "99 % / 1.2", "100 % / –", "98 % / 1.0"]),
-            ("Abdo-CF (paper)", ["89 % / 3.9", "93 % / 3.6", "0 % / 15.4", "90 % / 3.4"]),
-            ("GPT-3 (paper)", ["36 % / 3.1", "41 % / 3.2", "4 % / 9.8", "40 % / 3.3"]),
+            (
+                "ConSOR (paper, leaky input order)",
+                ["99 % / 1.4", "99 % / 1.2", "100 % / –", "98 % / 1.0"],
+            ),
+            (
+                "Abdo-CF (paper)",
+                ["89 % / 3.9", "93 % / 3.6", "0 % / 15.4", "90 % / 3.4"],
+            ),
+            (
+                "GPT-3 (paper)",
+                ["36 % / 3.1", "41 % / 3.2", "4 % / 9.8", "40 % / 3.3"],
+            ),
         ]
     } else {
         vec![
-            ("ConSOR (paper, leaky input order)", ["99 %", "91 %", "100 %", "97 %"]),
+            (
+                "ConSOR (paper, leaky input order)",
+                ["99 %", "91 %", "100 %", "97 %"],
+            ),
             ("GPT-3 (paper)", ["40 %", "61 %", "3 %", "44 %"]),
         ]
     }
 }
 
 fn results_table(md: &mut String, scored: &[Scored], not_run: &[(String, String)], seen: bool) {
-    let _ = writeln!(md, "| method | class | utility | ooe | affordance | overall |");
+    let _ = writeln!(
+        md,
+        "| method | class | utility | ooe | affordance | overall |"
+    );
     let _ = writeln!(md, "|---|---|---|---|---|---|");
     for s in scored {
         let _ = write!(md, "| {} |", s.name);
@@ -128,13 +146,21 @@ fn results_table(md: &mut String, scored: &[Scored], not_run: &[(String, String)
     if let Some(s) = scored.first() {
         let _ = write!(md, "| *consistency ceiling* |");
         for sc in Schema::TABLE_ORDER {
-            let c = s.eval.by_schema.get(&sc).map_or("–".into(), |g| pct(g.ceiling));
+            let c = s
+                .eval
+                .by_schema
+                .get(&sc)
+                .map_or("–".into(), |g| pct(g.ceiling));
             let _ = write!(md, " {c} |");
         }
         let _ = writeln!(md, " {} |", pct(s.eval.overall.ceiling));
     }
     for (name, v) in published(seen) {
-        let _ = writeln!(md, "| {name} | {} | {} | {} | {} | |", v[0], v[1], v[2], v[3]);
+        let _ = writeln!(
+            md,
+            "| {name} | {} | {} | {} | {} | |",
+            v[0], v[1], v[2], v[3]
+        );
     }
 }
 
@@ -147,7 +173,12 @@ struct Report {
 }
 
 impl Report {
-    fn figure(&mut self, fig: &impl consor_report::Figure, name: &str, caption: &str) -> Result<(), Failure> {
+    fn figure(
+        &mut self,
+        fig: &impl consor_report::Figure,
+        name: &str,
+        caption: &str,
+    ) -> Result<(), Failure> {
         let stem = self.dir.join("figures").join(name);
         save(fig, &stem)?;
         let _ = writeln!(
@@ -211,7 +242,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
         order: model.config.token_order,
         name: "consor".into(),
     };
-    let mut tables: Vec<(Vec<Scored>, Vec<(String, String)>)> = Vec::new();
+    let mut tables: Vec<(Vec<Scored>, NotRun)> = Vec::new();
     for (split, _, examples) in &sets {
         let seen = *split == SplitName::Test;
         let mut scored = vec![score(knowledge, &consor_method, examples)];
@@ -226,11 +257,17 @@ pub fn run(args: Args) -> Result<(), Failure> {
             }
         } else {
             for name in ["abdo-cf", "abdo-cf-context"] {
-                not_run.push((name.to_string(), "no ratings for unseen objects (as in the paper)".to_string()));
+                not_run.push((
+                    name.to_string(),
+                    "no ratings for unseen objects (as in the paper)".to_string(),
+                ));
             }
         }
         scored.push(score(knowledge, &Oracle::new(knowledge), examples));
-        let log = args.models.join("llm").join(format!("{}.jsonl", split.name()));
+        let log = args
+            .models
+            .join("llm")
+            .join(format!("{}.jsonl", split.name()));
         if log.exists() {
             let (predictions, _) = llm::replay(knowledge, &log, examples).map_err(bad_input)?;
             let eval = evaluate(knowledge, "llm", examples, &predictions);
@@ -246,11 +283,13 @@ pub fn run(args: Args) -> Result<(), Failure> {
         for s in &scored {
             by_method.insert(s.name.clone(), serde_json::to_value(&s.eval)?);
         }
-        rep.results.insert(split.name().to_string(), Value::Object(by_method));
+        rep.results
+            .insert(split.name().to_string(), Value::Object(by_method));
         tables.push((scored, not_run));
     }
     bar.finish_and_clear();
-    rep.timings.push(("tables I and II".into(), t.elapsed().as_secs_f64()));
+    rep.timings
+        .push(("tables I and II".into(), t.elapsed().as_secs_f64()));
 
     let commit = std::process::Command::new("git")
         .args(["rev-parse", "--short", "HEAD"])
@@ -301,11 +340,16 @@ pub fn run(args: Args) -> Result<(), Failure> {
     let _ = writeln!(rep.md, "## Where the context runs out\n");
     let (scored, _) = &tables[0];
     let examples = &sets[0].2;
-    let ceilings: Vec<f64> = examples.iter().map(|e| example_ceiling(knowledge, &e.initial)).collect();
+    let ceilings: Vec<f64> = examples
+        .iter()
+        .map(|e| example_ceiling(knowledge, &e.initial))
+        .collect();
     let max_d = examples.iter().map(|e| e.edit_distance).max().unwrap_or(1);
     let mut breakdown = serde_json::Map::new();
     for sc in Schema::TABLE_ORDER {
-        let idx: Vec<usize> = (0..examples.len()).filter(|&i| examples[i].schema == sc).collect();
+        let idx: Vec<usize> = (0..examples.len())
+            .filter(|&i| examples[i].schema == sc)
+            .collect();
         if idx.is_empty() {
             continue;
         }
@@ -314,20 +358,37 @@ pub fn run(args: Args) -> Result<(), Failure> {
         let by_d = |f: &dyn Fn(usize) -> f64| -> Vec<(f64, Option<f64>)> {
             (1..=max_d)
                 .map(|d| {
-                    let sel: Vec<usize> = idx.iter().copied().filter(|&i| examples[i].edit_distance == d).collect();
-                    let v = (!sel.is_empty()).then(|| sel.iter().map(|&i| f(i)).sum::<f64>() / sel.len() as f64);
+                    let sel: Vec<usize> = idx
+                        .iter()
+                        .copied()
+                        .filter(|&i| examples[i].edit_distance == d)
+                        .collect();
+                    let v = (!sel.is_empty())
+                        .then(|| sel.iter().map(|&i| f(i)).sum::<f64>() / sel.len() as f64);
                     (d as f64, v)
                 })
                 .collect()
         };
         for s in scored {
-            let pts = by_d(&|i| f64::from(u8::from(scene_edit_distance(&s.predictions[i], &examples[i].goal) == Some(0))));
+            let pts = by_d(&|i| {
+                f64::from(u8::from(
+                    scene_edit_distance(&s.predictions[i], &examples[i].goal) == Some(0),
+                ))
+            });
             rows.insert(s.name.clone(), json!(pts));
-            series.push(Series { name: s.name.clone(), points: pts, dashed: false });
+            series.push(Series {
+                name: s.name.clone(),
+                points: pts,
+                dashed: false,
+            });
         }
         let pts = by_d(&|i| ceilings[i]);
         rows.insert("ceiling".into(), json!(pts));
-        series.push(Series { name: "ceiling".into(), points: pts, dashed: true });
+        series.push(Series {
+            name: "ceiling".into(),
+            points: pts,
+            dashed: true,
+        });
         breakdown.insert(sc.name().into(), Value::Object(rows));
         let chart = LineChart {
             title: format!("{}: success rate by objects on the table", sc.name()),
@@ -348,9 +409,16 @@ pub fn run(args: Args) -> Result<(), Failure> {
         )?;
     }
     let _ = writeln!(rep.md, "Success rate on aliased (the number of containers does not reveal the schema) and unaliased object sets, seen test set:\n");
-    let _ = writeln!(rep.md, "| method | schema | aliased | unaliased |\n|---|---|---|---|");
+    let _ = writeln!(
+        rep.md,
+        "| method | schema | aliased | unaliased |\n|---|---|---|---|"
+    );
     let mut aliasing = serde_json::Map::new();
-    for s in scored.iter().map(|s| (s.name.clone(), Some(&s.predictions))).chain(std::iter::once(("ceiling".to_string(), None))) {
+    for s in scored
+        .iter()
+        .map(|s| (s.name.clone(), Some(&s.predictions)))
+        .chain(std::iter::once(("ceiling".to_string(), None)))
+    {
         for sc in Schema::TABLE_ORDER {
             let rate = |aliased: bool| -> Option<f64> {
                 let sel: Vec<usize> = (0..examples.len())
@@ -359,7 +427,9 @@ pub fn run(args: Args) -> Result<(), Failure> {
                 (!sel.is_empty()).then(|| {
                     sel.iter()
                         .map(|&i| match s.1 {
-                            Some(p) => f64::from(u8::from(scene_edit_distance(&p[i], &examples[i].goal) == Some(0))),
+                            Some(p) => f64::from(u8::from(
+                                scene_edit_distance(&p[i], &examples[i].goal) == Some(0),
+                            )),
                             None => ceilings[i],
                         })
                         .sum::<f64>()
@@ -367,16 +437,22 @@ pub fn run(args: Args) -> Result<(), Failure> {
                 })
             };
             let (a, u) = (rate(true), rate(false));
-            aliasing.insert(format!("{}/{}", s.0, sc.name()), json!({"aliased": a, "unaliased": u}));
+            aliasing.insert(
+                format!("{}/{}", s.0, sc.name()),
+                json!({"aliased": a, "unaliased": u}),
+            );
             let f = |x: Option<f64>| x.map_or("–".into(), pct);
             let _ = writeln!(rep.md, "| {} | {} | {} | {} |", s.0, sc.name(), f(a), f(u));
         }
     }
     rep.md.push('\n');
-    rep.results.insert("by_objects_on_table".into(), Value::Object(breakdown));
-    rep.results.insert("by_aliasing".into(), Value::Object(aliasing));
+    rep.results
+        .insert("by_objects_on_table".into(), Value::Object(breakdown));
+    rep.results
+        .insert("by_aliasing".into(), Value::Object(aliasing));
     bar.finish_and_clear();
-    rep.timings.push(("context breakdown".into(), t.elapsed().as_secs_f64()));
+    rep.timings
+        .push(("context breakdown".into(), t.elapsed().as_secs_f64()));
 
     // ---- Stage 3: the published-order leak.
     let t = Instant::now();
@@ -385,18 +461,41 @@ pub fn run(args: Args) -> Result<(), Failure> {
     let leaky_path = args.models.join("published-order.ckpt");
     let mut leak = serde_json::Map::new();
     if leaky_path.exists() {
-        let leaky = Model::load(&leaky_path, &device).map_err(bad_input)?;
-        let _ = writeln!(rep.md, "The published data loader puts each table object right after the objects of its goal container. A model trained that way (`{}`) against consor's order-free model, each fed both orders:\n", leaky_path.display());
-        let _ = writeln!(rep.md, "| model | input order | seen test | unseen test |\n|---|---|---|---|");
-        for (name, m) in [("published-order model", &leaky), ("consor (order-free)", &model)] {
+        let mut leaky = Model::load(&leaky_path, &device).map_err(bad_input)?;
+        // The published procedure: all objects at once.
+        leaky.sequential = false;
+        let _ = writeln!(rep.md, "The published data loader puts each table object right after the objects of its goal container. A model trained that way (`{}`, placing all objects at once as the paper does) against consor's order-free model (sequential placement), each fed both orders:\n", leaky_path.display());
+        let _ = writeln!(
+            rep.md,
+            "| model | input order | seen test | unseen test |\n|---|---|---|---|"
+        );
+        for (name, m) in [
+            ("published-order model", &leaky),
+            ("consor (order-free)", &model),
+        ] {
             for order in [TokenOrder::Published, TokenOrder::Shuffled] {
                 let mut row = Vec::new();
                 for (_, _, examples) in &sets {
-                    let method = ModelMethod { model: m, knowledge, order, name: name.into() };
-                    row.push(score(knowledge, &method, examples).eval.overall.success_rate);
+                    let method = ModelMethod {
+                        model: m,
+                        knowledge,
+                        order,
+                        name: name.into(),
+                    };
+                    row.push(
+                        score(knowledge, &method, examples)
+                            .eval
+                            .overall
+                            .success_rate,
+                    );
                 }
                 leak.insert(format!("{name}/{order:?}"), json!(row));
-                let _ = writeln!(rep.md, "| {name} | {order:?} | {} | {} |", pct(row[0]), pct(row[1]));
+                let _ = writeln!(
+                    rep.md,
+                    "| {name} | {order:?} | {} | {} |",
+                    pct(row[0]),
+                    pct(row[1])
+                );
             }
         }
         rep.md.push('\n');
@@ -410,25 +509,43 @@ pub fn run(args: Args) -> Result<(), Failure> {
     // ---- Stage 4: t-SNE of four scenes with one object set and four schemas.
     let t = Instant::now();
     let bar = spinner("t-SNE of learned embeddings");
-    let _ = writeln!(rep.md, "## What the model sees: one object set, four schemas\n");
+    let _ = writeln!(
+        rep.md,
+        "## What the model sees: one object set, four schemas\n"
+    );
     match four_schema_scenes(knowledge, &sets[0].2) {
         None => {
-            let _ = writeln!(rep.md, "Not shown: no test object set has four distinct schema goals.\n");
+            let _ = writeln!(
+                rep.md,
+                "Not shown: no test object set has four distinct schema goals.\n"
+            );
         }
         Some(scenes) => {
             let _ = writeln!(rep.md, "The objects of one seen test scene arranged by each schema; about half of each container's objects moved to the table. Left: the initial scene; middle: consor's prediction (green: where the goal has it, red: elsewhere); right: t-SNE (bhtsne, exact, perplexity 5, seed 1) of the model's token embeddings, coloured by goal container.\n");
             let mut tsne_results = serde_json::Map::new();
             for (schema, initial, goal) in scenes {
                 let name = schema.name();
-                rep.figure(&SceneDrawing::of(knowledge, &initial, &format!("{name}: initial scene")), &format!("tsne-{name}-initial"), &format!("{name}: the initial scene"))?;
+                rep.figure(
+                    &SceneDrawing::of(knowledge, &initial, &format!("{name}: initial scene")),
+                    &format!("tsne-{name}-initial"),
+                    &format!("{name}: the initial scene"),
+                )?;
                 let arranged = model.arrange(knowledge, &initial).map_err(bad_input)?;
                 let sed = scene_edit_distance(&arranged.scene, &goal).unwrap_or(usize::MAX);
                 rep.figure(
-                    &SceneDrawing::prediction(knowledge, &initial, &arranged.scene, &goal, &format!("{name}: consor's prediction (SED {sed})")),
+                    &SceneDrawing::prediction(
+                        knowledge,
+                        &initial,
+                        &arranged.scene,
+                        &goal,
+                        &format!("{name}: consor's prediction (SED {sed})"),
+                    ),
                     &format!("tsne-{name}-prediction"),
                     &format!("{name}: consor's prediction, SED {sed} to the goal"),
                 )?;
-                let encoded = model.encode(knowledge, &initial, Some(&goal)).map_err(bad_input)?;
+                let encoded = model
+                    .encode(knowledge, &initial, Some(&goal))
+                    .map_err(bad_input)?;
                 let emb = model.embed(&[&encoded]).remove(0);
                 let d = model.config.d_embedding;
                 let points = tsne(&emb, d, 1);
@@ -440,8 +557,14 @@ pub fn run(args: Args) -> Result<(), Failure> {
                         .iter()
                         .enumerate()
                         .map(|(i, &(x, y))| {
-                            let label = encoded.words[i].map_or("(empty)".to_string(), |o| knowledge.name(o).to_string());
-                            (x, y, goals.get(i).copied().unwrap_or(1).saturating_sub(1), label)
+                            let label = encoded.words[i]
+                                .map_or("(empty)".to_string(), |o| knowledge.name(o).to_string());
+                            (
+                                x,
+                                y,
+                                goals.get(i).copied().unwrap_or(1).saturating_sub(1),
+                                label,
+                            )
                         })
                         .collect(),
                     groups: (1..=k).map(|c| format!("goal container {c}")).collect(),
@@ -449,19 +572,27 @@ pub fn run(args: Args) -> Result<(), Failure> {
                 rep.figure(&scatter, &format!("tsne-{name}"), &format!("{name}: t-SNE of consor's embeddings of the {} tokens, coloured by goal container", points.len()))?;
                 tsne_results.insert(name.into(), json!({"sed": sed, "points": points}));
             }
-            rep.results.insert("tsne".into(), Value::Object(tsne_results));
+            rep.results
+                .insert("tsne".into(), Value::Object(tsne_results));
         }
     }
     bar.finish_and_clear();
-    rep.timings.push(("t-SNE".into(), t.elapsed().as_secs_f64()));
+    rep.timings
+        .push(("t-SNE".into(), t.elapsed().as_secs_f64()));
 
     // ---- Stage 5: the training-size curve.
     let t = Instant::now();
     let sizes = args.curve_sizes.clone().unwrap_or_else(|| {
-        if args.quick { vec![10, 20] } else { vec![62, 124, 248, 496, 990, 1980] }
+        if args.quick {
+            vec![10, 20]
+        } else {
+            vec![62, 124, 248, 496, 990, 1980]
+        }
     });
     let epochs = args.curve_epochs.unwrap_or(if args.quick { 1 } else { 4 });
-    let n_eval = args.curve_examples.unwrap_or(if args.quick { 200 } else { 2000 });
+    let n_eval = args
+        .curve_examples
+        .unwrap_or(if args.quick { 200 } else { 2000 });
     let curve_test: Vec<Example> = spread(&sets[0].2, n_eval);
     let mut curve = Vec::new();
     let base: TrainConfig = TrainConfig {
@@ -471,7 +602,11 @@ pub fn run(args: Args) -> Result<(), Failure> {
     };
     for &size in &sizes {
         let subset = first_goal_scenes(&train_set, size);
-        let goal_scenes = subset.iter().map(Example::goal_key).collect::<BTreeSet<_>>().len();
+        let goal_scenes = subset
+            .iter()
+            .map(Example::goal_key)
+            .collect::<BTreeSet<_>>()
+            .len();
         let run_dir = args.out.join("curve").join(format!("consor-{size}"));
         let resume = run_dir.join("state.json").exists();
         let bar = ProgressBar::new(0);
@@ -480,32 +615,66 @@ pub fn run(args: Args) -> Result<(), Failure> {
                 .expect("valid template")
                 .progress_chars("=> "),
         );
-        let summary = train(knowledge, &subset, &val_set, &base, &run_dir, resume, &mut |e| match e {
-            TrainEvent::Batch { epoch, done, total, loss, .. } => {
-                bar.set_prefix(epoch.to_string());
-                bar.set_length(total as u64);
-                bar.set_position(done as u64);
-                bar.set_message(format!("loss {loss:.3}"));
-            }
-            TrainEvent::Validating { .. } => bar.set_message("validating"),
-            TrainEvent::Epoch(_) => {}
-        })
+        let summary = train(
+            knowledge,
+            &subset,
+            &val_set,
+            &base,
+            &run_dir,
+            resume,
+            &mut |e| match e {
+                TrainEvent::Batch {
+                    epoch,
+                    done,
+                    total,
+                    loss,
+                    ..
+                } => {
+                    bar.set_prefix(epoch.to_string());
+                    bar.set_length(total as u64);
+                    bar.set_position(done as u64);
+                    bar.set_message(format!("loss {loss:.3}"));
+                }
+                TrainEvent::Validating { .. } => bar.set_message("validating"),
+                TrainEvent::Epoch(_) => {}
+            },
+        )
         .map_err(|e| Failure::Other(e.into()))?;
         bar.finish_and_clear();
-        let m = Model::load(&summary.best_checkpoint, &device).map_err(|e| Failure::Other(e.into()))?;
-        let cm = ModelMethod { model: &m, knowledge, order: m.config.token_order, name: "consor".into() };
+        let m =
+            Model::load(&summary.best_checkpoint, &device).map_err(|e| Failure::Other(e.into()))?;
+        let cm = ModelMethod {
+            model: &m,
+            knowledge,
+            order: m.config.token_order,
+            name: "consor".into(),
+        };
         let c = score(knowledge, &cm, &curve_test);
         let a = AbdoCf::fit(knowledge, &subset, &FitConfig::default()).map_err(bad_input)?;
-        let am = AbdoCfMethod { model: &a, variant: Variant::Published };
+        let am = AbdoCfMethod {
+            model: &a,
+            variant: Variant::Published,
+        };
         let ab = score(knowledge, &am, &curve_test);
         let nonzero = |s: &Scored| -> Vec<f64> {
             s.predictions
                 .iter()
                 .zip(&curve_test)
-                .filter_map(|(p, e)| scene_edit_distance(p, &e.goal).filter(|&d| d > 0).map(|d| d as f64))
+                .filter_map(|(p, e)| {
+                    scene_edit_distance(p, &e.goal)
+                        .filter(|&d| d > 0)
+                        .map(|d| d as f64)
+                })
                 .collect()
         };
-        curve.push((size, goal_scenes, c.eval.overall.success_rate, ab.eval.overall.success_rate, nonzero(&c), nonzero(&ab)));
+        curve.push((
+            size,
+            goal_scenes,
+            c.eval.overall.success_rate,
+            ab.eval.overall.success_rate,
+            nonzero(&c),
+            nonzero(&ab),
+        ));
     }
     let llm_line = tables[0]
         .0
@@ -513,13 +682,28 @@ pub fn run(args: Args) -> Result<(), Failure> {
         .find(|s| s.name == "llm")
         .map(|s| s.eval.overall.success_rate);
     let mut series = vec![
-        Series { name: "consor".into(), points: curve.iter().map(|c| (c.0 as f64, Some(c.2))).collect(), dashed: false },
-        Series { name: "abdo-cf".into(), points: curve.iter().map(|c| (c.0 as f64, Some(c.3))).collect(), dashed: false },
+        Series {
+            name: "consor".into(),
+            points: curve.iter().map(|c| (c.0 as f64, Some(c.2))).collect(),
+            dashed: false,
+        },
+        Series {
+            name: "abdo-cf".into(),
+            points: curve.iter().map(|c| (c.0 as f64, Some(c.3))).collect(),
+            dashed: false,
+        },
     ];
     if let Some(l) = llm_line {
-        series.push(Series { name: "llm (few-shot)".into(), points: curve.iter().map(|c| (c.0 as f64, Some(l))).collect(), dashed: true });
+        series.push(Series {
+            name: "llm (few-shot)".into(),
+            points: curve.iter().map(|c| (c.0 as f64, Some(l))).collect(),
+            dashed: true,
+        });
     }
-    let _ = writeln!(rep.md, "## Success rate against the amount of training data\n");
+    let _ = writeln!(
+        rep.md,
+        "## Success rate against the amount of training data\n"
+    );
     let _ = writeln!(rep.md, "For each size, consor (the shipped model's settings, {epochs} epoch{} per size, best validation checkpoint) and Abdo-CF were trained on the first N training goal scenes of each schema (all their partial scenes) and scored on {} seen test examples spread over the file{}.\n", if epochs == 1 { "" } else { "s" }, curve_test.len(), if llm_line.is_some() { "; the LLM, which needs no training, is the dashed line" } else { "" });
     let chart = LineChart {
         title: "success rate against training goal scenes per schema".into(),
@@ -537,11 +721,21 @@ pub fn run(args: Args) -> Result<(), Failure> {
         categories: curve.iter().map(|c| c.0.to_string()).collect(),
         series: vec![
             ("consor".into(), curve.iter().map(|c| c.4.clone()).collect()),
-            ("abdo-cf".into(), curve.iter().map(|c| c.5.clone()).collect()),
+            (
+                "abdo-cf".into(),
+                curve.iter().map(|c| c.5.clone()).collect(),
+            ),
         ],
     };
-    rep.figure(&boxes, "curve-sed", "Non-zero scene edit distances of the same predictions (box: quartiles, whiskers: fences).")?;
-    let _ = writeln!(rep.md, "| goal scenes per schema | consor | abdo-cf |\n|---|---|---|");
+    rep.figure(
+        &boxes,
+        "curve-sed",
+        "Non-zero scene edit distances of the same predictions (box: quartiles, whiskers: fences).",
+    )?;
+    let _ = writeln!(
+        rep.md,
+        "| goal scenes per schema | consor | abdo-cf |\n|---|---|---|"
+    );
     for c in &curve {
         let _ = writeln!(rep.md, "| {} | {} | {} |", c.0, pct(c.2), pct(c.3));
     }
@@ -550,7 +744,8 @@ pub fn run(args: Args) -> Result<(), Failure> {
         "training_size_curve".into(),
         json!(curve.iter().map(|c| json!({"goal_scenes_per_schema": c.0, "goal_scenes": c.1, "consor": c.2, "abdo_cf": c.3})).collect::<Vec<_>>()),
     );
-    rep.timings.push(("training-size curve".into(), t.elapsed().as_secs_f64()));
+    rep.timings
+        .push(("training-size curve".into(), t.elapsed().as_secs_f64()));
 
     let _ = writeln!(rep.md, "## Run times\n\n| stage | seconds |\n|---|---|");
     for (stage, s) in &rep.timings {
@@ -574,7 +769,9 @@ fn spread(examples: &[Example], n: usize) -> Vec<Example> {
         return examples.to_vec();
     }
     let step = examples.len() as f64 / n as f64;
-    (0..n).map(|i| examples[(i as f64 * step) as usize].clone()).collect()
+    (0..n)
+        .map(|i| examples[(i as f64 * step) as usize].clone())
+        .collect()
 }
 
 /// Every example of the first `n` goal scenes of each schema, in file order.
@@ -594,7 +791,10 @@ fn first_goal_scenes(train: &[Example], n: usize) -> Vec<Example> {
 /// Four scenes of one test object set, one per schema: the schema's goal with about
 /// half of each container's objects on the table. `None` when no object set has four
 /// distinct goals.
-fn four_schema_scenes(knowledge: &Knowledge, examples: &[Example]) -> Option<Vec<(Schema, Scene, Scene)>> {
+fn four_schema_scenes(
+    knowledge: &Knowledge,
+    examples: &[Example],
+) -> Option<Vec<(Schema, Scene, Scene)>> {
     // One-of-everything needs several instances per category: start from its scenes.
     let ooe_first = examples
         .iter()
@@ -637,13 +837,20 @@ fn tsne(points: &[f32], d: usize, seed: u64) -> Vec<(f64, f64)> {
     }
     let rows: Vec<&[f32]> = points.chunks(d).collect();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let init: Vec<f32> = (0..2 * n).map(|_| rand::Rng::gen_range(&mut rng, -1e-2f32..1e-2)).collect();
+    let init: Vec<f32> = (0..2 * n)
+        .map(|_| rand::Rng::gen_range(&mut rng, -1e-2f32..1e-2))
+        .collect();
     let perplexity = ((n as f32 - 1.0) / 3.0).clamp(1.0, 5.0);
     let mut t = bhtsne::tSNE::<f32, &[f32], 2>::new(&rows);
     t.perplexity(perplexity)
         .epochs(1000)
         .initial_embedding(init)
-        .exact(|a, b| a.iter().zip(b.iter()).map(|(x, y)| (x - y) * (x - y)).sum::<f32>());
+        .exact(|a, b| {
+            a.iter()
+                .zip(b.iter())
+                .map(|(x, y)| (x - y) * (x - y))
+                .sum::<f32>()
+        });
     t.embedding()
         .chunks(2)
         .map(|p| (f64::from(p[0]), f64::from(p[1])))
