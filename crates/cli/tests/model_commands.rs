@@ -26,26 +26,29 @@ fn s(p: &Path) -> String {
     p.display().to_string()
 }
 
-#[test]
-fn train_eval_arrange() {
-    let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("data");
-    let run = dir.path().join("run");
+/// A small generated dataset in `dir/data`.
+fn dataset(dir: &Path, goal_scenes: &str, unseen: &str) -> std::path::PathBuf {
+    let data = dir.join("data");
     ok(&[
         "dataset",
         "--out",
         &s(&data),
         "--goal-scenes-per-schema",
-        "40",
+        goal_scenes,
         "--unseen-goal-scenes-per-schema",
-        "0",
+        unseen,
     ]);
-    let train_args = [
+    data
+}
+
+/// A tiny model trained for one epoch on `data`, into `run`.
+fn tiny_run(data: &Path, run: &Path) -> Vec<String> {
+    [
         "train",
         "--data",
-        &s(&data),
+        &s(data),
         "--out",
-        &s(&run),
+        &s(run),
         "--epochs",
         "1",
         "--limit",
@@ -56,7 +59,19 @@ fn train_eval_arrange() {
         "1",
         "--d-ff",
         "64",
-    ];
+    ]
+    .iter()
+    .map(|x| x.to_string())
+    .collect()
+}
+
+#[test]
+fn train_eval_arrange() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dataset(dir.path(), "40", "0");
+    let run = dir.path().join("run");
+    let owned = tiny_run(&data, &run);
+    let train_args: Vec<&str> = owned.iter().map(String::as_str).collect();
     let out = ok(&train_args);
     assert!(out.contains("best validation success rate"), "{out}");
     for f in [
@@ -147,16 +162,7 @@ fn train_eval_arrange() {
 #[test]
 fn baselines_oracle_and_compare() {
     let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("data");
-    ok(&[
-        "dataset",
-        "--out",
-        &s(&data),
-        "--goal-scenes-per-schema",
-        "40",
-        "--unseen-goal-scenes-per-schema",
-        "10",
-    ]);
+    let data = dataset(dir.path(), "40", "10");
     let abdo = dir.path().join("abdo.json");
     let out = ok(&[
         "train-baseline",
@@ -263,34 +269,10 @@ fn baselines_oracle_and_compare() {
 #[test]
 fn report_quick_makes_every_file_and_matches_eval() {
     let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("data");
-    ok(&[
-        "dataset",
-        "--out",
-        &s(&data),
-        "--goal-scenes-per-schema",
-        "40",
-        "--unseen-goal-scenes-per-schema",
-        "10",
-    ]);
+    let data = dataset(dir.path(), "40", "10");
     let run = dir.path().join("run");
-    ok(&[
-        "train",
-        "--data",
-        &s(&data),
-        "--out",
-        &s(&run),
-        "--epochs",
-        "1",
-        "--limit",
-        "300",
-        "--d-model",
-        "32",
-        "--layers",
-        "1",
-        "--d-ff",
-        "64",
-    ]);
+    let args = tiny_run(&data, &run);
+    ok(&args.iter().map(String::as_str).collect::<Vec<_>>());
     let models = dir.path().join("models");
     std::fs::create_dir_all(&models).unwrap();
     std::fs::copy(run.join("best.ckpt"), models.join("consor.ckpt")).unwrap();

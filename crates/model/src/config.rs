@@ -113,15 +113,7 @@ impl ModelConfig {
 
     /// What the tokens hold.
     pub fn input(&self) -> crate::encoding::InputSpec {
-        crate::encoding::InputSpec {
-            order: self.token_order,
-            identity_dim: self.identity_dim,
-            container_code_dim: self.container_code_dim,
-            positional_instance: self.token_order == TokenOrder::Published,
-            knowledge_features: self.knowledge_features,
-            relations: self.relations,
-            no_word_vectors: self.no_word_vectors,
-        }
+        self.input_in(self.token_order)
     }
 
     /// The same input in another token order.

@@ -174,32 +174,7 @@ struct Token {
 /// For each table object (in table order), a goal container: each container takes as
 /// many of a category as its goal holds beyond what the initial scene already has.
 pub fn table_goals(initial: &Scene, goal: &Scene) -> Vec<usize> {
-    let k = initial.num_containers();
-    let mut deficit: Vec<Vec<consor_knowledge::ObjectId>> = (1..=k)
-        .map(|c| {
-            let mut need = goal.container(c).to_vec();
-            for o in initial.container(c) {
-                if let Some(i) = need.iter().position(|x| x == o) {
-                    need.swap_remove(i);
-                }
-            }
-            need
-        })
-        .collect();
-    initial
-        .table()
-        .iter()
-        .map(|o| {
-            for (c, need) in deficit.iter_mut().enumerate() {
-                if let Some(i) = need.iter().position(|x| x == o) {
-                    need.swap_remove(i);
-                    return c + 1;
-                }
-            }
-            // Not a goal of this scene (SED > number of table objects): any container.
-            1
-        })
-        .collect()
+    consor_scene::schema::table_targets(initial, goal.containers())
 }
 
 /// Encodes `initial`; `goal` labels the tokens (needed for [`TokenOrder::Published`]);

@@ -292,39 +292,16 @@ impl Partition {
     }
 
     /// Where each table object of `initial` goes if the scene is to end up as this
-    /// partition: containers are matched to groups as SED matches them, and each table
-    /// object goes to the first container whose group still lacks its category (to
-    /// container 1 if none does, when the partition does not fit the scene).
+    /// partition: containers are matched to groups as SED matches them, then
+    /// [`table_targets`] fills each container towards its group.
     pub fn targets(&self, initial: &Scene) -> Vec<crate::ContainerId> {
         let k = initial.num_containers();
         let mut groups = self.0.clone();
         groups.resize(k.max(groups.len()), Vec::new());
         groups.truncate(k);
         let matching = crate::sed::container_matching(initial.containers(), &groups);
-        let mut missing: Vec<Vec<ObjectId>> = (0..k)
-            .map(|c| {
-                let mut need = groups[matching[c]].clone();
-                for o in &initial.containers()[c] {
-                    if let Some(i) = need.iter().position(|x| x == o) {
-                        need.swap_remove(i);
-                    }
-                }
-                need
-            })
-            .collect();
-        initial
-            .table()
-            .iter()
-            .map(|o| {
-                for (c, need) in missing.iter_mut().enumerate() {
-                    if let Some(i) = need.iter().position(|x| x == o) {
-                        need.swap_remove(i);
-                        return c + 1;
-                    }
-                }
-                1
-            })
-            .collect()
+        let aligned: Vec<Vec<ObjectId>> = matching.iter().map(|&g| groups[g].clone()).collect();
+        table_targets(initial, &aligned)
     }
 
     /// Names of the groups' objects.
@@ -452,4 +429,35 @@ impl<'de> serde::Deserialize<'de> for Schema {
         let s = <std::borrow::Cow<'de, str>>::deserialize(d)?;
         s.parse().map_err(serde::de::Error::custom)
     }
+}
+
+/// Where each table object of `initial` goes so that container `c` ends up holding
+/// `contents[c - 1]`: each container takes as many of a category as it lacks, the first
+/// container that lacks the object's category wins, and container 1 takes what fits
+/// nowhere (when `contents` does not fit the scene).
+pub fn table_targets(initial: &Scene, contents: &[Vec<ObjectId>]) -> Vec<crate::ContainerId> {
+    let mut missing: Vec<Vec<ObjectId>> = (0..initial.num_containers())
+        .map(|c| {
+            let mut need = contents.get(c).cloned().unwrap_or_default();
+            for o in &initial.containers()[c] {
+                if let Some(i) = need.iter().position(|x| x == o) {
+                    need.swap_remove(i);
+                }
+            }
+            need
+        })
+        .collect();
+    initial
+        .table()
+        .iter()
+        .map(|o| {
+            for (c, need) in missing.iter_mut().enumerate() {
+                if let Some(i) = need.iter().position(|x| x == o) {
+                    need.swap_remove(i);
+                    return c + 1;
+                }
+            }
+            1
+        })
+        .collect()
 }

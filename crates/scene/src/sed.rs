@@ -27,13 +27,12 @@ pub fn intersection_size(a: &[ObjectId], b: &[ObjectId]) -> usize {
     n
 }
 
-/// The largest number of objects that stay put under the best one-to-one matching of
-/// the containers of `a` to those of `b` (Hungarian assignment). Both must have the
-/// same number of containers.
-pub fn matched_objects(a: &[Vec<ObjectId>], b: &[Vec<ObjectId>]) -> usize {
+/// The Hungarian assignment of the containers of `a` to those of `b` that keeps the
+/// most objects in place: (objects kept, matched container of `b` for each of `a`).
+fn assignment(a: &[Vec<ObjectId>], b: &[Vec<ObjectId>]) -> (usize, Vec<usize>) {
     assert_eq!(a.len(), b.len(), "matching needs equal container counts");
     if a.is_empty() {
-        return 0;
+        return (0, Vec::new());
     }
     let k = a.len();
     let weights: Vec<i64> = a
@@ -41,24 +40,21 @@ pub fn matched_objects(a: &[Vec<ObjectId>], b: &[Vec<ObjectId>]) -> usize {
         .flat_map(|ca| b.iter().map(move |cb| intersection_size(ca, cb) as i64))
         .collect();
     let matrix = Matrix::from_vec(k, k, weights).expect("k × k weights");
-    let (total, _) = kuhn_munkres(&matrix);
-    total as usize
+    let (total, matching) = kuhn_munkres(&matrix);
+    (total as usize, matching)
+}
+
+/// The largest number of objects that stay put under the best one-to-one matching of
+/// the containers of `a` to those of `b` (Hungarian assignment). Both must have the
+/// same number of containers.
+pub fn matched_objects(a: &[Vec<ObjectId>], b: &[Vec<ObjectId>]) -> usize {
+    assignment(a, b).0
 }
 
 /// The best one-to-one matching of [`matched_objects`]: `matching[i]` is the container
 /// of `b` that container `i` of `a` is matched to.
 pub fn container_matching(a: &[Vec<ObjectId>], b: &[Vec<ObjectId>]) -> Vec<usize> {
-    assert_eq!(a.len(), b.len(), "matching needs equal container counts");
-    if a.is_empty() {
-        return Vec::new();
-    }
-    let k = a.len();
-    let weights: Vec<i64> = a
-        .iter()
-        .flat_map(|ca| b.iter().map(move |cb| intersection_size(ca, cb) as i64))
-        .collect();
-    let matrix = Matrix::from_vec(k, k, weights).expect("k × k weights");
-    kuhn_munkres(&matrix).1
+    assignment(a, b).1
 }
 
 /// Scene edit distance; `None` (infinite) when the scenes have different numbers of
