@@ -454,6 +454,14 @@ pub fn run(
     log: &Path,
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<(Vec<Scene>, RunSummary), BaselineError> {
+    if config.url().starts_with("https://") && !cfg!(feature = "tls") {
+        return Err(BaselineError::Endpoint(format!(
+            "{} is an https endpoint, and this consor was built without TLS; rebuild with \
+             `cargo build --release -p consor-cli --features tls`, or use a local server's \
+             http:// URL",
+            config.url()
+        )));
+    }
     let done = if log.exists() {
         read_log(log)?
     } else {

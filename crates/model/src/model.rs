@@ -50,7 +50,17 @@ pub struct Model {
     /// after each (true, the default), or all at once from the initial scene as the
     /// paper does (false). See [`Model::place_scenes`].
     pub sequential: bool,
+    /// In sequential placement, every object whose margin between its best and
+    /// second-best container reaches this is placed in the same round as the most
+    /// confident one (fewer rounds, less time); above 2 (the largest cosine margin),
+    /// strictly one object per round.
+    pub confident_margin: f32,
 }
+
+/// The default [`Model::confident_margin`], chosen on the validation set: every margin
+/// from 0.2 up to one object per round gave the same 95.3 % there, 0.4 in a fifth of
+/// the time.
+pub const DEFAULT_CONFIDENT_MARGIN: f32 = 0.4;
 
 /// One placed table object.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -79,6 +89,7 @@ impl Model {
             device,
             provenance,
             sequential: true,
+            confident_margin: DEFAULT_CONFIDENT_MARGIN,
         }
     }
 
@@ -199,7 +210,7 @@ impl Model {
                 })
                 .collect()
         };
-        if !self.sequential || order == TokenOrder::Published {
+        if !self.sequential {
             let refs: Vec<&Scene> = scenes.iter().collect();
             let idx: Vec<usize> = (0..scenes.len()).collect();
             let encoded = encode_all(&refs, &idx);
@@ -235,20 +246,24 @@ impl Model {
             let encoded = encode_all(&refs, &active);
             let enc_refs: Vec<&EncodedScene> = encoded.iter().collect();
             for (&i, c) in active.iter().zip(self.choose(&enc_refs, 256)) {
-                let margin = |x: &Choice| x.score - x.runner_up.unwrap_or(f32::NEG_INFINITY);
-                let (j, best) = c
-                    .iter()
-                    .enumerate()
-                    .max_by(|a, b| margin(a.1).total_cmp(&margin(b.1)).then(b.0.cmp(&a.0)))
-                    .map(|(j, x)| (j, *x))
+                let margin = |x: &Choice| x.runner_up.map_or(f32::INFINITY, |r| x.score - r);
+                let j_best = (0..c.len())
+                    .max_by(|&a, &b| margin(&c[a]).total_cmp(&margin(&c[b])).then(b.cmp(&a)))
                     .expect("a scene with table objects has choices");
+                // The most confident object, and every other one as sure as the margin.
+                let mut take: Vec<usize> = (0..c.len())
+                    .filter(|&j| j == j_best || margin(&c[j]) >= self.confident_margin)
+                    .collect();
+                take.sort_unstable_by(|a, b| b.cmp(a));
                 let s = &current[i];
                 let mut containers = s.containers().to_vec();
                 let mut table = s.table().to_vec();
-                containers[best.container - 1].push(table.remove(j));
+                for j in take {
+                    containers[c[j].container - 1].push(table.remove(j));
+                    chosen[i][remaining[i].remove(j)] = Some(c[j]);
+                }
                 current[i] = Scene::with_objects(s.objects().to_vec(), containers, table)
-                    .expect("moving a table object into a container keeps the scene valid");
-                chosen[i][remaining[i].remove(j)] = Some(best);
+                    .expect("moving table objects into containers keeps the scene valid");
             }
         }
         current
@@ -351,6 +366,7 @@ impl Model {
             device: device.clone(),
             provenance: header.provenance,
             sequential: true,
+            confident_margin: DEFAULT_CONFIDENT_MARGIN,
         })
     }
 

@@ -210,6 +210,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
                             model: args.llm_model.as_deref(),
                             token_order: None,
                             sequential: None,
+                            confident_margin: None,
                             llm: &llm,
                             data: &file,
                         };
@@ -222,6 +223,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
                         model: model.as_deref(),
                         token_order: None,
                         sequential: None,
+                        confident_margin: None,
                         llm: &none,
                         data: &file,
                     };

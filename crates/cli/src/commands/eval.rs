@@ -28,6 +28,10 @@ pub struct Args {
     /// (true) or all at once (false); default: the checkpoint's setting.
     #[arg(long)]
     sequential: Option<bool>,
+    /// consor, sequential placement: also place in the same round every object whose
+    /// margin between its best and second-best container reaches this (fewer rounds).
+    #[arg(long)]
+    confident_margin: Option<f32>,
     /// Evaluate only the first N examples (e.g. to bound an LLM run's cost).
     #[arg(long)]
     limit: Option<usize>,
@@ -48,6 +52,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
         model: args.model.as_deref(),
         token_order: args.token_order,
         sequential: args.sequential,
+        confident_margin: args.confident_margin,
         llm: &args.llm,
         data: &args.data,
     };

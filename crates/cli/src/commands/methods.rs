@@ -83,6 +83,8 @@ pub struct Setup<'a> {
     pub token_order: Option<TokenOrder>,
     /// consor: place one object at a time (overrides the checkpoint's setting).
     pub sequential: Option<bool>,
+    /// consor: place in the same round every object at least this sure.
+    pub confident_margin: Option<f32>,
     /// LLM options.
     pub llm: &'a LlmArgs,
     /// The data file (for default paths).
@@ -101,6 +103,9 @@ pub fn evaluate_named(
             let mut model = load_model(setup.model.map(Path::new))?;
             if let Some(seq) = setup.sequential {
                 model.sequential = seq;
+            }
+            if let Some(m) = setup.confident_margin {
+                model.confident_margin = m;
             }
             let method = ModelMethod {
                 model: &model,
