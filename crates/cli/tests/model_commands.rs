@@ -286,6 +286,8 @@ fn report_quick_makes_every_file_and_matches_eval() {
         "--out",
         &s(&out),
         "--quick",
+        "--runs",
+        &s(&dir.path().join("runs")),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let md = std::fs::read_to_string(out.join("REPORT.md")).unwrap();

@@ -102,6 +102,7 @@ pub fn bench(
     test_set: &[Example],
     train_batches: usize,
     place_scenes: usize,
+    trained: Option<&Model>,
 ) -> BenchReport {
     let cpu = crate::cpu_device();
     let matmul = matmul_gflops(&cpu);
@@ -150,8 +151,13 @@ pub fn bench(
     let train_scenes_per_s = scenes as f64 / train_s;
     let train_gflops = flops / train_s / 1e9;
 
-    // Inference with the trained-for-a-moment network (the weights do not change the cost).
-    let mut model = Model::new(config.model.clone(), net.valid(), cpu, "bench".into());
+    // Inference with a trained model when given: sequential placement places the sure
+    // objects of a round together, so its cost depends on the weights. Otherwise the
+    // trained-for-a-moment network (one-shot cost does not depend on them).
+    let mut model = match trained {
+        Some(m) => Model::new(m.config.clone(), m.net.clone(), m.device.clone(), m.provenance.clone()),
+        None => Model::new(config.model.clone(), net.valid(), cpu, "bench".into()),
+    };
     let mut measure = |sequential: bool| -> (f64, f64, f64, usize) {
         model.sequential = sequential;
         let mut latencies = Vec::with_capacity(place_scenes);

@@ -36,6 +36,12 @@ pub fn run(args: Args) -> Result<(), Failure> {
     let config = TrainConfig::preset(args.preset);
     let train = &dataset.splits[&SplitName::Train];
     let test: Vec<_> = train.iter().rev().take(2000).cloned().collect();
+    // Placement is timed with the shipped checkpoint for the consor preset (its cost
+    // depends on the weights), with the freshly trained network for the paper's.
+    let shipped = match args.preset {
+        Preset::Consor => super::models::load_model(None).ok(),
+        Preset::Paper => None,
+    };
     let r = bench(
         knowledge,
         &config,
@@ -43,6 +49,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
         &test,
         args.train_batches,
         args.place_scenes,
+        shipped.as_ref(),
     );
     if args.json {
         println!(

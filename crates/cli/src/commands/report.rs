@@ -52,6 +52,9 @@ pub struct Args {
     /// Epochs of each ConSOR model of the curve (default 4, with --quick 1).
     #[arg(long)]
     curve_epochs: Option<usize>,
+    /// Where the curve's training runs go (resumable; not part of the report).
+    #[arg(long, default_value = "out/report-runs")]
+    runs: PathBuf,
     /// Test examples the curve's models are scored on (default 2000, with --quick 200).
     #[arg(long)]
     curve_examples: Option<usize>,
@@ -607,7 +610,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
             .map(Example::goal_key)
             .collect::<BTreeSet<_>>()
             .len();
-        let run_dir = args.out.join("curve").join(format!("consor-{size}"));
+        let run_dir = args.runs.join(format!("curve-{size}"));
         let resume = run_dir.join("state.json").exists();
         let bar = ProgressBar::new(0);
         bar.set_style(
