@@ -301,6 +301,20 @@ pub fn run(args: Args) -> Result<(), Failure> {
         .filter(|o| o.status.success())
         .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
         .unwrap_or_else(|| "unknown".into());
+    let dirty = std::process::Command::new("git")
+        .args(["status", "--porcelain", "--untracked-files=no"])
+        .output()
+        .ok()
+        .is_some_and(|o| o.status.success() && !o.stdout.is_empty());
+    let commit = if dirty {
+        format!("{commit} with uncommitted changes")
+    } else {
+        commit
+    };
+    let command_line = std::env::args()
+        .skip(1)
+        .collect::<Vec<_>>()
+        .join(" ");
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
         .and_then(|s| {
@@ -316,10 +330,9 @@ pub fn run(args: Args) -> Result<(), Failure> {
     let _ = writeln!(md, "# consor — results report\n");
     let _ = writeln!(
         md,
-        "Made by `consor report{}` from the dataset in `{}` and the models in `{}`, commit `{commit}`, on {cores} cores of a {cpu}. \
+        "Made by `consor {command_line}` from the dataset in `{}` and the models in `{}`, at commit {commit}, on {cores} cores ({cpu}); run times at the end. \
          Model: `{}` ({provenance}). Every number below is also in `results.json`; \
          `consor eval --json` on the same files gives the same figures.\n",
-        if args.quick { " --quick" } else { "" },
         args.data_dir.display(),
         args.models.display(),
         ckpt.display(),
