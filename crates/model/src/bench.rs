@@ -155,7 +155,12 @@ pub fn bench(
     // objects of a round together, so its cost depends on the weights. Otherwise the
     // trained-for-a-moment network (one-shot cost does not depend on them).
     let mut model = match trained {
-        Some(m) => Model::new(m.config.clone(), m.net.clone(), m.device.clone(), m.provenance.clone()),
+        Some(m) => Model::new(
+            m.config.clone(),
+            m.net.clone(),
+            m.device.clone(),
+            m.provenance.clone(),
+        ),
         None => Model::new(config.model.clone(), net.valid(), cpu, "bench".into()),
     };
     let mut measure = |sequential: bool| -> (f64, f64, f64, usize) {

@@ -311,10 +311,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     } else {
         commit
     };
-    let command_line = std::env::args()
-        .skip(1)
-        .collect::<Vec<_>>()
-        .join(" ");
+    let command_line = std::env::args().skip(1).collect::<Vec<_>>().join(" ");
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
         .and_then(|s| {
@@ -611,6 +608,8 @@ pub fn run(args: Args) -> Result<(), Failure> {
         .unwrap_or(if args.quick { 200 } else { 2000 });
     let curve_test: Vec<Example> = spread(&sets[0].2, n_eval);
     let mut curve = Vec::new();
+    // Per size: seconds of training (all sessions) and whether this run resumed it.
+    let mut train_seconds: Vec<(f64, bool)> = Vec::new();
     let base: TrainConfig = TrainConfig {
         model: model.config.clone(),
         epochs,
@@ -657,6 +656,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
         )
         .map_err(|e| Failure::Other(e.into()))?;
         bar.finish_and_clear();
+        train_seconds.push((summary.log.iter().map(|r| r.seconds).sum::<f64>(), resume));
         let m =
             Model::load(&summary.best_checkpoint, &device).map_err(|e| Failure::Other(e.into()))?;
         let cm = ModelMethod {
@@ -750,10 +750,22 @@ pub fn run(args: Args) -> Result<(), Failure> {
     )?;
     let _ = writeln!(
         rep.md,
-        "| goal scenes per schema | consor | abdo-cf |\n|---|---|---|"
+        "| goal scenes per schema | consor | abdo-cf | consor training time |\n|---|---|---|---|"
     );
-    for c in &curve {
-        let _ = writeln!(rep.md, "| {} | {} | {} |", c.0, pct(c.2), pct(c.3));
+    for (c, (secs, resumed)) in curve.iter().zip(&train_seconds) {
+        let _ = writeln!(
+            rep.md,
+            "| {} | {} | {} | {:.0} s{} |",
+            c.0,
+            pct(c.2),
+            pct(c.3),
+            secs,
+            if *resumed {
+                " (earlier run, resumed)"
+            } else {
+                ""
+            }
+        );
     }
     rep.md.push('\n');
     rep.results.insert(
