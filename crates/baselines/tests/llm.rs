@@ -189,16 +189,32 @@ fn garbage_and_malformed_replies_leave_valid_scenes() {
 #[test]
 fn timeouts_and_429s_are_retried() {
     let answers = oracle_answers();
-    let ep = Endpoint::start(Box::new(move |n, p| match n {
-        0..=2 => (429, "slow down".into(), Duration::ZERO),
-        3 | 4 => (200, completion(&answers[p]), Duration::from_millis(1500)),
-        5 => (503, "busy".into(), Duration::ZERO),
-        _ => (200, completion(&answers[p]), Duration::ZERO),
+    // Each prompt's first attempt fails (429, a reply slower than the client's
+    // timeout, or 503, by prompt); its second succeeds. Keyed by prompt, so the
+    // outcome does not depend on how the client's threads interleave.
+    let kinds: std::collections::BTreeSet<usize> = answers.keys().map(|p| p.len() % 3).collect();
+    assert_eq!(kinds.len(), 3, "the prompts exercise all three failures");
+    let attempts: std::sync::Mutex<HashMap<String, usize>> = Default::default();
+    let ep = Endpoint::start(Box::new(move |_, p| {
+        let n = {
+            let mut a = attempts.lock().unwrap();
+            let n = a.entry(p.to_string()).or_default();
+            *n += 1;
+            *n
+        };
+        if n > 1 {
+            return (200, completion(&answers[p]), Duration::ZERO);
+        }
+        match p.len() % 3 {
+            0 => (429, "slow down".into(), Duration::ZERO),
+            1 => (200, completion(&answers[p]), Duration::from_millis(1500)),
+            _ => (503, "busy".into(), Duration::ZERO),
+        }
     }));
     let dir = tempfile::tempdir().unwrap();
     let (pred, summary) = run(&ep, &dir.path().join("l.jsonl")).unwrap();
     assert_eq!(summary.unanswered, 0, "{summary:?}");
-    assert!(summary.retries >= 6, "{summary:?}");
+    assert_eq!(summary.retries, 12, "{summary:?}");
     assert_eq!(success(&pred, &tests()), 12);
 }
 
