@@ -190,10 +190,14 @@ fn garbage_and_malformed_replies_leave_valid_scenes() {
 fn timeouts_and_429s_are_retried() {
     let answers = oracle_answers();
     // Each prompt's first attempt fails (429, a reply slower than the client's
-    // timeout, or 503, by prompt); its second succeeds. Keyed by prompt, so the
+    // timeout, or 503, by example); its second succeeds. Keyed by prompt, so the
     // outcome does not depend on how the client's threads interleave.
-    let kinds: std::collections::BTreeSet<usize> = answers.keys().map(|p| p.len() % 3).collect();
-    assert_eq!(kinds.len(), 3, "the prompts exercise all three failures");
+    let shots = shots();
+    let index: HashMap<String, usize> = tests()
+        .iter()
+        .enumerate()
+        .map(|(i, e)| (prompt(k(), &shots, &e.initial), i))
+        .collect();
     let attempts: std::sync::Mutex<HashMap<String, usize>> = Default::default();
     let ep = Endpoint::start(Box::new(move |_, p| {
         let n = {
@@ -205,7 +209,7 @@ fn timeouts_and_429s_are_retried() {
         if n > 1 {
             return (200, completion(&answers[p]), Duration::ZERO);
         }
-        match p.len() % 3 {
+        match index[p] % 3 {
             0 => (429, "slow down".into(), Duration::ZERO),
             1 => (200, completion(&answers[p]), Duration::from_millis(1500)),
             _ => (503, "busy".into(), Duration::ZERO),
