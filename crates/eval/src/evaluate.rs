@@ -31,6 +31,16 @@ pub struct GroupResult {
     pub ceiling: f64,
 }
 
+impl GroupResult {
+    /// `95.9 % / 3.27 (1.41)`: M_SR / M_NSED (SD), `–` for M_NSED without failures.
+    pub fn cell(&self) -> String {
+        match (self.nsed_mean, self.nsed_sd) {
+            (Some(m), Some(sd)) => format!("{:.1} % / {m:.2} ({sd:.2})", 100.0 * self.success_rate),
+            _ => format!("{:.1} % / –", 100.0 * self.success_rate),
+        }
+    }
+}
+
 /// The result of `consor eval`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Evaluation {

@@ -5,6 +5,7 @@
 mod ceiling;
 mod evaluate;
 mod oracle;
+pub mod published;
 
 pub use ceiling::{ceiling, consistent_schemas, example_ceiling};
 pub use evaluate::{evaluate, evaluate_method, Evaluation, GroupResult, Method};

@@ -77,24 +77,33 @@ pub fn save(figure: &impl Figure, stem: &Path) -> Result<FigureFiles, ReportErro
 
 /// Writes `figure` as an SVG file.
 pub fn save_svg(figure: &impl Figure, path: &Path) -> Result<(), ReportError> {
-    let err = |message: String| ReportError::Draw {
-        path: path.to_path_buf(),
-        message,
-    };
-    let root = SVGBackend::new(path, figure.size()).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
-    figure.draw(&root).map_err(err)?;
-    root.present().map_err(|e| err(e.to_string()))
+    render(
+        SVGBackend::new(path, figure.size()).into_drawing_area(),
+        figure,
+        path,
+    )
 }
 
 /// Writes `figure` as a PNG file.
 pub fn save_png(figure: &impl Figure, path: &Path) -> Result<(), ReportError> {
     register_font();
+    render(
+        BitMapBackend::new(path, figure.size()).into_drawing_area(),
+        figure,
+        path,
+    )
+}
+
+/// Draws `figure` on a white `root` and writes it out.
+fn render<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    figure: &impl Figure,
+    path: &Path,
+) -> Result<(), ReportError> {
     let err = |message: String| ReportError::Draw {
         path: path.to_path_buf(),
         message,
     };
-    let root = BitMapBackend::new(path, figure.size()).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
     figure.draw(&root).map_err(err)?;
     root.present().map_err(|e| err(e.to_string()))

@@ -7,6 +7,7 @@ use super::methods::{
 use super::{load, split_file};
 use crate::{bad_input, Failure};
 use consor_baselines::abdo_cf::AbdoCf;
+use consor_eval::published::{self, PublishedResult};
 use consor_eval::{Evaluation, GroupResult};
 use consor_knowledge::Knowledge;
 use consor_scene::Schema;
@@ -43,7 +44,7 @@ pub struct Args {
     #[arg(long)]
     llm_model: Option<String>,
     /// Environment variable holding the LLM API key.
-    #[arg(long, default_value = "CONSOR_LLM_API_KEY")]
+    #[arg(long, default_value = super::methods::DEFAULT_KEY_ENV)]
     api_key_env: String,
     /// Folder of the LLM logs (`test.jsonl`, `unseen-test.jsonl`).
     #[arg(long, default_value = "out/llm")]
@@ -82,66 +83,6 @@ fn in_order<S: serde::Serializer>(rows: &[(String, Row)], s: S) -> Result<S::Ok,
         map.serialize_entry(name, row)?;
     }
     map.end()
-}
-
-/// A published figure: success rate and M_NSED where the paper gives one.
-#[derive(Serialize, Clone, Copy)]
-struct Published {
-    success_rate: f64,
-    nsed_mean: Option<f64>,
-}
-
-const fn p(sr: f64, nsed: Option<f64>) -> Published {
-    Published {
-        success_rate: sr,
-        nsed_mean: nsed,
-    }
-}
-
-/// SPEC §8, in table order (class, utility, ooe, affordance).
-fn published(seen: bool) -> Vec<(&'static str, [Published; 4])> {
-    if seen {
-        vec![
-            (
-                "ConSOR (paper, leaky input order)",
-                [
-                    p(0.99, Some(1.4)),
-                    p(0.99, Some(1.2)),
-                    p(1.0, None),
-                    p(0.98, Some(1.0)),
-                ],
-            ),
-            (
-                "Abdo-CF (paper)",
-                [
-                    p(0.89, Some(3.9)),
-                    p(0.93, Some(3.6)),
-                    p(0.0, Some(15.4)),
-                    p(0.90, Some(3.4)),
-                ],
-            ),
-            (
-                "GPT-3 (paper)",
-                [
-                    p(0.36, Some(3.1)),
-                    p(0.41, Some(3.2)),
-                    p(0.04, Some(9.8)),
-                    p(0.40, Some(3.3)),
-                ],
-            ),
-        ]
-    } else {
-        vec![
-            (
-                "ConSOR (paper, leaky input order)",
-                [p(0.99, None), p(0.91, None), p(1.0, None), p(0.97, None)],
-            ),
-            (
-                "GPT-3 (paper)",
-                [p(0.40, None), p(0.61, None), p(0.03, None), p(0.44, None)],
-            ),
-        ]
-    }
 }
 
 /// Runs the command.
@@ -191,9 +132,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
                         replay: (args.endpoint.is_none() && log.exists()).then(|| log.clone()),
                         log: Some(log.clone()),
                         shots_from: Some(split_file(&args.data_dir, "train")?),
-                        concurrency: 4,
-                        timeout_s: 60,
-                        max_retries: 4,
+                        ..LlmArgs::default()
                     };
                     if llm.endpoint.is_none() && llm.replay.is_none() {
                         Row::NotRun {
@@ -253,23 +192,24 @@ pub fn run(args: Args) -> Result<(), Failure> {
         );
     }
     if args.json {
-        let published: BTreeMap<&str, BTreeMap<&str, BTreeMap<&str, Published>>> = [true, false]
-            .into_iter()
-            .map(|seen| {
-                let rows = published(seen)
-                    .into_iter()
-                    .map(|(name, v)| {
-                        let by: BTreeMap<&str, Published> = Schema::TABLE_ORDER
-                            .iter()
-                            .zip(v)
-                            .map(|(s, x)| (s.name(), x))
-                            .collect();
-                        (name, by)
-                    })
-                    .collect();
-                (if seen { "seen" } else { "unseen" }, rows)
-            })
-            .collect();
+        let published: BTreeMap<&str, BTreeMap<&str, BTreeMap<&str, PublishedResult>>> =
+            [true, false]
+                .into_iter()
+                .map(|seen| {
+                    let rows = published::table(seen)
+                        .iter()
+                        .map(|(name, v)| {
+                            let by: BTreeMap<&str, PublishedResult> = Schema::TABLE_ORDER
+                                .iter()
+                                .zip(v)
+                                .map(|(s, x)| (s.name(), *x))
+                                .collect();
+                            (*name, by)
+                        })
+                        .collect();
+                    (if seen { "seen" } else { "unseen" }, rows)
+                })
+                .collect();
         let out = serde_json::json!({ "seen": tables["seen"], "unseen": tables["unseen"], "published": published });
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
@@ -290,18 +230,6 @@ pub fn run(args: Args) -> Result<(), Failure> {
     Ok(())
 }
 
-fn cell(g: &GroupResult) -> String {
-    match g.nsed_mean {
-        Some(m) => format!(
-            "{:.1} % / {:.2} ({:.2})",
-            100.0 * g.success_rate,
-            m,
-            g.nsed_sd.unwrap_or(0.0)
-        ),
-        None => format!("{:.1} % / –", 100.0 * g.success_rate),
-    }
-}
-
 /// The paper's layout: one row per method, M_SR / M_NSED (SD) per schema.
 fn render(t: &Table, title: &str, seen: bool) -> String {
     let mut s = String::new();
@@ -318,7 +246,10 @@ fn render(t: &Table, title: &str, seen: bool) -> String {
         match row {
             Row::Ran(ev) => {
                 for sc in Schema::TABLE_ORDER {
-                    let c = ev.by_schema.get(&sc).map_or("–".to_string(), cell);
+                    let c = ev
+                        .by_schema
+                        .get(&sc)
+                        .map_or("–".to_string(), GroupResult::cell);
                     let _ = write!(s, " {c:>w$}");
                 }
                 let _ = writeln!(s, " {:>8.1} %", 100.0 * ev.overall.success_rate);
@@ -341,14 +272,10 @@ fn render(t: &Table, title: &str, seen: bool) -> String {
         .get("overall")
         .map_or("–".to_string(), |c| format!("{:.1} %", 100.0 * c));
     let _ = writeln!(s, " {o:>9}");
-    for (name, v) in published(seen) {
+    for (name, v) in published::table(seen) {
         let _ = write!(s, "{name:<34}");
         for x in v {
-            let c = match x.nsed_mean {
-                Some(m) => format!("{:.0} % / {m:.1}", 100.0 * x.success_rate),
-                None => format!("{:.0} %", 100.0 * x.success_rate),
-            };
-            let _ = write!(s, " {c:>w$}");
+            let _ = write!(s, " {:>w$}", x.cell());
         }
         let _ = writeln!(s);
     }

@@ -62,9 +62,10 @@ pub fn run(args: Args) -> Result<(), Failure> {
     } else {
         let what = match args.method {
             MethodName::Consor => format!(
-                "consor ({}, {:?} token order)",
+                "consor ({}, {} token order)",
                 model_name(args.model.as_deref().map(Path::new)),
-                args.token_order.unwrap_or(TokenOrder::Canonical)
+                args.token_order
+                    .map_or("the model's own".to_string(), |o| format!("{o:?}"))
             ),
             MethodName::Llm => format!("llm ({})", args.model.as_deref().unwrap_or("replay")),
             m => m.name().to_string(),

@@ -44,14 +44,14 @@ impl MethodName {
 }
 
 /// Options of the LLM baseline.
-#[derive(clap::Args, Debug, Clone, Default)]
+#[derive(clap::Args, Debug, Clone)]
 pub struct LlmArgs {
     /// OpenAI-compatible endpoint, e.g. http://127.0.0.1:8080/v1 (llama.cpp server,
     /// vLLM, Ollama's /v1) or https://api.openai.com/v1.
     #[arg(long)]
     pub endpoint: Option<String>,
     /// Environment variable holding the API key (sent as a bearer token, never logged).
-    #[arg(long, default_value = "CONSOR_LLM_API_KEY")]
+    #[arg(long, default_value = DEFAULT_KEY_ENV)]
     pub api_key_env: String,
     /// Score a recorded log without calling any endpoint.
     #[arg(long)]
@@ -65,15 +65,35 @@ pub struct LlmArgs {
     #[arg(long)]
     pub shots_from: Option<PathBuf>,
     /// Requests in flight at once.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = LlmArgs::default().concurrency)]
     pub concurrency: usize,
     /// Seconds one request may take.
-    #[arg(long, default_value_t = 60)]
+    #[arg(long, default_value_t = LlmArgs::default().timeout_s)]
     pub timeout_s: u64,
     /// Retries after timeouts, connection errors, 429 and 5xx.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = LlmArgs::default().max_retries)]
     pub max_retries: u32,
 }
+
+impl Default for LlmArgs {
+    /// The command line's defaults.
+    fn default() -> Self {
+        let config = LlmConfig::new("", "");
+        LlmArgs {
+            endpoint: None,
+            api_key_env: DEFAULT_KEY_ENV.into(),
+            replay: None,
+            log: None,
+            shots_from: None,
+            concurrency: config.concurrency,
+            timeout_s: config.timeout.as_secs(),
+            max_retries: config.max_retries,
+        }
+    }
+}
+
+/// The environment variable the API key is read from by default.
+pub const DEFAULT_KEY_ENV: &str = "CONSOR_LLM_API_KEY";
 
 /// Everything a method may need.
 pub struct Setup<'a> {

@@ -12,6 +12,7 @@ use crate::{bad_input, Failure};
 use consor_baselines::abdo_cf::{AbdoCf, AbdoCfMethod, FitConfig, Variant};
 use consor_baselines::llm;
 use consor_dataset::{Example, SplitName};
+use consor_eval::published;
 use consor_eval::{evaluate, example_ceiling, Evaluation, GroupResult, Method, Oracle};
 use consor_knowledge::Knowledge;
 use consor_model::config::TrainConfig;
@@ -74,13 +75,6 @@ fn pct(x: f64) -> String {
     format!("{:.1} %", 100.0 * x)
 }
 
-fn cell(g: &GroupResult) -> String {
-    match (g.nsed_mean, g.nsed_sd) {
-        (Some(m), Some(sd)) => format!("{} / {m:.2} ({sd:.2})", pct(g.success_rate)),
-        _ => format!("{} / –", pct(g.success_rate)),
-    }
-}
-
 /// Methods that were not run, with the reason.
 type NotRun = Vec<(String, String)>;
 
@@ -101,34 +95,6 @@ fn score(knowledge: &Knowledge, method: &dyn Method, examples: &[Example]) -> Sc
     }
 }
 
-/// The published numbers (SPEC §8) in table order: (method, SR per schema, NSED).
-fn published(seen: bool) -> Vec<(&'static str, [&'static str; 4])> {
-    if seen {
-        vec![
-            (
-                "ConSOR (paper, leaky input order)",
-                ["99 % / 1.4", "99 % / 1.2", "100 % / –", "98 % / 1.0"],
-            ),
-            (
-                "Abdo-CF (paper)",
-                ["89 % / 3.9", "93 % / 3.6", "0 % / 15.4", "90 % / 3.4"],
-            ),
-            (
-                "GPT-3 (paper)",
-                ["36 % / 3.1", "41 % / 3.2", "4 % / 9.8", "40 % / 3.3"],
-            ),
-        ]
-    } else {
-        vec![
-            (
-                "ConSOR (paper, leaky input order)",
-                ["99 %", "91 %", "100 %", "97 %"],
-            ),
-            ("GPT-3 (paper)", ["40 %", "61 %", "3 %", "44 %"]),
-        ]
-    }
-}
-
 fn results_table(md: &mut String, scored: &[Scored], not_run: &[(String, String)], seen: bool) {
     let _ = writeln!(
         md,
@@ -138,7 +104,11 @@ fn results_table(md: &mut String, scored: &[Scored], not_run: &[(String, String)
     for s in scored {
         let _ = write!(md, "| {} |", s.name);
         for sc in Schema::TABLE_ORDER {
-            let c = s.eval.by_schema.get(&sc).map_or("–".into(), cell);
+            let c = s
+                .eval
+                .by_schema
+                .get(&sc)
+                .map_or("–".into(), GroupResult::cell);
             let _ = write!(md, " {c} |");
         }
         let _ = writeln!(md, " {} |", pct(s.eval.overall.success_rate));
@@ -158,12 +128,9 @@ fn results_table(md: &mut String, scored: &[Scored], not_run: &[(String, String)
         }
         let _ = writeln!(md, " {} |", pct(s.eval.overall.ceiling));
     }
-    for (name, v) in published(seen) {
-        let _ = writeln!(
-            md,
-            "| {name} | {} | {} | {} | {} | |",
-            v[0], v[1], v[2], v[3]
-        );
+    for (name, v) in published::table(seen) {
+        let cells: Vec<String> = v.iter().map(|x| x.cell()).collect();
+        let _ = writeln!(md, "| {name} | {} | |", cells.join(" | "));
     }
 }
 
