@@ -1,10 +1,18 @@
-//! Embeds the shipped checkpoint (`models/consor.ckpt`) when the repository has one.
+//! Embeds the shipped checkpoints (`models/consor.ckpt`, the ConSOR-benchmark model,
+//! and `models/consor-open.ckpt`, the open-vocabulary model) when the repository has
+//! them.
 
 fn main() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/consor.ckpt");
-    println!("cargo::rerun-if-changed={}", path.display());
-    println!("cargo::rustc-check-cfg=cfg(shipped_model)");
-    if path.exists() {
-        println!("cargo::rustc-cfg=shipped_model");
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models");
+    for (file, cfg) in [
+        ("consor.ckpt", "shipped_model"),
+        ("consor-open.ckpt", "shipped_open_model"),
+    ] {
+        let path = dir.join(file);
+        println!("cargo::rerun-if-changed={}", path.display());
+        println!("cargo::rustc-check-cfg=cfg({cfg})");
+        if path.exists() {
+            println!("cargo::rustc-cfg={cfg}");
+        }
     }
 }

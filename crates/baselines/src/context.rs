@@ -52,7 +52,8 @@ impl Similarity {
         }
     }
 
-    fn of(self, vocabulary: &Vocabulary, a: &Description, b: &Description) -> f64 {
+    /// The similarity of two described names.
+    pub fn of(self, vocabulary: &Vocabulary, a: &Description, b: &Description) -> f64 {
         match self {
             Similarity::Embedding => f64::from(consor_embed::cosine(&a.embedding, &b.embedding)),
             Similarity::WordNet => match (&a.sense, &b.sense) {

@@ -25,6 +25,9 @@ enum Command {
     Dataset(commands::dataset::Args),
     /// Train a ConSOR model on a generated dataset.
     Train(Box<commands::train::Args>),
+    /// Train the open-vocabulary model (the default of `arrange`) on broad-vocabulary
+    /// synthetic scenes.
+    TrainOpen(commands::train_open::Args),
     /// Fit a baseline (Abdo-CF) on a generated dataset's training split.
     TrainBaseline(commands::train_baseline::Args),
     /// Evaluate a method on a dataset file: M_SR, M_NSED and the consistency ceiling.
@@ -76,6 +79,7 @@ fn main() -> ExitCode {
         Command::Sed(a) => commands::sed::run(a),
         Command::Dataset(a) => commands::dataset::run(a),
         Command::Train(a) => commands::train::run(*a),
+        Command::TrainOpen(a) => commands::train_open::run(a),
         Command::TrainBaseline(a) => commands::train_baseline::run(a),
         Command::Eval(a) => commands::eval::run(*a),
         Command::Compare(a) => commands::compare::run(*a),

@@ -8,6 +8,7 @@
 mod error;
 mod files;
 mod generate;
+mod open;
 mod stats;
 
 pub use error::DatasetError;
@@ -15,6 +16,7 @@ pub use files::{
     detect_format, load_examples, parse_examples, write_atomic, write_examples, FileFormat,
 };
 pub use generate::{generate, DatasetConfig, GeneratedDataset, Progress};
+pub use open::{generate_open, OpenConfig, OpenRule, OpenScene};
 pub use stats::{CountPair, DatasetStats, SplitStats};
 
 use consor_scene::{Scene, Schema};

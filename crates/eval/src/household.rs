@@ -204,3 +204,87 @@ fn mean(xs: &[f64]) -> f64 {
         xs.iter().sum::<f64>() / xs.len() as f64
     }
 }
+
+/// How well placement probabilities are calibrated.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Calibration {
+    /// Table objects scored.
+    pub objects: usize,
+    /// Expected calibration error over ten equal-width confidence bins.
+    pub expected_calibration_error: f64,
+    /// The confidence a placement must exceed to be kept.
+    pub threshold: f64,
+    /// Placements above the threshold.
+    pub kept: usize,
+    /// Their accuracy (0 when none is kept).
+    pub kept_accuracy: f64,
+}
+
+/// Expected calibration error of (confidence, correct) pairs over `bins` equal-width
+/// confidence bins: Σ_bins (n_bin / n) · |accuracy − mean confidence|.
+pub fn expected_calibration_error(pairs: &[(f64, bool)], bins: usize) -> f64 {
+    let bins = bins.max(1);
+    let mut count = vec![0usize; bins];
+    let mut confidence = vec![0.0; bins];
+    let mut right = vec![0usize; bins];
+    for &(c, ok) in pairs {
+        let b = ((c.clamp(0.0, 1.0) * bins as f64) as usize).min(bins - 1);
+        count[b] += 1;
+        confidence[b] += c;
+        right[b] += usize::from(ok);
+    }
+    let n = pairs.len().max(1) as f64;
+    (0..bins)
+        .filter(|&b| count[b] > 0)
+        .map(|b| {
+            let m = count[b] as f64;
+            (m / n) * (right[b] as f64 / m - confidence[b] / m).abs()
+        })
+        .sum()
+}
+
+/// Calibration of placements given as (receptacle index, probability) per table object.
+pub fn calibration(
+    scenarios: &[Scenario],
+    placed: &[Vec<(usize, f64)>],
+    threshold: f64,
+) -> Result<Calibration, String> {
+    if scenarios.len() != placed.len() {
+        return Err(format!(
+            "{} scenarios but {} placements",
+            scenarios.len(),
+            placed.len()
+        ));
+    }
+    let mut pairs = Vec::new();
+    for (s, p) in scenarios.iter().zip(placed) {
+        if p.len() != s.answers.len() {
+            return Err(format!(
+                "scenario {}: {} table objects but {} placements",
+                s.id,
+                s.answers.len(),
+                p.len()
+            ));
+        }
+        for ((r, prob), answers) in p.iter().zip(&s.answers) {
+            let name = s.scene.receptacles().get(*r).map(|x| x.name.as_str());
+            pairs.push((*prob, name.is_some_and(|n| answers.iter().any(|a| a == n))));
+        }
+    }
+    let kept: Vec<bool> = pairs
+        .iter()
+        .filter(|(p, _)| *p > threshold)
+        .map(|(_, ok)| *ok)
+        .collect();
+    Ok(Calibration {
+        objects: pairs.len(),
+        expected_calibration_error: expected_calibration_error(&pairs, 10),
+        threshold,
+        kept: kept.len(),
+        kept_accuracy: if kept.is_empty() {
+            0.0
+        } else {
+            kept.iter().filter(|k| **k).count() as f64 / kept.len() as f64
+        },
+    })
+}

@@ -210,6 +210,11 @@ impl Lexicon {
         self.is_part[synset]
     }
 
+    /// Every lemma with its senses, in no particular order.
+    pub fn lemmas(&self) -> impl Iterator<Item = (&str, &[usize])> {
+        self.lemmas.iter().map(|(l, s)| (l.as_str(), s.as_slice()))
+    }
+
     /// The senses of a lemma (`coffee_mug`), in WordNet's sense order.
     pub fn senses(&self, lemma: &str) -> &[usize] {
         self.lemmas.get(lemma).map_or(&[], Vec::as_slice)

@@ -11,6 +11,7 @@ pub mod encoding;
 pub mod loss;
 pub mod model;
 pub mod network;
+pub mod open;
 pub mod placement;
 pub mod train;
 

@@ -47,25 +47,48 @@ pub struct RelationalLayer {
 
 impl RelationalLayer {
     fn new(config: &ModelConfig, device: &Device) -> Self {
-        let d = config.d_model;
+        RelationalLayer::with_widths(
+            config.d_model,
+            config.d_ff,
+            config.n_heads,
+            config.dropout,
+            RELATION_DIM,
+            device,
+        )
+    }
+
+    /// A layer of width `d` with `relation_dim` relation features per token pair.
+    pub(crate) fn with_widths(
+        d: usize,
+        d_ff: usize,
+        n_heads: usize,
+        dropout: f64,
+        relation_dim: usize,
+        device: &Device,
+    ) -> Self {
         let linear = |i, o| LinearConfig::new(i, o).init(device);
         RelationalLayer {
             query: linear(d, d),
             key: linear(d, d),
             value: linear(d, d),
             output: linear(d, d),
-            relation_bias: linear(RELATION_DIM, config.n_heads),
-            ff_in: linear(d, config.d_ff),
-            ff_out: linear(config.d_ff, d),
+            relation_bias: linear(relation_dim, n_heads),
+            ff_in: linear(d, d_ff),
+            ff_out: linear(d_ff, d),
             norm_attention: LayerNormConfig::new(d).init(device),
             norm_ff: LayerNormConfig::new(d).init(device),
-            dropout: DropoutConfig::new(config.dropout).init(),
-            n_heads: config.n_heads,
+            dropout: DropoutConfig::new(dropout).init(),
+            n_heads,
         }
     }
 
     /// `[B, N, D]` tokens, `[B, N]` padding, `[B, N, N, R]` relations → `[B, N, D]`.
-    fn forward(&self, x: Tensor<3>, pad: Tensor<2, Bool>, relations: Tensor<4>) -> Tensor<3> {
+    pub(crate) fn forward(
+        &self,
+        x: Tensor<3>,
+        pad: Tensor<2, Bool>,
+        relations: Tensor<4>,
+    ) -> Tensor<3> {
         let [b, n, d] = x.dims();
         let h = self.n_heads;
         let dk = d / h;

@@ -3,15 +3,18 @@
 
 use super::load;
 use super::methods::{evaluate_named, LlmArgs, MethodName, Setup};
-use super::models::model_name;
+use super::models::{load_open_model, model_name};
 use crate::{bad_input, Failure};
 use consor_baselines::context::context_placement;
 use consor_baselines::nearest_placed::nearest_placed;
 use consor_baselines::receptacle_affinity::{affinity_placement, ReceptacleAffinity};
+use consor_model::open::encoding::OpenEncoder;
 
 /// Weight of the nearest placed object beside the receptacle-name affinity (chosen on
 /// Housekeep val, own categories left out: 0 → 44.8 %, 0.25 → 43.8, 0.5 → 44.7, 1 → 45.1 % macro).
 const PLACED_WEIGHT: f64 = 1.0;
+/// Placements more probable than this count as confident (issue 10: accuracy above 0.8).
+const CONFIDENT: f64 = 0.8;
 use consor_eval::household;
 use consor_knowledge::open::Vocabulary;
 use consor_model::encoding::TokenOrder;
@@ -126,13 +129,18 @@ fn run_household(args: &Args, text: &str) -> Result<(), Failure> {
     }
     let vocabulary = Vocabulary::new().map_err(|e| Failure::Other(e.into()))?;
     let affinity = match args.method {
-        MethodName::Affinity => {
+        MethodName::Affinity | MethodName::Open => {
             Some(ReceptacleAffinity::builtin(&vocabulary).map_err(|e| Failure::Other(e.into()))?)
         }
         _ => None,
     };
+    let open_model = match args.method {
+        MethodName::Open => Some(load_open_model(args.model.as_deref().map(Path::new))?),
+        _ => None,
+    };
     let progress = indicatif::ProgressBar::new(scenarios.len() as u64);
     let mut placed = Vec::with_capacity(scenarios.len());
+    let mut confidences = Vec::new();
     for s in &scenarios {
         let targets = match args.method {
             MethodName::Nearest => nearest_placed(&vocabulary, &s.scene)
@@ -153,9 +161,27 @@ fn run_household(args: &Args, text: &str) -> Result<(), Failure> {
                 true,
             )
             .map_err(|e| Failure::Other(e.into()))?,
+            MethodName::Open => {
+                let encoder = OpenEncoder {
+                    vocabulary: &vocabulary,
+                    affinity: affinity.as_ref().expect("loaded above"),
+                };
+                let choices = open_model
+                    .as_ref()
+                    .expect("loaded above")
+                    .place_scene(&encoder, &s.scene)
+                    .map_err(|e| Failure::Other(e.into()))?;
+                confidences.push(
+                    choices
+                        .iter()
+                        .map(|c| (c.receptacle, c.probability))
+                        .collect::<Vec<_>>(),
+                );
+                choices.into_iter().map(|c| c.receptacle).collect()
+            }
             m => {
                 return Err(bad_input(anyhow::anyhow!(
-                    "{source} holds household scenarios: --method nearest, context or affinity (not {})",
+                    "{source} holds household scenarios: --method open, nearest, context or affinity (not {})",
                     m.name()
                 )))
             }
@@ -166,8 +192,17 @@ fn run_household(args: &Args, text: &str) -> Result<(), Failure> {
     progress.finish_and_clear();
     let scores =
         household::score(&scenarios, &placed).map_err(|e| Failure::Other(anyhow::anyhow!(e)))?;
+    let calibration = (!confidences.is_empty())
+        .then(|| household::calibration(&scenarios, &confidences, CONFIDENT))
+        .transpose()
+        .map_err(|e| Failure::Other(anyhow::anyhow!(e)))?;
     if args.json {
-        let v = serde_json::json!({"method": args.method.name(), "data": source, "scores": scores});
+        let v = serde_json::json!({
+            "method": args.method.name(),
+            "data": source,
+            "scores": scores,
+            "calibration": calibration,
+        });
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
@@ -196,6 +231,18 @@ fn run_household(args: &Args, text: &str) -> Result<(), Failure> {
     }
     if let Some(a) = &scores.unseen_categories {
         row("unseen categories", a);
+    }
+    if let Some(c) = &calibration {
+        println!(
+            "\n  calibration: expected calibration error {:.3} over {} placements; {} \
+             above {:.1} ({:.1} %), {:.1} % of them right",
+            c.expected_calibration_error,
+            c.objects,
+            c.kept,
+            c.threshold,
+            100.0 * c.kept as f64 / c.objects.max(1) as f64,
+            100.0 * c.kept_accuracy
+        );
     }
     Ok(())
 }

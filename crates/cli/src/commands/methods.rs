@@ -37,6 +37,9 @@ pub enum MethodName {
     /// Household scenarios: receptacle-name affinity from the Housekeep crowd votes
     /// (the object's own category left out) plus the nearest placed object.
     Affinity,
+    /// Household scenarios: the open-vocabulary model (a checkpoint; the shipped one by
+    /// default), with a probability per placement.
+    Open,
 }
 
 impl MethodName {
@@ -51,6 +54,7 @@ impl MethodName {
             MethodName::Nearest => "nearest",
             MethodName::Context => "context",
             MethodName::Affinity => "affinity",
+            MethodName::Open => "open",
         }
     }
 }
@@ -162,7 +166,10 @@ pub fn evaluate_named(
             &Oracle::new(knowledge),
             examples,
         )),
-        MethodName::Nearest | MethodName::Context | MethodName::Affinity => Err(bad_input(anyhow::anyhow!(
+        MethodName::Nearest
+        | MethodName::Context
+        | MethodName::Affinity
+        | MethodName::Open => Err(bad_input(anyhow::anyhow!(
             "--method {} places household scenarios (a JSON Lines file with answers), not ConSOR benchmark examples",
             name.name()
         ))),

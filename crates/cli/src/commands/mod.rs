@@ -14,6 +14,7 @@ pub mod schemas;
 pub mod sed;
 pub mod train;
 pub mod train_baseline;
+pub mod train_open;
 
 use crate::{bad_input, Failure};
 use std::io::Read;

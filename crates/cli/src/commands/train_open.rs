@@ -1,0 +1,110 @@
+//! `consor train-open`: train the open-vocabulary model on broad-vocabulary synthetic
+//! scenes (made on the fly from the shipped WordNet, knowledge and Housekeep votes).
+
+use crate::{bad_input, Failure};
+use consor_baselines::receptacle_affinity::ReceptacleAffinity;
+use consor_knowledge::open::Vocabulary;
+use consor_model::open::encoding::OpenEncoder;
+use consor_model::open::train::{train_open, OpenTrainConfig, OpenTrainEvent};
+use consor_model::ModelError;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::PathBuf;
+
+/// Arguments of `consor train-open`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Run folder: checkpoints, optimizer state, log. Copy its best.ckpt to
+    /// models/consor-open.ckpt to ship it.
+    #[arg(long)]
+    out: PathBuf,
+    /// Continue the run in --out from its last finished epoch.
+    #[arg(long)]
+    resume: bool,
+    /// Training scenes.
+    #[arg(long, default_value_t = OpenTrainConfig::default().scenes)]
+    scenes: usize,
+    /// Validation scenes.
+    #[arg(long, default_value_t = OpenTrainConfig::default().val_scenes)]
+    val_scenes: usize,
+    /// Epochs at most.
+    #[arg(long, default_value_t = OpenTrainConfig::default().epochs)]
+    epochs: usize,
+    /// Epochs without a better validation accuracy before stopping.
+    #[arg(long, default_value_t = OpenTrainConfig::default().patience)]
+    patience: usize,
+    /// Seed of the scenes, initialisation and batch order.
+    #[arg(long, default_value_t = OpenTrainConfig::default().seed)]
+    seed: u64,
+}
+
+/// Runs the command.
+pub fn run(args: Args) -> Result<(), Failure> {
+    let config = OpenTrainConfig {
+        seed: args.seed,
+        scenes: args.scenes,
+        val_scenes: args.val_scenes,
+        epochs: args.epochs,
+        patience: args.patience,
+        ..OpenTrainConfig::default()
+    };
+    let vocabulary = Vocabulary::new()?;
+    let affinity = ReceptacleAffinity::builtin(&vocabulary)?;
+    let encoder = OpenEncoder {
+        vocabulary: &vocabulary,
+        affinity: &affinity,
+    };
+    let bar = ProgressBar::new(1);
+    bar.set_style(
+        ProgressStyle::with_template("{msg:<34} [{bar:30}] {pos}/{len} {elapsed_precise}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    let started = std::time::Instant::now();
+    let summary = train_open(
+        &encoder,
+        &config,
+        &args.out,
+        args.resume,
+        &mut |e| match e {
+            OpenTrainEvent::Preparing { stage, done, total } => {
+                bar.set_length(total as u64);
+                bar.set_position(done as u64);
+                bar.set_message(stage);
+            }
+            OpenTrainEvent::Batch {
+                epoch,
+                done,
+                total,
+                loss,
+            } => {
+                bar.set_length(total as u64);
+                bar.set_position(done as u64);
+                bar.set_message(format!("epoch {epoch} loss {loss:.4}"));
+            }
+            OpenTrainEvent::Epoch(r) => bar.println(format!(
+                "epoch {:>2}: loss {:.4}, validation accuracy {:.1} %, {:.0} s",
+                r.epoch,
+                r.train_loss,
+                100.0 * r.val_accuracy,
+                r.seconds
+            )),
+        },
+    )
+    .map_err(|e| match e {
+        ModelError::Config(_) => bad_input(e),
+        other => Failure::Other(other.into()),
+    })?;
+    bar.finish_and_clear();
+    println!(
+        "best validation accuracy {:.1} % (epoch {}), temperature {:.3}, {:.0} s in this session",
+        100.0 * summary.best.0,
+        summary.best.1,
+        summary.temperature,
+        started.elapsed().as_secs_f64()
+    );
+    for (rule, acc) in &summary.per_rule {
+        println!("  {rule:<22} {:.1} %", 100.0 * acc);
+    }
+    println!("best checkpoint: {}", summary.best_checkpoint.display());
+    Ok(())
+}

@@ -1,0 +1,308 @@
+//! From a scene with free-text names to the open-vocabulary model's input, without the
+//! ML framework.
+//!
+//! Tokens: every placed object (receptacle by receptacle), every table object, then
+//! every receptacle, each `[MiniLM embedding of its name ; role one-hot]`. Token pairs
+//! carry [`RELATION_DIM`] relations and each (table object, receptacle) pair
+//! [`PAIR_DIM`] features, all computable for any names and none a threshold of the
+//! benchmark generator. Nothing here reads a goal: answers travel beside the input
+//! (training only).
+
+use consor_baselines::context::Similarity;
+use consor_baselines::receptacle_affinity::ReceptacleAffinity;
+use consor_knowledge::open::{Description, Vocabulary};
+use consor_knowledge::KnowledgeError;
+use consor_scene::NamedScene;
+
+/// Width of the embedding part of a token.
+pub const EMBEDDING_DIM: usize = 384;
+/// Token width: embedding and role (placed object, table object, receptacle).
+pub const TOKEN_DIM: usize = EMBEDDING_DIM + 3;
+/// Relations of a token pair: embedding cosine, Wu–Palmer, shared words, retail and
+/// affordance similarity, membership (same receptacle, or object in receptacle),
+/// receptacle-name affinity, whether that affinity is defined, object–object pair,
+/// object–receptacle pair, same token.
+pub const RELATION_DIM: usize = 11;
+/// Per similarity of [`Similarity::ALL`]: the best and mean similarity to the
+/// receptacle's placed objects, whether it is the best receptacle, the gap to the best
+/// receptacle, the scene's coherence under the similarity and that coherence when the
+/// receptacle is the best.
+const PER_SIMILARITY: usize = 6;
+/// Features of a (table object, receptacle) pair: [`PER_SIMILARITY`] for each
+/// similarity, then the cosine and shared words to the receptacle's name, the
+/// receptacle-name affinity and whether it is defined, whether the receptacle is empty,
+/// and ln(1 + objects in it).
+pub const PAIR_DIM: usize = PER_SIMILARITY * Similarity::ALL.len() + 6;
+
+/// One scene as the open model's input.
+#[derive(Debug, Clone)]
+pub struct OpenEncoded {
+    /// Number of tokens.
+    pub len: usize,
+    /// `len × TOKEN_DIM` token features.
+    pub features: Vec<f32>,
+    /// `len × len × RELATION_DIM` pair relations.
+    pub relations: Vec<f32>,
+    /// Token of each table object, in table order.
+    pub table_tokens: Vec<usize>,
+    /// Token of each receptacle, in receptacle order.
+    pub receptacle_tokens: Vec<usize>,
+    /// `table × receptacles × PAIR_DIM` features.
+    pub pairs: Vec<f32>,
+    /// Per table object, the receptacles that are right (training only).
+    pub answers: Option<Vec<Vec<usize>>>,
+}
+
+impl OpenEncoded {
+    /// Number of receptacles.
+    pub fn receptacles(&self) -> usize {
+        self.receptacle_tokens.len()
+    }
+}
+
+/// Shared words of two names (Jaccard of their lower-cased word sets).
+fn shared_words(a: &str, b: &str) -> f64 {
+    let words = |s: &str| -> std::collections::BTreeSet<String> {
+        s.to_lowercase()
+            .split(|c: char| !c.is_alphanumeric())
+            .filter(|w| !w.is_empty() && !w.chars().all(|c| c.is_ascii_digit()))
+            .map(str::to_string)
+            .collect()
+    };
+    let (x, y) = (words(a), words(b));
+    let union = x.union(&y).count();
+    if union == 0 {
+        0.0
+    } else {
+        x.intersection(&y).count() as f64 / union as f64
+    }
+}
+
+/// Builds model inputs from the shipped knowledge.
+pub struct OpenEncoder<'a> {
+    /// Descriptions of names.
+    pub vocabulary: &'a Vocabulary,
+    /// Object ↔ receptacle-name affinity from the Housekeep votes.
+    pub affinity: &'a ReceptacleAffinity,
+}
+
+impl OpenEncoder<'_> {
+    /// Encodes `scene`; `answers` (per table object, the right receptacles) rides along.
+    pub fn encode(
+        &self,
+        scene: &NamedScene,
+        answers: Option<Vec<Vec<usize>>>,
+    ) -> Result<OpenEncoded, KnowledgeError> {
+        let receptacles = scene.receptacles();
+        let placed: Vec<(usize, &str)> = receptacles
+            .iter()
+            .enumerate()
+            .flat_map(|(r, x)| x.objects.iter().map(move |o| (r, o.as_str())))
+            .collect();
+        let table: Vec<&str> = scene.table().iter().map(String::as_str).collect();
+        let object_names: Vec<&str> = placed
+            .iter()
+            .map(|p| p.1)
+            .chain(table.iter().copied())
+            .collect();
+        let described: Vec<Description> = self.vocabulary.describe(&object_names)?;
+        let receptacle_names: Vec<&str> = receptacles.iter().map(|r| r.name.as_str()).collect();
+        let receptacle_vectors = self.vocabulary.embed(&receptacle_names)?;
+        let (n_placed, n_objects, k) = (placed.len(), object_names.len(), receptacles.len());
+        let n = n_objects + k;
+
+        // Object–object similarities, one matrix per similarity.
+        let sims: Vec<Vec<f64>> = Similarity::ALL
+            .iter()
+            .map(|s| {
+                let mut m = vec![0.0; n_objects * n_objects];
+                for i in 0..n_objects {
+                    for j in 0..=i {
+                        let v = s.of(self.vocabulary, &described[i], &described[j]);
+                        m[i * n_objects + j] = v;
+                        m[j * n_objects + i] = v;
+                    }
+                }
+                m
+            })
+            .collect();
+        let index_of = |s: Similarity| Similarity::ALL.iter().position(|x| *x == s).unwrap_or(0);
+        let relation_sims = [
+            index_of(Similarity::Embedding),
+            index_of(Similarity::WordNet),
+            index_of(Similarity::Words),
+            index_of(Similarity::Retail),
+            index_of(Similarity::Affordance),
+        ];
+        // Object (row) × receptacle affinity, own name left out so that an annotated
+        // category's own votes never decide (as in training, where they are the answer).
+        let affinity: Vec<Vec<Option<f64>>> = described
+            .iter()
+            .map(|d| {
+                receptacle_names
+                    .iter()
+                    .map(|r| self.affinity.affinity(&d.embedding, r, Some(&d.name)))
+                    .collect()
+            })
+            .collect();
+        let name_cos: Vec<Vec<f64>> = described
+            .iter()
+            .map(|d| {
+                receptacle_vectors
+                    .iter()
+                    .map(|v| f64::from(consor_embed::cosine(&d.embedding, v)))
+                    .collect()
+            })
+            .collect();
+        let name_words: Vec<Vec<f64>> = object_names
+            .iter()
+            .map(|o| {
+                receptacle_names
+                    .iter()
+                    .map(|r| shared_words(o, r))
+                    .collect()
+            })
+            .collect();
+
+        let mut features = vec![0f32; n * TOKEN_DIM];
+        for i in 0..n {
+            let row = &mut features[i * TOKEN_DIM..(i + 1) * TOKEN_DIM];
+            let (vector, role): (&[f32], usize) = if i < n_placed {
+                (&described[i].embedding, 0)
+            } else if i < n_objects {
+                (&described[i].embedding, 1)
+            } else {
+                (&receptacle_vectors[i - n_objects], 2)
+            };
+            row[..EMBEDDING_DIM].copy_from_slice(&vector[..EMBEDDING_DIM]);
+            row[EMBEDDING_DIM + role] = 1.0;
+        }
+        let receptacle_of = |i: usize| (i < n_placed).then(|| placed[i].0);
+        let mut relations = vec![0f32; n * n * RELATION_DIM];
+        for i in 0..n {
+            for j in 0..n {
+                let cell = &mut relations[(i * n + j) * RELATION_DIM..][..RELATION_DIM];
+                cell[10] = f32::from(u8::from(i == j));
+                match (i < n_objects, j < n_objects) {
+                    (true, true) => {
+                        for (c, &s) in relation_sims.iter().enumerate() {
+                            cell[c] = sims[s][i * n_objects + j] as f32;
+                        }
+                        cell[5] = f32::from(u8::from(
+                            receptacle_of(i).is_some() && receptacle_of(i) == receptacle_of(j),
+                        ));
+                        cell[8] = 1.0;
+                    }
+                    (true, false) | (false, true) => {
+                        let (o, r) = if i < n_objects {
+                            (i, j - n_objects)
+                        } else {
+                            (j, i - n_objects)
+                        };
+                        cell[0] = name_cos[o][r] as f32;
+                        cell[2] = name_words[o][r] as f32;
+                        cell[5] = f32::from(u8::from(receptacle_of(o) == Some(r)));
+                        if let Some(a) = affinity[o][r] {
+                            cell[6] = a as f32;
+                            cell[7] = 1.0;
+                        }
+                        cell[9] = 1.0;
+                    }
+                    (false, false) => {
+                        let (a, b) = (i - n_objects, j - n_objects);
+                        cell[0] =
+                            consor_embed::cosine(&receptacle_vectors[a], &receptacle_vectors[b]);
+                        cell[2] = shared_words(receptacle_names[a], receptacle_names[b]) as f32;
+                    }
+                }
+            }
+        }
+
+        // Per similarity: the scene's leave-one-out coherence over the placed objects.
+        let coherence: Vec<f64> = sims
+            .iter()
+            .map(|m| {
+                let (mut right, mut counted) = (0usize, 0usize);
+                for i in 0..n_placed {
+                    let (mut own, mut other) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
+                    for j in 0..n_placed {
+                        if j == i {
+                            continue;
+                        }
+                        let x = m[i * n_objects + j];
+                        if placed[j].0 == placed[i].0 {
+                            own = own.max(x);
+                        } else {
+                            other = other.max(x);
+                        }
+                    }
+                    if own.is_finite() && other.is_finite() {
+                        counted += 1;
+                        right += usize::from(own > other);
+                    }
+                }
+                if counted == 0 {
+                    0.0
+                } else {
+                    right as f64 / counted as f64
+                }
+            })
+            .collect();
+        let counts: Vec<usize> = receptacles.iter().map(|r| r.objects.len()).collect();
+        let mut pairs = vec![0f32; table.len() * k * PAIR_DIM];
+        for t in 0..table.len() {
+            let o = n_placed + t;
+            for (s, m) in sims.iter().enumerate() {
+                let mut best = vec![f64::NEG_INFINITY; k];
+                let mut sum = vec![0.0; k];
+                for (p, (r, _)) in placed.iter().enumerate() {
+                    let x = m[o * n_objects + p];
+                    best[*r] = best[*r].max(x);
+                    sum[*r] += x;
+                }
+                let top = best.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                let winner = best
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, b)| b.is_finite())
+                    .max_by(|a, b| a.1.total_cmp(b.1).then(b.0.cmp(&a.0)))
+                    .map(|(r, _)| r);
+                for r in 0..k {
+                    let cell =
+                        &mut pairs[(t * k + r) * PAIR_DIM + s * PER_SIMILARITY..][..PER_SIMILARITY];
+                    if best[r].is_finite() {
+                        cell[0] = best[r] as f32;
+                        cell[1] = (sum[r] / counts[r] as f64) as f32;
+                        cell[3] = (best[r] - top) as f32;
+                    } else {
+                        cell[3] = -1.0;
+                    }
+                    let is_best = winner == Some(r);
+                    cell[2] = f32::from(u8::from(is_best));
+                    cell[4] = coherence[s] as f32;
+                    cell[5] = if is_best { coherence[s] as f32 } else { 0.0 };
+                }
+            }
+            for r in 0..k {
+                let cell = &mut pairs[(t * k + r) * PAIR_DIM + PER_SIMILARITY * sims.len()..][..6];
+                cell[0] = name_cos[o][r] as f32;
+                cell[1] = name_words[o][r] as f32;
+                if let Some(a) = affinity[o][r] {
+                    cell[2] = a as f32;
+                    cell[3] = 1.0;
+                }
+                cell[4] = f32::from(u8::from(counts[r] == 0));
+                cell[5] = (1.0 + counts[r] as f32).ln();
+            }
+        }
+        Ok(OpenEncoded {
+            len: n,
+            features,
+            relations,
+            table_tokens: (n_placed..n_objects).collect(),
+            receptacle_tokens: (n_objects..n).collect(),
+            pairs,
+            answers,
+        })
+    }
+}

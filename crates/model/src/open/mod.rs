@@ -1,0 +1,245 @@
+//! The open-vocabulary model: infers a household's organization from the placed
+//! objects over any names, with a probability for each placement.
+//!
+//! Input ([`encoding`]): MiniLM tokens for the placed objects, the table objects and the
+//! receptacles' names, generic pair relations, and per (table object, receptacle) pair
+//! features (similarities to what the receptacle holds under six similarities, how
+//! coherent the scene is under each, the receptacle-name affinity). Network
+//! ([`network`]): relational Transformer layers, then a pair scorer; a softmax over the
+//! scene's receptacles, divided by a temperature chosen on synthetic validation scenes,
+//! gives probabilities. Training ([`train`]) uses the broad-vocabulary scenes of
+//! `consor_dataset::generate_open`.
+
+pub mod encoding;
+pub mod network;
+pub mod train;
+
+use crate::ModelError;
+use burn::prelude::*;
+use burn::store::{BurnpackStore, ModuleSnapshot};
+use burn::tensor::activation::softmax;
+use burn::tensor::Bytes;
+use encoding::{OpenEncoded, OpenEncoder};
+use network::{collate, OpenNet, OpenNetConfig};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+const MAGIC: &[u8; 8] = b"CONSOROV";
+/// Open-model checkpoint format written and read by this consor.
+pub const OPEN_CHECKPOINT_FORMAT: u32 = 1;
+
+/// What an open-model checkpoint says about itself.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OpenHeader {
+    /// [`OPEN_CHECKPOINT_FORMAT`] at writing.
+    pub format_version: u32,
+    /// The network's sizes.
+    pub net: OpenNetConfig,
+    /// Softmax temperature that calibrates the probabilities.
+    pub temperature: f64,
+    /// Version of consor that wrote it.
+    pub consor_version: String,
+    /// How it was trained.
+    pub provenance: String,
+}
+
+/// One placement with its probability.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OpenPlacement {
+    /// Receptacle index.
+    pub receptacle: usize,
+    /// Probability of that receptacle.
+    pub probability: f64,
+    /// The second most probable receptacle and its probability, if any.
+    pub runner_up: Option<(usize, f64)>,
+}
+
+/// A trained open-vocabulary model.
+#[derive(Debug, Clone)]
+pub struct OpenModel {
+    /// The network's sizes.
+    pub config: OpenNetConfig,
+    /// The network.
+    pub net: OpenNet,
+    /// Softmax temperature (probabilities = softmax(logits / temperature)).
+    pub temperature: f64,
+    /// How it was made.
+    pub provenance: String,
+    device: Device,
+}
+
+impl OpenModel {
+    /// A model from a network.
+    pub fn new(
+        config: OpenNetConfig,
+        net: OpenNet,
+        temperature: f64,
+        provenance: String,
+        device: Device,
+    ) -> Self {
+        OpenModel {
+            config,
+            net,
+            temperature,
+            provenance,
+            device,
+        }
+    }
+
+    /// Per scene, per table object, the probability of each receptacle.
+    pub fn probabilities(&self, scenes: &[&OpenEncoded]) -> Vec<Vec<Vec<f64>>> {
+        self.probabilities_at(scenes, self.temperature)
+    }
+
+    /// [`OpenModel::probabilities`] at another temperature (calibration).
+    pub fn probabilities_at(
+        &self,
+        scenes: &[&OpenEncoded],
+        temperature: f64,
+    ) -> Vec<Vec<Vec<f64>>> {
+        let mut out = Vec::with_capacity(scenes.len());
+        for chunk in scenes.chunks(64) {
+            let batch = collate(chunk, &self.device);
+            let logits = self.net.forward(&batch);
+            let [_, t, k] = logits.dims();
+            let p = softmax(logits / temperature, 2).into_data();
+            let flat: &[f32] = p.as_slice().expect("f32 probabilities");
+            for (i, s) in chunk.iter().enumerate() {
+                out.push(
+                    (0..s.table_tokens.len())
+                        .map(|x| {
+                            (0..s.receptacles())
+                                .map(|y| f64::from(flat[(i * t + x) * k + y]))
+                                .collect()
+                        })
+                        .collect(),
+                );
+            }
+        }
+        out
+    }
+
+    /// Places every table object of each scene at its most probable receptacle.
+    pub fn place(&self, scenes: &[&OpenEncoded]) -> Vec<Vec<OpenPlacement>> {
+        self.probabilities(scenes)
+            .into_iter()
+            .map(|scene| scene.iter().map(|p| best_two(p)).collect())
+            .collect()
+    }
+
+    /// Encodes and places one named scene.
+    pub fn place_scene(
+        &self,
+        encoder: &OpenEncoder<'_>,
+        scene: &consor_scene::NamedScene,
+    ) -> Result<Vec<OpenPlacement>, ModelError> {
+        let encoded = encoder
+            .encode(scene, None)
+            .map_err(|e| ModelError::Data(e.to_string()))?;
+        Ok(self.place(&[&encoded]).pop().unwrap_or_default())
+    }
+
+    /// The checkpoint bytes: magic, format version, header length, JSON header, weights.
+    pub fn to_bytes(&self) -> Result<Vec<u8>, ModelError> {
+        let header = OpenHeader {
+            format_version: OPEN_CHECKPOINT_FORMAT,
+            net: self.config,
+            temperature: self.temperature,
+            consor_version: env!("CARGO_PKG_VERSION").to_string(),
+            provenance: self.provenance.clone(),
+        };
+        let header = serde_json::to_vec(&header).expect("header serialises");
+        let mut store = BurnpackStore::from_bytes(None);
+        self.net
+            .save_into(&mut store)
+            .map_err(|e| ModelError::Data(format!("cannot serialise the weights: {e}")))?;
+        let weights = store
+            .get_bytes()
+            .map_err(|e| ModelError::Data(format!("cannot serialise the weights: {e}")))?;
+        let mut out = Vec::with_capacity(20 + header.len() + weights.len());
+        out.extend_from_slice(MAGIC);
+        out.extend_from_slice(&OPEN_CHECKPOINT_FORMAT.to_le_bytes());
+        out.extend_from_slice(&(header.len() as u64).to_le_bytes());
+        out.extend_from_slice(&header);
+        out.extend_from_slice(&weights);
+        Ok(out)
+    }
+
+    /// Writes the checkpoint atomically.
+    pub fn save(&self, path: &Path) -> Result<(), ModelError> {
+        crate::model::write_atomic(path, &self.to_bytes()?)
+    }
+
+    /// Reads a checkpoint file.
+    pub fn load(path: &Path, device: &Device) -> Result<OpenModel, ModelError> {
+        let bytes = std::fs::read(path).map_err(|source| ModelError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        OpenModel::from_bytes(&bytes, &path.display().to_string(), device)
+    }
+
+    /// Reads checkpoint bytes; `name` goes into errors.
+    pub fn from_bytes(bytes: &[u8], name: &str, device: &Device) -> Result<OpenModel, ModelError> {
+        let corrupt = |reason: &str| ModelError::Corrupt {
+            path: name.to_string(),
+            reason: reason.to_string(),
+        };
+        if bytes.len() < 20 || &bytes[..8] != MAGIC {
+            return Err(ModelError::NotACheckpoint {
+                path: name.to_string(),
+            });
+        }
+        let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
+        if version != OPEN_CHECKPOINT_FORMAT {
+            return Err(ModelError::FormatVersion {
+                path: name.to_string(),
+                found: version,
+                expected: OPEN_CHECKPOINT_FORMAT,
+            });
+        }
+        let len = u64::from_le_bytes(bytes[12..20].try_into().expect("8 bytes")) as usize;
+        let header_end = 20usize
+            .checked_add(len)
+            .filter(|&e| e <= bytes.len())
+            .ok_or_else(|| corrupt("truncated header"))?;
+        let header: OpenHeader = serde_json::from_slice(&bytes[20..header_end])
+            .map_err(|e| corrupt(&format!("unreadable header: {e}")))?;
+        header.net.validate().map_err(|e| corrupt(&e))?;
+        if !(header.temperature.is_finite() && header.temperature > 0.0) {
+            return Err(corrupt("the temperature must be positive"));
+        }
+        let mut net = OpenNet::new(&header.net, device);
+        let mut store =
+            BurnpackStore::from_bytes(Some(Bytes::from_bytes_vec(bytes[header_end..].to_vec())));
+        let result = net
+            .load_from(&mut store)
+            .map_err(|e| corrupt(&format!("unreadable weights: {e}")))?;
+        if !result.errors.is_empty() || !result.missing.is_empty() {
+            return Err(corrupt(&format!(
+                "weights do not fit the network: {} errors, {} missing",
+                result.errors.len(),
+                result.missing.len()
+            )));
+        }
+        Ok(OpenModel {
+            config: header.net,
+            net,
+            temperature: header.temperature,
+            provenance: header.provenance,
+            device: device.clone(),
+        })
+    }
+}
+
+/// The best and second-best receptacle of one probability row.
+fn best_two(p: &[f64]) -> OpenPlacement {
+    let mut order: Vec<usize> = (0..p.len()).collect();
+    order.sort_by(|&a, &b| p[b].total_cmp(&p[a]).then(a.cmp(&b)));
+    OpenPlacement {
+        receptacle: order.first().copied().unwrap_or(0),
+        probability: order.first().map_or(0.0, |&i| p[i]),
+        runner_up: order.get(1).map(|&i| (i, p[i])),
+    }
+}

@@ -1,0 +1,492 @@
+//! Training of the open model on broad-vocabulary synthetic scenes: Adam, validation
+//! accuracy on held-apart synthetic scenes after every epoch, the best checkpoint kept,
+//! early stopping, resumption from the last finished epoch with the optimizer state,
+//! and a softmax temperature fitted on the validation scenes at the end.
+//!
+//! A run folder holds `config.json`, `last.ckpt`, `best.ckpt`, `optimizer.bpk`,
+//! `state.json` and `log.csv`, each written atomically after every epoch.
+//!
+//! Augmentation as in the benchmark training: from the second epoch on, each scene's
+//! objects are split anew between receptacles and table (the rule unchanged).
+
+use super::encoding::{OpenEncoded, OpenEncoder};
+use super::network::{collate, loss, OpenNet, OpenNetConfig};
+use super::OpenModel;
+use crate::model::write_atomic;
+use crate::ModelError;
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, OptimizerRecord};
+use burn::prelude::*;
+use burn::tensor::Bytes;
+use consor_dataset::{generate_open, OpenConfig, OpenScene};
+use consor_knowledge::Lexicon;
+use consor_scene::{NamedScene, Receptacle};
+use rand::seq::SliceRandom;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Settings of a training run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OpenTrainConfig {
+    /// Seed of the scenes, the initialisation and the batches.
+    pub seed: u64,
+    /// Training scenes.
+    pub scenes: usize,
+    /// Validation scenes (generated with the training ones, kept apart).
+    pub val_scenes: usize,
+    /// Most epochs.
+    pub epochs: usize,
+    /// Scenes per batch.
+    pub batch_size: usize,
+    /// Adam learning rate.
+    pub learning_rate: f64,
+    /// Stop after this many epochs without a better validation accuracy.
+    pub patience: usize,
+    /// The network.
+    pub net: OpenNetConfig,
+}
+
+impl Default for OpenTrainConfig {
+    fn default() -> Self {
+        OpenTrainConfig {
+            seed: 7,
+            scenes: 8000,
+            val_scenes: 800,
+            epochs: 12,
+            batch_size: 32,
+            learning_rate: 1e-3,
+            patience: 4,
+            net: OpenNetConfig::default(),
+        }
+    }
+}
+
+/// One row of `log.csv`.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+pub struct OpenEpochRecord {
+    /// Epoch (1-based).
+    pub epoch: usize,
+    /// Mean training loss.
+    pub train_loss: f64,
+    /// Validation accuracy (macro over scenes).
+    pub val_accuracy: f64,
+    /// Seconds for the epoch, encoding and validation included.
+    pub seconds: f64,
+}
+
+/// Progress of training.
+#[derive(Debug, Clone, Copy)]
+pub enum OpenTrainEvent {
+    /// Preparing the data: `done` of `total` in the named stage.
+    Preparing {
+        /// What is being done.
+        stage: &'static str,
+        /// Units done.
+        done: usize,
+        /// Units in all.
+        total: usize,
+    },
+    /// A batch finished.
+    Batch {
+        /// Epoch (1-based).
+        epoch: usize,
+        /// Batches done.
+        done: usize,
+        /// Batches in the epoch.
+        total: usize,
+        /// Mean loss so far.
+        loss: f64,
+    },
+    /// An epoch finished.
+    Epoch(OpenEpochRecord),
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct RunState {
+    epochs_done: usize,
+    best_val: f64,
+    best_epoch: usize,
+    stale_epochs: usize,
+    log: Vec<OpenEpochRecord>,
+}
+
+/// How a run ended.
+#[derive(Debug, Clone)]
+pub struct OpenTrainSummary {
+    /// Every epoch of the run (earlier sessions included).
+    pub log: Vec<OpenEpochRecord>,
+    /// Best validation accuracy and its epoch.
+    pub best: (f64, usize),
+    /// The best checkpoint, calibrated.
+    pub best_checkpoint: PathBuf,
+    /// The fitted temperature.
+    pub temperature: f64,
+    /// Validation accuracy of the best checkpoint per rule.
+    pub per_rule: Vec<(&'static str, f64)>,
+}
+
+fn io(path: &Path) -> impl Fn(std::io::Error) -> ModelError + '_ {
+    move |source| ModelError::Io {
+        path: path.display().to_string(),
+        source,
+    }
+}
+
+/// The scene's objects split anew between receptacles and table; scenes with several
+/// right receptacles for an object (Housekeep) stay as they are.
+pub fn resplit(s: &OpenScene, rng: &mut ChaCha8Rng) -> OpenScene {
+    if s.answers.iter().any(|a| a.len() != 1) {
+        return s.clone();
+    }
+    let receptacles = s.scene.receptacles();
+    let mut members: Vec<Vec<String>> = receptacles.iter().map(|r| r.objects.clone()).collect();
+    let had_placed: Vec<bool> = members.iter().map(|m| !m.is_empty()).collect();
+    for (o, a) in s.scene.table().iter().zip(&s.answers) {
+        members[a[0]].push(o.clone());
+    }
+    let placed = receptacles.iter().map(|r| r.objects.len()).sum::<usize>();
+    let share_on_table = s.answers.len() as f64 / (placed + s.answers.len()).max(1) as f64;
+    let mut new_receptacles = Vec::with_capacity(members.len());
+    let mut table: Vec<(String, usize)> = Vec::new();
+    for (r, mut objs) in members.into_iter().enumerate() {
+        objs.shuffle(rng);
+        let mut kept = Vec::new();
+        for (i, o) in objs.into_iter().enumerate() {
+            let must_keep = had_placed[r] && i == 0;
+            if !must_keep && (!had_placed[r] || rng.gen_bool(share_on_table)) {
+                table.push((o, r));
+            } else {
+                kept.push(o);
+            }
+        }
+        new_receptacles.push(Receptacle {
+            name: receptacles[r].name.clone(),
+            objects: kept,
+        });
+    }
+    if table.is_empty() {
+        if let Some(r) = new_receptacles.iter().position(|r| r.objects.len() >= 2) {
+            let o = new_receptacles[r].objects.pop().unwrap_or_default();
+            table.push((o, r));
+        } else {
+            return s.clone();
+        }
+    }
+    table.shuffle(rng);
+    let answers = table.iter().map(|(_, r)| vec![*r]).collect();
+    match NamedScene::new(new_receptacles, table.into_iter().map(|(o, _)| o).collect()) {
+        Ok(scene) => OpenScene {
+            scene,
+            answers,
+            ..s.clone()
+        },
+        Err(_) => s.clone(),
+    }
+}
+
+/// Share of table objects put into a right receptacle, averaged over scenes.
+pub fn macro_accuracy(model: &OpenModel, encoded: &[OpenEncoded]) -> f64 {
+    let refs: Vec<&OpenEncoded> = encoded.iter().collect();
+    let placed = model.place(&refs);
+    let per: Vec<f64> = encoded
+        .iter()
+        .zip(&placed)
+        .map(|(e, p)| {
+            let answers = e.answers.as_ref().expect("validation scenes carry answers");
+            let right = p
+                .iter()
+                .zip(answers)
+                .filter(|(p, a)| a.contains(&p.receptacle))
+                .count();
+            right as f64 / p.len().max(1) as f64
+        })
+        .collect();
+    per.iter().sum::<f64>() / per.len().max(1) as f64
+}
+
+fn encode_all(
+    encoder: &OpenEncoder<'_>,
+    scenes: &[OpenScene],
+    stage: &'static str,
+    progress: &mut dyn FnMut(OpenTrainEvent),
+) -> Result<Vec<OpenEncoded>, ModelError> {
+    let mut out = Vec::with_capacity(scenes.len());
+    for (i, s) in scenes.iter().enumerate() {
+        out.push(
+            encoder
+                .encode(&s.scene, Some(s.answers.clone()))
+                .map_err(|e| ModelError::Data(e.to_string()))?,
+        );
+        if i % 200 == 199 || i + 1 == scenes.len() {
+            progress(OpenTrainEvent::Preparing {
+                stage,
+                done: i + 1,
+                total: scenes.len(),
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// Fits the softmax temperature minimising the validation negative log-likelihood
+/// (a grid, then a finer grid around the best).
+pub fn fit_temperature(model: &OpenModel, encoded: &[OpenEncoded]) -> f64 {
+    let refs: Vec<&OpenEncoded> = encoded.iter().collect();
+    let nll = |t: f64| -> f64 {
+        let probs = model.probabilities_at(&refs, t);
+        let mut sum = 0.0;
+        let mut n = 0usize;
+        for (e, scene) in encoded.iter().zip(&probs) {
+            let answers = e.answers.as_ref().expect("validation scenes carry answers");
+            for (row, a) in scene.iter().zip(answers) {
+                let p: f64 = a.iter().map(|&r| row[r]).sum();
+                sum -= p.max(1e-12).ln();
+                n += 1;
+            }
+        }
+        sum / n.max(1) as f64
+    };
+    let coarse = [0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0, 2.5, 3.0, 4.0];
+    let best = coarse
+        .iter()
+        .copied()
+        .min_by(|a, b| nll(*a).total_cmp(&nll(*b)))
+        .unwrap_or(1.0);
+    (-4..=4)
+        .map(|i| best * (1.0 + 0.05 * f64::from(i)))
+        .min_by(|a, b| nll(*a).total_cmp(&nll(*b)))
+        .unwrap_or(best)
+}
+
+/// Trains into `run_dir`; with `resume`, continues the run found there.
+pub fn train_open(
+    encoder: &OpenEncoder<'_>,
+    config: &OpenTrainConfig,
+    run_dir: &Path,
+    resume: bool,
+    progress: &mut dyn FnMut(OpenTrainEvent),
+) -> Result<OpenTrainSummary, ModelError> {
+    config.net.validate().map_err(ModelError::Config)?;
+    if config.scenes == 0 || config.val_scenes == 0 || config.batch_size == 0 {
+        return Err(ModelError::Config(
+            "training needs training and validation scenes and a positive batch size".into(),
+        ));
+    }
+    std::fs::create_dir_all(run_dir).map_err(io(run_dir))?;
+    let config_path = run_dir.join("config.json");
+    let state_path = run_dir.join("state.json");
+    let last_path = run_dir.join("last.ckpt");
+    let best_path = run_dir.join("best.ckpt");
+    let optim_path = run_dir.join("optimizer.bpk");
+    let device = crate::cpu_device().autodiff();
+    let infer_device = crate::cpu_device();
+
+    let (mut net, mut optim, mut state) = if resume && state_path.exists() {
+        let saved: OpenTrainConfig =
+            serde_json::from_slice(&std::fs::read(&config_path).map_err(io(&config_path))?)
+                .map_err(|e| ModelError::Data(format!("{}: {e}", config_path.display())))?;
+        let same_but_length = OpenTrainConfig {
+            patience: config.patience,
+            epochs: config.epochs,
+            ..saved
+        };
+        if same_but_length != *config {
+            return Err(ModelError::Config(format!(
+                "{} was made with other settings; resume it with the same flags (only \
+                 --epochs and --patience may change), or train into a new folder",
+                run_dir.display()
+            )));
+        }
+        write_atomic(
+            &config_path,
+            &serde_json::to_vec_pretty(config).expect("config serialises"),
+        )?;
+        let state: RunState =
+            serde_json::from_slice(&std::fs::read(&state_path).map_err(io(&state_path))?)
+                .map_err(|e| ModelError::Data(format!("{}: {e}", state_path.display())))?;
+        let last = OpenModel::load(&last_path, &device)?;
+        let record = OptimizerRecord::from_bytes(Bytes::from_bytes_vec(
+            std::fs::read(&optim_path).map_err(io(&optim_path))?,
+        ))
+        .map_err(|e| ModelError::Corrupt {
+            path: optim_path.display().to_string(),
+            reason: e.to_string(),
+        })?;
+        let optim: ModuleOptimizer = AdamConfig::new().init().load_record(record);
+        (last.net, optim, state)
+    } else {
+        if state_path.exists() {
+            return Err(ModelError::Config(format!(
+                "{} already holds a run; pass --resume to continue it, or choose another --out",
+                run_dir.display()
+            )));
+        }
+        device.seed(config.seed);
+        let net = OpenNet::new(&config.net, &device);
+        write_atomic(
+            &config_path,
+            &serde_json::to_vec_pretty(config).expect("config serialises"),
+        )?;
+        let state = RunState {
+            epochs_done: 0,
+            best_val: -1.0,
+            best_epoch: 0,
+            stale_epochs: 0,
+            log: Vec::new(),
+        };
+        (net, AdamConfig::new().init(), state)
+    };
+
+    progress(OpenTrainEvent::Preparing {
+        stage: "generating scenes",
+        done: 0,
+        total: 1,
+    });
+    let mut scenes = generate_open(
+        encoder.vocabulary.knowledge(),
+        Lexicon::builtin(),
+        &OpenConfig {
+            seed: config.seed,
+            scenes: config.scenes + config.val_scenes,
+        },
+    )
+    .map_err(|e| ModelError::Data(e.to_string()))?;
+    let val_set = scenes.split_off(config.scenes);
+    let train_set = scenes;
+    // Describe every name once, in large batches (the slow part: one MiniLM pass each).
+    let mut names: Vec<&str> = train_set
+        .iter()
+        .chain(&val_set)
+        .flat_map(|s| s.scene.objects().iter().map(String::as_str))
+        .collect();
+    names.sort_unstable();
+    names.dedup();
+    for (i, chunk) in names.chunks(128).enumerate() {
+        encoder
+            .vocabulary
+            .describe(chunk)
+            .map_err(|e| ModelError::Data(e.to_string()))?;
+        progress(OpenTrainEvent::Preparing {
+            stage: "describing names",
+            done: ((i + 1) * 128).min(names.len()),
+            total: names.len(),
+        });
+    }
+    let val_encoded = encode_all(encoder, &val_set, "encoding validation scenes", progress)?;
+    let provenance = |epoch: usize| {
+        format!(
+            "consor train-open: {} broad-vocabulary training scenes, {} validation, epoch \
+             {epoch}, seed {}",
+            config.scenes, config.val_scenes, config.seed
+        )
+    };
+    for epoch in state.epochs_done + 1..=config.epochs {
+        if state.stale_epochs >= config.patience {
+            break;
+        }
+        let started = Instant::now();
+        let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+        rng.set_stream(epoch as u64);
+        device.seed(config.seed.wrapping_mul(1000).wrapping_add(epoch as u64));
+        let epoch_scenes: Vec<OpenScene> = if epoch > 1 {
+            let mut arng = ChaCha8Rng::seed_from_u64(config.seed ^ 0xA06);
+            arng.set_stream(epoch as u64);
+            train_set.iter().map(|s| resplit(s, &mut arng)).collect()
+        } else {
+            train_set.clone()
+        };
+        let encoded = encode_all(encoder, &epoch_scenes, "encoding training scenes", progress)?;
+        let mut order: Vec<usize> = (0..encoded.len()).collect();
+        order.shuffle(&mut rng);
+        let batches: Vec<&[usize]> = order.chunks(config.batch_size).collect();
+        let (mut loss_sum, mut seen) = (0.0, 0usize);
+        for (i, b) in batches.iter().enumerate() {
+            let refs: Vec<&OpenEncoded> = b.iter().map(|&j| &encoded[j]).collect();
+            let batch = collate(&refs, &device);
+            let l = loss(net.forward(&batch), &batch);
+            let value = f64::from(l.clone().into_scalar::<f32>());
+            let grads = GradientsParams::from_grads(l.backward(), &net);
+            net = optim.step(config.learning_rate, net, grads);
+            loss_sum += value * b.len() as f64;
+            seen += b.len();
+            progress(OpenTrainEvent::Batch {
+                epoch,
+                done: i + 1,
+                total: batches.len(),
+                loss: loss_sum / seen as f64,
+            });
+        }
+        let model = OpenModel::new(
+            config.net,
+            net.valid(),
+            1.0,
+            provenance(epoch),
+            infer_device.clone(),
+        );
+        let val = macro_accuracy(&model, &val_encoded);
+        let record = OpenEpochRecord {
+            epoch,
+            train_loss: loss_sum / seen.max(1) as f64,
+            val_accuracy: val,
+            seconds: started.elapsed().as_secs_f64(),
+        };
+        if val > state.best_val {
+            state.best_val = val;
+            state.best_epoch = epoch;
+            state.stale_epochs = 0;
+            model.save(&best_path)?;
+        } else {
+            state.stale_epochs += 1;
+        }
+        model.save(&last_path)?;
+        let optim_bytes = optim
+            .to_record()
+            .into_bytes()
+            .map_err(|e| ModelError::Data(e.to_string()))?;
+        write_atomic(&optim_path, &optim_bytes)?;
+        state.epochs_done = epoch;
+        state.log.push(record);
+        write_atomic(&run_dir.join("log.csv"), log_csv(&state.log).as_bytes())?;
+        write_atomic(
+            &state_path,
+            &serde_json::to_vec_pretty(&state).expect("state serialises"),
+        )?;
+        progress(OpenTrainEvent::Epoch(record));
+    }
+    let mut best = OpenModel::load(&best_path, &infer_device)?;
+    best.temperature = fit_temperature(&best, &val_encoded);
+    best.save(&best_path)?;
+    let per_rule = consor_dataset::OpenRule::ALL
+        .iter()
+        .filter_map(|rule| {
+            let of: Vec<OpenEncoded> = val_set
+                .iter()
+                .zip(&val_encoded)
+                .filter(|(s, _)| s.rule == *rule)
+                .map(|(_, e)| e.clone())
+                .collect();
+            (!of.is_empty()).then(|| (rule.name(), macro_accuracy(&best, &of)))
+        })
+        .collect();
+    Ok(OpenTrainSummary {
+        log: state.log,
+        best: (state.best_val, state.best_epoch),
+        best_checkpoint: best_path,
+        temperature: best.temperature,
+        per_rule,
+    })
+}
+
+fn log_csv(log: &[OpenEpochRecord]) -> String {
+    let mut s = String::from("epoch,train_loss,val_accuracy,seconds\n");
+    for r in log {
+        s += &format!(
+            "{},{:.6},{:.6},{:.1}\n",
+            r.epoch, r.train_loss, r.val_accuracy, r.seconds
+        );
+    }
+    s
+}
