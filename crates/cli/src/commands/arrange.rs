@@ -1,28 +1,31 @@
 //! `consor arrange`: put every table object of a partially arranged scene away.
 //!
-//! Two methods, and the output says which placed the scene:
-//! - a scene in the published key style whose objects are all known ConSOR objects
-//!   goes to the ConSOR-benchmark checkpoint (exactly as before free-text scenes
-//!   existed);
-//! - any other scene (free-text names, named receptacles) is placed without learning:
-//!   each object goes to the receptacle of the most similar placed object by MiniLM
-//!   cosine (`consor_baselines::nearest_placed`).
+//! `--model` picks the method, and the output says which placed the scene:
+//! - `consor-open` (the default): the open-vocabulary model
+//!   (`consor_model::open`), for any names and receptacles, with a probability for
+//!   each placement;
+//! - `consor-benchmark`: the ConSOR-benchmark checkpoint, for scenes of the 67 known
+//!   ConSOR objects in the published key style (it was trained on the benchmark's
+//!   rules and knows no other name);
+//! - a checkpoint file of either kind (told apart by its magic bytes).
 
-use super::models::{load_model, model_name};
+use super::models::{load_model, load_open_model, model_name};
 use super::{read_input, source_name};
 use crate::{bad_input, Failure};
-use consor_baselines::nearest_placed::nearest_placed;
+use consor_baselines::receptacle_affinity::ReceptacleAffinity;
 use consor_knowledge::open::Vocabulary;
 use consor_knowledge::Knowledge;
 use consor_model::config::PlacementRule;
+use consor_model::open::encoding::OpenEncoder;
+use consor_model::open::OpenModel;
 use consor_model::Model;
 use consor_scene::{parse_named_scene, KeyStyle, NamedScene};
 use serde_json::{json, Value};
 use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
 
-/// The no-learning method's name in the output.
-const NEAREST: &str = "nearest placed object (MiniLM cosine, no learning)";
+/// The open model's name in the output.
+const OPEN: &str = "consor-open (open-vocabulary model";
 
 /// Arguments of `consor arrange`.
 #[derive(clap::Args)]
@@ -30,11 +33,12 @@ pub struct Args {
     /// The scene (JSON: published keys "1".."k" or named receptacles; `-` for stdin).
     #[arg(required_unless_present = "jsonl")]
     scene: Option<PathBuf>,
-    /// Checkpoint for scenes of known objects (default: the shipped one).
-    #[arg(long)]
-    model: Option<PathBuf>,
-    /// Place one object at a time, most confident first, re-encoding after each (true,
-    /// the default) or all at once from the initial scene as the paper does (false).
+    /// `consor-open` (default: any names), `consor-benchmark` (the 67 ConSOR objects),
+    /// or a checkpoint file of either kind.
+    #[arg(long, default_value = "consor-open")]
+    model: String,
+    /// consor-benchmark: place one object at a time, most confident first, re-encoding
+    /// after each (true, the default) or all at once as the paper does (false).
     #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
     sequential: bool,
     /// Print the arranged scene as JSON, with the placements and the method.
@@ -46,6 +50,15 @@ pub struct Args {
     jsonl: bool,
 }
 
+/// How a placement's score reads.
+#[derive(Clone, Copy, PartialEq)]
+enum Score {
+    /// The open model's probability.
+    Probability,
+    /// The benchmark model's similarity to the container centroid.
+    Similarity,
+}
+
 /// One placement, whichever method made it.
 struct Placed {
     object: String,
@@ -55,18 +68,49 @@ struct Placed {
     because: Option<String>,
 }
 
-/// Loads the benchmark checkpoint and the vocabulary only when a scene needs them.
-struct Placer<'a> {
-    model_path: Option<&'a Path>,
-    sequential: bool,
-    model: Option<Model>,
-    vocabulary: Option<Vocabulary>,
+/// Which model `--model` names.
+enum Choice {
+    Open(Option<PathBuf>),
+    Benchmark(Option<PathBuf>),
 }
 
-impl Placer<'_> {
-    fn model(&mut self) -> Result<&Model, Failure> {
+impl Choice {
+    fn parse(model: &str) -> Result<Choice, Failure> {
+        match model {
+            "consor-open" => Ok(Choice::Open(None)),
+            "consor-benchmark" => Ok(Choice::Benchmark(None)),
+            path => {
+                let path = PathBuf::from(path);
+                let mut magic = [0u8; 8];
+                let read = std::fs::File::open(&path).and_then(|mut f| {
+                    use std::io::Read;
+                    f.read(&mut magic)
+                });
+                match read {
+                    Err(e) => Err(bad_input(anyhow::anyhow!(
+                        "--model {}: {e} (give consor-open, consor-benchmark or a checkpoint file)",
+                        path.display()
+                    ))),
+                    Ok(_) if &magic == b"CONSOROV" => Ok(Choice::Open(Some(path))),
+                    Ok(_) => Ok(Choice::Benchmark(Some(path))),
+                }
+            }
+        }
+    }
+}
+
+/// Loads the chosen model and the vocabulary only when a scene needs them.
+struct Placer {
+    choice: Choice,
+    sequential: bool,
+    model: Option<Model>,
+    open: Option<(OpenModel, Vocabulary, ReceptacleAffinity)>,
+}
+
+impl Placer {
+    fn model(&mut self, path: Option<&Path>) -> Result<&Model, Failure> {
         if self.model.is_none() {
-            let mut model = load_model(self.model_path)?;
+            let mut model = load_model(path)?;
             model.sequential = self.sequential;
             model
                 .check_knowledge(Knowledge::builtin())
@@ -76,26 +120,44 @@ impl Placer<'_> {
         Ok(self.model.as_ref().expect("just loaded"))
     }
 
-    fn vocabulary(&mut self) -> Result<&Vocabulary, Failure> {
-        if self.vocabulary.is_none() {
-            self.vocabulary = Some(Vocabulary::new().map_err(|e| Failure::Other(e.into()))?);
+    fn open(
+        &mut self,
+        path: Option<&Path>,
+    ) -> Result<&(OpenModel, Vocabulary, ReceptacleAffinity), Failure> {
+        if self.open.is_none() {
+            let model = load_open_model(path)?;
+            let vocabulary = Vocabulary::new().map_err(|e| Failure::Other(e.into()))?;
+            let affinity =
+                ReceptacleAffinity::builtin(&vocabulary).map_err(|e| Failure::Other(e.into()))?;
+            self.open = Some((model, vocabulary, affinity));
         }
-        Ok(self.vocabulary.as_ref().expect("just loaded"))
+        Ok(self.open.as_ref().expect("just loaded"))
     }
 
-    /// The arranged scene, its placements (table order) and the method's name.
+    /// The arranged scene, its placements (table order), how scores read and the
+    /// method's name.
     fn arrange(
         &mut self,
         initial: &NamedScene,
-    ) -> Result<(NamedScene, Vec<Placed>, String), Failure> {
+    ) -> Result<(NamedScene, Vec<Placed>, Score, String), Failure> {
         let knowledge = Knowledge::builtin();
-        let known = match initial.key_style() {
-            KeyStyle::Numbered => initial.to_known(knowledge),
-            KeyStyle::Named => None,
+        let (path, open) = match &self.choice {
+            Choice::Open(p) => (p.clone(), true),
+            Choice::Benchmark(p) => (p.clone(), false),
         };
-        if let Some(scene) = known {
-            let name = model_name(self.model_path);
-            let model = self.model()?;
+        if !open {
+            let known = match initial.key_style() {
+                KeyStyle::Numbered => initial.to_known(knowledge),
+                KeyStyle::Named => None,
+            };
+            let scene = known.ok_or_else(|| {
+                bad_input(anyhow::anyhow!(
+                    "the ConSOR-benchmark model places only scenes of the 67 ConSOR objects \
+                     with receptacles keyed \"1\"..\"k\"; leave --model out for any other scene"
+                ))
+            })?;
+            let name = model_name(path.as_deref());
+            let model = self.model(path.as_deref())?;
             let measure = match model.config.placement {
                 PlacementRule::Cosine => "cosine similarity",
                 PlacementRule::Dot => "dot product",
@@ -112,32 +174,49 @@ impl Placer<'_> {
                     because: None,
                 })
                 .collect();
-            let method = format!("{name} ({measure} to the container centroids)");
+            let method = format!("consor-benchmark, {name} ({measure} to the container centroids)");
             // Written with canonical object names, as `arrange` always wrote them.
             let scene = NamedScene::from_known(&arranged.scene, knowledge);
-            return Ok((scene, placed, method));
+            return Ok((scene, placed, Score::Similarity, method));
         }
-        let vocabulary = self.vocabulary()?;
-        let placed: Vec<Placed> = nearest_placed(vocabulary, initial)
-            .map_err(|e| Failure::Other(e.into()))?
-            .into_iter()
+        let name = path
+            .as_deref()
+            .map_or_else(|| "shipped".to_string(), |p| p.display().to_string());
+        let (model, vocabulary, affinity) = self.open(path.as_deref())?;
+        let encoder = OpenEncoder {
+            vocabulary,
+            affinity,
+        };
+        let choices = model
+            .place_scene(&encoder, initial)
+            .map_err(|e| Failure::Other(e.into()))?;
+        let because = consor_model::open::most_similar_placed(vocabulary, initial, &choices)
+            .map_err(|e| Failure::Other(e.into()))?;
+        let placed: Vec<Placed> = choices
+            .iter()
             .zip(initial.table())
-            .map(|(c, object)| Placed {
+            .zip(because)
+            .map(|((c, object), because)| Placed {
                 object: object.clone(),
                 receptacle: c.receptacle,
-                score: c.score,
-                runner_up: c.runner_up.map(|(r, s)| (Some(r), s)),
-                because: c.because,
+                score: c.probability as f32,
+                runner_up: c.runner_up.map(|(r, p)| (Some(r), p as f32)),
+                because,
             })
             .collect();
         let targets: Vec<usize> = placed.iter().map(|p| p.receptacle).collect();
         let scene = initial.place_table_objects(&targets).map_err(bad_input)?;
-        Ok((scene, placed, NEAREST.to_string()))
+        Ok((scene, placed, Score::Probability, format!("{OPEN}, {name} checkpoint)")))
     }
 }
 
 /// The `--json` shape: the scene, its placements and the method.
-fn to_json(scene: &NamedScene, placed: &[Placed], method: &str) -> Result<Value, Failure> {
+fn to_json(
+    scene: &NamedScene,
+    placed: &[Placed],
+    score: Score,
+    method: &str,
+) -> Result<Value, Failure> {
     let numbered = scene.key_style() == KeyStyle::Numbered;
     let key = |r: usize| -> Value {
         if numbered {
@@ -150,10 +229,14 @@ fn to_json(scene: &NamedScene, placed: &[Placed], method: &str) -> Result<Value,
     v["placements"] = placed
         .iter()
         .map(|p| {
+            let field = match score {
+                Score::Probability => "probability",
+                Score::Similarity => "similarity",
+            };
             let mut o = json!({
                 "object": p.object,
                 "container": key(p.receptacle),
-                "similarity": p.score,
+                field: p.score,
                 "runner_up": p.runner_up.map(|(_, s)| s),
             });
             if let Some((Some(r), _)) = p.runner_up {
@@ -172,10 +255,10 @@ fn to_json(scene: &NamedScene, placed: &[Placed], method: &str) -> Result<Value,
 /// Runs the command.
 pub fn run(args: Args) -> Result<(), Failure> {
     let mut placer = Placer {
-        model_path: args.model.as_deref(),
+        choice: Choice::parse(&args.model)?,
         sequential: args.sequential,
         model: None,
-        vocabulary: None,
+        open: None,
     };
     if args.jsonl {
         return run_jsonl(&mut placer);
@@ -191,15 +274,15 @@ pub fn run(args: Args) -> Result<(), Failure> {
             "{source}: nothing is on the table, so there is nothing to put away"
         )));
     }
-    let (arranged, placed, method) = placer.arrange(&initial)?;
+    let (arranged, placed, score, method) = placer.arrange(&initial)?;
     if args.json {
         println!(
             "{}",
-            serde_json::to_string_pretty(&to_json(&arranged, &placed, &method)?)?
+            serde_json::to_string_pretty(&to_json(&arranged, &placed, score, &method)?)?
         );
         return Ok(());
     }
-    print_text(&initial, &placed, &method);
+    print_text(&initial, &placed, score, &method);
     Ok(())
 }
 
@@ -216,8 +299,8 @@ fn run_jsonl(placer: &mut Placer) -> Result<(), Failure> {
         let answer = parse_named_scene(&line, &format!("line {n}"))
             .map_err(|e| e.to_string())
             .and_then(|initial| match placer.arrange(&initial) {
-                Ok((arranged, placed, method)) => {
-                    to_json(&arranged, &placed, &method).map_err(|e| failure_text(&e))
+                Ok((arranged, placed, score, method)) => {
+                    to_json(&arranged, &placed, score, &method).map_err(|e| failure_text(&e))
                 }
                 Err(Failure::Input(e)) => Err(format!("line {n}: {e:#}")),
                 Err(e) => Err(failure_text(&e)),
@@ -243,7 +326,7 @@ fn failure_text(f: &Failure) -> String {
     }
 }
 
-fn print_text(initial: &NamedScene, placed: &[Placed], method: &str) {
+fn print_text(initial: &NamedScene, placed: &[Placed], score: Score, method: &str) {
     let numbered = initial.key_style() == KeyStyle::Numbered;
     let label = |r: usize| {
         if numbered {
@@ -287,6 +370,11 @@ fn print_text(initial: &NamedScene, placed: &[Placed], method: &str) {
         .map(|p| label(p.receptacle).chars().count())
         .max()
         .unwrap_or(0);
+    let what = match score {
+        Score::Probability => "probability",
+        Score::Similarity => "similarity",
+    };
+    println!("  {what} of the chosen container (and of the next best):\n");
     for p in placed {
         let runner = match p.runner_up {
             None => "no other container".to_string(),

@@ -243,3 +243,35 @@ fn best_two(p: &[f64]) -> OpenPlacement {
         runner_up: order.get(1).map(|&i| (i, p[i])),
     }
 }
+
+/// For each placement, the placed object of its receptacle most similar to the placed
+/// object by MiniLM cosine (what a person would check the placement against), if the
+/// receptacle holds any.
+pub fn most_similar_placed(
+    vocabulary: &consor_knowledge::open::Vocabulary,
+    scene: &consor_scene::NamedScene,
+    placements: &[OpenPlacement],
+) -> Result<Vec<Option<String>>, consor_knowledge::KnowledgeError> {
+    let names: Vec<&str> = scene.objects().iter().map(String::as_str).collect();
+    let vectors = vocabulary.embed(&names)?;
+    let vector: std::collections::HashMap<&str, &[f32]> = names
+        .iter()
+        .copied()
+        .zip(vectors.iter().map(|v| &v[..]))
+        .collect();
+    Ok(scene
+        .table()
+        .iter()
+        .zip(placements)
+        .map(|(object, p)| {
+            let v = vector[object.as_str()];
+            scene.receptacles().get(p.receptacle).and_then(|r| {
+                r.objects
+                    .iter()
+                    .map(|o| (o, consor_embed::cosine(v, vector[o.as_str()])))
+                    .max_by(|a, b| a.1.total_cmp(&b.1))
+                    .map(|(o, _)| o.clone())
+            })
+        })
+        .collect())
+}

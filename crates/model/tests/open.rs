@@ -1,0 +1,201 @@
+//! The open-vocabulary model: it learns on small broad-vocabulary data (loss falls,
+//! beats chance), resumes, gives probability distributions, survives a checkpoint, and
+//! its input never holds the answers.
+
+use consor_baselines::receptacle_affinity::ReceptacleAffinity;
+use consor_dataset::{generate_open, OpenConfig};
+use consor_knowledge::open::Vocabulary;
+use consor_knowledge::{Knowledge, Lexicon};
+use consor_model::open::encoding::{OpenEncoder, PAIR_DIM};
+use consor_model::open::network::{OpenNet, OpenNetConfig};
+use consor_model::open::train::{train_open, OpenTrainConfig};
+use consor_model::open::OpenModel;
+use consor_model::ModelError;
+use consor_scene::parse_named_scene;
+use std::sync::OnceLock;
+
+fn knowledge() -> &'static (Vocabulary, ReceptacleAffinity) {
+    static K: OnceLock<(Vocabulary, ReceptacleAffinity)> = OnceLock::new();
+    K.get_or_init(|| {
+        let v = Vocabulary::new().unwrap();
+        let a = ReceptacleAffinity::builtin(&v).unwrap();
+        (v, a)
+    })
+}
+
+fn encoder() -> OpenEncoder<'static> {
+    let (vocabulary, affinity) = knowledge();
+    OpenEncoder {
+        vocabulary,
+        affinity,
+    }
+}
+
+const KITCHEN: &str = r#"{"scene": {"pantry": ["Folgers instant coffee", "rice"],
+    "top drawer": ["fork", "soup spoon"], "fridge shelf": ["cheddar cheese"],
+    "table": ["ground coffee", "teaspoon", "mozzarella"]}}"#;
+
+#[test]
+fn open_model_learns_beats_chance_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = OpenTrainConfig {
+        seed: 3,
+        scenes: 96,
+        val_scenes: 48,
+        epochs: 2,
+        batch_size: 16,
+        learning_rate: 3e-3,
+        patience: 10,
+        net: OpenNetConfig {
+            d_model: 32,
+            d_ff: 64,
+            n_heads: 4,
+            n_layers: 1,
+            d_pair: 32,
+            dropout: 0.0,
+        },
+    };
+    let first = train_open(&encoder(), &config, dir.path(), false, &mut |_| {}).unwrap();
+    assert_eq!(first.log.len(), 2);
+    // A second start in the same folder is refused; so is resuming with other data.
+    let again = train_open(&encoder(), &config, dir.path(), false, &mut |_| {});
+    assert!(matches!(again, Err(ModelError::Config(_))));
+    let other = OpenTrainConfig {
+        scenes: 97,
+        ..config
+    };
+    let wrong = train_open(&encoder(), &other, dir.path(), true, &mut |_| {});
+    assert!(matches!(wrong, Err(ModelError::Config(_))));
+
+    let longer = OpenTrainConfig { epochs: 5, ..config };
+    let summary = train_open(&encoder(), &longer, dir.path(), true, &mut |_| {}).unwrap();
+    assert_eq!(summary.log.len(), 5, "resumed after epoch 2");
+    assert_eq!(summary.log[1].train_loss, first.log[1].train_loss);
+    assert!(
+        summary.log[4].train_loss < summary.log[0].train_loss,
+        "{:?}",
+        summary.log
+    );
+    // Chance: a receptacle drawn uniformly, on the same validation scenes.
+    let mut all = generate_open(
+        Knowledge::builtin(),
+        Lexicon::builtin(),
+        &OpenConfig {
+            seed: config.seed,
+            scenes: config.scenes + config.val_scenes,
+        },
+    )
+    .unwrap();
+    let val = all.split_off(config.scenes);
+    let chance = val
+        .iter()
+        .map(|s| {
+            let k = s.scene.receptacles().len() as f64;
+            s.answers.iter().map(|a| a.len() as f64 / k).sum::<f64>() / s.answers.len() as f64
+        })
+        .sum::<f64>()
+        / val.len() as f64;
+    assert!(
+        summary.best.0 > chance + 0.15,
+        "validation accuracy {} vs chance {chance}",
+        summary.best.0
+    );
+    assert!(summary.temperature > 0.0);
+    let model = OpenModel::load(&summary.best_checkpoint, &consor_model::cpu_device()).unwrap();
+    assert_eq!(model.temperature, summary.temperature);
+}
+
+#[test]
+fn probabilities_are_distributions_and_survive_a_checkpoint() {
+    let device = consor_model::cpu_device();
+    let config = OpenNetConfig::default();
+    let model = OpenModel::new(
+        config,
+        OpenNet::new(&config, &device),
+        1.3,
+        "test".into(),
+        device.clone(),
+    );
+    let scenes = [
+        parse_named_scene(KITCHEN, "kitchen").unwrap(),
+        parse_named_scene(
+            r#"{"scene": {"red bin": ["red sock"], "blue bin": ["blue scarf", "blue mug"],
+                "empty bin": [], "table": ["red mug", "blue sock"]}}"#,
+            "colours",
+        )
+        .unwrap(),
+    ];
+    let encoded: Vec<_> = scenes
+        .iter()
+        .map(|s| encoder().encode(s, None).unwrap())
+        .collect();
+    let refs: Vec<_> = encoded.iter().collect();
+    let probs = model.probabilities(&refs);
+    for (scene, p) in scenes.iter().zip(&probs) {
+        assert_eq!(p.len(), scene.table().len());
+        for row in p {
+            assert_eq!(row.len(), scene.receptacles().len());
+            assert!(row.iter().all(|x| (0.0..=1.0).contains(x)), "{row:?}");
+            assert!((row.iter().sum::<f64>() - 1.0).abs() < 1e-5, "{row:?}");
+        }
+    }
+    // Batched and one at a time agree (padding changes nothing).
+    let alone = model.probabilities(&refs[1..]);
+    for (a, b) in alone[0].iter().flatten().zip(probs[1].iter().flatten()) {
+        assert!((a - b).abs() < 1e-5);
+    }
+    let placed = model.place(&refs);
+    for (row, p) in probs[0].iter().zip(&placed[0]) {
+        let best = row.iter().copied().fold(0.0, f64::max);
+        assert_eq!(p.probability, best);
+        assert!(p.runner_up.unwrap().1 <= best);
+    }
+
+    let bytes = model.to_bytes().unwrap();
+    let back = OpenModel::from_bytes(&bytes, "mem", &device).unwrap();
+    assert_eq!(back.temperature, 1.3);
+    for (a, b) in back
+        .probabilities(&refs)
+        .iter()
+        .flatten()
+        .flatten()
+        .zip(probs.iter().flatten().flatten())
+    {
+        assert!((a - b).abs() < 1e-6);
+    }
+    assert!(matches!(
+        OpenModel::from_bytes(b"CONSORCK whatever", "x", &device),
+        Err(ModelError::NotACheckpoint { .. })
+    ));
+    assert!(matches!(
+        OpenModel::from_bytes(&bytes[..40], "x", &device),
+        Err(ModelError::Corrupt { .. })
+    ));
+}
+
+#[test]
+fn encoding_holds_no_answers_and_follows_the_table_order() {
+    let scene = parse_named_scene(KITCHEN, "kitchen").unwrap();
+    let e = encoder();
+    let plain = e.encode(&scene, None).unwrap();
+    let labelled = e.encode(&scene, Some(vec![vec![0], vec![1], vec![2]])).unwrap();
+    assert_eq!(plain.features, labelled.features);
+    assert_eq!(plain.relations, labelled.relations);
+    assert_eq!(plain.pairs, labelled.pairs);
+    assert_eq!(plain.receptacles(), 3);
+    assert_eq!(plain.table_tokens.len(), 3);
+
+    // The table read in another order: the same pair features, in that order.
+    let swapped = parse_named_scene(
+        &KITCHEN.replace(
+            r#"["ground coffee", "teaspoon", "mozzarella"]"#,
+            r#"["mozzarella", "teaspoon", "ground coffee"]"#,
+        ),
+        "kitchen",
+    )
+    .unwrap();
+    let other = e.encode(&swapped, None).unwrap();
+    let row = |x: &[f32], t: usize| x[t * 3 * PAIR_DIM..(t + 1) * 3 * PAIR_DIM].to_vec();
+    assert_eq!(row(&plain.pairs, 0), row(&other.pairs, 2));
+    assert_eq!(row(&plain.pairs, 1), row(&other.pairs, 1));
+}
