@@ -818,11 +818,14 @@ fn arrange_places_free_text_into_named_receptacles() {
         .collect();
     assert_eq!(keys, ["pantry", "top drawer", "fridge shelf", "table"]);
     assert_eq!(v["scene"]["table"], serde_json::json!([]));
-    assert!(v["method"]
-        .as_str()
-        .unwrap()
-        .contains("nearest placed object"));
+    assert!(v["method"].as_str().unwrap().contains("consor-open"));
     let placements = v["placements"].as_array().unwrap();
+    for p in placements {
+        let prob = p["probability"].as_f64().unwrap();
+        let next = p["runner_up"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&prob) && next <= prob, "{p}");
+        assert!(p["runner_up_container"].is_string(), "{p}");
+    }
     let to = |o: &str| {
         placements.iter().find(|p| p["object"] == o).unwrap()["container"]
             .as_str()
@@ -842,7 +845,7 @@ fn arrange_places_free_text_into_named_receptacles() {
     let o = consor(&["arrange", "-"], Some(KITCHEN));
     let out = stdout(&o);
     assert!(
-        out.contains("nearest placed object") && out.contains("+mozzarella"),
+        out.contains("consor-open") && out.contains("+mozzarella") && out.contains("probability"),
         "{out}"
     );
     assert!(out.contains("pantry:"), "{out}");
@@ -877,8 +880,8 @@ fn arrange_jsonl_answers_every_line() {
         "{}",
         lines[2]
     );
-    // Published keys of known objects go to the benchmark checkpoint, ids as numbers.
-    assert!(lines[3]["method"].as_str().unwrap().contains("checkpoint"));
+    // Published keys keep numbers as receptacle ids.
+    assert!(lines[3]["method"].as_str().unwrap().contains("consor-open"));
     assert!(lines[3]["placements"][0]["container"].is_u64());
     assert!(stderr(&o).contains("2 of the input lines were bad"));
     // All good: exit 0.
@@ -887,6 +890,33 @@ fn arrange_jsonl_answers_every_line() {
         Some(&format!("{}\n", KITCHEN.replace('\n', " "))),
     );
     assert_eq!(o.status.code(), Some(0));
+}
+
+#[test]
+fn arrange_keeps_the_benchmark_model_by_name() {
+    let known = r#"{"scene": {"1": ["Apple"], "2": ["Book"], "table": ["Potato"]}}"#;
+    let o = consor(
+        &["arrange", "-", "--model", "consor-benchmark", "--json"],
+        Some(known),
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert!(v["method"]
+        .as_str()
+        .unwrap()
+        .starts_with("consor-benchmark"));
+    assert!(v["placements"][0]["similarity"].is_f64());
+    assert_eq!(v["placements"][0]["container"], 1);
+    // It knows only the benchmark's objects, and says so.
+    let o = consor(
+        &["arrange", "-", "--model", "consor-benchmark"],
+        Some(KITCHEN),
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("67 ConSOR objects"), "{}", stderr(&o));
+    let o = consor(&["arrange", "-", "--model", "no/such.ckpt"], Some(KITCHEN));
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("no/such.ckpt"), "{}", stderr(&o));
 }
 
 #[test]

@@ -36,7 +36,11 @@ fn open_scenes_are_reproducible_varied_and_well_formed() {
         let k = s.scene.receptacles().len();
         assert!(k >= 2, "{}", s.id);
         for answer in &s.answers {
-            assert!(!answer.is_empty() && answer.iter().all(|&r| r < k), "{}", s.id);
+            assert!(
+                !answer.is_empty() && answer.iter().all(|&r| r < k),
+                "{}",
+                s.id
+            );
         }
         names.extend(s.scene.objects().iter().cloned());
     }
@@ -54,7 +58,9 @@ fn attribute_scenes_follow_their_modifier() {
             let word = object.split(' ').next().unwrap();
             let home = &s.scene.receptacles()[answer[0]];
             assert!(
-                home.objects.iter().all(|o| o.starts_with(&format!("{word} "))),
+                home.objects
+                    .iter()
+                    .all(|o| o.starts_with(&format!("{word} "))),
                 "{}: {object} → {home:?}",
                 s.id
             );

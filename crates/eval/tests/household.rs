@@ -1,6 +1,8 @@
 //! Household scenarios: reading and scoring, against hand-computed figures.
 
-use consor_eval::household::{is_household, read_scenarios, score};
+use consor_eval::household::{
+    calibration, expected_calibration_error, is_household, read_scenarios, score,
+};
 
 const TWO: &str = concat!(
     r#"{"id": "a", "tags": ["category"], "rule": "never read", "scene": {"scene": {"table": ["kiwi", "milk"], "fruit bowl": ["apple"], "fridge": ["butter"]}}, "answer": {"kiwi": "fruit bowl", "milk": "fridge"}}"#,
@@ -43,4 +45,33 @@ fn a_table_object_without_an_answer_is_an_error_with_its_line() {
         e.starts_with("t.jsonl:1:") && e.contains("no answer for table object \"cup\""),
         "{e}"
     );
+}
+
+#[test]
+fn calibration_error_and_confident_accuracy_by_hand() {
+    // Bin 0.9: two placements, one right: |0.5 − 0.9| × 2/5 = 0.16.
+    // Bin 0.3: three placements, one right: |1/3 − 0.3| × 3/5 = 0.02.
+    let pairs = [
+        (0.9, true),
+        (0.9, false),
+        (0.3, true),
+        (0.3, false),
+        (0.3, false),
+    ];
+    assert!((expected_calibration_error(&pairs, 10) - 0.18).abs() < 1e-12);
+    // Perfectly calibrated: every bin's accuracy equals its confidence.
+    let good = [(1.0, true), (0.5, true), (0.5, false)];
+    assert!(expected_calibration_error(&good, 10).abs() < 1e-12);
+
+    let s = read_scenarios(TWO, "t.jsonl").unwrap();
+    // a: kiwi right at 0.95, milk wrong at 0.6; b: red cup right at 0.85, blue cup
+    // wrong at 0.9, red pen right at 0.4, mug right at 0.7.
+    let placed = [
+        vec![(0, 0.95), (0, 0.6)],
+        vec![(0, 0.85), (0, 0.9), (1, 0.4), (1, 0.7)],
+    ];
+    let c = calibration(&s, &placed, 0.8).unwrap();
+    assert_eq!((c.objects, c.kept), (6, 3));
+    assert!((c.kept_accuracy - 2.0 / 3.0).abs() < 1e-12);
+    assert!(calibration(&s, &placed[..1], 0.8).is_err());
 }

@@ -67,7 +67,10 @@ fn open_model_learns_beats_chance_and_resumes() {
     let wrong = train_open(&encoder(), &other, dir.path(), true, &mut |_| {});
     assert!(matches!(wrong, Err(ModelError::Config(_))));
 
-    let longer = OpenTrainConfig { epochs: 5, ..config };
+    let longer = OpenTrainConfig {
+        epochs: 5,
+        ..config
+    };
     let summary = train_open(&encoder(), &longer, dir.path(), true, &mut |_| {}).unwrap();
     assert_eq!(summary.log.len(), 5, "resumed after epoch 2");
     assert_eq!(summary.log[1].train_loss, first.log[1].train_loss);
@@ -178,7 +181,9 @@ fn encoding_holds_no_answers_and_follows_the_table_order() {
     let scene = parse_named_scene(KITCHEN, "kitchen").unwrap();
     let e = encoder();
     let plain = e.encode(&scene, None).unwrap();
-    let labelled = e.encode(&scene, Some(vec![vec![0], vec![1], vec![2]])).unwrap();
+    let labelled = e
+        .encode(&scene, Some(vec![vec![0], vec![1], vec![2]]))
+        .unwrap();
     assert_eq!(plain.features, labelled.features);
     assert_eq!(plain.relations, labelled.relations);
     assert_eq!(plain.pairs, labelled.pairs);

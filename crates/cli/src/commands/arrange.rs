@@ -206,7 +206,12 @@ impl Placer {
             .collect();
         let targets: Vec<usize> = placed.iter().map(|p| p.receptacle).collect();
         let scene = initial.place_table_objects(&targets).map_err(bad_input)?;
-        Ok((scene, placed, Score::Probability, format!("{OPEN}, {name} checkpoint)")))
+        Ok((
+            scene,
+            placed,
+            Score::Probability,
+            format!("{OPEN}, {name} checkpoint)"),
+        ))
     }
 }
 

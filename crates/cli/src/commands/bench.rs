@@ -24,12 +24,19 @@ pub struct Args {
     json: bool,
     /// Measure knowledge of any name instead: `consor knowledge` for new and known
     /// names (MiniLM embedding, WordNet sense, inferred labels).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "scene")]
     names: bool,
+    /// Measure placing a free-text scene with the shipped open-vocabulary model instead
+    /// (the first time, then with its names cached), e.g. examples/free-text-kitchen.json.
+    #[arg(long)]
+    scene: Option<std::path::PathBuf>,
 }
 
 /// Runs the command.
 pub fn run(args: Args) -> Result<(), Failure> {
+    if let Some(path) = &args.scene {
+        return bench_scene(path, args.place_scenes, args.json);
+    }
     if args.names {
         let r = consor_knowledge::open::bench_names(200).map_err(|e| Failure::Other(e.into()))?;
         if args.json {
@@ -142,6 +149,45 @@ pub fn run(args: Args) -> Result<(), Failure> {
     println!(
         "  MFU                {:>9.1} %          (training rate / matmul rate)",
         100.0 * r.mfu
+    );
+    Ok(())
+}
+
+fn bench_scene(path: &std::path::Path, repeats: usize, json: bool) -> Result<(), Failure> {
+    let source = super::source_name(path);
+    let scene = consor_scene::parse_named_scene(&super::read_input(path)?, &source)
+        .map_err(crate::bad_input)?;
+    let model = super::models::load_open_model(None)?;
+    let vocabulary = consor_knowledge::open::Vocabulary::new()?;
+    let affinity = consor_baselines::receptacle_affinity::ReceptacleAffinity::builtin(&vocabulary)?;
+    let encoder = consor_model::open::encoding::OpenEncoder {
+        vocabulary: &vocabulary,
+        affinity: &affinity,
+    };
+    let r = consor_model::open::bench_scene(&model, &encoder, &scene, repeats)?;
+    if json {
+        println!("{}", serde_json::to_string(&r)?);
+        return Ok(());
+    }
+    println!(
+        "placing {source} ({} objects, {} on the table, {} receptacles) with the shipped \
+         open-vocabulary model:",
+        r.objects,
+        scene.table().len(),
+        r.receptacles
+    );
+    println!("  first placement (names new)     {:8.2} ms", r.first_ms);
+    println!(
+        "  placement p50 (names cached)    {:8.2} ms   (goal ≤ 20 ms)",
+        r.p50_ms
+    );
+    println!(
+        "  placement p99 (names cached)    {:8.2} ms   ({} placements)",
+        r.p99_ms, r.repeats
+    );
+    println!(
+        "  of which encoding p50           {:8.2} ms",
+        r.encode_p50_ms
     );
     Ok(())
 }

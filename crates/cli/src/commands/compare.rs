@@ -27,12 +27,15 @@ pub struct Args {
         long,
         value_enum,
         value_delimiter = ',',
-        default_value = "consor,abdo-cf,abdo-cf-context,oracle,llm"
+        default_value = "consor,consor-open,abdo-cf,abdo-cf-context,oracle,llm"
     )]
     methods: Vec<MethodName>,
     /// ConSOR checkpoint (default: the shipped one).
     #[arg(long)]
     model: Option<PathBuf>,
+    /// Open-vocabulary checkpoint (default: the shipped one).
+    #[arg(long)]
+    open_model: Option<PathBuf>,
     /// Fitted Abdo-CF model (default: fitted now on the folder's train split, seed 1).
     #[arg(long)]
     abdo_cf: Option<PathBuf>,
@@ -111,6 +114,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
             examples.truncate(n);
         }
         let model = args.model.as_ref().map(|p| p.display().to_string());
+        let open_model = args.open_model.as_ref().map(|p| p.display().to_string());
         let log = args.llm_log_dir.join(format!("{split}.jsonl"));
         let mut methods = Vec::new();
         let mut ceiling = BTreeMap::new();
@@ -159,7 +163,11 @@ pub fn run(args: Args) -> Result<(), Failure> {
                 _ => {
                     let none = LlmArgs::default();
                     let setup = Setup {
-                        model: model.as_deref(),
+                        model: if m == MethodName::ConsorOpen {
+                            open_model.as_deref()
+                        } else {
+                            model.as_deref()
+                        },
                         token_order: None,
                         sequential: None,
                         confident_margin: None,

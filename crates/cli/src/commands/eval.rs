@@ -129,13 +129,13 @@ fn run_household(args: &Args, text: &str) -> Result<(), Failure> {
     }
     let vocabulary = Vocabulary::new().map_err(|e| Failure::Other(e.into()))?;
     let affinity = match args.method {
-        MethodName::Affinity | MethodName::Open => {
+        MethodName::Affinity | MethodName::ConsorOpen => {
             Some(ReceptacleAffinity::builtin(&vocabulary).map_err(|e| Failure::Other(e.into()))?)
         }
         _ => None,
     };
     let open_model = match args.method {
-        MethodName::Open => Some(load_open_model(args.model.as_deref().map(Path::new))?),
+        MethodName::ConsorOpen => Some(load_open_model(args.model.as_deref().map(Path::new))?),
         _ => None,
     };
     let progress = indicatif::ProgressBar::new(scenarios.len() as u64);
@@ -161,7 +161,7 @@ fn run_household(args: &Args, text: &str) -> Result<(), Failure> {
                 true,
             )
             .map_err(|e| Failure::Other(e.into()))?,
-            MethodName::Open => {
+            MethodName::ConsorOpen => {
                 let encoder = OpenEncoder {
                     vocabulary: &vocabulary,
                     affinity: affinity.as_ref().expect("loaded above"),
@@ -181,7 +181,7 @@ fn run_household(args: &Args, text: &str) -> Result<(), Failure> {
             }
             m => {
                 return Err(bad_input(anyhow::anyhow!(
-                    "{source} holds household scenarios: --method open, nearest, context or affinity (not {})",
+                    "{source} holds household scenarios: --method consor-open, nearest, context or affinity (not {})",
                     m.name()
                 )))
             }

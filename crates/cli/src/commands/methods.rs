@@ -37,9 +37,10 @@ pub enum MethodName {
     /// Household scenarios: receptacle-name affinity from the Housekeep crowd votes
     /// (the object's own category left out) plus the nearest placed object.
     Affinity,
-    /// Household scenarios: the open-vocabulary model (a checkpoint; the shipped one by
-    /// default), with a probability per placement.
-    Open,
+    /// The open-vocabulary model (a checkpoint; the shipped one by default): household
+    /// scenarios, with a probability per placement, or benchmark examples given by
+    /// their objects' names.
+    ConsorOpen,
 }
 
 impl MethodName {
@@ -54,7 +55,7 @@ impl MethodName {
             MethodName::Nearest => "nearest",
             MethodName::Context => "context",
             MethodName::Affinity => "affinity",
-            MethodName::Open => "open",
+            MethodName::ConsorOpen => "consor-open",
         }
     }
 }
@@ -166,10 +167,22 @@ pub fn evaluate_named(
             &Oracle::new(knowledge),
             examples,
         )),
-        MethodName::Nearest
-        | MethodName::Context
-        | MethodName::Affinity
-        | MethodName::Open => Err(bad_input(anyhow::anyhow!(
+        MethodName::ConsorOpen => {
+            let model = super::models::load_open_model(setup.model.map(Path::new))?;
+            let vocabulary = consor_knowledge::open::Vocabulary::new()?;
+            let affinity =
+                consor_baselines::receptacle_affinity::ReceptacleAffinity::builtin(&vocabulary)?;
+            let encoder = consor_model::open::encoding::OpenEncoder {
+                vocabulary: &vocabulary,
+                affinity: &affinity,
+            };
+            let method = consor_model::open::OpenMethod {
+                model: &model,
+                encoder: &encoder,
+            };
+            Ok(evaluate_method(knowledge, &method, examples))
+        }
+        MethodName::Nearest | MethodName::Context | MethodName::Affinity => Err(bad_input(anyhow::anyhow!(
             "--method {} places household scenarios (a JSON Lines file with answers), not ConSOR benchmark examples",
             name.name()
         ))),

@@ -10,7 +10,7 @@
 
 use consor_baselines::context::Similarity;
 use consor_baselines::receptacle_affinity::ReceptacleAffinity;
-use consor_knowledge::open::{Description, Vocabulary};
+use consor_knowledge::open::Vocabulary;
 use consor_knowledge::KnowledgeError;
 use consor_scene::NamedScene;
 
@@ -18,12 +18,23 @@ use consor_scene::NamedScene;
 pub const EMBEDDING_DIM: usize = 384;
 /// Token width: embedding and role (placed object, table object, receptacle).
 pub const TOKEN_DIM: usize = EMBEDDING_DIM + 3;
-/// Relations of a token pair: embedding cosine, Wu–Palmer, shared words, retail and
-/// affordance similarity, membership (same receptacle, or object in receptacle),
-/// receptacle-name affinity, whether that affinity is defined, object–object pair,
-/// object–receptacle pair, same token.
-pub const RELATION_DIM: usize = 11;
-/// Per similarity of [`Similarity::ALL`]: the best and mean similarity to the
+/// The similarities of two objects the model reads. WordNet Wu–Palmer and the
+/// retail and affordance similarities of inferred labels are left out: exact in
+/// synthetic scenes made from WordNet and the benchmark's labels, noisy for the names
+/// people use, and trusted too much. Measured on household-dev (the development set;
+/// 4,000 training scenes, 8 epochs, no fine-tuning): all six similarities 76.4 % macro
+/// (8,000 scenes, 12 epochs), without Wu–Palmer 81.6 %, without the three 82.9 %.
+/// So a name needs only its embedding (no WordNet sense, no inferred labels).
+pub const MODEL_SIMILARITIES: [Similarity; 3] = [
+    Similarity::Embedding,
+    Similarity::Words,
+    Similarity::EmbeddingAndWords,
+];
+/// Relations of a token pair: embedding cosine, shared words, membership (same
+/// receptacle, or object in receptacle), receptacle-name affinity, whether that
+/// affinity is defined, object–object pair, object–receptacle pair, same token.
+pub const RELATION_DIM: usize = 8;
+/// Per similarity of [`MODEL_SIMILARITIES`]: the best and mean similarity to the
 /// receptacle's placed objects, whether it is the best receptacle, the gap to the best
 /// receptacle, the scene's coherence under the similarity and that coherence when the
 /// receptacle is the best.
@@ -32,7 +43,7 @@ const PER_SIMILARITY: usize = 6;
 /// similarity, then the cosine and shared words to the receptacle's name, the
 /// receptacle-name affinity and whether it is defined, whether the receptacle is empty,
 /// and ln(1 + objects in it).
-pub const PAIR_DIM: usize = PER_SIMILARITY * Similarity::ALL.len() + 6;
+pub const PAIR_DIM: usize = PER_SIMILARITY * MODEL_SIMILARITIES.len() + 6;
 
 /// One scene as the open model's input.
 #[derive(Debug, Clone)]
@@ -105,52 +116,45 @@ impl OpenEncoder<'_> {
             .map(|p| p.1)
             .chain(table.iter().copied())
             .collect();
-        let described: Vec<Description> = self.vocabulary.describe(&object_names)?;
+        let vectors = self.vocabulary.embed(&object_names)?;
         let receptacle_names: Vec<&str> = receptacles.iter().map(|r| r.name.as_str()).collect();
         let receptacle_vectors = self.vocabulary.embed(&receptacle_names)?;
         let (n_placed, n_objects, k) = (placed.len(), object_names.len(), receptacles.len());
         let n = n_objects + k;
 
-        // Object–object similarities, one matrix per similarity.
-        let sims: Vec<Vec<f64>> = Similarity::ALL
-            .iter()
-            .map(|s| {
-                let mut m = vec![0.0; n_objects * n_objects];
-                for i in 0..n_objects {
-                    for j in 0..=i {
-                        let v = s.of(self.vocabulary, &described[i], &described[j]);
-                        m[i * n_objects + j] = v;
-                        m[j * n_objects + i] = v;
-                    }
+        // Object–object similarities, one matrix per similarity of MODEL_SIMILARITIES
+        // (as `Similarity::of` gives them, from the embeddings and names alone; shared
+        // words leave numbers out, so `shelf 1` and `shelf 2` share a word).
+        let mut sims = vec![vec![0.0; n_objects * n_objects]; MODEL_SIMILARITIES.len()];
+        for i in 0..n_objects {
+            for j in 0..=i {
+                let cos = f64::from(consor_embed::cosine(&vectors[i], &vectors[j]));
+                let words = shared_words(object_names[i], object_names[j]);
+                for (m, v) in sims.iter_mut().zip([cos, words, (cos + words) / 2.0]) {
+                    m[i * n_objects + j] = v;
+                    m[j * n_objects + i] = v;
                 }
-                m
-            })
-            .collect();
-        let index_of = |s: Similarity| Similarity::ALL.iter().position(|x| *x == s).unwrap_or(0);
-        let relation_sims = [
-            index_of(Similarity::Embedding),
-            index_of(Similarity::WordNet),
-            index_of(Similarity::Words),
-            index_of(Similarity::Retail),
-            index_of(Similarity::Affordance),
-        ];
+            }
+        }
+        let (embedding, words) = (0, 1);
         // Object (row) × receptacle affinity, own name left out so that an annotated
         // category's own votes never decide (as in training, where they are the answer).
-        let affinity: Vec<Vec<Option<f64>>> = described
+        let affinity: Vec<Vec<Option<f64>>> = vectors
             .iter()
-            .map(|d| {
+            .zip(&object_names)
+            .map(|(v, name)| {
                 receptacle_names
                     .iter()
-                    .map(|r| self.affinity.affinity(&d.embedding, r, Some(&d.name)))
+                    .map(|r| self.affinity.affinity(v, r, Some(name)))
                     .collect()
             })
             .collect();
-        let name_cos: Vec<Vec<f64>> = described
+        let name_cos: Vec<Vec<f64>> = vectors
             .iter()
-            .map(|d| {
+            .map(|v| {
                 receptacle_vectors
                     .iter()
-                    .map(|v| f64::from(consor_embed::cosine(&d.embedding, v)))
+                    .map(|r| f64::from(consor_embed::cosine(v, r)))
                     .collect()
             })
             .collect();
@@ -168,9 +172,9 @@ impl OpenEncoder<'_> {
         for i in 0..n {
             let row = &mut features[i * TOKEN_DIM..(i + 1) * TOKEN_DIM];
             let (vector, role): (&[f32], usize) = if i < n_placed {
-                (&described[i].embedding, 0)
+                (&vectors[i], 0)
             } else if i < n_objects {
-                (&described[i].embedding, 1)
+                (&vectors[i], 1)
             } else {
                 (&receptacle_vectors[i - n_objects], 2)
             };
@@ -182,16 +186,15 @@ impl OpenEncoder<'_> {
         for i in 0..n {
             for j in 0..n {
                 let cell = &mut relations[(i * n + j) * RELATION_DIM..][..RELATION_DIM];
-                cell[10] = f32::from(u8::from(i == j));
+                cell[7] = f32::from(u8::from(i == j));
                 match (i < n_objects, j < n_objects) {
                     (true, true) => {
-                        for (c, &s) in relation_sims.iter().enumerate() {
-                            cell[c] = sims[s][i * n_objects + j] as f32;
-                        }
-                        cell[5] = f32::from(u8::from(
+                        cell[0] = sims[embedding][i * n_objects + j] as f32;
+                        cell[1] = sims[words][i * n_objects + j] as f32;
+                        cell[2] = f32::from(u8::from(
                             receptacle_of(i).is_some() && receptacle_of(i) == receptacle_of(j),
                         ));
-                        cell[8] = 1.0;
+                        cell[5] = 1.0;
                     }
                     (true, false) | (false, true) => {
                         let (o, r) = if i < n_objects {
@@ -200,19 +203,19 @@ impl OpenEncoder<'_> {
                             (j, i - n_objects)
                         };
                         cell[0] = name_cos[o][r] as f32;
-                        cell[2] = name_words[o][r] as f32;
-                        cell[5] = f32::from(u8::from(receptacle_of(o) == Some(r)));
+                        cell[1] = name_words[o][r] as f32;
+                        cell[2] = f32::from(u8::from(receptacle_of(o) == Some(r)));
                         if let Some(a) = affinity[o][r] {
-                            cell[6] = a as f32;
-                            cell[7] = 1.0;
+                            cell[3] = a as f32;
+                            cell[4] = 1.0;
                         }
-                        cell[9] = 1.0;
+                        cell[6] = 1.0;
                     }
                     (false, false) => {
                         let (a, b) = (i - n_objects, j - n_objects);
                         cell[0] =
                             consor_embed::cosine(&receptacle_vectors[a], &receptacle_vectors[b]);
-                        cell[2] = shared_words(receptacle_names[a], receptacle_names[b]) as f32;
+                        cell[1] = shared_words(receptacle_names[a], receptacle_names[b]) as f32;
                     }
                 }
             }

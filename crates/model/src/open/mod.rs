@@ -275,3 +275,123 @@ pub fn most_similar_placed(
         })
         .collect())
 }
+
+/// Timings of [`bench_scene`].
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct SceneBench {
+    /// Objects in the scene (placed and on the table).
+    pub objects: usize,
+    /// Receptacles in the scene.
+    pub receptacles: usize,
+    /// The first placement, names not yet described (MiniLM passes included).
+    pub first_ms: f64,
+    /// Median of the later placements (names cached): encoding and network.
+    pub p50_ms: f64,
+    /// 99th percentile of the later placements.
+    pub p99_ms: f64,
+    /// Median of the encoding alone (pair features from cached descriptions).
+    pub encode_p50_ms: f64,
+    /// Placements timed after the first.
+    pub repeats: usize,
+}
+
+/// Times placing `scene` once with its names new to `encoder`'s vocabulary, then
+/// `repeats` times with them cached.
+pub fn bench_scene(
+    model: &OpenModel,
+    encoder: &OpenEncoder<'_>,
+    scene: &consor_scene::NamedScene,
+    repeats: usize,
+) -> Result<SceneBench, ModelError> {
+    let time = |f: &mut dyn FnMut() -> Result<(), ModelError>| -> Result<f64, ModelError> {
+        let t = std::time::Instant::now();
+        f()?;
+        Ok(t.elapsed().as_secs_f64() * 1e3)
+    };
+    let first_ms = time(&mut || model.place_scene(encoder, scene).map(|_| ()))?;
+    let mut total = Vec::with_capacity(repeats);
+    let mut encode = Vec::with_capacity(repeats);
+    for _ in 0..repeats.max(1) {
+        total.push(time(&mut || model.place_scene(encoder, scene).map(|_| ()))?);
+        encode.push(time(&mut || {
+            encoder
+                .encode(scene, None)
+                .map(|_| ())
+                .map_err(|e| ModelError::Data(e.to_string()))
+        })?);
+    }
+    let pct = |v: &mut Vec<f64>, q: f64| {
+        v.sort_by(f64::total_cmp);
+        v[((v.len() - 1) as f64 * q).round() as usize]
+    };
+    Ok(SceneBench {
+        objects: scene.objects().len(),
+        receptacles: scene.receptacles().len(),
+        first_ms,
+        p50_ms: pct(&mut total, 0.5),
+        p99_ms: pct(&mut total, 0.99),
+        encode_p50_ms: pct(&mut encode, 0.5),
+        repeats: total.len(),
+    })
+}
+
+/// The open model on ConSOR benchmark examples: each scene given with the known
+/// objects' display names (`soap dispenser`) and receptacles named `1`..`k`, so that
+/// nothing but the names and the placed objects informs it (no schema threshold).
+pub struct OpenMethod<'a> {
+    /// The model.
+    pub model: &'a OpenModel,
+    /// Its input builder.
+    pub encoder: &'a OpenEncoder<'a>,
+}
+
+impl consor_eval::Method for OpenMethod<'_> {
+    fn name(&self) -> String {
+        "consor-open".to_string()
+    }
+
+    fn predict(&self, examples: &[consor_dataset::Example]) -> Vec<consor_scene::Scene> {
+        let knowledge = self.encoder.vocabulary.knowledge();
+        let display = |ids: &[consor_knowledge::ObjectId]| -> Vec<String> {
+            ids.iter()
+                .map(|&id| knowledge.object(id).display_name.to_lowercase())
+                .collect()
+        };
+        let mut out = Vec::with_capacity(examples.len());
+        for chunk in examples.chunks(256) {
+            let encoded: Vec<Option<OpenEncoded>> = chunk
+                .iter()
+                .map(|e| {
+                    let receptacles = e
+                        .initial
+                        .containers()
+                        .iter()
+                        .enumerate()
+                        .map(|(i, c)| consor_scene::Receptacle {
+                            name: (i + 1).to_string(),
+                            objects: display(c),
+                        })
+                        .collect();
+                    consor_scene::NamedScene::new(receptacles, display(e.initial.table()))
+                        .ok()
+                        .and_then(|s| self.encoder.encode(&s, None).ok())
+                })
+                .collect();
+            let ready: Vec<&OpenEncoded> = encoded.iter().flatten().collect();
+            let mut placed = self.model.place(&ready).into_iter();
+            for (e, enc) in chunk.iter().zip(&encoded) {
+                // A scene that cannot be encoded keeps its table (scored as a failure).
+                let scene = enc
+                    .as_ref()
+                    .and_then(|_| placed.next())
+                    .and_then(|p| {
+                        let targets: Vec<usize> = p.iter().map(|c| c.receptacle + 1).collect();
+                        e.initial.place_table_objects(&targets).ok()
+                    })
+                    .unwrap_or_else(|| e.initial.clone());
+                out.push(scene);
+            }
+        }
+        out
+    }
+}

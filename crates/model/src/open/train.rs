@@ -49,13 +49,17 @@ pub struct OpenTrainConfig {
     pub net: OpenNetConfig,
 }
 
+/// The shipped model's settings. Scenes and epochs were chosen on household-dev (the
+/// development set): 4,000 scenes for 8 epochs scored 81.9 % macro (seed 7) and 82.8 %
+/// (seed 8); 8,000 scenes for 12 epochs 77.0 % (seed 7): longer training on synthetic
+/// scenes fits them better (validation 85.5 % vs 83.1 %) and real homes worse.
 impl Default for OpenTrainConfig {
     fn default() -> Self {
         OpenTrainConfig {
             seed: 7,
-            scenes: 8000,
-            val_scenes: 800,
-            epochs: 12,
+            scenes: 4000,
+            val_scenes: 400,
+            epochs: 8,
             batch_size: 32,
             learning_rate: 1e-3,
             patience: 4,
@@ -356,7 +360,7 @@ pub fn train_open(
     .map_err(|e| ModelError::Data(e.to_string()))?;
     let val_set = scenes.split_off(config.scenes);
     let train_set = scenes;
-    // Describe every name once, in large batches (the slow part: one MiniLM pass each).
+    // Embed every name once, in large batches (the slow part: one MiniLM pass each).
     let mut names: Vec<&str> = train_set
         .iter()
         .chain(&val_set)
@@ -367,10 +371,10 @@ pub fn train_open(
     for (i, chunk) in names.chunks(128).enumerate() {
         encoder
             .vocabulary
-            .describe(chunk)
+            .embed(chunk)
             .map_err(|e| ModelError::Data(e.to_string()))?;
         progress(OpenTrainEvent::Preparing {
-            stage: "describing names",
+            stage: "embedding names",
             done: ((i + 1) * 128).min(names.len()),
             total: names.len(),
         });
