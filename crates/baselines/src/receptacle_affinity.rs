@@ -54,6 +54,15 @@ impl std::fmt::Debug for ReceptacleAffinity {
     }
 }
 
+/// The annotated Housekeep categories, in the votes file's order.
+pub fn housekeep_categories() -> Result<Vec<String>, KnowledgeError> {
+    let raw: RawVotes = serde_json::from_str(VOTES).map_err(|e| KnowledgeError::Invalid {
+        what: "data/housekeep-votes.json".to_string(),
+        problem: e.to_string(),
+    })?;
+    Ok(raw.votes.keys().cloned().collect())
+}
+
 impl ReceptacleAffinity {
     /// The shipped votes, their categories embedded with `vocabulary`.
     pub fn builtin(vocabulary: &Vocabulary) -> Result<ReceptacleAffinity, KnowledgeError> {
@@ -62,8 +71,15 @@ impl ReceptacleAffinity {
             problem: e.to_string(),
         })?;
         let categories: Vec<String> = raw.votes.keys().cloned().collect();
-        let refs: Vec<&str> = categories.iter().map(String::as_str).collect();
-        let embeddings = vocabulary.embed(&refs)?;
+        // Shipped with the anchor embeddings (tools/convert-minilm's embed-anchors), so
+        // that a start does not embed 137 names; computed when that file is stale.
+        let embeddings = match consor_knowledge::open::shipped_embeddings(&categories) {
+            Some(e) => e,
+            None => {
+                let refs: Vec<&str> = categories.iter().map(String::as_str).collect();
+                vocabulary.embed(&refs)?
+            }
+        };
         let shares = raw
             .votes
             .values()

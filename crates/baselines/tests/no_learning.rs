@@ -94,3 +94,21 @@ fn receptacle_names_carry_the_crowd_votes() {
         .unwrap();
     assert!((0.0..=1.0).contains(&without));
 }
+
+#[test]
+fn the_housekeep_categories_ship_with_their_embeddings() {
+    use consor_baselines::receptacle_affinity::housekeep_categories;
+    let categories = housekeep_categories().unwrap();
+    assert_eq!(categories.len(), 137);
+    let shipped = consor_knowledge::open::shipped_embeddings(&categories).expect(
+        "data/anchor-embeddings.safetensors lacks the Housekeep categories: rerun \
+         tools/convert-minilm's embed-anchors",
+    );
+    let vocabulary = Vocabulary::new().unwrap();
+    let refs: Vec<&str> = categories.iter().map(String::as_str).collect();
+    let fresh = vocabulary.embed(&refs).unwrap();
+    for ((c, a), b) in categories.iter().zip(&shipped).zip(&fresh) {
+        let cos = consor_embed::cosine(a, b);
+        assert!(cos >= 0.9999, "{c}: cosine {cos}");
+    }
+}

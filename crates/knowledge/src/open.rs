@@ -53,22 +53,38 @@ fn retail_nodes(knowledge: &Knowledge) -> Vec<Vec<String>> {
 /// The shipped anchor embeddings, if the file holds exactly `texts` (else they are
 /// computed at run time; a test keeps the file current).
 pub fn shipped_anchor_embeddings(texts: &[String]) -> Option<Vec<Arc<[f32]>>> {
+    shipped_embeddings(texts)
+}
+
+/// The shipped embeddings of `texts` (`data/anchor-embeddings.safetensors`: the anchor
+/// texts and the Housekeep categories), if the file holds every one of them.
+pub fn shipped_embeddings(texts: &[String]) -> Option<Vec<Arc<[f32]>>> {
     let (_, meta) = safetensors::SafeTensors::read_metadata(ANCHOR_EMBEDDINGS).ok()?;
     let listed: Vec<String> = serde_json::from_str(meta.metadata().as_ref()?.get("texts")?).ok()?;
-    if listed != texts {
-        return None;
-    }
     let file = safetensors::SafeTensors::deserialize(ANCHOR_EMBEDDINGS).ok()?;
     let view = file.tensor("embeddings").ok()?;
-    if view.dtype() != safetensors::Dtype::F32 || view.shape() != [texts.len(), consor_embed::DIM] {
+    if view.dtype() != safetensors::Dtype::F32 || view.shape() != [listed.len(), consor_embed::DIM]
+    {
         return None;
     }
-    let values: Vec<f32> = view
-        .data()
-        .chunks_exact(4)
-        .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+    let row: std::collections::HashMap<&str, usize> = listed
+        .iter()
+        .enumerate()
+        .map(|(i, t)| (t.as_str(), i))
         .collect();
-    Some(values.chunks(consor_embed::DIM).map(Arc::from).collect())
+    let data = view.data();
+    texts
+        .iter()
+        .map(|t| {
+            let i = *row.get(t.as_str())?;
+            let bytes = &data[i * consor_embed::DIM * 4..(i + 1) * consor_embed::DIM * 4];
+            let v: Vec<f32> = bytes
+                .chunks_exact(4)
+                .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+                .collect();
+            Some(Arc::from(v))
+        })
+        .collect()
 }
 
 /// How labels are inferred for an unknown name. The defaults were chosen by

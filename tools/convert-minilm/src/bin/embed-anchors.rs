@@ -1,7 +1,8 @@
 //! Writes `data/anchor-embeddings.safetensors`: the MiniLM embeddings of the texts that
 //! every description compares with (`consor_knowledge::open::anchor_texts`: the known
-//! objects' display names and the retail category names), so that `consor knowledge`
-//! does not embed them at every start.
+//! objects' display names and the retail category names), and the Housekeep
+//! categories the receptacle affinity compares with, so that `consor knowledge` and
+//! `consor arrange` do not embed them at every start.
 //!
 //! ```sh
 //! cargo run -p consor-convert-minilm --release --bin embed-anchors -- \
@@ -29,7 +30,12 @@ struct Args {
 
 fn main() -> Result<()> {
     let args = Args::parse();
-    let texts = anchor_texts(Knowledge::builtin());
+    let mut texts = anchor_texts(Knowledge::builtin());
+    for c in consor_baselines::receptacle_affinity::housekeep_categories()? {
+        if !texts.contains(&c) {
+            texts.push(c);
+        }
+    }
     let refs: Vec<&str> = texts.iter().map(String::as_str).collect();
     let vocabulary = Vocabulary::new()?;
     let vectors = vocabulary.embed(&refs)?;
