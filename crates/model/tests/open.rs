@@ -204,3 +204,49 @@ fn encoding_holds_no_answers_and_follows_the_table_order() {
     assert_eq!(row(&plain.pairs, 0), row(&other.pairs, 2));
     assert_eq!(row(&plain.pairs, 1), row(&other.pairs, 1));
 }
+
+#[test]
+fn an_ensemble_averages_its_members_and_survives_a_checkpoint() {
+    let device = consor_model::cpu_device();
+    let config = OpenNetConfig::default();
+    let member = |seed: u64| {
+        device.seed(seed);
+        OpenModel::new(
+            config,
+            OpenNet::new(&config, &device),
+            0.8,
+            "m".into(),
+            device.clone(),
+        )
+    };
+    let (a, b) = (member(1), member(2));
+    let scene = parse_named_scene(KITCHEN, "kitchen").unwrap();
+    let encoded = encoder().encode(&scene, None).unwrap();
+    let (pa, pb) = (a.probabilities(&[&encoded]), b.probabilities(&[&encoded]));
+    let both = OpenModel::ensemble(vec![a, b], 0.8, "both".into()).unwrap();
+    assert_eq!(both.members.len(), 2);
+    let p = both.probabilities(&[&encoded]);
+    for ((x, y), z) in pa[0]
+        .iter()
+        .flatten()
+        .zip(pb[0].iter().flatten())
+        .zip(p[0].iter().flatten())
+    {
+        assert!(((x + y) / 2.0 - z).abs() < 1e-6);
+    }
+    let back = OpenModel::from_bytes(&both.to_bytes().unwrap(), "mem", &device).unwrap();
+    assert_eq!(back.members.len(), 2);
+    for (x, y) in back.probabilities(&[&encoded])[0]
+        .iter()
+        .flatten()
+        .zip(p[0].iter().flatten())
+    {
+        assert!((x - y).abs() < 1e-6);
+    }
+    // A truncated member is an error naming it.
+    let bytes = both.to_bytes().unwrap();
+    match OpenModel::from_bytes(&bytes[..bytes.len() - 10], "x", &device) {
+        Err(ModelError::Corrupt { reason, .. }) => assert!(reason.contains("member 2"), "{reason}"),
+        other => panic!("{other:?}"),
+    }
+}

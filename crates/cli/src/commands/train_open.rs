@@ -5,7 +5,7 @@ use crate::{bad_input, Failure};
 use consor_baselines::receptacle_affinity::ReceptacleAffinity;
 use consor_knowledge::open::Vocabulary;
 use consor_model::open::encoding::OpenEncoder;
-use consor_model::open::train::{train_open, OpenTrainConfig, OpenTrainEvent};
+use consor_model::open::train::{train_open_ensemble, OpenTrainConfig, OpenTrainEvent};
 use consor_model::ModelError;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
@@ -13,8 +13,8 @@ use std::path::PathBuf;
 /// Arguments of `consor train-open`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Run folder: checkpoints, optimizer state, log. Copy its best.ckpt to
-    /// models/consor-open.ckpt to ship it.
+    /// Run folder: one folder per member (checkpoints, optimizer state, log) and the
+    /// ensemble's best.ckpt; copy that to models/consor-open.ckpt to ship it.
     #[arg(long)]
     out: PathBuf,
     /// Continue the run in --out from its last finished epoch.
@@ -32,6 +32,10 @@ pub struct Args {
     /// Epochs without a better validation accuracy before stopping.
     #[arg(long, default_value_t = OpenTrainConfig::default().patience)]
     patience: usize,
+    /// Models in the ensemble (member N is trained with seed + N − 1 in RUN_DIR/member-N;
+    /// their probabilities are averaged). The shipped model has 2.
+    #[arg(long, default_value_t = 2)]
+    members: usize,
     /// Seed of the scenes, initialisation and batch order.
     #[arg(long, default_value_t = OpenTrainConfig::default().seed)]
     seed: u64,
@@ -60,9 +64,10 @@ pub fn run(args: Args) -> Result<(), Failure> {
             .progress_chars("=> "),
     );
     let started = std::time::Instant::now();
-    let summary = train_open(
+    let summary = train_open_ensemble(
         &encoder,
         &config,
+        args.members,
         &args.out,
         args.resume,
         &mut |e| match e {
@@ -81,13 +86,21 @@ pub fn run(args: Args) -> Result<(), Failure> {
                 bar.set_position(done as u64);
                 bar.set_message(format!("epoch {epoch} loss {loss:.4}"));
             }
-            OpenTrainEvent::Epoch(r) => bar.println(format!(
-                "epoch {:>2}: loss {:.4}, validation accuracy {:.1} %, {:.0} s",
-                r.epoch,
-                r.train_loss,
-                100.0 * r.val_accuracy,
-                r.seconds
-            )),
+            OpenTrainEvent::Epoch(r) => {
+                let line = format!(
+                    "epoch {:>2}: loss {:.4}, validation accuracy {:.1} %, {:.0} s",
+                    r.epoch,
+                    r.train_loss,
+                    100.0 * r.val_accuracy,
+                    r.seconds
+                );
+                // A hidden bar (output not a terminal) prints nothing: say it plainly.
+                if bar.is_hidden() {
+                    println!("{line}");
+                } else {
+                    bar.println(line);
+                }
+            }
         },
     )
     .map_err(|e| match e {
@@ -95,16 +108,24 @@ pub fn run(args: Args) -> Result<(), Failure> {
         other => Failure::Other(other.into()),
     })?;
     bar.finish_and_clear();
+    for (i, m) in summary.members.iter().enumerate() {
+        println!(
+            "member {}: best validation accuracy {:.1} % (epoch {})",
+            i + 1,
+            100.0 * m.best.0,
+            m.best.1
+        );
+    }
     println!(
-        "best validation accuracy {:.1} % (epoch {}), temperature {:.3}, {:.0} s in this session",
-        100.0 * summary.best.0,
-        summary.best.1,
+        "ensemble: validation accuracy {:.1} % (member 1's validation scenes), temperature \
+         {:.3}, {:.0} s in this session",
+        100.0 * summary.val_accuracy,
         summary.temperature,
         started.elapsed().as_secs_f64()
     );
     for (rule, acc) in &summary.per_rule {
         println!("  {rule:<22} {:.1} %", 100.0 * acc);
     }
-    println!("best checkpoint: {}", summary.best_checkpoint.display());
+    println!("checkpoint: {}", summary.checkpoint.display());
     Ok(())
 }

@@ -25,8 +25,8 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"CONSOROV";
-/// Open-model checkpoint format written and read by this consor.
-pub const OPEN_CHECKPOINT_FORMAT: u32 = 1;
+/// Open-model checkpoint format written and read by this consor (2: several members).
+pub const OPEN_CHECKPOINT_FORMAT: u32 = 2;
 
 /// What an open-model checkpoint says about itself.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -36,12 +36,21 @@ pub struct OpenHeader {
     pub format_version: u32,
     /// The network's sizes.
     pub net: OpenNetConfig,
+    /// Networks whose probabilities are averaged; their weights follow the header in
+    /// order, each as a little-endian u64 length and that many bytes (format 1: one
+    /// network, its weights unprefixed).
+    #[serde(default = "one")]
+    pub members: usize,
     /// Softmax temperature that calibrates the probabilities.
     pub temperature: f64,
     /// Version of consor that wrote it.
     pub consor_version: String,
     /// How it was trained.
     pub provenance: String,
+}
+
+fn one() -> usize {
+    1
 }
 
 /// One placement with its probability.
@@ -55,13 +64,14 @@ pub struct OpenPlacement {
     pub runner_up: Option<(usize, f64)>,
 }
 
-/// A trained open-vocabulary model.
+/// A trained open-vocabulary model: one network, or an ensemble of networks trained
+/// alike from other seeds whose probabilities are averaged.
 #[derive(Debug, Clone)]
 pub struct OpenModel {
-    /// The network's sizes.
+    /// The networks' sizes.
     pub config: OpenNetConfig,
-    /// The network.
-    pub net: OpenNet,
+    /// The networks (at least one).
+    pub members: Vec<OpenNet>,
     /// Softmax temperature (probabilities = softmax(logits / temperature)).
     pub temperature: f64,
     /// How it was made.
@@ -80,11 +90,35 @@ impl OpenModel {
     ) -> Self {
         OpenModel {
             config,
-            net,
+            members: vec![net],
             temperature,
             provenance,
             device,
         }
+    }
+
+    /// An ensemble of models of the same sizes (their own temperatures are dropped).
+    pub fn ensemble(
+        models: Vec<OpenModel>,
+        temperature: f64,
+        provenance: String,
+    ) -> Result<OpenModel, ModelError> {
+        let first = models
+            .first()
+            .ok_or_else(|| ModelError::Config("an ensemble needs a member".into()))?;
+        if models.iter().any(|m| m.config != first.config) {
+            return Err(ModelError::Config(
+                "ensemble members must have the same sizes".into(),
+            ));
+        }
+        let (config, device) = (first.config, first.device.clone());
+        Ok(OpenModel {
+            config,
+            members: models.into_iter().flat_map(|m| m.members).collect(),
+            temperature,
+            provenance,
+            device,
+        })
     }
 
     /// Per scene, per table object, the probability of each receptacle.
@@ -99,11 +133,20 @@ impl OpenModel {
         temperature: f64,
     ) -> Vec<Vec<Vec<f64>>> {
         let mut out = Vec::with_capacity(scenes.len());
+        let share = 1.0 / self.members.len().max(1) as f64;
         for chunk in scenes.chunks(64) {
             let batch = collate(chunk, &self.device);
-            let logits = self.net.forward(&batch);
-            let [_, t, k] = logits.dims();
-            let p = softmax(logits / temperature, 2).into_data();
+            let mut mean: Option<Tensor<3>> = None;
+            for net in &self.members {
+                let p = softmax(net.forward(&batch) / temperature, 2) * share;
+                mean = Some(match mean {
+                    Some(m) => m + p,
+                    None => p,
+                });
+            }
+            let p = mean.expect("a model has a member");
+            let [_, t, k] = p.dims();
+            let p = p.into_data();
             let flat: &[f32] = p.as_slice().expect("f32 probabilities");
             for (i, s) in chunk.iter().enumerate() {
                 out.push(
@@ -145,24 +188,27 @@ impl OpenModel {
         let header = OpenHeader {
             format_version: OPEN_CHECKPOINT_FORMAT,
             net: self.config,
+            members: self.members.len(),
             temperature: self.temperature,
             consor_version: env!("CARGO_PKG_VERSION").to_string(),
             provenance: self.provenance.clone(),
         };
         let header = serde_json::to_vec(&header).expect("header serialises");
-        let mut store = BurnpackStore::from_bytes(None);
-        self.net
-            .save_into(&mut store)
-            .map_err(|e| ModelError::Data(format!("cannot serialise the weights: {e}")))?;
-        let weights = store
-            .get_bytes()
-            .map_err(|e| ModelError::Data(format!("cannot serialise the weights: {e}")))?;
-        let mut out = Vec::with_capacity(20 + header.len() + weights.len());
+        let mut out = Vec::with_capacity(20 + header.len());
         out.extend_from_slice(MAGIC);
         out.extend_from_slice(&OPEN_CHECKPOINT_FORMAT.to_le_bytes());
         out.extend_from_slice(&(header.len() as u64).to_le_bytes());
         out.extend_from_slice(&header);
-        out.extend_from_slice(&weights);
+        for net in &self.members {
+            let mut store = BurnpackStore::from_bytes(None);
+            net.save_into(&mut store)
+                .map_err(|e| ModelError::Data(format!("cannot serialise the weights: {e}")))?;
+            let weights = store
+                .get_bytes()
+                .map_err(|e| ModelError::Data(format!("cannot serialise the weights: {e}")))?;
+            out.extend_from_slice(&(weights.len() as u64).to_le_bytes());
+            out.extend_from_slice(&weights);
+        }
         Ok(out)
     }
 
@@ -192,7 +238,7 @@ impl OpenModel {
             });
         }
         let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
-        if version != OPEN_CHECKPOINT_FORMAT {
+        if version != OPEN_CHECKPOINT_FORMAT && version != 1 {
             return Err(ModelError::FormatVersion {
                 path: name.to_string(),
                 found: version,
@@ -210,22 +256,49 @@ impl OpenModel {
         if !(header.temperature.is_finite() && header.temperature > 0.0) {
             return Err(corrupt("the temperature must be positive"));
         }
-        let mut net = OpenNet::new(&header.net, device);
-        let mut store =
-            BurnpackStore::from_bytes(Some(Bytes::from_bytes_vec(bytes[header_end..].to_vec())));
-        let result = net
-            .load_from(&mut store)
-            .map_err(|e| corrupt(&format!("unreadable weights: {e}")))?;
-        if !result.errors.is_empty() || !result.missing.is_empty() {
-            return Err(corrupt(&format!(
-                "weights do not fit the network: {} errors, {} missing",
-                result.errors.len(),
-                result.missing.len()
-            )));
+        if header.members == 0 || header.members > 64 {
+            return Err(corrupt("an open model has 1 to 64 members"));
+        }
+        let mut members = Vec::with_capacity(header.members);
+        let mut at = header_end;
+        for m in 0..header.members {
+            let weights = if version == 1 {
+                at = bytes.len();
+                &bytes[header_end..]
+            } else {
+                let len = bytes
+                    .get(at..at + 8)
+                    .map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")) as usize)
+                    .ok_or_else(|| corrupt(&format!("member {}: truncated", m + 1)))?;
+                let weights = bytes
+                    .get(at + 8..)
+                    .and_then(|rest| rest.get(..len))
+                    .ok_or_else(|| corrupt(&format!("member {}: truncated weights", m + 1)))?;
+                at += 8 + len;
+                weights
+            };
+            let mut net = OpenNet::new(&header.net, device);
+            let mut store =
+                BurnpackStore::from_bytes(Some(Bytes::from_bytes_vec(weights.to_vec())));
+            let result = net
+                .load_from(&mut store)
+                .map_err(|e| corrupt(&format!("member {}: unreadable weights: {e}", m + 1)))?;
+            if !result.errors.is_empty() || !result.missing.is_empty() {
+                return Err(corrupt(&format!(
+                    "member {}: weights do not fit the network: {} errors, {} missing",
+                    m + 1,
+                    result.errors.len(),
+                    result.missing.len()
+                )));
+            }
+            members.push(net);
+        }
+        if at != bytes.len() {
+            return Err(corrupt("bytes after the last member"));
         }
         Ok(OpenModel {
             config: header.net,
-            net,
+            members,
             temperature: header.temperature,
             provenance: header.provenance,
             device: device.clone(),

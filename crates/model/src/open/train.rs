@@ -320,7 +320,12 @@ pub fn train_open(
             reason: e.to_string(),
         })?;
         let optim: ModuleOptimizer = AdamConfig::new().init().load_record(record);
-        (last.net, optim, state)
+        let net = last
+            .members
+            .into_iter()
+            .next()
+            .expect("a model has a member");
+        (net, optim, state)
     } else {
         if state_path.exists() {
             return Err(ModelError::Config(format!(
@@ -493,4 +498,98 @@ fn log_csv(log: &[OpenEpochRecord]) -> String {
         );
     }
     s
+}
+
+/// How an ensemble run ended.
+#[derive(Debug, Clone)]
+pub struct EnsembleSummary {
+    /// Each member's run (member `i` trained with seed `seed + i`).
+    pub members: Vec<OpenTrainSummary>,
+    /// The ensemble's accuracy on the first member's validation scenes.
+    pub val_accuracy: f64,
+    /// Its accuracy there per rule.
+    pub per_rule: Vec<(&'static str, f64)>,
+    /// The temperature fitted on those scenes.
+    pub temperature: f64,
+    /// `RUN_DIR/best.ckpt`: the calibrated ensemble.
+    pub checkpoint: PathBuf,
+}
+
+/// Trains `members` models (seeds `config.seed`, `config.seed + 1`, …) into
+/// `run_dir/member-N`, each resumable, then writes their ensemble, its temperature
+/// fitted on the first member's validation scenes, to `run_dir/best.ckpt`.
+pub fn train_open_ensemble(
+    encoder: &OpenEncoder<'_>,
+    config: &OpenTrainConfig,
+    members: usize,
+    run_dir: &Path,
+    resume: bool,
+    progress: &mut dyn FnMut(OpenTrainEvent),
+) -> Result<EnsembleSummary, ModelError> {
+    if members == 0 {
+        return Err(ModelError::Config(
+            "an ensemble needs at least one member".into(),
+        ));
+    }
+    let mut summaries = Vec::with_capacity(members);
+    let mut models = Vec::with_capacity(members);
+    for i in 0..members {
+        let member = OpenTrainConfig {
+            seed: config.seed.wrapping_add(i as u64),
+            ..*config
+        };
+        let dir = run_dir.join(format!("member-{}", i + 1));
+        let done = resume && dir.join("state.json").exists();
+        let summary = train_open(encoder, &member, &dir, done, progress)?;
+        models.push(OpenModel::load(
+            &summary.best_checkpoint,
+            &crate::cpu_device(),
+        )?);
+        summaries.push(summary);
+    }
+    let mut scenes = generate_open(
+        encoder.vocabulary.knowledge(),
+        Lexicon::builtin(),
+        &OpenConfig {
+            seed: config.seed,
+            scenes: config.scenes + config.val_scenes,
+        },
+    )
+    .map_err(|e| ModelError::Data(e.to_string()))?;
+    let val_set = scenes.split_off(config.scenes);
+    let val_encoded = encode_all(encoder, &val_set, "encoding validation scenes", progress)?;
+    let mut ensemble = OpenModel::ensemble(
+        models,
+        1.0,
+        format!(
+            "consor train-open: ensemble of {members} models (seeds {} to {}), each on {} \
+             broad-vocabulary scenes for at most {} epochs",
+            config.seed,
+            config.seed.wrapping_add(members as u64 - 1),
+            config.scenes,
+            config.epochs
+        ),
+    )?;
+    ensemble.temperature = fit_temperature(&ensemble, &val_encoded);
+    let checkpoint = run_dir.join("best.ckpt");
+    ensemble.save(&checkpoint)?;
+    let per_rule = consor_dataset::OpenRule::ALL
+        .iter()
+        .filter_map(|rule| {
+            let of: Vec<OpenEncoded> = val_set
+                .iter()
+                .zip(&val_encoded)
+                .filter(|(s, _)| s.rule == *rule)
+                .map(|(_, e)| e.clone())
+                .collect();
+            (!of.is_empty()).then(|| (rule.name(), macro_accuracy(&ensemble, &of)))
+        })
+        .collect();
+    Ok(EnsembleSummary {
+        val_accuracy: macro_accuracy(&ensemble, &val_encoded),
+        members: summaries,
+        per_rule,
+        temperature: ensemble.temperature,
+        checkpoint,
+    })
 }
