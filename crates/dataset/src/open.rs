@@ -517,7 +517,16 @@ impl Generator<'_> {
             .collect();
         kids.shuffle(rng);
         let k = rng.gen_range(2..=kids.len().min(5));
-        let pools: Vec<(&[String], String)> = kids[..k]
+        self.scene_of_categories(rng, &kids[..k])
+    }
+
+    /// One receptacle per category synset, each holding names from its subtree.
+    fn scene_of_categories(
+        &self,
+        rng: &mut ChaCha8Rng,
+        categories: &[usize],
+    ) -> Option<(NamedScene, Vec<Vec<usize>>)> {
+        let pools: Vec<(&[String], String)> = categories
             .iter()
             .map(|&c| {
                 (
@@ -535,18 +544,7 @@ impl Generator<'_> {
         let mut roots = self.pools.roots.clone();
         roots.shuffle(rng);
         let k = rng.gen_range(2..=4);
-        let pools: Vec<(&[String], String)> = roots[..k]
-            .iter()
-            .map(|&c| {
-                (
-                    self.pools.subtree[&c].as_slice(),
-                    self.pools.category_name(c),
-                )
-            })
-            .collect();
-        let groups = draw_groups(rng, &pools, &mut HashSet::new())?;
-        let names = receptacle_names(rng, &groups.labels);
-        assemble(rng, names, groups.placed, groups.table)
+        self.scene_of_categories(rng, &roots[..k])
     }
 
     fn modifiers(rng: &mut ChaCha8Rng) -> Vec<&'static str> {

@@ -290,11 +290,7 @@ impl Model {
         let weights = store
             .get_bytes()
             .map_err(|e| ModelError::Data(format!("cannot serialise the weights: {e}")))?;
-        let mut out = Vec::with_capacity(24 + header.len() + weights.len());
-        out.extend_from_slice(MAGIC);
-        out.extend_from_slice(&CHECKPOINT_FORMAT.to_le_bytes());
-        out.extend_from_slice(&(header.len() as u64).to_le_bytes());
-        out.extend_from_slice(&header);
+        let mut out = write_frame(MAGIC, CHECKPOINT_FORMAT, &header);
         out.extend_from_slice(&weights);
         Ok(out)
     }
@@ -326,30 +322,12 @@ impl Model {
             path: name.to_string(),
             reason: reason.to_string(),
         };
-        if bytes.len() < 20 || &bytes[..8] != MAGIC {
-            return Err(ModelError::NotACheckpoint {
-                path: name.to_string(),
-            });
-        }
-        let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
-        if version != CHECKPOINT_FORMAT {
-            return Err(ModelError::FormatVersion {
-                path: name.to_string(),
-                found: version,
-                expected: CHECKPOINT_FORMAT,
-            });
-        }
-        let len = u64::from_le_bytes(bytes[12..20].try_into().expect("8 bytes")) as usize;
-        let header_end = 20usize
-            .checked_add(len)
-            .filter(|&e| e <= bytes.len())
-            .ok_or_else(|| corrupt("truncated header"))?;
-        let header: CheckpointHeader = serde_json::from_slice(&bytes[20..header_end])
+        let (_, header, weights) = read_frame(bytes, MAGIC, &[CHECKPOINT_FORMAT], name)?;
+        let header: CheckpointHeader = serde_json::from_slice(header)
             .map_err(|e| corrupt(&format!("unreadable header: {e}")))?;
         header.model.validate().map_err(|e| corrupt(&e))?;
         let mut net = ConsorNet::new(&header.model, header.token_dim, device);
-        let mut store =
-            BurnpackStore::from_bytes(Some(Bytes::from_bytes_vec(bytes[header_end..].to_vec())));
+        let mut store = BurnpackStore::from_bytes(Some(Bytes::from_bytes_vec(weights.to_vec())));
         let result = net
             .load_from(&mut store)
             .map_err(|e| corrupt(&format!("unreadable weights: {e}")))?;
@@ -381,6 +359,49 @@ impl Model {
         }
         Ok(())
     }
+}
+
+/// The start of a checkpoint file: 8 magic bytes, the format version (u32 LE), the
+/// header's length (u64 LE) and the JSON header; the weights follow.
+pub(crate) fn write_frame(magic: &[u8; 8], version: u32, header: &[u8]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(20 + header.len());
+    out.extend_from_slice(magic);
+    out.extend_from_slice(&version.to_le_bytes());
+    out.extend_from_slice(&(header.len() as u64).to_le_bytes());
+    out.extend_from_slice(header);
+    out
+}
+
+/// Reads [`write_frame`]'s start: the version (one of `accepted`, the newest last),
+/// the header bytes and the rest; `name` goes into errors.
+pub(crate) fn read_frame<'a>(
+    bytes: &'a [u8],
+    magic: &[u8; 8],
+    accepted: &[u32],
+    name: &str,
+) -> Result<(u32, &'a [u8], &'a [u8]), ModelError> {
+    if bytes.len() < 20 || &bytes[..8] != magic {
+        return Err(ModelError::NotACheckpoint {
+            path: name.to_string(),
+        });
+    }
+    let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
+    if !accepted.contains(&version) {
+        return Err(ModelError::FormatVersion {
+            path: name.to_string(),
+            found: version,
+            expected: accepted.last().copied().unwrap_or(version),
+        });
+    }
+    let len = u64::from_le_bytes(bytes[12..20].try_into().expect("8 bytes")) as usize;
+    let end = 20usize
+        .checked_add(len)
+        .filter(|&e| e <= bytes.len())
+        .ok_or_else(|| ModelError::Corrupt {
+            path: name.to_string(),
+            reason: "truncated header".to_string(),
+        })?;
+    Ok((version, &bytes[20..end], &bytes[end..]))
 }
 
 /// Writes bytes atomically (a temporary file in the same folder, then rename).

@@ -3,12 +3,10 @@
 //! its input never holds the answers.
 
 use consor_baselines::receptacle_affinity::ReceptacleAffinity;
-use consor_dataset::{generate_open, OpenConfig};
 use consor_knowledge::open::Vocabulary;
-use consor_knowledge::{Knowledge, Lexicon};
 use consor_model::open::encoding::{OpenEncoder, PAIR_DIM};
 use consor_model::open::network::{OpenNet, OpenNetConfig};
-use consor_model::open::train::{train_open, OpenTrainConfig};
+use consor_model::open::train::{train_open, training_scenes, OpenTrainConfig};
 use consor_model::open::OpenModel;
 use consor_model::ModelError;
 use consor_scene::parse_named_scene;
@@ -80,16 +78,7 @@ fn open_model_learns_beats_chance_and_resumes() {
         summary.log
     );
     // Chance: a receptacle drawn uniformly, on the same validation scenes.
-    let mut all = generate_open(
-        Knowledge::builtin(),
-        Lexicon::builtin(),
-        &OpenConfig {
-            seed: config.seed,
-            scenes: config.scenes + config.val_scenes,
-        },
-    )
-    .unwrap();
-    let val = all.split_off(config.scenes);
+    let (_, val) = training_scenes(&encoder(), &config).unwrap();
     let chance = val
         .iter()
         .map(|s| {

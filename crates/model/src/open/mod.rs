@@ -194,11 +194,7 @@ impl OpenModel {
             provenance: self.provenance.clone(),
         };
         let header = serde_json::to_vec(&header).expect("header serialises");
-        let mut out = Vec::with_capacity(20 + header.len());
-        out.extend_from_slice(MAGIC);
-        out.extend_from_slice(&OPEN_CHECKPOINT_FORMAT.to_le_bytes());
-        out.extend_from_slice(&(header.len() as u64).to_le_bytes());
-        out.extend_from_slice(&header);
+        let mut out = crate::model::write_frame(MAGIC, OPEN_CHECKPOINT_FORMAT, &header);
         for net in &self.members {
             let mut store = BurnpackStore::from_bytes(None);
             net.save_into(&mut store)
@@ -232,25 +228,9 @@ impl OpenModel {
             path: name.to_string(),
             reason: reason.to_string(),
         };
-        if bytes.len() < 20 || &bytes[..8] != MAGIC {
-            return Err(ModelError::NotACheckpoint {
-                path: name.to_string(),
-            });
-        }
-        let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
-        if version != OPEN_CHECKPOINT_FORMAT && version != 1 {
-            return Err(ModelError::FormatVersion {
-                path: name.to_string(),
-                found: version,
-                expected: OPEN_CHECKPOINT_FORMAT,
-            });
-        }
-        let len = u64::from_le_bytes(bytes[12..20].try_into().expect("8 bytes")) as usize;
-        let header_end = 20usize
-            .checked_add(len)
-            .filter(|&e| e <= bytes.len())
-            .ok_or_else(|| corrupt("truncated header"))?;
-        let header: OpenHeader = serde_json::from_slice(&bytes[20..header_end])
+        let (version, header, weights) =
+            crate::model::read_frame(bytes, MAGIC, &[1, OPEN_CHECKPOINT_FORMAT], name)?;
+        let header: OpenHeader = serde_json::from_slice(header)
             .map_err(|e| corrupt(&format!("unreadable header: {e}")))?;
         header.net.validate().map_err(|e| corrupt(&e))?;
         if !(header.temperature.is_finite() && header.temperature > 0.0) {
@@ -260,26 +240,25 @@ impl OpenModel {
             return Err(corrupt("an open model has 1 to 64 members"));
         }
         let mut members = Vec::with_capacity(header.members);
-        let mut at = header_end;
+        let mut at = 0;
         for m in 0..header.members {
-            let weights = if version == 1 {
-                at = bytes.len();
-                &bytes[header_end..]
+            let member = if version == 1 {
+                at = weights.len();
+                weights
             } else {
-                let len = bytes
+                let len = weights
                     .get(at..at + 8)
                     .map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")) as usize)
                     .ok_or_else(|| corrupt(&format!("member {}: truncated", m + 1)))?;
-                let weights = bytes
+                let member = weights
                     .get(at + 8..)
                     .and_then(|rest| rest.get(..len))
                     .ok_or_else(|| corrupt(&format!("member {}: truncated weights", m + 1)))?;
                 at += 8 + len;
-                weights
+                member
             };
             let mut net = OpenNet::new(&header.net, device);
-            let mut store =
-                BurnpackStore::from_bytes(Some(Bytes::from_bytes_vec(weights.to_vec())));
+            let mut store = BurnpackStore::from_bytes(Some(Bytes::from_bytes_vec(member.to_vec())));
             let result = net
                 .load_from(&mut store)
                 .map_err(|e| corrupt(&format!("member {}: unreadable weights: {e}", m + 1)))?;
@@ -293,7 +272,7 @@ impl OpenModel {
             }
             members.push(net);
         }
-        if at != bytes.len() {
+        if at != weights.len() {
             return Err(corrupt("bytes after the last member"));
         }
         Ok(OpenModel {

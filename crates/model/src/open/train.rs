@@ -211,6 +211,44 @@ pub fn macro_accuracy(model: &OpenModel, encoded: &[OpenEncoded]) -> f64 {
     per.iter().sum::<f64>() / per.len().max(1) as f64
 }
 
+/// The run's training and validation scenes (generated together from its seed).
+pub fn training_scenes(
+    encoder: &OpenEncoder<'_>,
+    config: &OpenTrainConfig,
+) -> Result<(Vec<OpenScene>, Vec<OpenScene>), ModelError> {
+    let mut scenes = generate_open(
+        encoder.vocabulary.knowledge(),
+        Lexicon::builtin(),
+        &OpenConfig {
+            seed: config.seed,
+            scenes: config.scenes + config.val_scenes,
+        },
+    )
+    .map_err(|e| ModelError::Data(e.to_string()))?;
+    let val = scenes.split_off(config.scenes);
+    Ok((scenes, val))
+}
+
+/// Accuracy per rule of the scenes (with their encodings).
+fn per_rule(
+    model: &OpenModel,
+    scenes: &[OpenScene],
+    encoded: &[OpenEncoded],
+) -> Vec<(&'static str, f64)> {
+    consor_dataset::OpenRule::ALL
+        .iter()
+        .filter_map(|rule| {
+            let of: Vec<OpenEncoded> = scenes
+                .iter()
+                .zip(encoded)
+                .filter(|(s, _)| s.rule == *rule)
+                .map(|(_, e)| e.clone())
+                .collect();
+            (!of.is_empty()).then(|| (rule.name(), macro_accuracy(model, &of)))
+        })
+        .collect()
+}
+
 fn encode_all(
     encoder: &OpenEncoder<'_>,
     scenes: &[OpenScene],
@@ -354,17 +392,7 @@ pub fn train_open(
         done: 0,
         total: 1,
     });
-    let mut scenes = generate_open(
-        encoder.vocabulary.knowledge(),
-        Lexicon::builtin(),
-        &OpenConfig {
-            seed: config.seed,
-            scenes: config.scenes + config.val_scenes,
-        },
-    )
-    .map_err(|e| ModelError::Data(e.to_string()))?;
-    let val_set = scenes.split_off(config.scenes);
-    let train_set = scenes;
+    let (train_set, val_set) = training_scenes(encoder, config)?;
     // Embed every name once, in large batches (the slow part: one MiniLM pass each).
     let mut names: Vec<&str> = train_set
         .iter()
@@ -468,18 +496,7 @@ pub fn train_open(
     let mut best = OpenModel::load(&best_path, &infer_device)?;
     best.temperature = fit_temperature(&best, &val_encoded);
     best.save(&best_path)?;
-    let per_rule = consor_dataset::OpenRule::ALL
-        .iter()
-        .filter_map(|rule| {
-            let of: Vec<OpenEncoded> = val_set
-                .iter()
-                .zip(&val_encoded)
-                .filter(|(s, _)| s.rule == *rule)
-                .map(|(_, e)| e.clone())
-                .collect();
-            (!of.is_empty()).then(|| (rule.name(), macro_accuracy(&best, &of)))
-        })
-        .collect();
+    let per_rule = per_rule(&best, &val_set, &val_encoded);
     Ok(OpenTrainSummary {
         log: state.log,
         best: (state.best_val, state.best_epoch),
@@ -547,16 +564,7 @@ pub fn train_open_ensemble(
         )?);
         summaries.push(summary);
     }
-    let mut scenes = generate_open(
-        encoder.vocabulary.knowledge(),
-        Lexicon::builtin(),
-        &OpenConfig {
-            seed: config.seed,
-            scenes: config.scenes + config.val_scenes,
-        },
-    )
-    .map_err(|e| ModelError::Data(e.to_string()))?;
-    let val_set = scenes.split_off(config.scenes);
+    let (_, val_set) = training_scenes(encoder, config)?;
     let val_encoded = encode_all(encoder, &val_set, "encoding validation scenes", progress)?;
     let mut ensemble = OpenModel::ensemble(
         models,
@@ -573,18 +581,7 @@ pub fn train_open_ensemble(
     ensemble.temperature = fit_temperature(&ensemble, &val_encoded);
     let checkpoint = run_dir.join("best.ckpt");
     ensemble.save(&checkpoint)?;
-    let per_rule = consor_dataset::OpenRule::ALL
-        .iter()
-        .filter_map(|rule| {
-            let of: Vec<OpenEncoded> = val_set
-                .iter()
-                .zip(&val_encoded)
-                .filter(|(s, _)| s.rule == *rule)
-                .map(|(_, e)| e.clone())
-                .collect();
-            (!of.is_empty()).then(|| (rule.name(), macro_accuracy(&ensemble, &of)))
-        })
-        .collect();
+    let per_rule = per_rule(&ensemble, &val_set, &val_encoded);
     Ok(EnsembleSummary {
         val_accuracy: macro_accuracy(&ensemble, &val_encoded),
         members: summaries,
