@@ -323,7 +323,17 @@ fn the_published_order_needs_the_goal_and_leaks_it() {
         }
     }
     assert!(enc.container.contains(&0));
-    let _ = collate(&[&enc], true, &cpu_device());
+    // The batch carries that goal as a one-hot row per token, nothing on padding.
+    let batch = collate(&[&enc], true, &cpu_device());
+    let containers = e.initial.num_containers();
+    assert_eq!(batch.features.dims(), [1, enc.len(), enc.dim]);
+    let goal = batch.goal.expect("a training batch").into_data();
+    let goal: &[f32] = goal.as_slice().unwrap();
+    for (t, &g) in goals.iter().enumerate() {
+        let row = &goal[t * containers..(t + 1) * containers];
+        assert_eq!(row.iter().sum::<f32>(), 1.0);
+        assert_eq!(row[g - 1], 1.0);
+    }
 }
 
 #[test]
@@ -415,7 +425,7 @@ fn relations_say_how_objects_relate_and_nothing_about_the_goal() {
     let without = encode(k(), &initial, None, spec, None, None);
     assert_eq!(with_goal.relations, without.relations);
     let n = without.len();
-    let r = without.relations.unwrap();
+    let r = without.relations.clone().unwrap();
     assert_eq!(n, 5); // 4 objects + the empty container's placeholder
     assert_eq!(r.len(), n * n * RELATION_DIM);
     let cell = |i: usize, j: usize| &r[(i * n + j) * RELATION_DIM..(i * n + j + 1) * RELATION_DIM];
@@ -432,6 +442,46 @@ fn relations_say_how_objects_relate_and_nothing_about_the_goal() {
     // The placeholder relates to nothing but its own container.
     assert!(cell(2, 0).iter().all(|&x| x == 0.0));
     assert_eq!(cell(2, 2)[1], 1.0);
+
+    // In every token order (the published one reads the goal to order the tokens) the
+    // relations are the canonical ones, permuted with the tokens; here a token is
+    // told apart by its category and initial container.
+    let token = |e: &consor_model::encoding::EncodedScene, i: usize| (e.words[i], e.container[i]);
+    let mut shuffle_rng = ChaCha8Rng::seed_from_u64(9);
+    for (order, goal) in [
+        (TokenOrder::Published, Some(&goal)),
+        (TokenOrder::Shuffled, None),
+    ] {
+        let mut s = spec;
+        s.order = order;
+        let other = encode(
+            k(),
+            &initial,
+            goal,
+            s,
+            Some(&mut shuffle_rng as &mut dyn rand::RngCore),
+            None,
+        );
+        let rel = other.relations.as_ref().unwrap();
+        let at = |i: usize| {
+            (0..n)
+                .find(|&c| token(&without, c) == token(&other, i))
+                .unwrap()
+        };
+        assert!(
+            (0..n).any(|i| at(i) != i),
+            "{order:?} kept the canonical order"
+        );
+        for i in 0..n {
+            for j in 0..n {
+                assert_eq!(
+                    &rel[(i * n + j) * RELATION_DIM..(i * n + j + 1) * RELATION_DIM],
+                    cell(at(i), at(j)),
+                    "{order:?}: tokens {i}, {j}"
+                );
+            }
+        }
+    }
 }
 
 #[test]

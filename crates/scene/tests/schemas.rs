@@ -1,7 +1,9 @@
 //! The four schemas on hand-checked object sets (SPEC §3).
 
 use consor_knowledge::{Knowledge, ObjectId};
-use consor_scene::schema::{dataset_goals, is_aliased, is_pure_class, uniform, SchemaGoals};
+use consor_scene::schema::{
+    dataset_goals, is_aliased, is_pure_class, uniform, Partition, SchemaGoals,
+};
 use consor_scene::Schema;
 
 fn ids(names: &[&str]) -> Vec<ObjectId> {
@@ -216,11 +218,25 @@ fn aliasing_and_pure_class() {
     .map(|n| is_aliased(k, &ids(n)).unwrap())
     .collect();
     assert_eq!(verdicts, [Some(false), Some(true), None]);
-    // One container per category under some schema → pure class.
-    let objects = ids(&["Book", "Newspaper", "Pen", "Dumbbell"]);
-    let goals = dataset_goals(k, &objects).unwrap().unwrap();
-    let any_pure = goals.iter().any(|p| p.len() == 4);
-    assert_eq!(is_pure_class(&goals, &objects), any_pure);
+}
+
+#[test]
+fn pure_class_means_some_goal_has_one_container_per_category() {
+    // Hand-made partitions of Apple ×2, Book, Pen (three categories).
+    let objects = ids(&["Apple", "Apple", "Book", "Pen"]);
+    let (apple, book, pen) = (objects[0], objects[2], objects[3]);
+    let per_category = Partition::new(vec![vec![apple, apple], vec![book], vec![pen]]);
+    let food_and_rest = Partition::new(vec![vec![apple, apple], vec![book, pen]]);
+    let one_of_each = Partition::new(vec![vec![apple, book, pen], vec![apple]]);
+    assert!(is_pure_class(
+        &[food_and_rest.clone(), per_category],
+        &objects
+    ));
+    assert!(!is_pure_class(
+        &[food_and_rest, one_of_each.clone()],
+        &objects
+    ));
+    assert!(!is_pure_class(&[], &objects));
 }
 
 #[test]
