@@ -7,7 +7,7 @@ use consor_dataset::{
 };
 use consor_knowledge::{Knowledge, ObjectId, Split};
 use consor_scene::schema::{dataset_goals, is_aliased, is_pure_class, uniform};
-use consor_scene::{scene_edit_distance, Partition, Schema};
+use consor_scene::{scene_edit_distance, Schema};
 use std::collections::{BTreeMap, BTreeSet, HashMap, HashSet};
 use std::sync::OnceLock;
 
@@ -117,9 +117,45 @@ fn goals_follow_their_schema_and_aliasing_class() {
             let id = key.rsplit('-').next().unwrap().to_string();
             by_set.entry((e.aliased, id)).or_default().insert(e.schema);
             let objects = e.goal.objects();
-            let want: Partition = e.schema.goal(k, objects).unwrap().unwrap();
-            let got = Partition::new(e.goal.containers().to_vec());
-            assert_eq!(got, want, "{key}");
+            let containers = e.goal.containers();
+            match e.schema.threshold() {
+                // Checked from the definition, not with the function that made it: the
+                // containers are the connected components of "distance under the
+                // threshold" (no link across containers, every container connected).
+                Some(t) => {
+                    let linked = |x, y| e.schema.distance(k, x, y).is_ok_and(|d: f64| d < t);
+                    for (a, ca) in containers.iter().enumerate() {
+                        for cb in &containers[a + 1..] {
+                            for (&x, &y) in ca.iter().flat_map(|x| cb.iter().map(move |y| (x, y))) {
+                                assert!(!linked(x, y), "{key}: linked across containers");
+                            }
+                        }
+                        let mut reached = vec![false; ca.len()];
+                        let mut stack = vec![0];
+                        while let Some(i) = stack.pop() {
+                            if std::mem::replace(&mut reached[i], true) {
+                                continue;
+                            }
+                            stack.extend(
+                                (0..ca.len()).filter(|&j| !reached[j] && linked(ca[i], ca[j])),
+                            );
+                        }
+                        assert!(
+                            reached.iter().all(|r| *r),
+                            "{key}: a container is not connected"
+                        );
+                    }
+                }
+                // One of everything: every container holds each category once.
+                None => {
+                    let categories: BTreeSet<_> = objects.iter().collect();
+                    for c in containers {
+                        let here: BTreeSet<_> = c.iter().collect();
+                        assert_eq!(here.len(), c.len(), "{key}: a category twice");
+                        assert_eq!(here, categories, "{key}: a category missing");
+                    }
+                }
+            }
             if e.schema == Schema::Ooe {
                 assert_eq!(
                     uniform(objects).len(),

@@ -150,6 +150,39 @@ fn training_reduces_the_loss_beats_chance_and_resumes() {
 }
 
 #[test]
+fn the_shipped_relational_architecture_learns() {
+    // The consor preset's input and layers (relations, no word vectors, identity codes),
+    // narrower and shallower so that the test stays short.
+    let dir = tempfile::tempdir().unwrap();
+    let mut config = TrainConfig::preset(Preset::Consor);
+    assert!(config.model.relations && config.model.no_word_vectors);
+    config.model.d_model = 32;
+    config.model.n_layers = 1;
+    config.model.n_heads = 2;
+    config.model.d_ff = 64;
+    config.epochs = 3;
+    config.learning_rate = 3e-3;
+    let (train_set, val_set) = (split(SplitName::Train), split(SplitName::Val));
+    let summary = train(
+        k(),
+        train_set,
+        val_set,
+        &config,
+        dir.path(),
+        false,
+        &mut |_| {},
+    )
+    .unwrap();
+    let losses: Vec<f64> = summary.log.iter().map(|r| r.train_loss).collect();
+    assert!(losses[2] < losses[0], "loss falls: {losses:?}");
+    let best = Model::load(&summary.best_checkpoint, &cpu_device()).unwrap();
+    let enc = encode_examples(k(), val_set, &config, false);
+    let sr = success_rate(&best, &enc, val_set);
+    let c = chance(val_set);
+    assert!(sr > c + 0.1, "success {sr} vs chance {c}");
+}
+
+#[test]
 fn padding_does_not_change_the_real_tokens() {
     for relational in [false, true] {
         let mut config = tiny();
