@@ -128,12 +128,7 @@ pub fn context_placement(
     vocabulary: &Vocabulary,
     scene: &NamedScene,
 ) -> Result<ContextPlacement, KnowledgeError> {
-    let receptacles = scene.receptacles();
-    let placed: Vec<(usize, &str)> = receptacles
-        .iter()
-        .enumerate()
-        .flat_map(|(r, x)| x.objects.iter().map(move |o| (r, o.as_str())))
-        .collect();
+    let placed = scene.placed();
     let table: Vec<&str> = scene.table().iter().map(String::as_str).collect();
     let names: Vec<&str> = placed
         .iter()

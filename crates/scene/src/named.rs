@@ -138,6 +138,15 @@ impl NamedScene {
         &self.table
     }
 
+    /// Every placed object with its receptacle index, receptacle by receptacle.
+    pub fn placed(&self) -> Vec<(usize, &str)> {
+        self.receptacles
+            .iter()
+            .enumerate()
+            .flat_map(|(r, x)| x.objects.iter().map(move |o| (r, o.as_str())))
+            .collect()
+    }
+
     /// How the input keyed its receptacles.
     pub fn key_style(&self) -> KeyStyle {
         self.style

@@ -105,11 +105,7 @@ impl OpenEncoder<'_> {
         answers: Option<Vec<Vec<usize>>>,
     ) -> Result<OpenEncoded, KnowledgeError> {
         let receptacles = scene.receptacles();
-        let placed: Vec<(usize, &str)> = receptacles
-            .iter()
-            .enumerate()
-            .flat_map(|(r, x)| x.objects.iter().map(move |o| (r, o.as_str())))
-            .collect();
+        let placed = scene.placed();
         let table: Vec<&str> = scene.table().iter().map(String::as_str).collect();
         let object_names: Vec<&str> = placed
             .iter()
