@@ -11,8 +11,12 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use std::collections::{BTreeMap, HashSet};
 
+/// Stream of the unseen-val object sets (streams 0 and 1 draw the seen and unseen-test
+/// sets, `2 + split` each split's partial scenes).
+const UNSEEN_VAL_STREAM: u64 = 2 + SplitName::ALL.len() as u64;
+
 /// Settings of the generator; [`Default`] gives the published ones.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct DatasetConfig {
     /// Seed of every random choice (default: the published generator's 843846553).
     pub seed: u64,
@@ -88,17 +92,12 @@ pub fn generate(
     stats.record_sampling("seen", sampler.drawn, sampler.rejected);
     let mut by_split: BTreeMap<SplitName, Vec<GoalScene>> = BTreeMap::new();
     for kept in classes {
-        let n = kept.len();
-        let train = 9 * n / 10;
-        let val = (n - train) / 2;
+        let ranges = seen_split_ranges(kept.len());
         for (i, goals) in kept.into_iter().enumerate() {
-            let split = if i < train {
-                SplitName::Train
-            } else if i < train + val {
-                SplitName::Val
-            } else {
-                SplitName::Test
-            };
+            let split = ranges
+                .iter()
+                .find(|(_, start, end)| (*start..*end).contains(&i))
+                .map_or(SplitName::Test, |r| r.0);
             by_split
                 .entry(split)
                 .or_default()
@@ -128,6 +127,24 @@ pub fn generate(
             by_split.get(&SplitName::UnseenTest),
             "unseen-test",
         )?;
+
+        // Unseen-object validation: its own stream, and no category set (so no object
+        // multiset) in common with the unseen test set.
+        let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+        rng.set_stream(UNSEEN_VAL_STREAM);
+        let used = std::mem::take(&mut sampler.used);
+        let mut sampler = Sampler::new(knowledge, "unseen-val", &unseen, config)?;
+        sampler.used = used;
+        let classes = sampler.select(u / 2, u / 2, None, &mut rng, progress)?;
+        stats.record_sampling("unseen-val", sampler.drawn, sampler.rejected);
+        for kept in classes {
+            for (i, goals) in kept.into_iter().enumerate() {
+                by_split
+                    .entry(SplitName::UnseenVal)
+                    .or_default()
+                    .extend(goal_scenes(goals, i, &mut rng)?);
+            }
+        }
     }
 
     let total_goals: u64 = by_split.values().map(|v| v.len() as u64).sum();
@@ -269,7 +286,6 @@ impl<'a> Sampler<'a> {
         } else {
             "sampling unseen object sets"
         };
-        let (min, max) = (self.config.min_categories, self.config.max_categories);
         let total = (want_aliased + want_unaliased) as u64;
         while self.aliased.len() < want_aliased || self.unaliased.len() < want_unaliased {
             if self.used.len() as u64 == self.sets {
@@ -281,21 +297,12 @@ impl<'a> Sampler<'a> {
                     needed: want_aliased.max(want_unaliased),
                 });
             }
-            let k = rng.gen_range(min..=max);
-            let mut set: Vec<ObjectId> = index::sample(rng, self.categories.len(), k)
-                .into_iter()
-                .map(|i| self.categories[i])
-                .collect();
-            set.sort_unstable();
+            let set = draw_categories(self.categories, self.config, rng);
             if !self.used.insert(set.clone()) {
                 continue;
             }
             self.drawn += 1;
-            let mut objects: Vec<ObjectId> = set
-                .iter()
-                .flat_map(|&c| std::iter::repeat_n(c, rng.gen_range(1..=self.config.max_instances)))
-                .collect();
-            objects.shuffle(rng);
+            let objects = draw_instances(&set, self.config, rng);
             let Some(aliased) = is_aliased(self.knowledge, &objects)? else {
                 self.rejected += 1;
                 continue;
@@ -318,6 +325,47 @@ impl<'a> Sampler<'a> {
         }
         Ok(())
     }
+}
+
+/// SPEC §4 step 1: a sorted set of `min..=max` distinct categories from the pool.
+pub(crate) fn draw_categories(
+    categories: &[ObjectId],
+    config: &DatasetConfig,
+    rng: &mut ChaCha8Rng,
+) -> Vec<ObjectId> {
+    let k = rng.gen_range(config.min_categories..=config.max_categories);
+    let mut set: Vec<ObjectId> = index::sample(rng, categories.len(), k)
+        .into_iter()
+        .map(|i| categories[i])
+        .collect();
+    set.sort_unstable();
+    set
+}
+
+/// SPEC §4 step 2: `1..=max_instances` instances of each category, shuffled.
+pub(crate) fn draw_instances(
+    set: &[ObjectId],
+    config: &DatasetConfig,
+    rng: &mut ChaCha8Rng,
+) -> Vec<ObjectId> {
+    let mut objects: Vec<ObjectId> = set
+        .iter()
+        .flat_map(|&c| std::iter::repeat_n(c, rng.gen_range(1..=config.max_instances)))
+        .collect();
+    objects.shuffle(rng);
+    objects
+}
+
+/// Where each seen split's object sets lie in an aliasing class's kept list (SPEC §4:
+/// the first 90 % train, then 5 % val, the rest test): `(split, start, end)`.
+pub(crate) fn seen_split_ranges(needed: usize) -> [(SplitName, usize, usize); 3] {
+    let train = 9 * needed / 10;
+    let val = (needed - train) / 2;
+    [
+        (SplitName::Train, 0, train),
+        (SplitName::Val, train, train + val),
+        (SplitName::Test, train + val, needed),
+    ]
 }
 
 /// A kept object set with its four dataset goals.

@@ -9,6 +9,7 @@ mod error;
 mod files;
 mod generate;
 mod open;
+mod prior;
 mod stats;
 
 pub use error::DatasetError;
@@ -17,6 +18,7 @@ pub use files::{
 };
 pub use generate::{generate, DatasetConfig, GeneratedDataset, Progress};
 pub use open::{generate_open, OpenConfig, OpenRule, OpenScene};
+pub use prior::{classify, GeneratorPrior, PoolCounts, SetClass};
 pub use stats::{CountPair, DatasetStats, SplitStats};
 
 use consor_scene::{Scene, Schema};
@@ -46,7 +48,7 @@ impl Example {
     }
 }
 
-/// The four files of a generated dataset.
+/// The five files of a generated dataset.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum SplitName {
     /// Seen objects, training.
@@ -57,24 +59,38 @@ pub enum SplitName {
     Test,
     /// Unseen objects (Table II).
     UnseenTest,
+    /// Unseen objects, validation (object sets disjoint from the unseen test set's).
+    UnseenVal,
 }
 
 impl SplitName {
     /// All splits, in file order.
-    pub const ALL: [SplitName; 4] = [
+    pub const ALL: [SplitName; 5] = [
         SplitName::Train,
         SplitName::Val,
         SplitName::Test,
         SplitName::UnseenTest,
+        SplitName::UnseenVal,
     ];
 
-    /// File stem: `train`, `val`, `test`, `unseen-test`.
+    /// File stem: `train`, `val`, `test`, `unseen-test`, `unseen-val`.
     pub fn name(self) -> &'static str {
         match self {
             SplitName::Train => "train",
             SplitName::Val => "val",
             SplitName::Test => "test",
             SplitName::UnseenTest => "unseen-test",
+            SplitName::UnseenVal => "unseen-val",
         }
+    }
+
+    /// The split whose file stem this is.
+    pub fn from_stem(stem: &str) -> Option<SplitName> {
+        SplitName::ALL.into_iter().find(|s| s.name() == stem)
+    }
+
+    /// Whether its objects come from the unseen pool.
+    pub fn unseen(self) -> bool {
+        matches!(self, SplitName::UnseenTest | SplitName::UnseenVal)
     }
 }

@@ -27,8 +27,16 @@ pub struct GroupResult {
     pub nsed_mean: Option<f64>,
     /// M_NSED SD.
     pub nsed_sd: Option<f64>,
-    /// The consistency ceiling of the same examples.
+    /// The uniform-prior consistency bound of the same examples (JSON `ceiling`:
+    /// every schema whose goal fits the scene taken as equally likely; not an upper
+    /// bound, see [`crate::bayes`]).
     pub ceiling: f64,
+    /// The Bayes bound of the same examples, where the split is known.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bayes_bound: Option<f64>,
+    /// Its error (two standard errors of a measured success rate).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bayes_bound_error: Option<f64>,
 }
 
 impl GroupResult {
@@ -65,6 +73,8 @@ fn group(metrics: &Metrics, ceilings: &[f64]) -> GroupResult {
         } else {
             ceilings.iter().sum::<f64>() / ceilings.len() as f64
         },
+        bayes_bound: None,
+        bayes_bound_error: None,
     }
 }
 
@@ -123,29 +133,50 @@ pub fn evaluate_method(
 }
 
 impl Evaluation {
-    /// A readable table: per schema M_SR, M_NSED (SD), ceiling and the gap to it.
+    /// Sets the Bayes bound of these examples beside the other figures.
+    pub fn attach_bayes_bound(&mut self, bound: &crate::BayesBound) {
+        for (s, g) in self.by_schema.iter_mut() {
+            if let Some(b) = bound.by_schema.get(s) {
+                g.bayes_bound = Some(b.bound);
+                g.bayes_bound_error = Some(b.error);
+            }
+        }
+        self.overall.bayes_bound = Some(bound.overall.bound);
+        self.overall.bayes_bound_error = Some(bound.overall.error);
+    }
+
+    /// A readable table: per schema M_SR, M_NSED (SD), the uniform-prior consistency
+    /// bound, the Bayes bound (where known) and the gap from M_SR to the Bayes bound.
     pub fn table(&self) -> String {
         use std::fmt::Write;
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "{:<11} {:>6} {:>8} {:>14} {:>8} {:>8}",
-            "schema", "n", "M_SR", "M_NSED (SD)", "ceiling", "gap"
+            "{:<11} {:>6} {:>8} {:>14} {:>12} {:>15} {:>8}",
+            "schema", "n", "M_SR", "M_NSED (SD)", "uniform-prior", "Bayes bound", "gap"
         );
         let row = |s: &mut String, name: &str, g: &GroupResult| {
             let nsed = match (g.nsed_mean, g.nsed_sd) {
                 (Some(m), Some(sd)) => format!("{m:.2} ({sd:.2})"),
                 _ => "–".to_string(),
             };
+            let (bayes, gap) = match (g.bayes_bound, g.bayes_bound_error) {
+                (Some(b), Some(e)) => (
+                    format!("{:.1} ± {:.1} %", 100.0 * b, 100.0 * e),
+                    format!("{:.1}", 100.0 * (b - g.success_rate)),
+                ),
+                _ => ("–".to_string(), "–".to_string()),
+            };
             let _ = writeln!(
                 s,
-                "{:<11} {:>6} {:>7.1}% {:>14} {:>7.1}% {:>7.1}",
+                "{:<11} {:>6} {:>7.1}% {:>14} {:>11.1}% {:>15} {:>8}",
                 name,
                 g.n,
                 100.0 * g.success_rate,
                 nsed,
                 100.0 * g.ceiling,
-                100.0 * (g.ceiling - g.success_rate)
+                bayes,
+                gap
             );
         };
         for (schema, g) in &self.by_schema {

@@ -2,12 +2,14 @@
 //! success rate M_SR (the fraction of examples whose prediction has SED 0 to the goal)
 //! and M_NSED (mean and SD of the SED over the examples with SED > 0).
 
+pub mod bayes;
 mod ceiling;
 mod evaluate;
 pub mod household;
 mod oracle;
 pub mod published;
 
+pub use bayes::{bayes_bound, BayesBound, BayesOracle, BoundValue};
 pub use ceiling::{ceiling, consistent_schemas, example_ceiling};
 pub use evaluate::{evaluate, evaluate_method, Evaluation, GroupResult, Method};
 pub use oracle::Oracle;

@@ -1,6 +1,7 @@
 //! Model and training configurations, with the paper's values as a preset.
 
 use crate::encoding::TokenOrder;
+use consor_scene::Schema;
 use serde::{Deserialize, Serialize};
 
 /// How a table object's container is chosen from the container centroids.
@@ -67,6 +68,15 @@ pub struct ModelConfig {
     /// Leave the word vectors out of the tokens; see [`crate::encoding::InputSpec`].
     #[serde(default)]
     pub no_word_vectors: bool,
+    /// With [`ModelConfig::relations`], also give each pair whether its similarity
+    /// passes the schema's threshold (the generator's own rule; a model given these
+    /// bits is "rule-informed"); see [`crate::encoding::InputSpec`].
+    #[serde(default = "yes")]
+    pub threshold_bits: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl ModelConfig {
@@ -88,6 +98,7 @@ impl ModelConfig {
             knowledge_features: false,
             relations: false,
             no_word_vectors: false,
+            threshold_bits: false,
         }
     }
 
@@ -108,6 +119,7 @@ impl ModelConfig {
             knowledge_features: false,
             relations: true,
             no_word_vectors: true,
+            threshold_bits: true,
         }
     }
 
@@ -126,6 +138,7 @@ impl ModelConfig {
             knowledge_features: self.knowledge_features,
             relations: self.relations,
             no_word_vectors: self.no_word_vectors,
+            threshold_bits: self.threshold_bits,
         }
     }
 
@@ -190,6 +203,14 @@ pub struct TrainConfig {
     /// table (same goal, same number moved) and relabel its containers at random.
     #[serde(default)]
     pub augment: bool,
+    /// The schemas whose examples are trained and validated on (all four unless a
+    /// schema is held out, as in leave-one-schema-out).
+    #[serde(default = "all_schemas")]
+    pub schemas: Vec<Schema>,
+}
+
+fn all_schemas() -> Vec<Schema> {
+    Schema::ALL.to_vec()
 }
 
 impl TrainConfig {
@@ -209,6 +230,7 @@ impl TrainConfig {
                 cosine_decay: false,
                 input_noise: 0.0,
                 augment: false,
+                schemas: all_schemas(),
             },
             Preset::Consor => TrainConfig {
                 model: ModelConfig::consor(),
@@ -223,6 +245,7 @@ impl TrainConfig {
                 cosine_decay: true,
                 input_noise: 0.0,
                 augment: true,
+                schemas: all_schemas(),
             },
         }
     }

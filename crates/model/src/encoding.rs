@@ -140,6 +140,10 @@ pub struct InputSpec {
     /// names a category (with [`InputSpec::relations`] the model then sees only how
     /// objects relate, which holds for unseen categories as for seen ones).
     pub no_word_vectors: bool,
+    /// With [`InputSpec::relations`], set the three "links the pair" features
+    /// (similarity past the schema's threshold: the generator's rule); false leaves
+    /// them 0, so the model sees continuous similarities only (generic relations).
+    pub threshold_bits: bool,
 }
 
 /// A code vector: random from `rng`, or fixed for `key`.
@@ -312,7 +316,9 @@ pub fn encode(
                             (schema.distance(knowledge, x, y), schema.threshold())
                         {
                             cell[2 + s] = (1.0 - d) as f32;
-                            cell[5 + s] = f32::from(u8::from(d < t));
+                            if spec.threshold_bits {
+                                cell[5 + s] = f32::from(u8::from(d < t));
+                            }
                         }
                     }
                 }

@@ -19,7 +19,7 @@ use burn::tensor::Bytes;
 use burn::tensor::Distribution;
 use consor_dataset::Example;
 use consor_knowledge::Knowledge;
-use consor_scene::scene_edit_distance;
+use consor_scene::{scene_edit_distance, Schema};
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -213,10 +213,30 @@ pub fn train(
     progress: &mut dyn FnMut(TrainEvent),
 ) -> Result<TrainSummary, ModelError> {
     config.model.validate().map_err(ModelError::Config)?;
+    let kept = |set: &[Example]| -> Vec<Example> {
+        set.iter()
+            .filter(|e| config.schemas.contains(&e.schema))
+            .cloned()
+            .collect()
+    };
+    let (train_kept, val_kept);
+    let (train_set, val_set) = if Schema::ALL.iter().all(|s| config.schemas.contains(s)) {
+        (train_set, val_set)
+    } else {
+        train_kept = kept(train_set);
+        val_kept = kept(val_set);
+        (&train_kept[..], &val_kept[..])
+    };
     if train_set.is_empty() || val_set.is_empty() {
-        return Err(ModelError::Data(
-            "training needs non-empty train and val sets".into(),
-        ));
+        return Err(ModelError::Data(format!(
+            "training needs non-empty train and val sets (schemas {})",
+            config
+                .schemas
+                .iter()
+                .map(|s| s.name())
+                .collect::<Vec<_>>()
+                .join(",")
+        )));
     }
     std::fs::create_dir_all(run_dir).map_err(io(run_dir))?;
     let config_path = run_dir.join("config.json");

@@ -60,6 +60,7 @@ fn spec(order: TokenOrder) -> InputSpec {
         knowledge_features: false,
         relations: false,
         no_word_vectors: false,
+        threshold_bits: true,
     }
 }
 
@@ -398,6 +399,7 @@ fn identity_codes_mark_categories_and_nothing_else() {
         knowledge_features: false,
         relations: false,
         no_word_vectors: false,
+        threshold_bits: true,
     };
     let e = split(SplitName::Test)
         .iter()

@@ -2,7 +2,9 @@
 //! dataset file.
 
 use super::load;
-use super::methods::{evaluate_named, LlmArgs, MethodName, Setup};
+use super::methods::{evaluate_named, generator_prior, LlmArgs, MethodName, Setup};
+use consor_eval::{bayes_bound, BayesOracle};
+use consor_knowledge::Knowledge;
 use super::models::{load_open_model, model_name};
 use crate::{bad_input, Failure};
 use consor_baselines::context::context_placement;
@@ -72,7 +74,12 @@ pub fn run(args: Args) -> Result<(), Failure> {
         llm: &args.llm,
         data: &args.data,
     };
-    let result = evaluate_named(args.method, &setup, &examples)?;
+    let mut result = evaluate_named(args.method, &setup, &examples)?;
+    let (prior, split) = generator_prior(&args.data)?;
+    if let Some(split) = split {
+        let oracle = BayesOracle::new(Knowledge::builtin(), &prior, split);
+        result.attach_bayes_bound(&bayes_bound(&oracle, &examples));
+    }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&result)?);
     } else {

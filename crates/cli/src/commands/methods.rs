@@ -6,8 +6,8 @@ use super::{load, split_file};
 use crate::{bad_input, Failure};
 use consor_baselines::abdo_cf::{AbdoCf, AbdoCfMethod, FitConfig, Variant};
 use consor_baselines::llm::{self, LlmConfig, RunSummary};
-use consor_dataset::Example;
-use consor_eval::{evaluate, evaluate_method, Evaluation, Oracle};
+use consor_dataset::{DatasetConfig, Example, GeneratorPrior, SplitName};
+use consor_eval::{evaluate, evaluate_method, BayesOracle, Evaluation, Oracle};
 use consor_knowledge::Knowledge;
 use consor_model::encoding::TokenOrder;
 use consor_model::ModelMethod;
@@ -24,8 +24,12 @@ pub enum MethodName {
     AbdoCf,
     /// Abdo-CF keeping the objects already placed.
     AbdoCfContext,
-    /// The schema oracle: knows the four rules (its success rate is the ceiling).
+    /// The uniform-prior oracle: knows the four rules, takes every schema that fits
+    /// as equally likely (its success rate is the uniform-prior consistency bound).
     Oracle,
+    /// The Bayes oracle: knows the four rules and the generator's prior, completes the
+    /// most probable goal (its success rate is the Bayes bound).
+    BayesOracle,
     /// A few-shot prompt to an OpenAI-compatible chat-completions endpoint.
     Llm,
     /// Household scenarios: the receptacle of the most similar placed object (MiniLM
@@ -51,6 +55,7 @@ impl MethodName {
             MethodName::AbdoCf => "abdo-cf",
             MethodName::AbdoCfContext => "abdo-cf-context",
             MethodName::Oracle => "oracle",
+            MethodName::BayesOracle => "bayes-oracle",
             MethodName::Llm => "llm",
             MethodName::Nearest => "nearest",
             MethodName::Context => "context",
@@ -167,6 +172,20 @@ pub fn evaluate_named(
             &Oracle::new(knowledge),
             examples,
         )),
+        MethodName::BayesOracle => {
+            let (prior, split) = generator_prior(setup.data)?;
+            let split = split.ok_or_else(|| {
+                bad_input(anyhow::anyhow!(
+                    "--method bayes-oracle needs to know the split: name the file after it \
+                     (train, val, test, unseen-val, unseen-test), as `consor dataset` does"
+                ))
+            })?;
+            Ok(evaluate_method(
+                knowledge,
+                &BayesOracle::new(knowledge, &prior, split),
+                examples,
+            ))
+        }
         MethodName::ConsorOpen => {
             let model = super::models::load_open_model(setup.model.map(Path::new))?;
             let vocabulary = consor_knowledge::open::Vocabulary::new()?;
@@ -198,6 +217,33 @@ pub fn evaluate_named(
 }
 
 /// Abdo-CF on examples (an error names any category it was not trained on).
+/// Monte Carlo draws per pool behind the Bayes bound's prior (its seed: the dataset's).
+pub const PRIOR_DRAWS: usize = 40_000;
+
+/// The generator's prior for the dataset `data` belongs to (settings from the
+/// `stats.json` beside it, else the defaults) and the split its file stem names.
+pub fn generator_prior(data: &Path) -> Result<(GeneratorPrior, Option<SplitName>), Failure> {
+    let dir = data.parent().unwrap_or(Path::new("."));
+    let stats = dir.join("stats.json");
+    let config = if stats.exists() {
+        let text = std::fs::read_to_string(&stats)
+            .map_err(|e| bad_input(anyhow::anyhow!("cannot read {}: {e}", stats.display())))?;
+        let v: serde_json::Value = serde_json::from_str(&text)
+            .map_err(|e| bad_input(anyhow::anyhow!("{}: {e}", stats.display())))?;
+        serde_json::from_value(v["config"].clone())
+            .map_err(|e| bad_input(anyhow::anyhow!("{}: config: {e}", stats.display())))?
+    } else {
+        DatasetConfig::default()
+    };
+    let split = data
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .and_then(SplitName::from_stem);
+    let prior = GeneratorPrior::estimate(Knowledge::builtin(), &config, PRIOR_DRAWS, config.seed)
+        .map_err(|e| Failure::Other(e.into()))?;
+    Ok((prior, split))
+}
+
 pub fn evaluate_abdo(
     model: &AbdoCf,
     name: MethodName,

@@ -7,6 +7,7 @@ use consor_model::config::{LossKind, PlacementRule, Preset, TrainConfig};
 use consor_model::encoding::TokenOrder;
 use consor_model::train::{train, TrainEvent};
 use consor_model::ModelError;
+use consor_scene::Schema;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 
@@ -81,6 +82,15 @@ pub struct Args {
     /// Leave the word vectors out of the tokens: true or false.
     #[arg(long)]
     no_word_vectors: Option<bool>,
+    /// With --relations, also give each pair whether its similarity passes the
+    /// schema's threshold (the generator's rule: "rule-informed"); false gives the
+    /// continuous similarities only (generic relations): true or false.
+    #[arg(long)]
+    threshold_bits: Option<bool>,
+    /// Train and validate only on these schemas' examples, e.g.
+    /// `class,utility,affordance` (leave-one-schema-out); default all four.
+    #[arg(long, value_delimiter = ',')]
+    schemas: Option<Vec<Schema>>,
     /// Redraw each example's table objects and container labels every epoch.
     #[arg(long)]
     augment: bool,
@@ -121,6 +131,10 @@ impl Args {
             .unwrap_or(c.model.knowledge_features);
         c.model.relations = self.relations.unwrap_or(c.model.relations);
         c.model.no_word_vectors = self.no_word_vectors.unwrap_or(c.model.no_word_vectors);
+        c.model.threshold_bits = self.threshold_bits.unwrap_or(c.model.threshold_bits);
+        if let Some(s) = &self.schemas {
+            c.schemas = s.clone();
+        }
         c.augment |= self.augment;
         c
     }
