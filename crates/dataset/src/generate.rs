@@ -128,13 +128,24 @@ pub fn generate(
             "unseen-test",
         )?;
 
-        // Unseen-object validation: its own stream, and no category set (so no object
-        // multiset) in common with the unseen test set.
+        // Unseen-object validation: its own stream, and no object multiset in common
+        // with the unseen test set (neither a kept set nor its instance-equalized list).
         let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
         rng.set_stream(UNSEEN_VAL_STREAM);
-        let used = std::mem::take(&mut sampler.used);
+        // The unseen pool has too few category sets for a second set of this size, so
+        // here only multisets must differ.
         let mut sampler = Sampler::new(knowledge, "unseen-val", &unseen, config)?;
-        sampler.used = used;
+        sampler.by_multiset = true;
+        sampler.sets = (config.min_categories..=config.max_categories)
+            .map(|k| {
+                binomial(unseen.len() as u64, k as u64)
+                    .saturating_mul((config.max_instances as u64).saturating_pow(k as u32))
+            })
+            .sum();
+        sampler.forbidden = by_split[&SplitName::UnseenTest]
+            .iter()
+            .map(|g| sorted(g.scene.objects()))
+            .collect();
         let classes = sampler.select(u / 2, u / 2, None, &mut rng, progress)?;
         stats.record_sampling("unseen-val", sampler.drawn, sampler.rejected);
         for kept in classes {
@@ -202,6 +213,11 @@ struct Sampler<'a> {
     categories: &'a [ObjectId],
     config: &'a DatasetConfig,
     used: HashSet<Vec<ObjectId>>,
+    /// Sorted multisets that may not be kept, nor have their equalized list here.
+    forbidden: HashSet<Vec<ObjectId>>,
+    /// Whether `used` holds multisets (a category set may recur with other instance
+    /// counts) instead of category sets.
+    by_multiset: bool,
     sets: u64,
     drawn: usize,
     rejected: usize,
@@ -232,6 +248,8 @@ impl<'a> Sampler<'a> {
             categories,
             config,
             used: HashSet::new(),
+            forbidden: HashSet::new(),
+            by_multiset: false,
             sets,
             drawn: 0,
             rejected: 0,
@@ -298,11 +316,21 @@ impl<'a> Sampler<'a> {
                 });
             }
             let set = draw_categories(self.categories, self.config, rng);
-            if !self.used.insert(set.clone()) {
+            if !self.by_multiset && !self.used.insert(set.clone()) {
+                continue;
+            }
+            let objects = draw_instances(&set, self.config, rng);
+            if self.by_multiset && !self.used.insert(sorted(&objects)) {
                 continue;
             }
             self.drawn += 1;
-            let objects = draw_instances(&set, self.config, rng);
+            if !self.forbidden.is_empty()
+                && (self.forbidden.contains(&sorted(&objects))
+                    || self.forbidden.contains(&sorted(&uniform(&objects))))
+            {
+                self.rejected += 1;
+                continue;
+            }
             let Some(aliased) = is_aliased(self.knowledge, &objects)? else {
                 self.rejected += 1;
                 continue;
@@ -325,6 +353,12 @@ impl<'a> Sampler<'a> {
         }
         Ok(())
     }
+}
+
+fn sorted(objects: &[ObjectId]) -> Vec<ObjectId> {
+    let mut v = objects.to_vec();
+    v.sort_unstable();
+    v
 }
 
 /// SPEC §4 step 1: a sorted set of `min..=max` distinct categories from the pool.

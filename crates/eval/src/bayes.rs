@@ -111,6 +111,17 @@ impl<'a> BayesOracle<'a> {
         p
     }
 
+    /// `W(M | schema)`: the chance that the generator keeps a set whose `schema` goal
+    /// is on the list `objects`, up to a factor shared by sets of the same categories
+    /// (0 where the schema has no goal for them).
+    pub fn schema_weight(&self, objects: &[ObjectId], schema: Schema) -> f64 {
+        self.set_prior(objects)
+            .goals
+            .iter()
+            .find(|g| g.0 == schema)
+            .map_or(0.0, |g| g.2)
+    }
+
     /// `W(M | ooe)`: the summed chance of every set whose instance-equalized list is
     /// `M` (each of its `k` categories `1..=m` times, some `m` times: `m^k − (m−1)^k`
     /// sets). The generator treats them all alike: the clustering goals depend only on
