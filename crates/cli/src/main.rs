@@ -30,7 +30,8 @@ enum Command {
     TrainOpen(commands::train_open::Args),
     /// Fit a baseline (Abdo-CF) on a generated dataset's training split.
     TrainBaseline(commands::train_baseline::Args),
-    /// Evaluate a method on a dataset file: M_SR, M_NSED and the consistency ceiling.
+    /// Evaluate a method on a dataset file: M_SR, M_NSED, the uniform-prior consistency
+    /// bound and the Bayes bound.
     Eval(Box<commands::eval::Args>),
     /// Every method on the seen and unseen test sets: the paper's Tables I and II.
     Compare(Box<commands::compare::Args>),

@@ -106,18 +106,28 @@ fn train_eval_arrange() {
     let mut total = 0;
     for (schema, g) in v["by_schema"].as_object().unwrap() {
         assert!(["class", "utility", "affordance", "ooe"].contains(&schema.as_str()));
-        for key in ["n", "success_rate", "nsed_mean", "nsed_sd", "ceiling"] {
+        for key in [
+            "n",
+            "success_rate",
+            "nsed_mean",
+            "nsed_sd",
+            "ceiling",
+            "bayes_bound",
+            "bayes_bound_error",
+        ] {
             assert!(g.get(key).is_some(), "{schema} lacks {key}");
         }
         let c = g["ceiling"].as_f64().unwrap();
         assert!((0.0..=1.0).contains(&c));
+        let b = g["bayes_bound"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&b));
         total += g["n"].as_u64().unwrap();
     }
     assert_eq!(total, n);
     assert_eq!(v["overall"]["n"].as_u64().unwrap(), n);
     let table = ok(&["eval", "--data", &s(&test), "--model", &s(&model)]);
     assert!(
-        table.contains("ceiling") && table.contains("overall"),
+        table.contains("uniform-prior") && table.contains("Bayes bound") && table.contains("overall"),
         "{table}"
     );
 
@@ -219,6 +229,25 @@ fn baselines_oracle_and_compare() {
         v["overall"]["ceiling"].as_f64().unwrap(),
     );
     assert!((sr - c).abs() < 0.05, "oracle {sr} vs ceiling {c}");
+    // The Bayes oracle scores its bound within the stated error, and at least as well
+    // as the uniform-prior oracle.
+    let v: Value = serde_json::from_str(&ok(&[
+        "eval",
+        "--method",
+        "bayes-oracle",
+        "--data",
+        &s(&test),
+        "--json",
+    ]))
+    .unwrap();
+    let o = &v["overall"];
+    let (bayes, bound, error) = (
+        o["success_rate"].as_f64().unwrap(),
+        o["bayes_bound"].as_f64().unwrap(),
+        o["bayes_bound_error"].as_f64().unwrap(),
+    );
+    assert!((bayes - bound).abs() <= error, "{bayes} vs {bound} ± {error}");
+    assert!(sr <= bound + error, "uniform-prior oracle {sr} above {bound} ± {error}");
     // The LLM without an endpoint or log is a usage error naming what is missing.
     let o = consor(&["eval", "--method", "llm", "--data", &s(&test)]);
     assert_eq!(o.status.code(), Some(2));
@@ -261,7 +290,8 @@ fn baselines_oracle_and_compare() {
     assert!(
         text.contains("Table I")
             && text.contains("Table II")
-            && text.contains("consistency ceiling"),
+            && text.contains("uniform-prior consistency bound")
+            && text.contains("Bayes bound"),
         "{text}"
     );
 }

@@ -1,5 +1,8 @@
-//! The consistency ceiling (SPEC §9): the best expected success rate of any method
-//! that knows the four schema rules and takes them as equally likely.
+//! The uniform-prior consistency bound (SPEC §9's "consistency ceiling", `ceiling` in
+//! JSON): the expected success rate of a method that knows the four schema rules and
+//! takes every schema whose goal fits a scene as equally likely. It is not an upper
+//! bound: the generator makes the schemas unequally likely given a scene (see
+//! [`crate::bayes`] for the bound that is one).
 
 use consor_knowledge::Knowledge;
 use consor_scene::sed::matched_objects;
@@ -24,7 +27,7 @@ pub fn consistent_schemas(knowledge: &Knowledge, initial: &Scene) -> Vec<(Schema
         .collect()
 }
 
-/// One example's contribution to the ceiling: among the consistent schemas, the share
+/// One example's uniform-prior consistency bound: among the consistent schemas, the share
 /// of those that give the most common partition (1 when they all agree).
 pub fn example_ceiling(knowledge: &Knowledge, initial: &Scene) -> f64 {
     let kept = consistent_schemas(knowledge, initial);
@@ -40,7 +43,7 @@ pub fn example_ceiling(knowledge: &Knowledge, initial: &Scene) -> f64 {
     best as f64 / kept.len() as f64
 }
 
-/// The ceiling of a set of examples: the mean of [`example_ceiling`] over their initial
+/// The uniform-prior consistency bound of a set of examples: the mean of [`example_ceiling`] over their initial
 /// scenes (0 for an empty set).
 pub fn ceiling<'a>(knowledge: &Knowledge, initials: impl IntoIterator<Item = &'a Scene>) -> f64 {
     let (mut sum, mut n) = (0.0, 0usize);

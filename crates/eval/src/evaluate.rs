@@ -1,5 +1,5 @@
 //! Evaluating a method's predictions on a dataset: the metrics of SPEC §5 with the
-//! consistency ceiling of the same examples beside them.
+//! uniform-prior consistency bound of the same examples beside them.
 
 use crate::{ceiling::example_ceiling, Metrics, Outcome};
 use consor_dataset::Example;
@@ -16,7 +16,7 @@ pub trait Method {
     fn predict(&self, examples: &[Example]) -> Vec<Scene>;
 }
 
-/// Metrics of one group of examples with its ceiling.
+/// Metrics of one group of examples with its bounds.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct GroupResult {
     /// Number of examples.

@@ -1,18 +1,18 @@
-//! The schema oracle: a rule-based method that knows the data's generator.
+//! The uniform-prior schema oracle: a rule-based method that knows the four rules.
 //!
 //! It applies the four schema rules to the scene's objects, keeps the schemas that
 //! agree with the scene ([`consistent_schemas`]), and completes the scene as the most
 //! common kept partition (ties: the first in [`Schema::ALL`] order). Where the kept
 //! schemas all agree it cannot fail, and its expected success rate under equally
-//! likely schemas is the consistency ceiling; it shows how far a learned model is from
-//! a solution that knows the rules.
+//! likely schemas is the uniform-prior consistency bound. The Bayes oracle
+//! ([`crate::BayesOracle`]) also knows the generator's prior.
 
 use crate::{consistent_schemas, Method};
 use consor_dataset::Example;
 use consor_knowledge::Knowledge;
 use consor_scene::{Partition, Scene};
 
-/// The schema oracle of SPEC §9's consistency ceiling.
+/// The oracle of the uniform-prior consistency bound (SPEC §9's ceiling).
 pub struct Oracle<'a> {
     knowledge: &'a Knowledge,
 }

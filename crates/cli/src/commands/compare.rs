@@ -1,9 +1,13 @@
 //! `consor compare`: every method on the seen and the unseen test sets, printed as the
-//! paper's Table I and Table II with the ceiling and the published numbers beside ours.
+//! paper's Table I and Table II with the uniform-prior consistency bound, the Bayes
+//! bound and the published numbers beside ours.
 
 use super::methods::{
-    evaluate_abdo, evaluate_llm, evaluate_named, fit_abdo, LlmArgs, MethodName, Setup,
+    evaluate_abdo, evaluate_llm, evaluate_named, fit_abdo, generator_prior, LlmArgs, MethodName,
+    Setup,
 };
+use consor_dataset::SplitName;
+use consor_eval::{bayes_bound, BayesOracle};
 use super::{load, split_file};
 use crate::{bad_input, Failure};
 use consor_baselines::abdo_cf::AbdoCf;
@@ -27,7 +31,7 @@ pub struct Args {
         long,
         value_enum,
         value_delimiter = ',',
-        default_value = "consor,consor-open,abdo-cf,abdo-cf-context,oracle,llm"
+        default_value = "consor,consor-open,abdo-cf,abdo-cf-context,oracle,bayes-oracle,llm"
     )]
     methods: Vec<MethodName>,
     /// ConSOR checkpoint (default: the shipped one).
@@ -73,7 +77,10 @@ enum Row {
 struct Table {
     data: String,
     examples: usize,
+    /// The uniform-prior consistency bound (named `ceiling` since the first release).
     ceiling: BTreeMap<String, f64>,
+    /// The Bayes bound, with its error.
+    bayes_bound: BTreeMap<String, consor_eval::BoundValue>,
     #[serde(serialize_with = "in_order")]
     methods: Vec<(String, Row)>,
 }
@@ -116,6 +123,17 @@ pub fn run(args: Args) -> Result<(), Failure> {
         let model = args.model.as_ref().map(|p| p.display().to_string());
         let open_model = args.open_model.as_ref().map(|p| p.display().to_string());
         let log = args.llm_log_dir.join(format!("{split}.jsonl"));
+        let (prior, _) = generator_prior(&file)?;
+        let split_name = SplitName::from_stem(split).expect("a split's name");
+        let bound = bayes_bound(
+            &BayesOracle::new(knowledge, &prior, split_name),
+            &examples,
+        );
+        let mut bayes = BTreeMap::new();
+        for (s, b) in &bound.by_schema {
+            bayes.insert(s.name().to_string(), *b);
+        }
+        bayes.insert("overall".to_string(), bound.overall);
         let mut methods = Vec::new();
         let mut ceiling = BTreeMap::new();
         for &m in &args.methods {
@@ -177,6 +195,10 @@ pub fn run(args: Args) -> Result<(), Failure> {
                     Row::Ran(evaluate_named(m, &setup, &examples)?)
                 }
             };
+            let mut row = row;
+            if let Row::Ran(ev) = &mut row {
+                ev.attach_bayes_bound(&bound);
+            }
             if let Row::Ran(ev) = &row {
                 for (s, g) in &ev.by_schema {
                     ceiling.insert(s.name().to_string(), g.ceiling);
@@ -195,6 +217,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
                 data: file.display().to_string(),
                 examples: examples.len(),
                 ceiling,
+                bayes_bound: bayes,
                 methods,
             },
         );
@@ -267,7 +290,7 @@ fn render(t: &Table, title: &str, seen: bool) -> String {
             }
         }
     }
-    let _ = write!(s, "{:<34}", "consistency ceiling");
+    let _ = write!(s, "{:<34}", "uniform-prior consistency bound");
     for sc in Schema::TABLE_ORDER {
         let c = t
             .ceiling
@@ -280,6 +303,16 @@ fn render(t: &Table, title: &str, seen: bool) -> String {
         .get("overall")
         .map_or("–".to_string(), |c| format!("{:.1} %", 100.0 * c));
     let _ = writeln!(s, " {o:>9}");
+    let _ = write!(s, "{:<34}", "Bayes bound (± 2 SE)");
+    let bound = |b: Option<&consor_eval::BoundValue>| {
+        b.map_or("–".to_string(), |b| {
+            format!("{:.1} ± {:.1} %", 100.0 * b.bound, 100.0 * b.error)
+        })
+    };
+    for sc in Schema::TABLE_ORDER {
+        let _ = write!(s, " {:>w$}", bound(t.bayes_bound.get(sc.name())));
+    }
+    let _ = writeln!(s, " {:>9}", bound(t.bayes_bound.get("overall")));
     for (name, v) in published::table(seen) {
         let _ = write!(s, "{name:<34}");
         for x in v {

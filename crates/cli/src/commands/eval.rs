@@ -1,5 +1,5 @@
-//! `consor eval`: success rate, M_NSED and the consistency ceiling of a method on a
-//! dataset file.
+//! `consor eval`: success rate, M_NSED, the uniform-prior consistency bound and the
+//! Bayes bound of a method on a dataset file.
 
 use super::load;
 use super::methods::{evaluate_named, generator_prior, LlmArgs, MethodName, Setup};

@@ -117,7 +117,7 @@ fn results_table(md: &mut String, scored: &[Scored], not_run: &[(String, String)
         let _ = writeln!(md, "| {name} | not run: {why} | | | | |");
     }
     if let Some(s) = scored.first() {
-        let _ = write!(md, "| *consistency ceiling* |");
+        let _ = write!(md, "| *uniform-prior consistency bound* |");
         for sc in Schema::TABLE_ORDER {
             let c = s
                 .eval
@@ -305,7 +305,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
         let seen = *split == SplitName::Test;
         let _ = writeln!(
             rep.md,
-            "## {}\n\nM_SR / M_NSED (SD) on `{}` ({} examples). The ceiling is the best expected success rate of any method that knows the four schema rules (SPEC §9); the paper's ConSOR numbers come from an input order that encodes the answer (see below).\n",
+            "## {}\n\nM_SR / M_NSED (SD) on `{}` ({} examples). The uniform-prior consistency bound (SPEC §9's \"ceiling\") is the expected success rate of a method that knows the four schema rules and takes every schema that fits a scene as equally likely; it is not an upper bound (the generator makes the schemas unequally likely), the Bayes bound of `consor eval` is. The paper's ConSOR numbers come from an input order that encodes the answer (see below).\n",
             if seen { "Table I — seen objects, unseen arrangements" } else { "Table II — unseen objects" },
             file.display(),
             examples.len()
@@ -365,7 +365,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
         let pts = by_d(&|i| ceilings[i]);
         rows.insert("ceiling".into(), json!(pts));
         series.push(Series {
-            name: "ceiling".into(),
+            name: "uniform-prior bound".into(),
             points: pts,
             dashed: true,
         });
@@ -382,7 +382,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
             &chart,
             &format!("by-table-{}", sc.name()),
             &format!(
-                "Seen test set, {} schema ({} examples): success rate of each method and the consistency ceiling (dashed) against the number of objects still on the table.",
+                "Seen test set, {} schema ({} examples): success rate of each method and the uniform-prior consistency bound (dashed) against the number of objects still on the table.",
                 sc.name(),
                 idx.len()
             ),
