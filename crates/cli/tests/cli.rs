@@ -660,7 +660,7 @@ fn sed_jsonl() {
 
 // ------------------------------------------------------------------ consor dataset
 
-const SPLITS: [&str; 4] = ["train", "val", "test", "unseen-test"];
+const SPLITS: [&str; 5] = ["train", "val", "test", "unseen-test", "unseen-val"];
 
 fn dataset(out: &Path, seed: &str, extra: &[&str]) -> Output {
     let out = out.display().to_string();

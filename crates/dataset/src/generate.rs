@@ -71,7 +71,8 @@ struct Candidate {
     aliased: bool,
 }
 
-/// Generates the whole dataset: seen train/val/test and the unseen test set.
+/// Generates the whole dataset: seen train/val/test, the unseen test set and the
+/// unseen validation set.
 pub fn generate(
     knowledge: &Knowledge,
     config: &DatasetConfig,

@@ -6,14 +6,16 @@
 //! on the training split) and `llm/test.jsonl`, `llm/unseen-test.jsonl` (LLM logs to
 //! replay). Everything the report states is also written to `results.json`.
 
-use super::methods::fit_abdo;
+use super::methods::{fit_abdo, generator_prior};
 use super::{load, split_file};
 use crate::{bad_input, Failure};
 use consor_baselines::abdo_cf::{AbdoCf, AbdoCfMethod, FitConfig, Variant};
 use consor_baselines::llm;
 use consor_dataset::{Example, SplitName};
 use consor_eval::published;
-use consor_eval::{evaluate, example_ceiling, Evaluation, GroupResult, Method, Oracle};
+use consor_eval::{
+    bayes_bound, evaluate, example_ceiling, BayesOracle, Evaluation, GroupResult, Method, Oracle,
+};
 use consor_knowledge::Knowledge;
 use consor_model::config::TrainConfig;
 use consor_model::encoding::TokenOrder;
@@ -127,6 +129,16 @@ fn results_table(md: &mut String, scored: &[Scored], not_run: &[(String, String)
             let _ = write!(md, " {c} |");
         }
         let _ = writeln!(md, " {} |", pct(s.eval.overall.ceiling));
+        let bound = |g: &GroupResult| match (g.bayes_bound, g.bayes_bound_error) {
+            (Some(b), Some(e)) => format!("{} ± {:.1}", pct(b), 100.0 * e),
+            _ => "–".into(),
+        };
+        let _ = write!(md, "| ***Bayes bound*** (± 2 SE) |");
+        for sc in Schema::TABLE_ORDER {
+            let c = s.eval.by_schema.get(&sc).map_or("–".into(), bound);
+            let _ = write!(md, " {c} |");
+        }
+        let _ = writeln!(md, " {} |", bound(&s.eval.overall));
     }
     for (name, v) in published::table(seen) {
         let cells: Vec<String> = v.iter().map(|x| x.cell()).collect();
@@ -213,7 +225,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
         name: "consor".into(),
     };
     let mut tables: Vec<(Vec<Scored>, NotRun)> = Vec::new();
-    for (split, _, examples) in &sets {
+    for (split, file, examples) in &sets {
         let seen = *split == SplitName::Test;
         let mut scored = vec![score(knowledge, &consor_method, examples)];
         let mut not_run = Vec::new();
@@ -248,6 +260,13 @@ pub fn run(args: Args) -> Result<(), Failure> {
             });
         } else {
             not_run.push(("llm".to_string(), format!("no log at {}", log.display())));
+        }
+        let (prior, _) = generator_prior(file)?;
+        let bayes = BayesOracle::new(knowledge, &prior, *split);
+        scored.push(score(knowledge, &bayes, examples));
+        let bound = bayes_bound(&bayes, examples);
+        for s in &mut scored {
+            s.eval.attach_bayes_bound(&bound);
         }
         let mut by_method = serde_json::Map::new();
         for s in &scored {
