@@ -2,6 +2,7 @@
 //! into the outputs, checkpoints round-trip, runs resume, bad checkpoints are refused.
 
 use consor_dataset::{generate, DatasetConfig, Example, SplitName};
+use consor_scene::Schema;
 use consor_knowledge::Knowledge;
 use consor_model::batch::collate;
 use consor_model::config::{Preset, TrainConfig};
@@ -477,6 +478,23 @@ fn relations_say_how_objects_relate_and_nothing_about_the_goal() {
     // The placeholder relates to nothing but its own container.
     assert!(cell(2, 0).iter().all(|&x| x == 0.0));
     assert_eq!(cell(2, 2)[1], 1.0);
+    // Generic relations: the same similarities, no threshold bits.
+    let generic = encode(
+        k(),
+        &initial,
+        None,
+        InputSpec {
+            threshold_bits: false,
+            ..spec
+        },
+        None,
+        None,
+    );
+    let g = generic.relations.unwrap();
+    let gcell = |i: usize, j: usize| &g[(i * n + j) * RELATION_DIM..(i * n + j + 1) * RELATION_DIM];
+    assert_eq!(&gcell(0, 3)[..5], &ap[..5]);
+    assert_eq!(&gcell(0, 3)[5..], &[0.0, 0.0, 0.0]);
+    assert!((0..n).all(|i| (0..n).all(|j| gcell(i, j)[5..].iter().all(|&x| x == 0.0))));
 
     // In every token order (the published one reads the goal to order the tokens) the
     // relations are the canonical ones, permuted with the tokens; here a token is
@@ -545,4 +563,50 @@ fn sequential_placement_places_everything_and_ignores_token_order() {
     // One scene alone is placed as in a batch.
     let alone = model.place_scenes(k(), &initials[3..4], &[], TokenOrder::Canonical);
     assert_eq!(alone[0].0, canonical[3].0);
+}
+
+#[test]
+fn held_out_schemas_are_left_out_of_training_and_validation() {
+    let dir = tempfile::tempdir().unwrap();
+    let class_only: Vec<Example> = split(SplitName::Val)
+        .iter()
+        .filter(|e| e.schema == Schema::Class)
+        .cloned()
+        .collect();
+    assert!(!class_only.is_empty());
+    // Training on ooe alone with a validation set of class examples leaves nothing to
+    // validate on: the schemas filter both sets.
+    let config = TrainConfig {
+        schemas: vec![Schema::Ooe],
+        ..tiny()
+    };
+    let r = train(
+        k(),
+        split(SplitName::Train),
+        &class_only,
+        &config,
+        &dir.path().join("run"),
+        false,
+        &mut |_| {},
+    );
+    match r {
+        Err(ModelError::Data(m)) => assert!(m.contains("schemas ooe"), "{m}"),
+        other => panic!("expected a data error, got {:?}", other.map(|s| s.best)),
+    }
+    // The same sets with class kept train.
+    let config = TrainConfig {
+        schemas: vec![Schema::Class, Schema::Ooe],
+        epochs: 1,
+        ..tiny()
+    };
+    let r = train(
+        k(),
+        &split(SplitName::Train)[..200],
+        &class_only,
+        &config,
+        &dir.path().join("run2"),
+        false,
+        &mut |_| {},
+    );
+    assert!(r.is_ok(), "{:?}", r.err());
 }

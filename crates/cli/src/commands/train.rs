@@ -152,10 +152,21 @@ pub fn run(args: Args) -> Result<(), Failure> {
         train_set.truncate(n);
     }
     let val_set = load(&split_file(&args.data, "val")?)?;
+    let kept = |set: &[consor_dataset::Example]| {
+        set.iter()
+            .filter(|e| config.schemas.contains(&e.schema))
+            .count()
+    };
     eprintln!(
-        "training on {} examples, validating on {} ({:?} preset, {:?} loss, d_model {}, {} epochs at most)",
-        train_set.len(),
-        val_set.len(),
+        "training on {} examples, validating on {} (schemas {}; {:?} preset, {:?} loss, d_model {}, {} epochs at most)",
+        kept(&train_set),
+        kept(&val_set),
+        config
+            .schemas
+            .iter()
+            .map(|s| s.name())
+            .collect::<Vec<_>>()
+            .join(","),
         args.preset,
         config.loss,
         config.model.d_model,
