@@ -127,7 +127,9 @@ fn train_eval_arrange() {
     assert_eq!(v["overall"]["n"].as_u64().unwrap(), n);
     let table = ok(&["eval", "--data", &s(&test), "--model", &s(&model)]);
     assert!(
-        table.contains("uniform-prior") && table.contains("Bayes bound") && table.contains("overall"),
+        table.contains("uniform-prior")
+            && table.contains("Bayes bound")
+            && table.contains("overall"),
         "{table}"
     );
 
@@ -246,8 +248,14 @@ fn baselines_oracle_and_compare() {
         o["bayes_bound"].as_f64().unwrap(),
         o["bayes_bound_error"].as_f64().unwrap(),
     );
-    assert!((bayes - bound).abs() <= error, "{bayes} vs {bound} ± {error}");
-    assert!(sr <= bound + error, "uniform-prior oracle {sr} above {bound} ± {error}");
+    assert!(
+        (bayes - bound).abs() <= error,
+        "{bayes} vs {bound} ± {error}"
+    );
+    assert!(
+        sr <= bound + error,
+        "uniform-prior oracle {sr} above {bound} ± {error}"
+    );
     // The LLM without an endpoint or log is a usage error naming what is missing.
     let o = consor(&["eval", "--method", "llm", "--data", &s(&test)]);
     assert_eq!(o.status.code(), Some(2));

@@ -144,8 +144,7 @@ impl GeneratorPrior {
         let p = self.seen.pure_share(aliased);
         let t = self.config.goal_scenes_per_schema;
         let (needed, cap) = (t / 2, t * 5 / 200);
-        let Some(&(_, start, end)) = seen_split_ranges(needed).iter().find(|r| r.0 == split)
-        else {
+        let Some(&(_, start, end)) = seen_split_ranges(needed).iter().find(|r| r.0 == split) else {
             return p;
         };
         // below[j]: probability that j pure sets are kept so far (j < cap).

@@ -288,7 +288,10 @@ pub fn bayes_bound(oracle: &BayesOracle, examples: &[Example]) -> BayesBound {
         let truth = Partition::new(e.goal.containers().to_vec());
         rows.push(Row {
             // The key without its schema: one object set's four goals together.
-            set: e.goal_key().split_once('-').map_or(e.goal_key(), |(_, r)| r),
+            set: e
+                .goal_key()
+                .split_once('-')
+                .map_or(e.goal_key(), |(_, r)| r),
             schema: e.schema,
             right: f64::from(u8::from(decision.is_some_and(|d| d.goal == truth))),
         });

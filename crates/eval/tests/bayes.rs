@@ -2,8 +2,7 @@
 //! likelihood against a simulation of the generator, and that it bounds.
 
 use consor_dataset::{
-    classify, generate, DatasetConfig, GeneratedDataset, GeneratorPrior, PoolCounts,
-    SplitName,
+    classify, generate, DatasetConfig, GeneratedDataset, GeneratorPrior, PoolCounts, SplitName,
 };
 use consor_eval::{bayes_bound, evaluate_method, BayesOracle, Oracle};
 use consor_knowledge::{Knowledge, ObjectId};
@@ -118,7 +117,11 @@ fn one_of_everything_weight_sums_every_set_with_that_equalized_list() {
         }
         let w = oracle.schema_weight(e.initial.objects(), Schema::Ooe);
         assert!(total > 0.0);
-        assert!((w - total).abs() < 1e-9 * total, "{}: {w} vs {total}", e.key);
+        assert!(
+            (w - total).abs() < 1e-9 * total,
+            "{}: {w} vs {total}",
+            e.key
+        );
         checked += 1;
     }
     assert_eq!(checked, 6);
@@ -127,7 +130,12 @@ fn one_of_everything_weight_sums_every_set_with_that_equalized_list() {
 /// The generator's steps for one goal, written out here: container ids shuffled, then
 /// `d` times a uniformly chosen placed instance to the table (from a uniformly chosen
 /// container holding its category).
-fn simulate(goal: &consor_scene::Partition, objects: &[ObjectId], d: usize, rng: &mut ChaCha8Rng) -> Scene {
+fn simulate(
+    goal: &consor_scene::Partition,
+    objects: &[ObjectId],
+    d: usize,
+    rng: &mut ChaCha8Rng,
+) -> Scene {
     let mut ids: Vec<usize> = (1..=goal.len()).collect();
     ids.shuffle(rng);
     let scene = goal.to_scene(objects, &ids).unwrap();
@@ -136,7 +144,9 @@ fn simulate(goal: &consor_scene::Partition, objects: &[ObjectId], d: usize, rng:
     for _ in 0..d {
         let placed: Vec<ObjectId> = containers.iter().flatten().copied().collect();
         let o = *placed.choose(rng).unwrap();
-        let holders: Vec<usize> = (0..containers.len()).filter(|&c| containers[c].contains(&o)).collect();
+        let holders: Vec<usize> = (0..containers.len())
+            .filter(|&c| containers[c].contains(&o))
+            .collect();
         let c = *holders.choose(rng).unwrap();
         let at = containers[c].iter().position(|&x| x == o).unwrap();
         containers[c].remove(at);
@@ -230,20 +240,32 @@ fn likelihood_matches_a_simulation_of_the_generator() {
             }
         }
     }
-    assert_eq!((with_empty, without), (2, 2), "enough scenes both schemas explain");
+    assert_eq!(
+        (with_empty, without),
+        (2, 2),
+        "enough scenes both schemas explain"
+    );
 }
 
 #[test]
 fn bayes_oracle_scores_its_bound_and_no_worse_than_the_uniform_prior_oracle() {
     let k = Knowledge::builtin();
-    for split in [SplitName::Train, SplitName::UnseenTest, SplitName::UnseenVal] {
+    for split in [
+        SplitName::Train,
+        SplitName::UnseenTest,
+        SplitName::UnseenVal,
+    ] {
         let examples = &data().splits[&split];
         let oracle = BayesOracle::new(k, prior(), split);
         let bound = bayes_bound(&oracle, examples);
         let bayes = evaluate_method(k, &oracle, examples);
         let uniform = evaluate_method(k, &Oracle::new(k), examples);
         let o = bound.overall;
-        assert!(o.error > 0.0 && o.error < 0.05, "{split:?}: error {}", o.error);
+        assert!(
+            o.error > 0.0 && o.error < 0.05,
+            "{split:?}: error {}",
+            o.error
+        );
         assert!(
             (bayes.overall.success_rate - o.bound).abs() <= o.error,
             "{split:?}: measured {} vs bound {} ± {}",
@@ -287,7 +309,12 @@ fn unseen_val_shares_no_object_multiset_with_unseen_test() {
         multisets(SplitName::UnseenTest),
     );
     // 20 goal scenes per schema and split, ooe lists included.
-    assert!(val.len() >= 60 && test.len() >= 60, "{} {}", val.len(), test.len());
+    assert!(
+        val.len() >= 60 && test.len() >= 60,
+        "{} {}",
+        val.len(),
+        test.len()
+    );
     assert!(val.is_disjoint(&test));
     let unseen = Knowledge::builtin().split(consor_knowledge::Split::Unseen);
     assert!(val.iter().flatten().all(|o| unseen.contains(o)));

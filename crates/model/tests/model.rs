@@ -2,7 +2,6 @@
 //! into the outputs, checkpoints round-trip, runs resume, bad checkpoints are refused.
 
 use consor_dataset::{generate, DatasetConfig, Example, SplitName};
-use consor_scene::Schema;
 use consor_knowledge::Knowledge;
 use consor_model::batch::collate;
 use consor_model::config::{Preset, TrainConfig};
@@ -10,6 +9,7 @@ use consor_model::encoding::{encode, token_dim, InputSpec, TokenOrder};
 use consor_model::network::ConsorNet;
 use consor_model::train::{encode_examples, success_rate, train};
 use consor_model::{cpu_device, Model, ModelError};
+use consor_scene::Schema;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::sync::OnceLock;

@@ -6,12 +6,12 @@ use super::methods::{
     evaluate_abdo, evaluate_llm, evaluate_named, fit_abdo, generator_prior, LlmArgs, MethodName,
     Setup,
 };
-use consor_dataset::SplitName;
-use consor_eval::{bayes_bound, BayesOracle};
 use super::{load, split_file};
 use crate::{bad_input, Failure};
 use consor_baselines::abdo_cf::AbdoCf;
+use consor_dataset::SplitName;
 use consor_eval::published::{self, PublishedResult};
+use consor_eval::{bayes_bound, BayesOracle};
 use consor_eval::{Evaluation, GroupResult};
 use consor_knowledge::Knowledge;
 use consor_scene::Schema;
@@ -125,10 +125,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
         let log = args.llm_log_dir.join(format!("{split}.jsonl"));
         let (prior, _) = generator_prior(&file)?;
         let split_name = SplitName::from_stem(split).expect("a split's name");
-        let bound = bayes_bound(
-            &BayesOracle::new(knowledge, &prior, split_name),
-            &examples,
-        );
+        let bound = bayes_bound(&BayesOracle::new(knowledge, &prior, split_name), &examples);
         let mut bayes = BTreeMap::new();
         for (s, b) in &bound.by_schema {
             bayes.insert(s.name().to_string(), *b);

@@ -3,13 +3,13 @@
 
 use super::load;
 use super::methods::{evaluate_named, generator_prior, LlmArgs, MethodName, Setup};
-use consor_eval::{bayes_bound, BayesOracle};
-use consor_knowledge::Knowledge;
 use super::models::{load_open_model, model_name};
 use crate::{bad_input, Failure};
 use consor_baselines::context::context_placement;
 use consor_baselines::nearest_placed::nearest_placed;
 use consor_baselines::receptacle_affinity::{affinity_placement, ReceptacleAffinity};
+use consor_eval::{bayes_bound, BayesOracle};
+use consor_knowledge::Knowledge;
 use consor_model::open::encoding::OpenEncoder;
 
 /// Weight of the nearest placed object beside the receptacle-name affinity (chosen on
