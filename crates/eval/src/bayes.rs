@@ -202,13 +202,7 @@ impl<'a> BayesOracle<'a> {
     /// `initial` with every table object placed by [`BayesOracle::decide`] (into
     /// container 1 when no schema fits).
     pub fn arrange(&self, initial: &Scene) -> Scene {
-        let targets = match self.decide(initial) {
-            Some(d) => d.goal.targets(initial),
-            None => vec![1; initial.table().len()],
-        };
-        initial
-            .place_table_objects(&targets)
-            .unwrap_or_else(|_| initial.clone())
+        crate::oracle::complete(initial, self.decide(initial).map(|d| d.goal).as_ref())
     }
 }
 

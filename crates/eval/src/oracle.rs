@@ -38,14 +38,20 @@ impl<'a> Oracle<'a> {
 
     /// `initial` with every table object placed (into container 1 when no schema fits).
     pub fn arrange(&self, initial: &Scene) -> Scene {
-        let targets = match self.choose(initial) {
-            Some(p) => p.targets(initial),
-            None => vec![1; initial.table().len()],
-        };
-        initial
-            .place_table_objects(&targets)
-            .unwrap_or_else(|_| initial.clone())
+        complete(initial, self.choose(initial).as_ref())
     }
+}
+
+/// `initial` with every table object placed towards `goal` (into container 1 without
+/// one), as both oracles place.
+pub(crate) fn complete(initial: &Scene, goal: Option<&Partition>) -> Scene {
+    let targets = match goal {
+        Some(p) => p.targets(initial),
+        None => vec![1; initial.table().len()],
+    };
+    initial
+        .place_table_objects(&targets)
+        .unwrap_or_else(|_| initial.clone())
 }
 
 impl Method for Oracle<'_> {
