@@ -114,14 +114,7 @@ pub fn generate(
         let mut sampler = Sampler::new(knowledge, "unseen", &unseen, config)?;
         let classes = sampler.select(u / 2, u / 2, None, &mut rng, progress)?;
         stats.record_sampling("unseen", sampler.drawn, sampler.rejected);
-        for kept in classes {
-            for (i, goals) in kept.into_iter().enumerate() {
-                by_split
-                    .entry(SplitName::UnseenTest)
-                    .or_default()
-                    .extend(goal_scenes(goals, i, &mut rng)?);
-            }
-        }
+        by_split.insert(SplitName::UnseenTest, all_goal_scenes(classes, &mut rng)?);
         check_coverage(
             knowledge,
             &unseen,
@@ -135,28 +128,14 @@ pub fn generate(
         rng.set_stream(UNSEEN_VAL_STREAM);
         // The unseen pool has too few category sets for a second set of this size, so
         // here only multisets must differ.
-        let mut sampler = Sampler::new(knowledge, "unseen-val", &unseen, config)?;
-        sampler.by_multiset = true;
-        sampler.sets = (config.min_categories..=config.max_categories)
-            .map(|k| {
-                binomial(unseen.len() as u64, k as u64)
-                    .saturating_mul((config.max_instances as u64).saturating_pow(k as u32))
-            })
-            .sum();
+        let mut sampler = Sampler::new(knowledge, "unseen-val", &unseen, config)?.by_multiset();
         sampler.forbidden = by_split[&SplitName::UnseenTest]
             .iter()
             .map(|g| sorted(g.scene.objects()))
             .collect();
         let classes = sampler.select(u / 2, u / 2, None, &mut rng, progress)?;
         stats.record_sampling("unseen-val", sampler.drawn, sampler.rejected);
-        for kept in classes {
-            for (i, goals) in kept.into_iter().enumerate() {
-                by_split
-                    .entry(SplitName::UnseenVal)
-                    .or_default()
-                    .extend(goal_scenes(goals, i, &mut rng)?);
-            }
-        }
+        by_split.insert(SplitName::UnseenVal, all_goal_scenes(classes, &mut rng)?);
     }
 
     let total_goals: u64 = by_split.values().map(|v| v.len() as u64).sum();
@@ -257,6 +236,18 @@ impl<'a> Sampler<'a> {
             aliased: Vec::new(),
             unaliased: Vec::new(),
         })
+    }
+
+    /// The same sampler, telling sets apart by multiset instead of category set (a
+    /// category set may recur with other instance counts).
+    fn by_multiset(mut self) -> Self {
+        let n = self.categories.len() as u64;
+        let per_category = self.config.max_instances as u64;
+        self.sets = (self.config.min_categories..=self.config.max_categories)
+            .map(|k| binomial(n, k as u64).saturating_mul(per_category.saturating_pow(k as u32)))
+            .sum();
+        self.by_multiset = true;
+        self
     }
 
     /// Collects `candidates` object sets of each aliasing class, then keeps `needed` of
@@ -445,6 +436,20 @@ fn keep(
     } else {
         Err(kept.len())
     })
+}
+
+/// The goal scenes of every kept set of both classes, ids numbered within a class.
+fn all_goal_scenes(
+    classes: [Vec<KeptSet>; 2],
+    rng: &mut ChaCha8Rng,
+) -> Result<Vec<GoalScene>, DatasetError> {
+    let mut out = Vec::new();
+    for kept in classes {
+        for (i, goals) in kept.into_iter().enumerate() {
+            out.extend(goal_scenes(goals, i, rng)?);
+        }
+    }
+    Ok(out)
 }
 
 /// One goal scene of the dataset.
