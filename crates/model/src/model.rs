@@ -246,7 +246,7 @@ impl Model {
             let encoded = encode_all(&refs, &active);
             let enc_refs: Vec<&EncodedScene> = encoded.iter().collect();
             for (&i, c) in active.iter().zip(self.choose(&enc_refs, 256)) {
-                let margin = |x: &Choice| x.runner_up.map_or(f32::INFINITY, |r| x.score - r);
+                let margin = |x: &Choice| x.runner_up.map_or(f32::INFINITY, |(_, r)| x.score - r);
                 let j_best = (0..c.len())
                     .max_by(|&a, &b| margin(&c[a]).total_cmp(&margin(&c[b])).then(b.cmp(&a)))
                     .expect("a scene with table objects has choices");

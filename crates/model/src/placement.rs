@@ -12,8 +12,9 @@ pub struct Choice {
     pub container: usize,
     /// Similarity to it (cosine or dot product, per the rule).
     pub score: f32,
-    /// Similarity to the second-best container (`None` with one container).
-    pub runner_up: Option<f32>,
+    /// The second-best container (1-based) and the similarity to it (`None` with one
+    /// container).
+    pub runner_up: Option<(usize, f32)>,
 }
 
 /// Places the table objects of `scene` from its token embeddings (`len × d`, row-major).
@@ -56,26 +57,30 @@ pub fn place(
         .map(|&t| {
             let e = &embeddings[t * d..(t + 1) * d];
             let mut best = (0usize, f32::NEG_INFINITY);
-            let mut second: Option<f32> = None;
+            let mut second: Option<(usize, f32)> = None;
             for c in 0..k {
                 let s: f32 = e
                     .iter()
                     .zip(&centroids[c * d..(c + 1) * d])
                     .map(|(a, b)| a * b)
                     .sum();
-                if s > best.1 {
-                    if best.1 > f32::NEG_INFINITY {
-                        second = Some(second.map_or(best.1, |x: f32| x.max(best.1)));
-                    }
+                let demoted = if s > best.1 {
+                    let old = best;
                     best = (c, s);
+                    (old.1 > f32::NEG_INFINITY).then_some(old)
                 } else {
-                    second = Some(second.map_or(s, |x: f32| x.max(s)));
+                    Some((c, s))
+                };
+                if let Some(d) = demoted {
+                    if second.is_none_or(|x| d.1 > x.1) {
+                        second = Some(d);
+                    }
                 }
             }
             Choice {
                 container: best.0 + 1,
                 score: best.1,
-                runner_up: second,
+                runner_up: second.map(|(c, s)| (c + 1, s)),
             }
         })
         .collect()

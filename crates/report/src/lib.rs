@@ -84,6 +84,17 @@ pub fn save_svg(figure: &impl Figure, path: &Path) -> Result<(), ReportError> {
     )
 }
 
+/// `figure` as SVG text (for sending rather than saving).
+pub fn svg_string(figure: &impl Figure) -> Result<String, ReportError> {
+    let mut out = String::new();
+    render(
+        SVGBackend::with_string(&mut out, figure.size()).into_drawing_area(),
+        figure,
+        Path::new("<svg>"),
+    )?;
+    Ok(out)
+}
+
 /// Writes `figure` as a PNG file.
 pub fn save_png(figure: &impl Figure, path: &Path) -> Result<(), ReportError> {
     register_font();

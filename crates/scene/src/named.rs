@@ -192,6 +192,16 @@ impl NamedScene {
     /// The scene with the `i`-th table object put into receptacle `targets[i]`
     /// (an index into [`NamedScene::receptacles`]).
     pub fn place_table_objects(&self, targets: &[usize]) -> Result<NamedScene, SceneError> {
+        let some: Vec<Option<usize>> = targets.iter().copied().map(Some).collect();
+        self.place_some_table_objects(&some)
+    }
+
+    /// The scene with the `i`-th table object put into receptacle `targets[i]`, or left
+    /// on the table where `targets[i]` is `None` (in table order).
+    pub fn place_some_table_objects(
+        &self,
+        targets: &[Option<usize>],
+    ) -> Result<NamedScene, SceneError> {
         if targets.len() != self.table.len() {
             return Err(SceneError::PlacementCount {
                 table: self.table.len(),
@@ -199,7 +209,12 @@ impl NamedScene {
             });
         }
         let mut receptacles = self.receptacles.clone();
+        let mut table = Vec::new();
         for (obj, &r) in self.table.iter().zip(targets) {
+            let Some(r) = r else {
+                table.push(obj.clone());
+                continue;
+            };
             let n = receptacles.len();
             receptacles
                 .get_mut(r)
@@ -213,7 +228,7 @@ impl NamedScene {
         Ok(NamedScene {
             objects: self.objects.clone(),
             receptacles,
-            table: Vec::new(),
+            table,
             style: self.style,
         })
     }

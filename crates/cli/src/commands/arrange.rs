@@ -1,31 +1,17 @@
 //! `consor arrange`: put every table object of a partially arranged scene away.
 //!
-//! `--model` picks the method, and the output says which placed the scene:
-//! - `consor-open` (the default): the open-vocabulary model
-//!   (`consor_model::open`), for any names and receptacles, with a probability for
-//!   each placement;
-//! - `consor-benchmark`: the ConSOR-benchmark checkpoint, for scenes of the 67 known
-//!   ConSOR objects in the published key style (it was trained on the benchmark's
-//!   rules and knows no other name);
-//! - a checkpoint file of either kind (told apart by its magic bytes).
+//! `--model` picks the method (see `consor_service::ModelChoice`), and the output says
+//! which placed the scene: `consor-open` (the default, any names, probabilities),
+//! `consor-benchmark` (the 67 ConSOR objects, similarities) or a checkpoint file.
 
-use super::models::{load_model, load_open_model, model_name};
+use super::models::service_failure;
 use super::{read_input, source_name};
 use crate::{bad_input, Failure};
-use consor_baselines::receptacle_affinity::ReceptacleAffinity;
-use consor_knowledge::open::Vocabulary;
-use consor_knowledge::Knowledge;
-use consor_model::config::PlacementRule;
-use consor_model::open::encoding::OpenEncoder;
-use consor_model::open::OpenModel;
-use consor_model::Model;
 use consor_scene::{parse_named_scene, KeyStyle, NamedScene};
-use serde_json::{json, Value};
+use consor_service::{Arrangement, Limits, ModelChoice, Placer};
+use serde_json::json;
 use std::io::{BufRead, Write};
-use std::path::{Path, PathBuf};
-
-/// The open model's name in the output.
-const OPEN: &str = "consor-open (open-vocabulary model";
+use std::path::PathBuf;
 
 /// Arguments of `consor arrange`.
 #[derive(clap::Args)]
@@ -41,7 +27,11 @@ pub struct Args {
     /// after each (true, the default) or all at once as the paper does (false).
     #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
     sequential: bool,
-    /// Print the arranged scene as JSON, with the placements and the method.
+    /// Leave objects whose probability is under P on the table and ask about them
+    /// instead (a question naming the two most likely receptacles).
+    #[arg(long, value_name = "P")]
+    ask_below: Option<f64>,
+    /// Print the arranged scene as JSON, with the placements, the questions and the method.
     #[arg(long)]
     json: bool,
     /// One scene per line on stdin, one arranged scene per line on stdout (the `--json`
@@ -50,223 +40,13 @@ pub struct Args {
     jsonl: bool,
 }
 
-/// How a placement's score reads.
-#[derive(Clone, Copy, PartialEq)]
-enum Score {
-    /// The open model's probability.
-    Probability,
-    /// The benchmark model's similarity to the container centroid.
-    Similarity,
-}
-
-/// One placement, whichever method made it.
-struct Placed {
-    object: String,
-    receptacle: usize,
-    score: f32,
-    runner_up: Option<(Option<usize>, f32)>,
-    because: Option<String>,
-}
-
-/// Which model `--model` names.
-enum Choice {
-    Open(Option<PathBuf>),
-    Benchmark(Option<PathBuf>),
-}
-
-impl Choice {
-    fn parse(model: &str) -> Result<Choice, Failure> {
-        match model {
-            "consor-open" => Ok(Choice::Open(None)),
-            "consor-benchmark" => Ok(Choice::Benchmark(None)),
-            path => {
-                let path = PathBuf::from(path);
-                let mut magic = [0u8; 8];
-                let read = std::fs::File::open(&path).and_then(|mut f| {
-                    use std::io::Read;
-                    f.read(&mut magic)
-                });
-                match read {
-                    Err(e) => Err(bad_input(anyhow::anyhow!(
-                        "--model {}: {e} (give consor-open, consor-benchmark or a checkpoint file)",
-                        path.display()
-                    ))),
-                    Ok(_) if &magic == b"CONSOROV" => Ok(Choice::Open(Some(path))),
-                    Ok(_) => Ok(Choice::Benchmark(Some(path))),
-                }
-            }
-        }
-    }
-}
-
-/// Loads the chosen model and the vocabulary only when a scene needs them.
-struct Placer {
-    choice: Choice,
-    sequential: bool,
-    model: Option<Model>,
-    open: Option<(OpenModel, Vocabulary, ReceptacleAffinity)>,
-}
-
-impl Placer {
-    fn model(&mut self, path: Option<&Path>) -> Result<&Model, Failure> {
-        if self.model.is_none() {
-            let mut model = load_model(path)?;
-            model.sequential = self.sequential;
-            model
-                .check_knowledge(Knowledge::builtin())
-                .map_err(|e| Failure::Other(e.into()))?;
-            self.model = Some(model);
-        }
-        Ok(self.model.as_ref().expect("just loaded"))
-    }
-
-    fn open(
-        &mut self,
-        path: Option<&Path>,
-    ) -> Result<&(OpenModel, Vocabulary, ReceptacleAffinity), Failure> {
-        if self.open.is_none() {
-            let model = load_open_model(path)?;
-            let vocabulary = Vocabulary::new().map_err(|e| Failure::Other(e.into()))?;
-            let affinity =
-                ReceptacleAffinity::builtin(&vocabulary).map_err(|e| Failure::Other(e.into()))?;
-            self.open = Some((model, vocabulary, affinity));
-        }
-        Ok(self.open.as_ref().expect("just loaded"))
-    }
-
-    /// The arranged scene, its placements (table order), how scores read and the
-    /// method's name.
-    fn arrange(
-        &mut self,
-        initial: &NamedScene,
-    ) -> Result<(NamedScene, Vec<Placed>, Score, String), Failure> {
-        let knowledge = Knowledge::builtin();
-        let (path, open) = match &self.choice {
-            Choice::Open(p) => (p.clone(), true),
-            Choice::Benchmark(p) => (p.clone(), false),
-        };
-        if !open {
-            let known = match initial.key_style() {
-                KeyStyle::Numbered => initial.to_known(knowledge),
-                KeyStyle::Named => None,
-            };
-            let scene = known.ok_or_else(|| {
-                bad_input(anyhow::anyhow!(
-                    "the ConSOR-benchmark model places only scenes of the 67 ConSOR objects \
-                     with receptacles keyed \"1\"..\"k\"; leave --model out for any other scene"
-                ))
-            })?;
-            let name = model_name(path.as_deref());
-            let model = self.model(path.as_deref())?;
-            let measure = match model.config.placement {
-                PlacementRule::Cosine => "cosine similarity",
-                PlacementRule::Dot => "dot product",
-            };
-            let arranged = model.arrange(knowledge, &scene).map_err(bad_input)?;
-            let placed = arranged
-                .placed
-                .iter()
-                .map(|p| Placed {
-                    object: knowledge.name(p.object).to_string(),
-                    receptacle: p.choice.container - 1,
-                    score: p.choice.score,
-                    runner_up: p.choice.runner_up.map(|s| (None, s)),
-                    because: None,
-                })
-                .collect();
-            let method = format!("consor-benchmark, {name} ({measure} to the container centroids)");
-            // Written with canonical object names, as `arrange` always wrote them.
-            let scene = NamedScene::from_known(&arranged.scene, knowledge);
-            return Ok((scene, placed, Score::Similarity, method));
-        }
-        let name = path
-            .as_deref()
-            .map_or_else(|| "shipped".to_string(), |p| p.display().to_string());
-        let (model, vocabulary, affinity) = self.open(path.as_deref())?;
-        let encoder = OpenEncoder {
-            vocabulary,
-            affinity,
-        };
-        let choices = model
-            .place_scene(&encoder, initial)
-            .map_err(|e| Failure::Other(e.into()))?;
-        let because = consor_model::open::most_similar_placed(vocabulary, initial, &choices)
-            .map_err(|e| Failure::Other(e.into()))?;
-        let placed: Vec<Placed> = choices
-            .iter()
-            .zip(initial.table())
-            .zip(because)
-            .map(|((c, object), because)| Placed {
-                object: object.clone(),
-                receptacle: c.receptacle,
-                score: c.probability as f32,
-                runner_up: c.runner_up.map(|(r, p)| (Some(r), p as f32)),
-                because,
-            })
-            .collect();
-        let targets: Vec<usize> = placed.iter().map(|p| p.receptacle).collect();
-        let scene = initial.place_table_objects(&targets).map_err(bad_input)?;
-        Ok((
-            scene,
-            placed,
-            Score::Probability,
-            format!("{OPEN}, {name} checkpoint)"),
-        ))
-    }
-}
-
-/// The `--json` shape: the scene, its placements and the method.
-fn to_json(
-    scene: &NamedScene,
-    placed: &[Placed],
-    score: Score,
-    method: &str,
-) -> Result<Value, Failure> {
-    let numbered = scene.key_style() == KeyStyle::Numbered;
-    let key = |r: usize| -> Value {
-        if numbered {
-            json!(r + 1)
-        } else {
-            json!(scene.receptacles()[r].name)
-        }
-    };
-    let mut v = serde_json::to_value(scene)?;
-    v["placements"] = placed
-        .iter()
-        .map(|p| {
-            let field = match score {
-                Score::Probability => "probability",
-                Score::Similarity => "similarity",
-            };
-            let mut o = json!({
-                "object": p.object,
-                "container": key(p.receptacle),
-                field: p.score,
-                "runner_up": p.runner_up.map(|(_, s)| s),
-            });
-            if let Some((Some(r), _)) = p.runner_up {
-                o["runner_up_container"] = key(r);
-            }
-            if let Some(b) = &p.because {
-                o["because"] = json!([b]);
-            }
-            o
-        })
-        .collect();
-    v["method"] = json!(method);
-    Ok(v)
-}
-
 /// Runs the command.
 pub fn run(args: Args) -> Result<(), Failure> {
-    let mut placer = Placer {
-        choice: Choice::parse(&args.model)?,
-        sequential: args.sequential,
-        model: None,
-        open: None,
-    };
+    let choice = ModelChoice::parse(&args.model).map_err(service_failure)?;
     if args.jsonl {
-        return run_jsonl(&mut placer);
+        let placer =
+            Placer::load(&choice, args.sequential, Limits::default()).map_err(service_failure)?;
+        return run_jsonl(&placer, args.ask_below);
     }
     let path = args
         .scene
@@ -279,19 +59,23 @@ pub fn run(args: Args) -> Result<(), Failure> {
             "{source}: nothing is on the table, so there is nothing to put away"
         )));
     }
-    let (arranged, placed, score, method) = placer.arrange(&initial)?;
+    let placer =
+        Placer::load(&choice, args.sequential, Limits::default()).map_err(service_failure)?;
+    let arranged = placer
+        .arrange(&initial, args.ask_below)
+        .map_err(|e| match e.is_input() {
+            true => bad_input(anyhow::anyhow!("{source}: {e}")),
+            false => Failure::Other(e.into()),
+        })?;
     if args.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&to_json(&arranged, &placed, score, &method)?)?
-        );
+        println!("{}", serde_json::to_string_pretty(&arranged)?);
         return Ok(());
     }
-    print_text(&initial, &placed, score, &method);
+    print_text(&initial, &arranged);
     Ok(())
 }
 
-fn run_jsonl(placer: &mut Placer) -> Result<(), Failure> {
+fn run_jsonl(placer: &Placer, ask_below: Option<f64>) -> Result<(), Failure> {
     let stdin = std::io::stdin();
     let mut out = std::io::stdout().lock();
     let mut bad = 0usize;
@@ -303,13 +87,12 @@ fn run_jsonl(placer: &mut Placer) -> Result<(), Failure> {
         }
         let answer = parse_named_scene(&line, &format!("line {n}"))
             .map_err(|e| e.to_string())
-            .and_then(|initial| match placer.arrange(&initial) {
-                Ok((arranged, placed, score, method)) => {
-                    to_json(&arranged, &placed, score, &method).map_err(|e| failure_text(&e))
-                }
-                Err(Failure::Input(e)) => Err(format!("line {n}: {e:#}")),
-                Err(e) => Err(failure_text(&e)),
-            });
+            .and_then(|initial| {
+                placer
+                    .arrange(&initial, ask_below)
+                    .map_err(|e| format!("line {n}: {e}"))
+            })
+            .and_then(|a| serde_json::to_value(&a).map_err(|e| e.to_string()));
         let v = answer.unwrap_or_else(|error| {
             bad += 1;
             json!({"error": error, "line": n})
@@ -325,13 +108,7 @@ fn run_jsonl(placer: &mut Placer) -> Result<(), Failure> {
     Ok(())
 }
 
-fn failure_text(f: &Failure) -> String {
-    match f {
-        Failure::Input(e) | Failure::Other(e) => format!("{e:#}"),
-    }
-}
-
-fn print_text(initial: &NamedScene, placed: &[Placed], score: Score, method: &str) {
+fn print_text(initial: &NamedScene, arranged: &Arrangement) {
     let numbered = initial.key_style() == KeyStyle::Numbered;
     let label = |r: usize| {
         if numbered {
@@ -340,7 +117,12 @@ fn print_text(initial: &NamedScene, placed: &[Placed], score: Score, method: &st
             initial.receptacles()[r].name.clone()
         }
     };
-    println!("{} objects put away by {method}:\n", placed.len());
+    let placed = &arranged.placements;
+    println!(
+        "{} objects put away by {}:\n",
+        placed.len(),
+        arranged.method
+    );
     let width = (0..initial.receptacles().len())
         .map(|r| label(r).chars().count())
         .max()
@@ -364,8 +146,17 @@ fn print_text(initial: &NamedScene, placed: &[Placed], score: Score, method: &st
             width = width + 1
         );
     }
+    if !arranged.ask.is_empty() {
+        let left: Vec<&str> = arranged.ask.iter().map(|q| q.object.as_str()).collect();
+        println!(
+            "  {:<width$}  {}",
+            "table:",
+            left.join(", "),
+            width = width + 1
+        );
+    }
     println!("\n  + newly placed\n");
-    let width = placed
+    let owidth = placed
         .iter()
         .map(|p| p.object.chars().count())
         .max()
@@ -375,26 +166,43 @@ fn print_text(initial: &NamedScene, placed: &[Placed], score: Score, method: &st
         .map(|p| label(p.receptacle).chars().count())
         .max()
         .unwrap_or(0);
-    let what = match score {
-        Score::Probability => "probability",
-        Score::Similarity => "similarity",
+    let what = if placed.iter().any(|p| p.probability.is_some()) {
+        "probability"
+    } else {
+        "similarity"
     };
-    println!("  {what} of the chosen container (and of the next best):\n");
+    if !placed.is_empty() {
+        println!("  {what} of the chosen container (and of the next best), and why:\n");
+    }
     for p in placed {
-        let runner = match p.runner_up {
+        let score = p.probability.or(p.similarity).unwrap_or(f64::NAN);
+        let runner = match &p.runner_up {
             None => "no other container".to_string(),
-            Some((Some(r), s)) => format!("next best {s:.3}, {}", label(r)),
-            Some((None, s)) => format!("next best {s:.3}"),
+            Some(r) => {
+                let s = r.probability.or(r.similarity).unwrap_or(f64::NAN);
+                let name = match &r.container {
+                    consor_service::ContainerKey::Id(i) => format!("container {i}"),
+                    consor_service::ContainerKey::Name(n) => n.clone(),
+                };
+                format!("next best {s:.3}, {name}")
+            }
         };
-        let because = p
-            .because
-            .as_ref()
-            .map_or(String::new(), |b| format!("; like {b}"));
+        let because = if p.because.is_empty() {
+            String::new()
+        } else {
+            format!("; like {}", p.because.join(", "))
+        };
         println!(
-            "  {:<width$} → {:<lwidth$}   {:.3} ({runner}){because}",
+            "  {:<owidth$} → {:<lwidth$}   {score:.3} ({runner}){because}",
             p.object,
             label(p.receptacle),
-            p.score
         );
+        println!("  {:<owidth$}   {}", "", p.principle);
+    }
+    if !arranged.ask.is_empty() {
+        println!("\n  left on the table, to ask:\n");
+        for q in &arranged.ask {
+            println!("  {} ({:.3})", q.question, q.probability);
+        }
     }
 }

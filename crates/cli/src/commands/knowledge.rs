@@ -1,9 +1,10 @@
 //! `consor knowledge`: what consor knows or infers about each name.
 
-use crate::{bad_input, Failure};
-use consor_knowledge::open::{Description, Provenance, Vocabulary};
-use consor_scene::named::check_object_name;
-use serde_json::{json, Value};
+use super::models::service_failure;
+use crate::Failure;
+use consor_knowledge::open::{Description, Vocabulary};
+use consor_service::answers;
+use serde_json::Value;
 
 /// Arguments of `consor knowledge`.
 #[derive(clap::Args)]
@@ -18,16 +19,13 @@ pub struct Args {
 
 /// Runs the command.
 pub fn run(args: Args) -> Result<(), Failure> {
-    for name in &args.names {
-        check_object_name(name).map_err(|e| bad_input(anyhow::anyhow!(e)))?;
-    }
     let vocabulary = Vocabulary::new().map_err(|e| Failure::Other(e.into()))?;
-    let names: Vec<&str> = args.names.iter().map(|n| n.trim()).collect();
-    let described = vocabulary
-        .describe(&names)
-        .map_err(|e| Failure::Other(e.into()))?;
+    let described = answers::describe(&vocabulary, &args.names).map_err(service_failure)?;
     if args.json {
-        let v: Vec<Value> = described.iter().map(|d| to_json(&vocabulary, d)).collect();
+        let v: Vec<Value> = described
+            .iter()
+            .map(|d| answers::description_json(&vocabulary, d))
+            .collect();
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
@@ -38,36 +36,6 @@ pub fn run(args: Args) -> Result<(), Failure> {
         print_text(&vocabulary, d);
     }
     Ok(())
-}
-
-fn to_json(v: &Vocabulary, d: &Description) -> Value {
-    let k = v.knowledge();
-    let labels = k.affordance_labels();
-    json!({
-        "name": d.name,
-        "known": d.provenance == Provenance::Known,
-        "known_object": d.known.map(|id| k.name(id)),
-        "synset": d.sense.as_ref().map(|s| json!({
-            "name": s.synset,
-            "lexname": s.lexname,
-            "lemma": s.lemma,
-            "head_noun": s.head_noun,
-            "hypernym_path": s.hypernym_path,
-        })),
-        "nearest_known": d.nearest.iter().map(|(id, c)| json!({"object": k.name(*id), "cosine": c})).collect::<Vec<_>>(),
-        "retail": {
-            "category": d.retail.value,
-            "best": d.retail.best,
-            "confidence": d.retail.confidence,
-            "level_confidences": d.retail_confidences,
-        },
-        "affordances": d.affordances.iter().zip(labels).map(|(a, l)| json!({
-            "affordance": l,
-            "value": a.value,
-            "best": a.best,
-            "confidence": a.confidence,
-        })).collect::<Vec<_>>(),
-    })
 }
 
 fn print_text(v: &Vocabulary, d: &Description) {

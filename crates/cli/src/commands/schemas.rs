@@ -1,10 +1,11 @@
 //! `consor schemas`: the goal of an object multiset under every schema.
 
+use super::models::service_failure;
 use crate::{bad_input, Failure};
 use consor_knowledge::{Knowledge, ObjectId};
 use consor_scene::schema::SchemaGoals;
-use consor_scene::{Partition, Schema};
-use serde_json::{json, Value};
+use consor_scene::Schema;
+use consor_service::answers;
 use std::io::{BufRead, BufWriter, Write};
 
 /// Arguments of `consor schemas`.
@@ -21,35 +22,16 @@ pub struct Args {
     jsonl: bool,
 }
 
-fn resolve(
-    knowledge: &Knowledge,
-    names: &[String],
-) -> Result<Vec<ObjectId>, consor_knowledge::KnowledgeError> {
-    names.iter().map(|n| knowledge.lookup(n)).collect()
-}
-
-/// The JSON object of the `--json`/`--jsonl` contract.
-fn to_json(knowledge: &Knowledge, goals: &SchemaGoals) -> Value {
-    let g = |s: Schema| goals.get(s).map(|p: &Partition| json!(p.names(knowledge)));
-    json!({
-        "class": g(Schema::Class),
-        "utility": g(Schema::Utility),
-        "affordance": g(Schema::Affordance),
-        "ooe": g(Schema::Ooe),
-        "aliased": goals.aliased,
-    })
-}
-
 /// Runs the command.
 pub fn run(args: Args) -> Result<(), Failure> {
     let knowledge = Knowledge::builtin();
     if args.jsonl {
         return run_jsonl(knowledge);
     }
-    let objects = resolve(knowledge, &args.objects).map_err(bad_input)?;
-    let goals = SchemaGoals::compute(knowledge, &objects).map_err(bad_input)?;
+    let objects = answers::resolve(knowledge, &args.objects).map_err(service_failure)?;
+    let goals = answers::schema_goals(knowledge, &objects).map_err(service_failure)?;
     if args.json {
-        println!("{}", to_json(knowledge, &goals));
+        println!("{}", answers::schema_goals_json(knowledge, &goals));
         return Ok(());
     }
     print!("{}", table(knowledge, &objects, &goals));
@@ -72,9 +54,9 @@ fn run_jsonl(knowledge: &Knowledge) -> Result<(), Failure> {
                 consor_scene::json_message(&e)
             ))
         })?;
-        let objects = resolve(knowledge, &names).map_err(|e| at(format!(" {e}")))?;
-        let goals = SchemaGoals::compute(knowledge, &objects).map_err(|e| at(format!(" {e}")))?;
-        serde_json::to_writer(&mut out, &to_json(knowledge, &goals))?;
+        let objects = answers::resolve(knowledge, &names).map_err(|e| at(format!(" {e}")))?;
+        let goals = answers::schema_goals(knowledge, &objects).map_err(|e| at(format!(" {e}")))?;
+        serde_json::to_writer(&mut out, &answers::schema_goals_json(knowledge, &goals))?;
         out.write_all(b"\n")?;
     }
     out.flush()?;

@@ -1,0 +1,188 @@
+//! Why a placement was made, in terms a person can check.
+//!
+//! These are read off the scene after the model has chosen, not out of the network:
+//! - `because`: the placed objects of the chosen receptacle most like the object by
+//!   MiniLM cosine (the similarity the open model's pair features start from): the
+//!   best, and any within [`BECAUSE_MARGIN`] of it, at most [`BECAUSE_MAX`];
+//! - the principle: what the object has in common with those objects, the first of
+//!   (1) a word they all share ("red", "coffee"), (2) their most specific common
+//!   WordNet hypernym unless it is too general to say anything ("kinds of
+//!   tableware"), (3) the shared start of their retail categories, (4) closeness in
+//!   meaning alone;
+//! - a question: the object with the placed objects of its two most likely receptacles.
+
+use crate::ServiceError;
+use consor_knowledge::open::Vocabulary;
+use consor_scene::{KeyStyle, NamedScene};
+use std::sync::Arc;
+
+/// Objects within this cosine of the most similar one are named too.
+pub const BECAUSE_MARGIN: f32 = 0.05;
+/// At most this many placed objects are named.
+pub const BECAUSE_MAX: usize = 3;
+
+/// WordNet synsets too general to be a household's principle.
+const TOO_GENERAL: &[&str] = &[
+    "entity.n.01",
+    "physical_entity.n.01",
+    "abstraction.n.06",
+    "object.n.01",
+    "whole.n.02",
+    "artifact.n.01",
+    "instrumentality.n.03",
+    "matter.n.03",
+    "substance.n.01",
+    "substance.n.07",
+    "thing.n.12",
+    "causal_agent.n.01",
+    "living_thing.n.01",
+    "organism.n.01",
+    "part.n.02",
+    "relation.n.01",
+    "commodity.n.01",
+    "solid.n.01",
+    "device.n.01",
+    "implement.n.01",
+    "container.n.01",
+    "equipment.n.01",
+    "article.n.02",
+    "covering.n.02",
+    "structure.n.01",
+    "material.n.01",
+    "psychological_feature.n.01",
+    "group.n.01",
+];
+
+/// Words that say nothing about an object.
+const STOP_WORDS: &[&str] = &["the", "and", "with", "for", "of", "a", "an", "set", "box"];
+
+/// The embeddings of a scene's objects, for naming the objects behind placements.
+pub struct Evidence<'a> {
+    scene: &'a NamedScene,
+    vectors: std::collections::HashMap<&'a str, Arc<[f32]>>,
+}
+
+impl<'a> Evidence<'a> {
+    /// Embeds the scene's object names (cached by the vocabulary).
+    pub fn new(vocabulary: &Vocabulary, scene: &'a NamedScene) -> Result<Self, ServiceError> {
+        let names: Vec<&str> = scene.objects().iter().map(String::as_str).collect();
+        let vectors = vocabulary.embed(&names)?;
+        Ok(Evidence {
+            scene,
+            vectors: names.into_iter().zip(vectors).collect(),
+        })
+    }
+
+    /// The placed objects of receptacle `r` most like table object `t`, best first.
+    pub fn because(&self, t: usize, r: usize) -> Vec<String> {
+        let object = &self.vectors[self.scene.table()[t].as_str()];
+        let mut scored: Vec<(&String, f32)> = self.scene.receptacles()[r]
+            .objects
+            .iter()
+            .map(|o| (o, consor_embed::cosine(object, &self.vectors[o.as_str()])))
+            .collect();
+        scored.sort_by(|a, b| b.1.total_cmp(&a.1));
+        let best = scored.first().map_or(0.0, |s| s.1);
+        let mut out: Vec<String> = Vec::new();
+        for (o, s) in scored {
+            if out.len() == BECAUSE_MAX || s < best - BECAUSE_MARGIN {
+                break;
+            }
+            if !out.contains(o) {
+                out.push(o.clone());
+            }
+        }
+        out
+    }
+
+    /// How a receptacle is called in sentences.
+    pub fn label(&self, r: usize) -> String {
+        match self.scene.key_style() {
+            KeyStyle::Numbered => format!("container {}", r + 1),
+            KeyStyle::Named => self.scene.receptacles()[r].name.clone(),
+        }
+    }
+}
+
+/// The lower-case content words of a name.
+fn words(name: &str) -> Vec<String> {
+    name.split(|c: char| !c.is_alphanumeric())
+        .map(str::to_lowercase)
+        .filter(|w| w.chars().count() >= 3 && !w.chars().all(|c| c.is_ascii_digit()))
+        .filter(|w| !STOP_WORDS.contains(&w.as_str()))
+        .collect()
+}
+
+/// The lemma of a synset name: `coffee_mug.n.01` → `coffee mug`.
+fn lemma(synset: &str) -> String {
+    synset.split('.').next().unwrap_or(synset).replace('_', " ")
+}
+
+/// What table object `t` has in common with `because`, in words.
+pub fn principle(
+    vocabulary: &Vocabulary,
+    evidence: &Evidence<'_>,
+    t: usize,
+    because: &[String],
+) -> Result<String, ServiceError> {
+    let object = evidence.scene.table()[t].as_str();
+    if because.is_empty() {
+        return Ok("starts a group of its own: nothing placed is like it".to_string());
+    }
+    let shared: Vec<String> = words(object)
+        .into_iter()
+        .filter(|w| because.iter().all(|b| words(b).contains(w)))
+        .collect();
+    if let Some(w) = shared.first() {
+        return Ok(format!("things that say \u{201c}{w}\u{201d}"));
+    }
+    let mut names: Vec<&str> = vec![object];
+    names.extend(because.iter().map(String::as_str));
+    let described = vocabulary.describe(&names)?;
+    let paths: Option<Vec<&Vec<String>>> = described
+        .iter()
+        .map(|d| d.sense.as_ref().map(|s| &s.hypernym_path))
+        .collect();
+    if let Some(paths) = paths {
+        let common = paths[0]
+            .iter()
+            .find(|s| paths[1..].iter().all(|p| p.contains(s)));
+        if let Some(s) = common.filter(|s| !TOO_GENERAL.contains(&s.as_str())) {
+            let what = lemma(s);
+            return Ok(if paths.iter().all(|p| p.first() == Some(s)) {
+                format!("the same kind of thing: {what} (WordNet)")
+            } else {
+                format!("kinds of {what} (WordNet)")
+            });
+        }
+    }
+    let first = &described[0].retail.best;
+    let common = (0..first.len())
+        .take_while(|&i| {
+            described[1..]
+                .iter()
+                .all(|d| d.retail.best.get(i) == first.get(i))
+        })
+        .count();
+    if common > 0 {
+        return Ok(format!(
+            "the same shop section: {}",
+            first[..common].join(" > ")
+        ));
+    }
+    Ok(format!("closest in meaning to {}", because[0]))
+}
+
+/// The question for table object `t` over receptacles `options` (most likely first).
+pub fn question(evidence: &Evidence<'_>, t: usize, options: &[usize]) -> String {
+    let object = &evidence.scene.table()[t];
+    let with = |r: usize| match evidence.because(t, r).first() {
+        Some(o) => format!("with the {o} ({})", evidence.label(r)),
+        None => format!("in the empty {}", evidence.label(r)),
+    };
+    match options {
+        [a, b, ..] => format!("Should the {object} go {} or {}?", with(*a), with(*b)),
+        [a] => format!("Should the {object} go {}?", with(*a)),
+        [] => format!("Where should the {object} go?"),
+    }
+}

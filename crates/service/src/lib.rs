@@ -1,0 +1,57 @@
+//! What consor answers people and programs, whichever interface asks: the CLI
+//! (`consor arrange`, `consor knowledge`, `consor schemas`) and the server
+//! (`consor serve`) parse their input, call this crate and print or send its typed
+//! answers.
+//!
+//! - [`placer`]: a scene arranged by the model chosen by name (`consor-open`, the
+//!   default, or `consor-benchmark`, or a checkpoint file), each placement with its
+//!   probability, its runner-up, the placed objects behind it and its principle, and
+//!   questions for the placements under a probability a caller names;
+//! - [`explain`]: how the `because`, `principle` and question of a placement are made;
+//! - [`answers`]: what consor knows about names, and schema goals of known objects.
+
+pub mod answers;
+pub mod explain;
+pub mod placer;
+mod shipped;
+
+pub use placer::{
+    Arrangement, ContainerKey, Limits, ModelChoice, Placement, Placer, Question, RunnerUp,
+};
+
+use thiserror::Error;
+
+/// Why a request could not be answered.
+#[derive(Debug, Error)]
+pub enum ServiceError {
+    /// The request is well-formed but consor cannot take it (too many objects, a
+    /// probability outside 0..1, unknown names for the benchmark model, …): the caller's
+    /// fault, HTTP 422 and exit 2.
+    #[error("{0}")]
+    Unprocessable(String),
+    /// A model file named by the caller cannot be read (exit 2).
+    #[error(transparent)]
+    BadModel(consor_model::ModelError),
+    /// The model failed on an input it accepted.
+    #[error(transparent)]
+    Model(#[from] consor_model::ModelError),
+    /// Knowledge of names failed (embedding model, shipped data).
+    #[error(transparent)]
+    Knowledge(#[from] consor_knowledge::KnowledgeError),
+}
+
+impl ServiceError {
+    /// Whether the caller's input caused it (HTTP 4xx, exit 2) rather than consor.
+    pub fn is_input(&self) -> bool {
+        matches!(
+            self,
+            ServiceError::Unprocessable(_) | ServiceError::BadModel(_)
+        )
+    }
+}
+
+// The server shares one placer among its worker threads.
+const _: fn() = || {
+    fn shared<T: Send + Sync>() {}
+    shared::<Placer>();
+};

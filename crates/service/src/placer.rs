@@ -1,0 +1,452 @@
+//! A scene arranged by the model chosen by name, with everything a person or a robot
+//! stack needs to trust or question each placement.
+
+use crate::explain::{self, Evidence};
+use crate::{shipped, ServiceError};
+use consor_baselines::receptacle_affinity::ReceptacleAffinity;
+use consor_knowledge::open::Vocabulary;
+use consor_knowledge::Knowledge;
+use consor_model::config::PlacementRule;
+use consor_model::open::encoding::OpenEncoder;
+use consor_model::open::OpenModel;
+use consor_model::{Model, ModelError};
+use consor_scene::{KeyStyle, NamedScene};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use utoipa::ToSchema;
+
+/// Which model places scenes.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ModelChoice {
+    /// The open-vocabulary model (`consor-open`): any names and receptacles,
+    /// probabilities; the shipped checkpoint or a file.
+    Open(Option<PathBuf>),
+    /// The ConSOR-benchmark model (`consor-benchmark`): scenes of the 67 ConSOR objects
+    /// in the published key style, similarities; the shipped checkpoint or a file.
+    Benchmark(Option<PathBuf>),
+}
+
+impl ModelChoice {
+    /// `consor-open`, `consor-benchmark` or a checkpoint file of either kind (told apart
+    /// by its magic bytes).
+    pub fn parse(model: &str) -> Result<ModelChoice, ServiceError> {
+        match model {
+            "consor-open" => Ok(ModelChoice::Open(None)),
+            "consor-benchmark" => Ok(ModelChoice::Benchmark(None)),
+            path => {
+                let path = PathBuf::from(path);
+                let mut magic = [0u8; 8];
+                let read = std::fs::File::open(&path).and_then(|mut f| {
+                    use std::io::Read;
+                    f.read(&mut magic)
+                });
+                match read {
+                    Err(e) => Err(ServiceError::Unprocessable(format!(
+                        "model {}: {e} (give consor-open, consor-benchmark or a checkpoint file)",
+                        path.display()
+                    ))),
+                    Ok(_) if &magic == b"CONSOROV" => Ok(ModelChoice::Open(Some(path))),
+                    Ok(_) => Ok(ModelChoice::Benchmark(Some(path))),
+                }
+            }
+        }
+    }
+}
+
+/// Loads a ConSOR-benchmark checkpoint at `path`, or the shipped one when `None`.
+pub fn load_benchmark_model(path: Option<&Path>) -> Result<Model, ServiceError> {
+    let device = consor_model::cpu_device();
+    match path {
+        Some(p) => Model::load(p, &device).map_err(ServiceError::BadModel),
+        None => {
+            let bytes = shipped::BENCHMARK.ok_or_else(|| {
+                ServiceError::Unprocessable(
+                    "this build has no shipped checkpoint (models/consor.ckpt); pass a \
+                     checkpoint file as the model"
+                        .into(),
+                )
+            })?;
+            Ok(Model::from_bytes(bytes, "shipped checkpoint", &device)?)
+        }
+    }
+}
+
+/// Loads an open-vocabulary checkpoint at `path`, or the shipped one when `None`.
+pub fn load_open_model(path: Option<&Path>) -> Result<OpenModel, ServiceError> {
+    let device = consor_model::cpu_device();
+    match path {
+        Some(p) => OpenModel::load(p, &device).map_err(ServiceError::BadModel),
+        None => {
+            let bytes = shipped::OPEN.ok_or_else(|| {
+                ServiceError::Unprocessable(
+                    "this build has no shipped open-vocabulary checkpoint \
+                     (models/consor-open.ckpt); pass a checkpoint file as the model or \
+                     train one with `consor train-open`"
+                        .into(),
+                )
+            })?;
+            Ok(OpenModel::from_bytes(
+                bytes,
+                "shipped open-vocabulary checkpoint",
+                &device,
+            )?)
+        }
+    }
+}
+
+/// Most objects and receptacles a scene may hold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, ToSchema)]
+pub struct Limits {
+    /// Objects, placed and on the table together.
+    pub max_objects: usize,
+    /// Receptacles besides the table.
+    pub max_receptacles: usize,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits {
+            max_objects: 500,
+            max_receptacles: 128,
+        }
+    }
+}
+
+impl Limits {
+    /// Refuses a scene over the limits, naming which.
+    pub fn check(&self, scene: &NamedScene) -> Result<(), ServiceError> {
+        let (n, k) = (scene.objects().len(), scene.receptacles().len());
+        if n > self.max_objects {
+            return Err(ServiceError::Unprocessable(format!(
+                "the scene holds {n} objects; at most {} are taken",
+                self.max_objects
+            )));
+        }
+        if k > self.max_receptacles {
+            return Err(ServiceError::Unprocessable(format!(
+                "the scene has {k} receptacles; at most {} are taken",
+                self.max_receptacles
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// How a receptacle is named in answers: its number in the published key style
+/// (`1..k`), its name otherwise.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+#[serde(untagged)]
+pub enum ContainerKey {
+    /// Published key style: the container id `1..k`.
+    Id(usize),
+    /// Named receptacles: the name as given (trimmed).
+    Name(String),
+}
+
+/// The second most likely receptacle of a placement.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct RunnerUp {
+    /// The receptacle.
+    pub container: ContainerKey,
+    /// Its probability (open model); `null` for the benchmark model.
+    pub probability: Option<f64>,
+    /// The benchmark model's similarity to it; absent for the open model.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub similarity: Option<f64>,
+}
+
+/// One table object put away, and why.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct Placement {
+    /// The object, as named on the table.
+    pub object: String,
+    /// Where it went.
+    pub container: ContainerKey,
+    /// The model's probability of that receptacle (open model; calibrated on synthetic
+    /// validation scenes); `null` for the benchmark model, which gives similarities.
+    pub probability: Option<f64>,
+    /// The benchmark model's similarity to the container centroid; absent for the open
+    /// model.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub similarity: Option<f64>,
+    /// The next most likely receptacle (`null` with one receptacle).
+    pub runner_up: Option<RunnerUp>,
+    /// The placed objects of the chosen receptacle most like this one (MiniLM cosine;
+    /// the best and any within 0.05 of it, at most three); empty for an empty receptacle.
+    pub because: Vec<String>,
+    /// What the object has in common with them, in words (see [`crate::explain`]).
+    pub principle: String,
+    /// Index of the receptacle in the scene (not sent).
+    #[serde(skip)]
+    pub receptacle: usize,
+}
+
+/// A placement left to a person: the object stays on the table.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct Question {
+    /// The object left on the table.
+    pub object: String,
+    /// A question a person can answer, e.g. "Should the stapler go with the pens (top
+    /// drawer) or with the paper (shelf)?".
+    pub question: String,
+    /// The receptacles it asks about, most likely first.
+    pub options: Vec<ContainerKey>,
+    /// The probability of the most likely one, under the `ask_below` asked for.
+    pub probability: f64,
+}
+
+/// A scene arranged: the arranged scene, how each object was placed, what is asked,
+/// and which model did it.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct Arrangement {
+    /// The scene after placing (`{"objects": [...], "scene": {...}}` written flat):
+    /// the objects asked about are still on the table.
+    #[serde(flatten)]
+    #[schema(value_type = Object)]
+    pub scene: NamedScene,
+    /// The placements made, in table order (asked objects left out).
+    pub placements: Vec<Placement>,
+    /// Objects left on the table with a question, in table order.
+    pub ask: Vec<Question>,
+    /// Which model placed the scene.
+    pub method: String,
+}
+
+enum Engine {
+    Open {
+        model: OpenModel,
+        affinity: ReceptacleAffinity,
+    },
+    Benchmark(Model),
+}
+
+/// A loaded model with the knowledge it needs: built once, shared by every request
+/// (it is `Sync`; names described once are cached).
+pub struct Placer {
+    engine: Engine,
+    vocabulary: Vocabulary,
+    name: String,
+    limits: Limits,
+}
+
+impl std::fmt::Debug for Placer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Placer({})", self.name)
+    }
+}
+
+/// One raw placement before explanation: receptacle, score, runner-up.
+struct Raw {
+    receptacle: usize,
+    score: f64,
+    runner_up: Option<(usize, f64)>,
+}
+
+impl Placer {
+    /// Loads the chosen model and the knowledge of names. `sequential` applies to the
+    /// benchmark model (place one object at a time, most confident first).
+    pub fn load(
+        choice: &ModelChoice,
+        sequential: bool,
+        limits: Limits,
+    ) -> Result<Placer, ServiceError> {
+        let vocabulary = Vocabulary::new()?;
+        let (engine, name) = match choice {
+            ModelChoice::Open(path) => {
+                let model = load_open_model(path.as_deref())?;
+                let affinity = ReceptacleAffinity::builtin(&vocabulary)?;
+                let which = path
+                    .as_deref()
+                    .map_or_else(|| "shipped".to_string(), |p| p.display().to_string());
+                (
+                    Engine::Open { model, affinity },
+                    format!("consor-open (open-vocabulary model, {which} checkpoint)"),
+                )
+            }
+            ModelChoice::Benchmark(path) => {
+                let mut model = load_benchmark_model(path.as_deref())?;
+                model.sequential = sequential;
+                model.check_knowledge(Knowledge::builtin())?;
+                let which = path.as_deref().map_or_else(
+                    || "shipped checkpoint".to_string(),
+                    |p| p.display().to_string(),
+                );
+                let measure = match model.config.placement {
+                    PlacementRule::Cosine => "cosine similarity",
+                    PlacementRule::Dot => "dot product",
+                };
+                (
+                    Engine::Benchmark(model),
+                    format!("consor-benchmark, {which} ({measure} to the container centroids)"),
+                )
+            }
+        };
+        Ok(Placer {
+            engine,
+            vocabulary,
+            name,
+            limits,
+        })
+    }
+
+    /// Which model places scenes, in words.
+    pub fn method(&self) -> &str {
+        &self.name
+    }
+
+    /// Whether placements carry probabilities (the open model), so that questions can
+    /// be asked below one.
+    pub fn gives_probabilities(&self) -> bool {
+        matches!(self.engine, Engine::Open { .. })
+    }
+
+    /// The knowledge of names the placer uses.
+    pub fn vocabulary(&self) -> &Vocabulary {
+        &self.vocabulary
+    }
+
+    /// The scene limits it enforces.
+    pub fn limits(&self) -> Limits {
+        self.limits
+    }
+
+    /// Puts every table object of `initial` away; with `ask_below`, objects whose
+    /// probability is under it stay on the table and are asked about instead.
+    pub fn arrange(
+        &self,
+        initial: &NamedScene,
+        ask_below: Option<f64>,
+    ) -> Result<Arrangement, ServiceError> {
+        self.limits.check(initial)?;
+        if initial.table().is_empty() {
+            return Err(ServiceError::Unprocessable(
+                "nothing is on the table, so there is nothing to put away".into(),
+            ));
+        }
+        if let Some(p) = ask_below {
+            if !(0.0..=1.0).contains(&p) {
+                return Err(ServiceError::Unprocessable(format!(
+                    "ask_below must be a probability from 0 to 1, not {p}"
+                )));
+            }
+            if !self.gives_probabilities() {
+                return Err(ServiceError::Unprocessable(
+                    "the consor-benchmark model gives similarities, not probabilities, so it \
+                     cannot ask below one; use consor-open"
+                        .into(),
+                ));
+            }
+        }
+        let (scene, raw) = self.place(initial)?;
+        let probabilities = self.gives_probabilities();
+        let evidence = Evidence::new(&self.vocabulary, &scene)?;
+        let key = |r: usize| match scene.key_style() {
+            KeyStyle::Numbered => ContainerKey::Id(r + 1),
+            KeyStyle::Named => ContainerKey::Name(scene.receptacles()[r].name.clone()),
+        };
+        let mut placements = Vec::new();
+        let mut ask = Vec::new();
+        let mut targets = Vec::new();
+        for (t, (object, p)) in scene.table().iter().zip(&raw).enumerate() {
+            if let Some(limit) = ask_below {
+                if p.score < limit {
+                    let options = std::iter::once(p.receptacle)
+                        .chain(p.runner_up.map(|r| r.0))
+                        .collect::<Vec<_>>();
+                    ask.push(Question {
+                        object: object.clone(),
+                        question: explain::question(&evidence, t, &options),
+                        options: options.into_iter().map(key).collect(),
+                        probability: p.score,
+                    });
+                    targets.push(None);
+                    continue;
+                }
+            }
+            let because = evidence.because(t, p.receptacle);
+            let principle = explain::principle(&self.vocabulary, &evidence, t, &because)?;
+            let (probability, similarity) = if probabilities {
+                (Some(p.score), None)
+            } else {
+                (None, Some(p.score))
+            };
+            placements.push(Placement {
+                object: object.clone(),
+                container: key(p.receptacle),
+                probability,
+                similarity,
+                runner_up: p.runner_up.map(|(r, s)| RunnerUp {
+                    container: key(r),
+                    probability: probabilities.then_some(s),
+                    similarity: (!probabilities).then_some(s),
+                }),
+                because,
+                principle,
+                receptacle: p.receptacle,
+            });
+            targets.push(Some(p.receptacle));
+        }
+        let arranged = scene
+            .place_some_table_objects(&targets)
+            .map_err(|e| ServiceError::Unprocessable(e.to_string()))?;
+        Ok(Arrangement {
+            scene: arranged,
+            placements,
+            ask,
+            method: self.name.clone(),
+        })
+    }
+
+    /// The scene as placed (benchmark scenes come back with canonical names) and each
+    /// table object's receptacle, score and runner-up.
+    fn place(&self, initial: &NamedScene) -> Result<(NamedScene, Vec<Raw>), ServiceError> {
+        match &self.engine {
+            Engine::Open { model, affinity } => {
+                let encoder = OpenEncoder {
+                    vocabulary: &self.vocabulary,
+                    affinity,
+                };
+                let choices = model.place_scene(&encoder, initial)?;
+                let raw = choices
+                    .iter()
+                    .map(|c| Raw {
+                        receptacle: c.receptacle,
+                        score: c.probability,
+                        runner_up: c.runner_up,
+                    })
+                    .collect();
+                Ok((initial.clone(), raw))
+            }
+            Engine::Benchmark(model) => {
+                let knowledge = Knowledge::builtin();
+                let known = match initial.key_style() {
+                    KeyStyle::Numbered => initial.to_known(knowledge),
+                    KeyStyle::Named => None,
+                };
+                let scene = known.ok_or_else(|| {
+                    ServiceError::Unprocessable(
+                        "the ConSOR-benchmark model places only scenes of the 67 ConSOR \
+                         objects with receptacles keyed \"1\"..\"k\"; use consor-open for any \
+                         other scene"
+                            .into(),
+                    )
+                })?;
+                let arranged = model.arrange(knowledge, &scene).map_err(|e| match e {
+                    ModelError::Data(m) => ServiceError::Unprocessable(m),
+                    e => ServiceError::Model(e),
+                })?;
+                let raw = arranged
+                    .placed
+                    .iter()
+                    .map(|p| Raw {
+                        receptacle: p.choice.container - 1,
+                        score: f64::from(p.choice.score),
+                        runner_up: p.choice.runner_up.map(|(c, s)| (c - 1, f64::from(s))),
+                    })
+                    .collect();
+                // Named as the benchmark names its objects, as `arrange` always wrote them.
+                Ok((NamedScene::from_known(&scene, knowledge), raw))
+            }
+        }
+    }
+}
