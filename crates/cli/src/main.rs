@@ -37,6 +37,8 @@ enum Command {
     Compare(Box<commands::compare::Args>),
     /// Put away every object on the table of a partially arranged scene.
     Arrange(commands::arrange::Args),
+    /// Serve the JSON API and the web page (arrange, knowledge, schemas, health, metrics).
+    Serve(commands::serve::Args),
     /// What consor knows or infers about any object name.
     Knowledge(commands::knowledge::Args),
     /// The paper's evaluation as REPORT.md with figures: tables, context breakdown,
@@ -78,6 +80,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Schemas(a) => commands::schemas::run(a),
         Command::Sed(a) => commands::sed::run(a),
+        Command::Serve(a) => commands::serve::run(a),
         Command::Dataset(a) => commands::dataset::run(a),
         Command::Train(a) => commands::train::run(*a),
         Command::TrainOpen(a) => commands::train_open::run(a),

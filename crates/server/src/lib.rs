@@ -1,1 +1,184 @@
-//! placeholder
+//! `consor serve`: consor as an HTTP service for robot stacks and people.
+//!
+//! - [`api`]: the JSON routes (`/v1/arrange`, `/v1/knowledge`, `/v1/schemas`,
+//!   `/v1/draw`, `/v1/health`, `/v1/openapi.json`), their errors (400 malformed JSON,
+//!   413 body too large, 422 a scene consor cannot take, 408 too slow, 503 busy) and
+//!   the web page's files at `/`;
+//! - [`metrics`]: `/metrics` in the Prometheus text format;
+//! - [`serve`]: the accept loop (header timeout, graceful shutdown on SIGINT/SIGTERM);
+//! - [`load`]: the load benchmark's clients, good and hostile.
+//!
+//! Every request is answered by `consor_service`, the library the CLI calls too.
+
+pub mod api;
+pub mod load;
+pub mod metrics;
+pub mod openapi;
+mod page;
+
+use consor_service::{Limits, Placer};
+use std::future::Future;
+use std::sync::Arc;
+use std::time::Duration;
+use thiserror::Error;
+use tokio::net::TcpListener;
+
+pub use api::router;
+
+/// What the server enforces.
+#[derive(Debug, Clone)]
+pub struct ServerConfig {
+    /// Most objects and receptacles per scene.
+    pub limits: Limits,
+    /// Largest request body, in bytes (413 beyond).
+    pub max_body_bytes: usize,
+    /// Longest a request may take, reading its body included (408 beyond).
+    pub request_timeout: Duration,
+    /// Longest a client may take to send a request's headers (the connection is closed).
+    pub header_timeout: Duration,
+    /// Requests in flight at once; more are answered 503 at once.
+    pub concurrency: usize,
+    /// Scenes placed at once (CPU work); other requests wait their turn.
+    pub workers: usize,
+}
+
+impl Default for ServerConfig {
+    fn default() -> Self {
+        ServerConfig {
+            limits: Limits::default(),
+            max_body_bytes: 1 << 20,
+            request_timeout: Duration::from_secs(5),
+            header_timeout: Duration::from_secs(5),
+            concurrency: 256,
+            workers: std::thread::available_parallelism().map_or(2, |n| n.get()),
+        }
+    }
+}
+
+/// Why the server could not run.
+#[derive(Debug, Error)]
+pub enum ServerError {
+    /// The address cannot be listened on.
+    #[error("cannot listen on {addr}: {source}")]
+    Bind {
+        /// The address asked for.
+        addr: String,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// A setting cannot work.
+    #[error("{0}")]
+    Config(String),
+}
+
+/// What every request handler shares.
+#[derive(Clone)]
+pub struct AppState {
+    /// The model and knowledge, loaded once.
+    pub placer: Arc<Placer>,
+    /// The limits and timeouts.
+    pub config: Arc<ServerConfig>,
+    /// Request counters and latency histograms.
+    pub metrics: Arc<metrics::Metrics>,
+    /// One permit per scene placed at once.
+    pub workers: Arc<tokio::sync::Semaphore>,
+}
+
+impl AppState {
+    /// State around a loaded placer.
+    pub fn new(placer: Placer, config: ServerConfig) -> Result<AppState, ServerError> {
+        if config.workers == 0 || config.concurrency == 0 {
+            return Err(ServerError::Config(
+                "workers and concurrency must be at least 1".into(),
+            ));
+        }
+        if config.max_body_bytes == 0 {
+            return Err(ServerError::Config(
+                "the body limit must be at least 1 byte".into(),
+            ));
+        }
+        Ok(AppState {
+            placer: Arc::new(placer),
+            workers: Arc::new(tokio::sync::Semaphore::new(config.workers)),
+            config: Arc::new(config),
+            metrics: Arc::new(metrics::Metrics::new()),
+        })
+    }
+}
+
+/// Binds `addr` (e.g. `127.0.0.1:8080`; port 0 picks a free one).
+pub async fn bind(addr: &str) -> Result<TcpListener, ServerError> {
+    TcpListener::bind(addr)
+        .await
+        .map_err(|source| ServerError::Bind {
+            addr: addr.to_string(),
+            source,
+        })
+}
+
+/// Serves `state` on `listener` until `shutdown` resolves, then stops accepting and
+/// lets the requests in flight finish (at most 10 s).
+pub async fn serve(
+    listener: TcpListener,
+    state: AppState,
+    shutdown: impl Future<Output = ()>,
+) -> std::io::Result<()> {
+    use hyper_util::rt::{TokioIo, TokioTimer};
+    let header_timeout = state.config.header_timeout;
+    let app = router(state);
+    let graceful = hyper_util::server::graceful::GracefulShutdown::new();
+    let mut shutdown = std::pin::pin!(shutdown);
+    loop {
+        tokio::select! {
+            accepted = listener.accept() => {
+                let stream = match accepted {
+                    Ok((stream, _)) => stream,
+                    // Out of file descriptors and the like: wait instead of spinning.
+                    Err(_) => {
+                        tokio::time::sleep(Duration::from_millis(20)).await;
+                        continue;
+                    }
+                };
+                let _ = stream.set_nodelay(true);
+                let service = hyper_util::service::TowerToHyperService::new(app.clone());
+                let conn = hyper::server::conn::http1::Builder::new()
+                    .timer(TokioTimer::new())
+                    .header_read_timeout(header_timeout)
+                    .serve_connection(TokioIo::new(stream), service);
+                let conn = graceful.watch(conn);
+                tokio::spawn(async move {
+                    let _ = conn.await;
+                });
+            }
+            _ = &mut shutdown => break,
+        }
+    }
+    drop(listener);
+    tokio::select! {
+        _ = graceful.shutdown() => {}
+        _ = tokio::time::sleep(Duration::from_secs(10)) => {}
+    }
+    Ok(())
+}
+
+/// Resolves on SIGINT (Ctrl-C) or SIGTERM.
+pub async fn shutdown_signal() {
+    let interrupt = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let terminate = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let terminate = std::future::pending::<()>();
+    tokio::select! {
+        _ = interrupt => {}
+        _ = terminate => {}
+    }
+}

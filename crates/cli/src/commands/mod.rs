@@ -12,6 +12,7 @@ pub mod models;
 pub mod report;
 pub mod schemas;
 pub mod sed;
+pub mod serve;
 pub mod train;
 pub mod train_baseline;
 pub mod train_open;

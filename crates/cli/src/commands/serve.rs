@@ -1,0 +1,70 @@
+//! `consor serve`: the JSON API and the web page (`consor_server`).
+
+use super::models::service_failure;
+use crate::{bad_input, Failure};
+use consor_server::{AppState, ServerConfig};
+use consor_service::{Limits, ModelChoice, Placer};
+use std::io::Write;
+use std::time::Duration;
+
+/// Arguments of `consor serve`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Address to listen on (port 0 picks a free port; the address is printed).
+    #[arg(long, default_value = "127.0.0.1:8080")]
+    addr: String,
+    /// `consor-open` (default: any names), `consor-benchmark` (the 67 ConSOR objects),
+    /// or a checkpoint file of either kind.
+    #[arg(long, default_value = "consor-open")]
+    model: String,
+    /// Most objects per scene (placed and on the table).
+    #[arg(long, default_value_t = Limits::default().max_objects)]
+    max_objects: usize,
+    /// Most receptacles per scene.
+    #[arg(long, default_value_t = Limits::default().max_receptacles)]
+    max_receptacles: usize,
+    /// Largest request body in bytes (413 beyond).
+    #[arg(long, default_value_t = ServerConfig::default().max_body_bytes)]
+    max_body_bytes: usize,
+    /// Longest a request may take in milliseconds, reading its body included (408).
+    #[arg(long, default_value_t = 5000)]
+    timeout_ms: u64,
+    /// Requests in flight at once; more are answered 503.
+    #[arg(long, default_value_t = ServerConfig::default().concurrency)]
+    concurrency: usize,
+    /// Scenes placed at once (default: one per core).
+    #[arg(long, default_value_t = ServerConfig::default().workers)]
+    workers: usize,
+}
+
+/// Runs the command until SIGINT or SIGTERM.
+pub fn run(args: Args) -> Result<(), Failure> {
+    let limits = Limits {
+        max_objects: args.max_objects,
+        max_receptacles: args.max_receptacles,
+    };
+    let config = ServerConfig {
+        limits,
+        max_body_bytes: args.max_body_bytes,
+        request_timeout: Duration::from_millis(args.timeout_ms),
+        concurrency: args.concurrency,
+        workers: args.workers,
+        ..ServerConfig::default()
+    };
+    let choice = ModelChoice::parse(&args.model).map_err(service_failure)?;
+    let placer = Placer::load(&choice, true, limits).map_err(service_failure)?;
+    let state = AppState::new(placer, config).map_err(bad_input)?;
+    let runtime = tokio::runtime::Runtime::new()?;
+    runtime.block_on(async {
+        let listener = consor_server::bind(&args.addr).await.map_err(bad_input)?;
+        let addr = listener.local_addr()?;
+        println!(
+            "consor serve: listening on http://{addr} ({}); Ctrl-C stops",
+            state.placer.method()
+        );
+        std::io::stdout().flush()?;
+        consor_server::serve(listener, state, consor_server::shutdown_signal()).await?;
+        eprintln!("consor serve: stopped");
+        Ok(())
+    })
+}

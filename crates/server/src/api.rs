@@ -1,0 +1,376 @@
+//! The routes, their request and answer types, and their errors.
+
+use crate::{metrics, openapi, page, AppState};
+use axum::error_handling::HandleErrorLayer;
+use axum::extract::{Request, State};
+use axum::http::{header, HeaderMap, Method, StatusCode, Uri};
+use axum::response::{IntoResponse, Response};
+use axum::routing::{get, post};
+use axum::{Json, Router};
+use consor_knowledge::Knowledge;
+use consor_scene::NamedScene;
+use consor_service::{answers, Arrangement, Limits, ServiceError};
+use http_body_util::BodyExt;
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+use std::time::Duration;
+use tower::ServiceBuilder;
+use utoipa::ToSchema;
+
+/// An error answer: `{"error": "…"}`, with the line and column of malformed JSON.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct ApiError {
+    /// What is wrong, in words.
+    pub error: String,
+    /// Line of malformed JSON (400 only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub line: Option<usize>,
+    /// Column of malformed JSON (400 only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub column: Option<usize>,
+    #[serde(skip)]
+    status: StatusCode,
+}
+
+impl ApiError {
+    /// An error with a status and a message.
+    pub fn new(status: StatusCode, error: impl Into<String>) -> ApiError {
+        ApiError {
+            error: error.into(),
+            line: None,
+            column: None,
+            status,
+        }
+    }
+
+    fn internal(e: impl std::fmt::Display) -> ApiError {
+        ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, e.to_string())
+    }
+}
+
+impl From<ServiceError> for ApiError {
+    fn from(e: ServiceError) -> Self {
+        if e.is_input() {
+            ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, e.to_string())
+        } else {
+            ApiError::internal(e)
+        }
+    }
+}
+
+impl IntoResponse for ApiError {
+    fn into_response(self) -> Response {
+        (self.status, Json(self)).into_response()
+    }
+}
+
+/// `POST /v1/arrange`: a scene (either key style), and optionally `ask_below`.
+#[derive(Debug, Deserialize, ToSchema)]
+pub struct ArrangeRequest {
+    /// Leave objects whose probability is under this on the table and ask about them.
+    pub ask_below: Option<f64>,
+    /// The scene: `{"objects"?: [...], "scene": {"pantry": [...], "table": [...]}}`.
+    #[serde(flatten)]
+    #[schema(value_type = Object)]
+    pub scene: NamedScene,
+}
+
+/// `POST /v1/knowledge`.
+#[derive(Debug, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct KnowledgeRequest {
+    /// Object names, any text (at most 200).
+    pub names: Vec<String>,
+}
+
+/// `POST /v1/schemas`.
+#[derive(Debug, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SchemasRequest {
+    /// Names of known ConSOR objects (a multiset: repeat a name for two of it).
+    pub objects: Vec<String>,
+}
+
+/// `POST /v1/draw`: a scene, and optionally a title.
+#[derive(Debug, Deserialize, ToSchema)]
+pub struct DrawRequest {
+    /// The picture's title.
+    pub title: Option<String>,
+    /// The scene, as for `/v1/arrange`.
+    #[serde(flatten)]
+    #[schema(value_type = Object)]
+    pub scene: NamedScene,
+}
+
+/// `GET /v1/health`.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct Health {
+    /// `ok` while the server answers.
+    pub status: String,
+    /// Which model places scenes.
+    pub model: String,
+    /// Whether placements carry probabilities (so `ask_below` works).
+    pub probabilities: bool,
+    /// Scene limits.
+    pub limits: Limits,
+    /// Largest request body in bytes.
+    pub max_body_bytes: usize,
+    /// Longest a request may take, in milliseconds.
+    pub request_timeout_ms: u64,
+    /// consor's version.
+    pub version: String,
+}
+
+/// All routes with their limits: the API, `/metrics` and the page.
+pub fn router(state: AppState) -> Router {
+    let config = state.config.clone();
+    let limits = ServiceBuilder::new()
+        .layer(HandleErrorLayer::new(overload_or_timeout))
+        .load_shed()
+        .layer(tower::limit::GlobalConcurrencyLimitLayer::new(
+            config.concurrency,
+        ))
+        .timeout(config.request_timeout);
+    let api = Router::new()
+        .route("/v1/arrange", post(arrange))
+        .route("/v1/knowledge", post(knowledge))
+        .route("/v1/schemas", post(schemas))
+        .route("/v1/draw", post(draw))
+        .route("/v1/health", get(health))
+        .route("/v1/openapi.json", get(openapi::document))
+        .route("/", get(page::index))
+        .route("/app.js", get(page::script))
+        .route("/style.css", get(page::style))
+        .fallback(not_found)
+        .method_not_allowed_fallback(method_not_allowed)
+        .layer(limits)
+        .with_state(state.clone());
+    let metrics_route = Router::new()
+        .route("/metrics", get(metrics::exposition))
+        .with_state(state.metrics.clone());
+    api.merge(metrics_route)
+        .layer(axum::middleware::from_fn_with_state(
+            state.metrics.clone(),
+            metrics::track,
+        ))
+}
+
+async fn overload_or_timeout(e: tower::BoxError) -> ApiError {
+    if e.is::<tower::timeout::error::Elapsed>() {
+        ApiError::new(
+            StatusCode::REQUEST_TIMEOUT,
+            "the request took too long (the server's request timeout)",
+        )
+    } else if e.is::<tower::load_shed::error::Overloaded>() {
+        ApiError::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "too many requests in flight; try again shortly",
+        )
+    } else {
+        ApiError::internal(e)
+    }
+}
+
+async fn not_found(method: Method, uri: Uri) -> ApiError {
+    ApiError::new(
+        StatusCode::NOT_FOUND,
+        format!("no route {method} {uri}; the API is described at /v1/openapi.json"),
+    )
+}
+
+async fn method_not_allowed(method: Method, uri: Uri) -> ApiError {
+    ApiError::new(
+        StatusCode::METHOD_NOT_ALLOWED,
+        format!(
+            "{} does not take {method}; the API is described at /v1/openapi.json",
+            uri.path()
+        ),
+    )
+}
+
+/// The body, refused with 413 beyond the limit.
+async fn read_body(state: &AppState, request: Request) -> Result<axum::body::Bytes, ApiError> {
+    let max = state.config.max_body_bytes;
+    let too_large = || {
+        ApiError::new(
+            StatusCode::PAYLOAD_TOO_LARGE,
+            format!("the request body is over the limit of {max} bytes"),
+        )
+    };
+    let declared = request
+        .headers()
+        .get(header::CONTENT_LENGTH)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.parse::<u64>().ok());
+    if declared.is_some_and(|n| n > max as u64) {
+        return Err(too_large());
+    }
+    let limited = http_body_util::Limited::new(request.into_body(), max);
+    match limited.collect().await {
+        Ok(body) => Ok(body.to_bytes()),
+        Err(e) if e.is::<http_body_util::LengthLimitError>() => Err(too_large()),
+        Err(e) => Err(ApiError::new(
+            StatusCode::BAD_REQUEST,
+            format!("cannot read the request body: {e}"),
+        )),
+    }
+}
+
+/// Parses JSON: malformed is 400 (with line and column), valid but unusable 422.
+fn parse<T: serde::de::DeserializeOwned>(body: &[u8]) -> Result<T, ApiError> {
+    serde_json::from_slice(body).map_err(|e| {
+        let message = consor_scene::json_message(&e);
+        match e.classify() {
+            serde_json::error::Category::Syntax | serde_json::error::Category::Eof => ApiError {
+                error: format!(
+                    "malformed JSON at line {}, column {}: {message}",
+                    e.line(),
+                    e.column()
+                ),
+                line: Some(e.line()),
+                column: Some(e.column()),
+                status: StatusCode::BAD_REQUEST,
+            },
+            _ => ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, message),
+        }
+    })
+}
+
+/// Runs CPU work on the blocking pool, one permit per scene placed at once.
+async fn work<T: Send + 'static>(
+    state: &AppState,
+    f: impl FnOnce() -> Result<T, ServiceError> + Send + 'static,
+) -> Result<T, ApiError> {
+    let permit = state
+        .workers
+        .clone()
+        .acquire_owned()
+        .await
+        .map_err(ApiError::internal)?;
+    tokio::task::spawn_blocking(move || {
+        let _permit = permit;
+        f()
+    })
+    .await
+    .map_err(ApiError::internal)?
+    .map_err(ApiError::from)
+}
+
+/// Put away every object on the table of a scene.
+#[utoipa::path(post, path = "/v1/arrange", tag = "consor",
+    request_body(content = ArrangeRequest, description = "A scene: named receptacles or the published keys \"1\"..\"k\"; `ask_below` optional",
+        example = json!({"scene": {"pantry": ["rice", "Folgers instant coffee"], "top drawer": ["fork"], "table": ["ground coffee", "teaspoon"]}, "ask_below": 0.5})),
+    responses(
+        (status = 200, description = "The arranged scene, its placements and questions", body = Arrangement),
+        (status = 400, description = "Malformed JSON (line and column given)", body = ApiError),
+        (status = 408, description = "The request took longer than the timeout", body = ApiError),
+        (status = 413, description = "The body is over the limit", body = ApiError),
+        (status = 422, description = "Valid JSON that consor cannot take (not a scene, too many objects, …)", body = ApiError),
+        (status = 503, description = "Too many requests in flight", body = ApiError),
+    ))]
+pub async fn arrange(
+    State(state): State<AppState>,
+    request: Request,
+) -> Result<Json<Arrangement>, ApiError> {
+    let body = read_body(&state, request).await?;
+    let request: ArrangeRequest = parse(&body)?;
+    let placer = state.placer.clone();
+    let arranged = work(&state, move || {
+        placer.arrange(&request.scene, request.ask_below)
+    })
+    .await?;
+    Ok(Json(arranged))
+}
+
+/// What consor knows or infers about names (the `consor knowledge --json` entries).
+#[utoipa::path(post, path = "/v1/knowledge", tag = "consor",
+    request_body(content = KnowledgeRequest, example = json!({"names": ["Folgers instant coffee", "dark purple socks"]})),
+    responses(
+        (status = 200, description = "One entry per name, in order", body = [Object]),
+        (status = 400, description = "Malformed JSON", body = ApiError),
+        (status = 413, description = "The body is over the limit", body = ApiError),
+        (status = 422, description = "A name consor cannot take (empty, too long, control characters), or too many", body = ApiError),
+    ))]
+pub async fn knowledge(
+    State(state): State<AppState>,
+    request: Request,
+) -> Result<Json<Vec<Value>>, ApiError> {
+    let body = read_body(&state, request).await?;
+    let request: KnowledgeRequest = parse(&body)?;
+    let placer = state.placer.clone();
+    let entries = work(&state, move || {
+        let v = placer.vocabulary();
+        let described = answers::describe(v, &request.names)?;
+        Ok(described
+            .iter()
+            .map(|d| answers::description_json(v, d))
+            .collect())
+    })
+    .await?;
+    Ok(Json(entries))
+}
+
+/// The goal arrangement of a multiset of known ConSOR objects under each schema (the
+/// `consor schemas --json` object).
+#[utoipa::path(post, path = "/v1/schemas", tag = "consor",
+    request_body(content = SchemasRequest, example = json!({"objects": ["Bowl", "Cup", "Apple", "Book"]})),
+    responses(
+        (status = 200, description = "`class`, `utility`, `affordance`, `ooe` (lists of groups, or null where a schema rejects the multiset) and `aliased`", body = Object),
+        (status = 400, description = "Malformed JSON", body = ApiError),
+        (status = 422, description = "An unknown object (with the closest known names)", body = ApiError),
+    ))]
+pub async fn schemas(
+    State(state): State<AppState>,
+    request: Request,
+) -> Result<Json<Value>, ApiError> {
+    let body = read_body(&state, request).await?;
+    let request: SchemasRequest = parse(&body)?;
+    let knowledge = Knowledge::builtin();
+    let objects = answers::resolve(knowledge, &request.objects)?;
+    let goals = answers::schema_goals(knowledge, &objects)?;
+    Ok(Json(answers::schema_goals_json(knowledge, &goals)))
+}
+
+/// The scene as a picture (what `consor draw` draws).
+#[utoipa::path(post, path = "/v1/draw", tag = "consor",
+    request_body(content = DrawRequest),
+    responses(
+        (status = 200, description = "SVG", content_type = "image/svg+xml", body = String),
+        (status = 400, description = "Malformed JSON", body = ApiError),
+        (status = 422, description = "Not a scene consor can take", body = ApiError),
+    ))]
+pub async fn draw(State(state): State<AppState>, request: Request) -> Result<Response, ApiError> {
+    let body = read_body(&state, request).await?;
+    let request: DrawRequest = parse(&body)?;
+    state.placer.limits().check(&request.scene)?;
+    let title = request.title.unwrap_or_else(|| "scene".to_string());
+    let drawing = consor_report::SceneDrawing::of_named(&request.scene, &title);
+    let svg = consor_report::svg_string(&drawing).map_err(ApiError::internal)?;
+    let mut headers = HeaderMap::new();
+    headers.insert(
+        header::CONTENT_TYPE,
+        "image/svg+xml".parse().expect("a header value"),
+    );
+    Ok((headers, svg).into_response())
+}
+
+/// Whether the server answers, with its model and limits.
+#[utoipa::path(get, path = "/v1/health", tag = "consor",
+    responses((status = 200, description = "Serving", body = Health)))]
+pub async fn health(State(state): State<AppState>) -> Json<Health> {
+    Json(Health {
+        status: "ok".to_string(),
+        model: state.placer.method().to_string(),
+        probabilities: state.placer.gives_probabilities(),
+        limits: state.placer.limits(),
+        max_body_bytes: state.config.max_body_bytes,
+        request_timeout_ms: u64::try_from(state.config.request_timeout.as_millis())
+            .unwrap_or(u64::MAX),
+        version: env!("CARGO_PKG_VERSION").to_string(),
+    })
+}
+
+/// How long the request timeout is (for messages).
+pub fn describe_timeout(d: Duration) -> String {
+    format!("{} ms", d.as_millis())
+}
