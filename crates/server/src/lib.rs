@@ -86,7 +86,10 @@ pub struct AppState {
 
 impl AppState {
     /// State around a loaded placer.
-    pub fn new(placer: Placer, config: ServerConfig) -> Result<AppState, ServerError> {
+    ///
+    /// The placer enforces the configuration's scene limits.
+    pub fn new(mut placer: Placer, config: ServerConfig) -> Result<AppState, ServerError> {
+        placer.set_limits(config.limits);
         if config.workers == 0 || config.concurrency == 0 {
             return Err(ServerError::Config(
                 "workers and concurrency must be at least 1".into(),

@@ -310,6 +310,11 @@ impl Placer {
         self.limits
     }
 
+    /// Enforces other scene limits from now on.
+    pub fn set_limits(&mut self, limits: Limits) {
+        self.limits = limits;
+    }
+
     /// Puts every table object of `initial` away; with `ask_below`, objects whose
     /// probability is under it stay on the table and are asked about instead.
     pub fn arrange(

@@ -1,0 +1,65 @@
+//! A server on a free loopback port, and a client for it.
+
+#![allow(dead_code)]
+
+use consor_server::{AppState, ServerConfig};
+use consor_service::{Limits, ModelChoice, Placer};
+use http_body_util::{BodyExt, Full};
+use hyper::body::Bytes;
+use hyper_util::rt::TokioIo;
+use std::net::SocketAddr;
+use tokio::net::TcpStream;
+
+/// A running server: its address and the sender that stops it.
+pub struct Running {
+    pub addr: SocketAddr,
+    pub stop: Option<tokio::sync::oneshot::Sender<()>>,
+    pub done: tokio::task::JoinHandle<std::io::Result<()>>,
+}
+
+/// Starts the shipped open model behind `config`.
+pub async fn start(config: ServerConfig) -> Running {
+    let placer = tokio::task::spawn_blocking(move || {
+        Placer::load(&ModelChoice::Open(None), true, Limits::default()).expect("shipped model")
+    })
+    .await
+    .unwrap();
+    let state = AppState::new(placer, config).unwrap();
+    let listener = consor_server::bind("127.0.0.1:0").await.unwrap();
+    let addr = listener.local_addr().unwrap();
+    let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
+    let done = tokio::spawn(consor_server::serve(listener, state, async {
+        let _ = stopped.await;
+    }));
+    Running {
+        addr,
+        stop: Some(stop),
+        done,
+    }
+}
+
+/// One request on a fresh connection: status and body text.
+pub async fn request(addr: SocketAddr, method: &str, path: &str, body: &str) -> (u16, String) {
+    let stream = TcpStream::connect(addr).await.unwrap();
+    let (mut sender, conn) = hyper::client::conn::http1::handshake(TokioIo::new(stream))
+        .await
+        .unwrap();
+    tokio::spawn(conn);
+    let request = hyper::Request::builder()
+        .method(method)
+        .uri(path)
+        .header("host", addr.to_string())
+        .header("content-type", "application/json")
+        .body(Full::new(Bytes::from(body.to_string())))
+        .unwrap();
+    let response = sender.send_request(request).await.unwrap();
+    let status = response.status().as_u16();
+    let bytes = response.into_body().collect().await.unwrap().to_bytes();
+    (status, String::from_utf8_lossy(&bytes).into_owned())
+}
+
+/// The `error` field of an error answer (fails the test when it is not one).
+pub fn error_of(body: &str) -> String {
+    let v: serde_json::Value = serde_json::from_str(body).expect("a JSON error body");
+    v["error"].as_str().expect("an error field").to_string()
+}
