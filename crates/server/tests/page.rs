@@ -84,19 +84,31 @@ async fn type_into(c: &Client, css: &str, text: &str) {
 
 async fn add_bin(c: &Client, name: &str) {
     type_into(c, "#bin-name", name).await;
-    c.find(Locator::Id("add-bin")).await.unwrap().click().await.unwrap();
-}
-
-/// Adds an object, choosing where it goes from the menu (`""`: the table).
-async fn add_object(c: &Client, name: &str, into: &str) {
-    type_into(c, "#object-name", name).await;
-    c.find(Locator::Css(&format!("#object-target option[value=\"{into}\"]")))
+    c.find(Locator::Id("add-bin"))
         .await
         .unwrap()
         .click()
         .await
         .unwrap();
-    c.find(Locator::Id("add-object")).await.unwrap().click().await.unwrap();
+}
+
+/// Adds an object, choosing where it goes from the menu (`""`: the table).
+async fn add_object(c: &Client, name: &str, into: &str) {
+    type_into(c, "#object-name", name).await;
+    c.find(Locator::Css(&format!(
+        "#object-target option[value=\"{into}\"]"
+    )))
+    .await
+    .unwrap()
+    .click()
+    .await
+    .unwrap();
+    c.find(Locator::Id("add-object"))
+        .await
+        .unwrap()
+        .click()
+        .await
+        .unwrap();
 }
 
 /// What the page shows as placed: object → bin, with the hover text.
@@ -128,7 +140,10 @@ async fn a_person_puts_things_away_on_the_page() {
     let server = start(ServerConfig::default()).await;
     let (_driver, c) = browser().await;
     c.goto(&format!("http://{}/", server.addr)).await.unwrap();
-    assert_eq!(c.title().await.unwrap(), "consor — put things away the way your home does");
+    assert_eq!(
+        c.title().await.unwrap(),
+        "consor — put things away the way your home does"
+    );
 
     add_bin(&c, "pantry").await;
     add_bin(&c, "top drawer").await;
@@ -139,7 +154,12 @@ async fn a_person_puts_things_away_on_the_page() {
     add_object(&c, "ground coffee", "").await;
     add_object(&c, "teaspoon", "").await;
     type_into(&c, "#ask-below", "0").await;
-    c.find(Locator::Id("put-away")).await.unwrap().click().await.unwrap();
+    c.find(Locator::Id("put-away"))
+        .await
+        .unwrap()
+        .click()
+        .await
+        .unwrap();
     c.wait()
         .at_most(Duration::from_secs(20))
         .for_element(Locator::Css("#explanations li"))
@@ -162,43 +182,80 @@ async fn a_person_puts_things_away_on_the_page() {
     assert_eq!(shown["ground coffee"].0, "pantry");
     let table = c.find_all(Locator::Css("#table .item")).await.unwrap();
     assert!(table.is_empty(), "the table is cleared");
-    let status = c.find(Locator::Id("status")).await.unwrap().text().await.unwrap();
+    let status = c
+        .find(Locator::Id("status"))
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
     assert_eq!(status, "2 put away.");
     std::fs::write(artefact("web-page.png"), c.screenshot().await.unwrap()).unwrap();
 
     // Questions for the uncertain ones: everything is under 1, so everything is asked;
     // answering one puts the object into the bin chosen.
-    c.find(Locator::Id("example")).await.unwrap().click().await.unwrap();
+    c.find(Locator::Id("example"))
+        .await
+        .unwrap()
+        .click()
+        .await
+        .unwrap();
     type_into(&c, "#ask-below", "1").await;
-    c.find(Locator::Id("put-away")).await.unwrap().click().await.unwrap();
+    c.find(Locator::Id("put-away"))
+        .await
+        .unwrap()
+        .click()
+        .await
+        .unwrap();
     c.wait()
         .at_most(Duration::from_secs(20))
         .for_element(Locator::Css("#questions .question"))
         .await
         .unwrap();
-    let questions = c.find_all(Locator::Css("#questions .question")).await.unwrap();
+    let questions = c
+        .find_all(Locator::Css("#questions .question"))
+        .await
+        .unwrap();
     assert_eq!(questions.len(), 6);
     let first = &questions[0];
     let object = first.attr("data-object").await.unwrap().unwrap();
     let text = first.text().await.unwrap();
-    assert!(text.starts_with(&format!("Should the {object} go with the ")), "{text}");
+    assert!(
+        text.starts_with(&format!("Should the {object} go with the ")),
+        "{text}"
+    );
     let option = first.find(Locator::Css("button")).await.unwrap();
     let bin = option.text().await.unwrap();
     option.click().await.unwrap();
     let moved = c
-        .find(Locator::Css(&format!(".bin[data-bin=\"{bin}\"] .item[data-object=\"{object}\"]")))
+        .find(Locator::Css(&format!(
+            ".bin[data-bin=\"{bin}\"] .item[data-object=\"{object}\"]"
+        )))
         .await;
     assert!(moved.is_ok(), "{object} is in {bin} after answering");
-    assert_eq!(c.find_all(Locator::Css("#questions .question")).await.unwrap().len(), 5);
+    assert_eq!(
+        c.find_all(Locator::Css("#questions .question"))
+            .await
+            .unwrap()
+            .len(),
+        5
+    );
 
     // Readable on a phone: nothing wider than the screen.
     c.set_window_size(390, 844).await.unwrap();
     let fits = c
-        .execute("return document.documentElement.scrollWidth <= window.innerWidth;", vec![])
+        .execute(
+            "return document.documentElement.scrollWidth <= window.innerWidth;",
+            vec![],
+        )
         .await
         .unwrap();
     assert_eq!(fits, Value::Bool(true));
-    std::fs::write(artefact("web-page-phone.png"), c.screenshot().await.unwrap()).unwrap();
+    std::fs::write(
+        artefact("web-page-phone.png"),
+        c.screenshot().await.unwrap(),
+    )
+    .unwrap();
     eprintln!("screenshots: {}", artefact("web-page*.png").display());
     c.close().await.unwrap();
 }
@@ -215,17 +272,36 @@ async fn the_page_says_what_is_wrong() {
     .await;
     let (_driver, c) = browser().await;
     c.goto(&format!("http://{}/", server.addr)).await.unwrap();
-    c.find(Locator::Id("put-away")).await.unwrap().click().await.unwrap();
+    c.find(Locator::Id("put-away"))
+        .await
+        .unwrap()
+        .click()
+        .await
+        .unwrap();
     let error = c.find(Locator::Id("error")).await.unwrap();
     assert_eq!(error.text().await.unwrap(), "Add a bin first.");
     add_bin(&c, "Table").await;
-    assert!(error.text().await.unwrap().contains("\"table\" is where objects wait"));
+    assert!(error
+        .text()
+        .await
+        .unwrap()
+        .contains("\"table\" is where objects wait"));
     // The server's own refusal is shown as it says it (this server takes 3 objects).
     add_bin(&c, "shelf").await;
-    for (object, into) in [("cup", "shelf"), ("mug", "shelf"), ("plate", ""), ("bowl", "")] {
+    for (object, into) in [
+        ("cup", "shelf"),
+        ("mug", "shelf"),
+        ("plate", ""),
+        ("bowl", ""),
+    ] {
         add_object(&c, object, into).await;
     }
-    c.find(Locator::Id("put-away")).await.unwrap().click().await.unwrap();
+    c.find(Locator::Id("put-away"))
+        .await
+        .unwrap()
+        .click()
+        .await
+        .unwrap();
     c.wait()
         .at_most(Duration::from_secs(20))
         .for_element(Locator::Css("#error:not([hidden])"))

@@ -30,10 +30,35 @@ pub struct Args {
     /// (the first time, then with its names cached), e.g. examples/free-text-kitchen.json.
     #[arg(long)]
     scene: Option<std::path::PathBuf>,
+    /// Load-test `consor serve` instead: starts it on a free loopback port (a child
+    /// process, shipped open model), runs good clients alone and then beside hostile
+    /// ones, and reports throughput, latency percentiles and the server's memory.
+    #[arg(long, conflicts_with_all = ["scene", "names"])]
+    serve: bool,
+    /// With --serve: concurrent good clients.
+    #[arg(long, default_value_t = 8, requires = "serve")]
+    clients: usize,
+    /// With --serve: arrange requests per phase.
+    #[arg(long, default_value_t = 20_000, requires = "serve")]
+    requests: usize,
+    /// With --serve: skip the phase with hostile clients.
+    #[arg(long, requires = "serve")]
+    quiet_only: bool,
 }
 
 /// Runs the command.
 pub fn run(args: Args) -> Result<(), Failure> {
+    if args.serve {
+        return super::bench_serve::run(
+            &consor_server::load::LoadConfig {
+                clients: args.clients,
+                requests: args.requests,
+                hostile: !args.quiet_only,
+                ..Default::default()
+            },
+            args.json,
+        );
+    }
     if let Some(path) = &args.scene {
         return bench_scene(path, args.place_scenes, args.json);
     }

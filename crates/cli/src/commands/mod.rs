@@ -2,6 +2,7 @@
 
 pub mod arrange;
 pub mod bench;
+pub mod bench_serve;
 pub mod compare;
 pub mod dataset;
 pub mod draw;
