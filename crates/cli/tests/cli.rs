@@ -822,10 +822,13 @@ fn arrange_places_free_text_into_named_receptacles() {
     let placements = v["placements"].as_array().unwrap();
     for p in placements {
         let prob = p["probability"].as_f64().unwrap();
-        let next = p["runner_up"].as_f64().unwrap();
+        let next = p["runner_up"]["probability"].as_f64().unwrap();
         assert!((0.0..=1.0).contains(&prob) && next <= prob, "{p}");
-        assert!(p["runner_up_container"].is_string(), "{p}");
+        assert!(p["runner_up"]["container"].is_string(), "{p}");
+        assert_ne!(p["runner_up"]["container"], p["container"], "{p}");
+        assert!(!p["principle"].as_str().unwrap().is_empty(), "{p}");
     }
+    assert_eq!(v["ask"], serde_json::json!([]));
     let to = |o: &str| {
         placements.iter().find(|p| p["object"] == o).unwrap()["container"]
             .as_str()
@@ -849,6 +852,35 @@ fn arrange_places_free_text_into_named_receptacles() {
         "{out}"
     );
     assert!(out.contains("pantry:"), "{out}");
+}
+
+#[test]
+fn arrange_ask_below_prints_the_questions() {
+    let o = consor(&["arrange", "-", "--ask-below", "1"], Some(KITCHEN));
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(out.contains("left on the table, to ask:"), "{out}");
+    for object in ["ground coffee", "teaspoon", "mozzarella"] {
+        assert!(
+            out.contains(&format!("Should the {object} go with the ")),
+            "{out}"
+        );
+    }
+    let o = consor(
+        &["arrange", "-", "--ask-below", "1", "--json"],
+        Some(KITCHEN),
+    );
+    let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["ask"].as_array().unwrap().len(), 3);
+    assert_eq!(v["scene"]["table"].as_array().unwrap().len(), 3);
+    assert_eq!(v["placements"], serde_json::json!([]));
+    let o = consor(&["arrange", "-", "--ask-below", "2"], Some(KITCHEN));
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("ask_below must be a probability"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]
@@ -906,7 +938,24 @@ fn arrange_keeps_the_benchmark_model_by_name() {
         .unwrap()
         .starts_with("consor-benchmark"));
     assert!(v["placements"][0]["similarity"].is_f64());
+    assert!(v["placements"][0]["probability"].is_null());
     assert_eq!(v["placements"][0]["container"], 1);
+    assert_eq!(v["placements"][0]["runner_up"]["container"], 2);
+    assert!(v["placements"][0]["runner_up"]["similarity"].is_f64());
+    // Similarities are no probabilities to ask below.
+    let o = consor(
+        &[
+            "arrange",
+            "-",
+            "--model",
+            "consor-benchmark",
+            "--ask-below",
+            "0.5",
+        ],
+        Some(known),
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("not probabilities"), "{}", stderr(&o));
     // It knows only the benchmark's objects, and says so.
     let o = consor(
         &["arrange", "-", "--model", "consor-benchmark"],
