@@ -212,6 +212,8 @@ pub struct Arrangement {
     pub method: String,
 }
 
+// One per process: the variants' sizes do not matter.
+#[allow(clippy::large_enum_variant)]
 enum Engine {
     Open {
         model: OpenModel,
