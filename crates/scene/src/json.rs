@@ -130,12 +130,14 @@ impl<'de> Visitor<'de> for ContainerMapVisitor {
 struct RawScene {
     objects: Option<Vec<ObjectName>>,
     scene: ContainerMap,
-    /// `consor arrange --json` adds its placements and method; reading its output back
+    /// `consor arrange --json` adds its placements, questions and method; reading its output back
     /// ignores them.
     #[allow(dead_code)]
     placements: Option<serde::de::IgnoredAny>,
     #[allow(dead_code)]
     method: Option<serde::de::IgnoredAny>,
+    #[allow(dead_code)]
+    ask: Option<serde::de::IgnoredAny>,
 }
 
 impl<'de> Deserialize<'de> for Scene {

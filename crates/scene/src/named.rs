@@ -403,12 +403,14 @@ impl<'de> Visitor<'de> for ReceptacleMapVisitor {
 struct RawNamedScene {
     objects: Option<Vec<ObjectText>>,
     scene: ReceptacleMap,
-    /// `consor arrange --json` adds its placements and method; reading its output back
+    /// `consor arrange --json` adds its placements, questions and method; reading its output back
     /// ignores them.
     #[allow(dead_code)]
     placements: Option<de::IgnoredAny>,
     #[allow(dead_code)]
     method: Option<de::IgnoredAny>,
+    #[allow(dead_code)]
+    ask: Option<de::IgnoredAny>,
 }
 
 impl<'de> Deserialize<'de> for NamedScene {

@@ -13,7 +13,6 @@ use consor_service::{answers, Arrangement, Limits, ServiceError};
 use http_body_util::BodyExt;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
-use std::time::Duration;
 use tower::ServiceBuilder;
 use utoipa::ToSchema;
 
@@ -368,9 +367,4 @@ pub async fn health(State(state): State<AppState>) -> Json<Health> {
             .unwrap_or(u64::MAX),
         version: env!("CARGO_PKG_VERSION").to_string(),
     })
-}
-
-/// How long the request timeout is (for messages).
-pub fn describe_timeout(d: Duration) -> String {
-    format!("{} ms", d.as_millis())
 }

@@ -62,7 +62,7 @@ async fn browser() -> (Driver, Client) {
     let caps: fantoccini::wd::Capabilities = caps.as_object().unwrap().clone();
     let url = format!("http://127.0.0.1:{}", driver.1);
     let mut last = None;
-    for _ in 0..50 {
+    for _ in 0..150 {
         match ClientBuilder::new(hyper_util::client::legacy::connect::HttpConnector::new())
             .capabilities(caps.clone())
             .connect(&url)
@@ -111,6 +111,21 @@ async fn add_object(c: &Client, name: &str, into: &str) {
         .unwrap();
 }
 
+/// Presses "Put away" and waits for `css` to appear.
+async fn put_away(c: &Client, css: &str) {
+    c.find(Locator::Id("put-away"))
+        .await
+        .unwrap()
+        .click()
+        .await
+        .unwrap();
+    c.wait()
+        .at_most(Duration::from_secs(20))
+        .for_element(Locator::Css(css))
+        .await
+        .unwrap();
+}
+
 /// What the page shows as placed: object → bin, with the hover text.
 async fn shown_placements(c: &Client) -> BTreeMap<String, (String, String)> {
     let mut out = BTreeMap::new();
@@ -154,17 +169,7 @@ async fn a_person_puts_things_away_on_the_page() {
     add_object(&c, "ground coffee", "").await;
     add_object(&c, "teaspoon", "").await;
     type_into(&c, "#ask-below", "0").await;
-    c.find(Locator::Id("put-away"))
-        .await
-        .unwrap()
-        .click()
-        .await
-        .unwrap();
-    c.wait()
-        .at_most(Duration::from_secs(20))
-        .for_element(Locator::Css("#explanations li"))
-        .await
-        .unwrap();
+    put_away(&c, "#explanations li").await;
 
     // What the page shows is what the API answers for the same scene.
     let scene = json!({"scene": {"pantry": ["rice", "Folgers instant coffee"],
@@ -201,17 +206,7 @@ async fn a_person_puts_things_away_on_the_page() {
         .await
         .unwrap();
     type_into(&c, "#ask-below", "1").await;
-    c.find(Locator::Id("put-away"))
-        .await
-        .unwrap()
-        .click()
-        .await
-        .unwrap();
-    c.wait()
-        .at_most(Duration::from_secs(20))
-        .for_element(Locator::Css("#questions .question"))
-        .await
-        .unwrap();
+    put_away(&c, "#questions .question").await;
     let questions = c
         .find_all(Locator::Css("#questions .question"))
         .await
@@ -296,17 +291,7 @@ async fn the_page_says_what_is_wrong() {
     ] {
         add_object(&c, object, into).await;
     }
-    c.find(Locator::Id("put-away"))
-        .await
-        .unwrap()
-        .click()
-        .await
-        .unwrap();
-    c.wait()
-        .at_most(Duration::from_secs(20))
-        .for_element(Locator::Css("#error:not([hidden])"))
-        .await
-        .unwrap();
+    put_away(&c, "#error:not([hidden])").await;
     assert_eq!(
         error.text().await.unwrap(),
         "the scene holds 4 objects; at most 3 are taken"
