@@ -259,40 +259,67 @@ fn f32_tensors(
     Ok(out)
 }
 
-/// An [`Embedder`] with a per-name cache: each distinct text is embedded once.
+/// Most texts a [`CachedEmbedder`] keeps (about 1.6 KB each): beyond it the least
+/// recently used are dropped, so a server fed endless new names stays bounded.
+pub const CACHE_CAPACITY: usize = 50_000;
+
+/// An [`Embedder`] with a per-name cache (least recently used dropped beyond its
+/// capacity): each distinct text is embedded once while it stays cached.
 #[derive(Debug)]
 pub struct CachedEmbedder {
     embedder: &'static Embedder,
-    cache: Mutex<HashMap<String, std::sync::Arc<[f32]>>>,
+    cache: Mutex<lru::LruCache<String, std::sync::Arc<[f32]>>>,
 }
 
 impl CachedEmbedder {
-    /// A cache in front of the shared model.
+    /// A cache of [`CACHE_CAPACITY`] texts in front of the shared model.
     pub fn new() -> Result<CachedEmbedder, EmbedError> {
+        Self::with_capacity(CACHE_CAPACITY)
+    }
+
+    /// A cache of `capacity` texts (at least one) in front of the shared model.
+    pub fn with_capacity(capacity: usize) -> Result<CachedEmbedder, EmbedError> {
+        let capacity = std::num::NonZeroUsize::new(capacity).unwrap_or(std::num::NonZeroUsize::MIN);
         Ok(CachedEmbedder {
             embedder: Embedder::shared()?,
-            cache: Mutex::new(HashMap::new()),
+            cache: Mutex::new(lru::LruCache::new(capacity)),
         })
     }
 
-    /// Embeddings of the texts in order; only texts not seen before run the network,
-    /// all of them in one batch.
+    /// Embeddings of the texts in order; only texts not cached run the network, all of
+    /// them in one batch.
     pub fn embed(&self, texts: &[&str]) -> Result<Vec<std::sync::Arc<[f32]>>, EmbedError> {
-        let missing: Vec<&str> = {
-            let cache = self.cache.lock().unwrap_or_else(|p| p.into_inner());
-            let mut seen = std::collections::HashSet::new();
-            texts
-                .iter()
-                .copied()
-                .filter(|t| !cache.contains_key(*t) && seen.insert(*t))
-                .collect()
+        let mut found: Vec<Option<std::sync::Arc<[f32]>>> = {
+            let mut cache = self.cache.lock().unwrap_or_else(|p| p.into_inner());
+            texts.iter().map(|t| cache.get(*t).cloned()).collect()
         };
-        let fresh = self.embedder.embed(&missing)?;
-        let mut cache = self.cache.lock().unwrap_or_else(|p| p.into_inner());
-        for (t, v) in missing.iter().zip(fresh) {
-            cache.insert((*t).to_string(), v.into());
+        let mut seen = std::collections::HashSet::new();
+        let missing: Vec<&str> = texts
+            .iter()
+            .zip(&found)
+            .filter(|(t, f)| f.is_none() && seen.insert(**t))
+            .map(|(t, _)| *t)
+            .collect();
+        if missing.is_empty() {
+            return Ok(found.into_iter().flatten().collect());
         }
-        Ok(texts.iter().map(|t| cache[*t].clone()).collect())
+        let fresh: HashMap<&str, std::sync::Arc<[f32]>> = missing
+            .iter()
+            .copied()
+            .zip(self.embedder.embed(&missing)?.into_iter().map(Into::into))
+            .collect();
+        {
+            let mut cache = self.cache.lock().unwrap_or_else(|p| p.into_inner());
+            for (t, v) in &fresh {
+                cache.put((*t).to_string(), v.clone());
+            }
+        }
+        for (f, t) in found.iter_mut().zip(texts) {
+            if f.is_none() {
+                *f = fresh.get(t).cloned();
+            }
+        }
+        Ok(found.into_iter().flatten().collect())
     }
 
     /// How many distinct texts are cached.

@@ -60,3 +60,21 @@ fn the_cache_embeds_each_text_once_and_keeps_order() {
     assert_eq!(a[1], b[0]);
     assert!(cached.embed(&[]).unwrap().is_empty());
 }
+
+#[test]
+fn the_cache_stays_within_its_capacity_and_still_answers() {
+    let plain = CachedEmbedder::new().unwrap();
+    let small = CachedEmbedder::with_capacity(2).unwrap();
+    let texts = ["fork", "spoon", "knife", "fork", "ladle"];
+    let got = small.embed(&texts).unwrap();
+    assert_eq!(got.len(), texts.len());
+    assert!(small.len() <= 2);
+    // Every answer is the text's own embedding, evicted or not.
+    let want = plain.embed(&texts).unwrap();
+    for (g, w) in got.iter().zip(&want) {
+        assert!(consor_embed::cosine(g, w) > 0.9999);
+    }
+    let again = small.embed(&["spoon", "fork"]).unwrap();
+    assert!(consor_embed::cosine(&again[0], &want[1]) > 0.9999);
+    assert!(small.len() <= 2);
+}

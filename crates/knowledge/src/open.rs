@@ -206,8 +206,9 @@ pub struct Vocabulary {
     knowledge: &'static Knowledge,
     embedder: CachedEmbedder,
     anchors: OnceLock<Result<Anchors, String>>,
-    /// Descriptions already made, per name: a name's knowledge never changes.
-    described: std::sync::Mutex<std::collections::HashMap<String, Description>>,
+    /// Descriptions already made, per name (a name's knowledge never changes), the
+    /// least recently used dropped beyond [`consor_embed::CACHE_CAPACITY`].
+    described: std::sync::Mutex<lru::LruCache<String, Description>>,
 }
 
 impl std::fmt::Debug for Vocabulary {
@@ -223,7 +224,10 @@ impl Vocabulary {
             knowledge: Knowledge::builtin(),
             embedder: CachedEmbedder::new().map_err(embed_error)?,
             anchors: OnceLock::new(),
-            described: Default::default(),
+            described: std::sync::Mutex::new(lru::LruCache::new(
+                std::num::NonZeroUsize::new(consor_embed::CACHE_CAPACITY)
+                    .unwrap_or(std::num::NonZeroUsize::MIN),
+            )),
         })
     }
 
@@ -280,7 +284,7 @@ impl Vocabulary {
     /// What consor knows or infers about each name, in order (cached per name).
     pub fn describe(&self, names: &[&str]) -> Result<Vec<Description>, KnowledgeError> {
         {
-            let cache = self.described.lock().unwrap_or_else(|p| p.into_inner());
+            let mut cache = self.described.lock().unwrap_or_else(|p| p.into_inner());
             if let Some(all) = names
                 .iter()
                 .map(|n| cache.get(*n).cloned())
@@ -299,8 +303,7 @@ impl Vocabulary {
             .zip(embeddings)
             .map(|(name, e)| {
                 cache
-                    .entry((*name).to_string())
-                    .or_insert_with(|| {
+                    .get_or_insert_ref(*name, || {
                         self.describe_one(name, e, anchors, &household, &[], &settings)
                     })
                     .clone()
