@@ -324,10 +324,14 @@ pub async fn schemas(
 ) -> Result<Json<Value>, ApiError> {
     let body = read_body(&state, request).await?;
     let request: SchemasRequest = parse(&body)?;
-    let knowledge = Knowledge::builtin();
-    let objects = answers::resolve(knowledge, &request.objects)?;
-    let goals = answers::schema_goals(knowledge, &objects)?;
-    Ok(Json(answers::schema_goals_json(knowledge, &goals)))
+    let goals = work(&state, move || {
+        let knowledge = Knowledge::builtin();
+        let objects = answers::resolve(knowledge, &request.objects)?;
+        let goals = answers::schema_goals(knowledge, &objects)?;
+        Ok(answers::schema_goals_json(knowledge, &goals))
+    })
+    .await?;
+    Ok(Json(goals))
 }
 
 /// The scene as a picture (what `consor draw` draws).

@@ -282,7 +282,12 @@ async fn the_page_says_what_is_wrong() {
         .unwrap()
         .contains("\"table\" is where objects wait"));
     // The server's own refusal is shown as it says it (this server takes 3 objects).
-    add_bin(&c, "shelf").await;
+    // From the keyboard alone: Enter in the field adds the bin.
+    type_into(&c, "#bin-name", "shelf\u{e007}").await;
+    assert!(c
+        .find(Locator::Css(".bin[data-bin=\"shelf\"]"))
+        .await
+        .is_ok());
     for (object, into) in [
         ("cup", "shelf"),
         ("mug", "shelf"),
