@@ -82,14 +82,19 @@ async fn type_into(c: &Client, css: &str, text: &str) {
     field.send_keys(text).await.unwrap();
 }
 
-async fn add_bin(c: &Client, name: &str) {
-    type_into(c, "#bin-name", name).await;
-    c.find(Locator::Id("add-bin"))
+/// Clicks the element with this id.
+async fn click(c: &Client, id: &str) {
+    c.find(Locator::Id(id))
         .await
         .unwrap()
         .click()
         .await
         .unwrap();
+}
+
+async fn add_bin(c: &Client, name: &str) {
+    type_into(c, "#bin-name", name).await;
+    click(c, "add-bin").await;
 }
 
 /// Adds an object, choosing where it goes from the menu (`""`: the table).
@@ -103,22 +108,12 @@ async fn add_object(c: &Client, name: &str, into: &str) {
     .click()
     .await
     .unwrap();
-    c.find(Locator::Id("add-object"))
-        .await
-        .unwrap()
-        .click()
-        .await
-        .unwrap();
+    click(c, "add-object").await;
 }
 
 /// Presses "Put away" and waits for `css` to appear.
 async fn put_away(c: &Client, css: &str) {
-    c.find(Locator::Id("put-away"))
-        .await
-        .unwrap()
-        .click()
-        .await
-        .unwrap();
+    click(c, "put-away").await;
     c.wait()
         .at_most(Duration::from_secs(20))
         .for_element(Locator::Css(css))
@@ -199,12 +194,7 @@ async fn a_person_puts_things_away_on_the_page() {
 
     // Questions for the uncertain ones: everything is under 1, so everything is asked;
     // answering one puts the object into the bin chosen.
-    c.find(Locator::Id("example"))
-        .await
-        .unwrap()
-        .click()
-        .await
-        .unwrap();
+    click(&c, "example").await;
     type_into(&c, "#ask-below", "1").await;
     put_away(&c, "#questions .question").await;
     let questions = c
@@ -267,12 +257,7 @@ async fn the_page_says_what_is_wrong() {
     .await;
     let (_driver, c) = browser().await;
     c.goto(&format!("http://{}/", server.addr)).await.unwrap();
-    c.find(Locator::Id("put-away"))
-        .await
-        .unwrap()
-        .click()
-        .await
-        .unwrap();
+    click(&c, "put-away").await;
     let error = c.find(Locator::Id("error")).await.unwrap();
     assert_eq!(error.text().await.unwrap(), "Add a bin first.");
     add_bin(&c, "Table").await;
