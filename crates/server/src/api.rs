@@ -70,7 +70,7 @@ pub struct ArrangeRequest {
     pub ask_below: Option<f64>,
     /// The scene: `{"objects"?: [...], "scene": {"pantry": [...], "table": [...]}}`.
     #[serde(flatten)]
-    #[schema(value_type = Object)]
+    #[schema(value_type = consor_service::SceneJson)]
     pub scene: NamedScene,
 }
 
@@ -97,7 +97,7 @@ pub struct DrawRequest {
     pub title: Option<String>,
     /// The scene, as for `/v1/arrange`.
     #[serde(flatten)]
-    #[schema(value_type = Object)]
+    #[schema(value_type = consor_service::SceneJson)]
     pub scene: NamedScene,
 }
 

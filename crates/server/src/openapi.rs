@@ -24,6 +24,7 @@ use utoipa::OpenApi;
         consor_service::Question,
         consor_service::ContainerKey,
         consor_service::Limits,
+        consor_service::SceneJson,
     ))
 )]
 struct Document;

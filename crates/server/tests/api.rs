@@ -214,6 +214,11 @@ async fn knowledge_schemas_health_metrics_openapi_and_page() {
     ] {
         assert!(doc["paths"].get(path).is_some(), "{path} missing");
     }
+    assert_eq!(
+        doc["components"]["schemas"]["SceneJson"]["properties"]["scene"]["additionalProperties"]
+            ["type"],
+        "array"
+    );
     assert!(doc["components"]["schemas"]["Placement"]["properties"]
         .get("principle")
         .is_some());

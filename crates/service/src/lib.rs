@@ -17,6 +17,7 @@ mod shipped;
 
 pub use placer::{
     Arrangement, ContainerKey, Limits, ModelChoice, Placement, Placer, Question, RunnerUp,
+    SceneJson,
 };
 
 use thiserror::Error;

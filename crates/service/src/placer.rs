@@ -195,6 +195,18 @@ pub struct Question {
     pub probability: f64,
 }
 
+/// A scene on the wire, for the OpenAPI document (scenes are read and written by
+/// `consor_scene::NamedScene`; this type only describes their JSON).
+#[derive(ToSchema)]
+#[allow(dead_code)]
+pub struct SceneJson {
+    /// Every object of the scene (optional on input: the receptacles' and the table's).
+    objects: Option<Vec<String>>,
+    /// Receptacle name → its objects, in order (published key style: `"1"`..`"k"`), and
+    /// `"table"` → the objects to put away.
+    scene: std::collections::BTreeMap<String, Vec<String>>,
+}
+
 /// A scene arranged: the arranged scene, how each object was placed, what is asked,
 /// and which model did it.
 #[derive(Debug, Clone, Serialize, ToSchema)]
@@ -202,7 +214,7 @@ pub struct Arrangement {
     /// The scene after placing (`{"objects": [...], "scene": {...}}` written flat):
     /// the objects asked about are still on the table.
     #[serde(flatten)]
-    #[schema(value_type = Object)]
+    #[schema(value_type = SceneJson)]
     pub scene: NamedScene,
     /// The placements made, in table order (asked objects left out).
     pub placements: Vec<Placement>,
