@@ -1026,3 +1026,68 @@ fn knowledge_describes_known_and_unknown_names_in_order() {
     let o = consor(&["knowledge", ""], None);
     assert_eq!(o.status.code(), Some(2));
 }
+
+// ------------------------------------------------------------------ consor serve
+
+#[test]
+fn serve_prints_its_address_answers_and_stops_on_sigterm() {
+    use std::io::{BufRead, BufReader, Read};
+    let mut child = Command::new(env!("CARGO_BIN_EXE_consor"))
+        .args(["serve", "--addr", "127.0.0.1:0"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start consor serve");
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    assert!(
+        line.starts_with("consor serve: listening on http://127.0.0.1:"),
+        "{line}"
+    );
+    assert!(line.contains("consor-open"), "{line}");
+    let addr = line
+        .split("http://")
+        .nth(1)
+        .unwrap()
+        .split_whitespace()
+        .next()
+        .unwrap()
+        .to_string();
+    let mut stream = std::net::TcpStream::connect(&addr).unwrap();
+    stream
+        .write_all(b"GET /v1/health HTTP/1.1\r\nhost: x\r\nconnection: close\r\n\r\n")
+        .unwrap();
+    let mut answer = String::new();
+    stream.read_to_string(&mut answer).unwrap();
+    assert!(answer.starts_with("HTTP/1.1 200"), "{answer}");
+    assert!(answer.contains("\"status\":\"ok\""), "{answer}");
+    unsafe {
+        libc::kill(child.id() as i32, libc::SIGTERM);
+    }
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(0));
+}
+
+#[test]
+fn serve_refuses_bad_settings_with_exit_2() {
+    for (args, says) in [
+        (
+            vec!["serve", "--addr", "not an address"],
+            "cannot listen on not an address",
+        ),
+        (
+            vec!["serve", "--addr", "127.0.0.1:0", "--model", "no/such.ckpt"],
+            "no/such.ckpt",
+        ),
+        (
+            vec!["serve", "--addr", "127.0.0.1:0", "--workers", "0"],
+            "at least 1",
+        ),
+    ] {
+        let o = consor(&args, None);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(says), "{args:?}: {}", stderr(&o));
+    }
+}

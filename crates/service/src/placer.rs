@@ -303,6 +303,22 @@ impl Placer {
         })
     }
 
+    /// Places a small built-in scene once, so that the first caller does not wait for
+    /// WordNet, the known objects' anchors and the first network pass (≈ 0.4 s).
+    pub fn warm_up(&self) -> Result<(), ServiceError> {
+        let text = match self.engine {
+            Engine::Open { .. } => {
+                r#"{"scene": {"shelf": ["cup"], "drawer": ["fork"], "table": ["plate"]}}"#
+            }
+            Engine::Benchmark(_) => {
+                r#"{"scene": {"1": ["Apple"], "2": ["Book"], "table": ["Potato"]}}"#
+            }
+        };
+        let scene = consor_scene::parse_named_scene(text, "warm-up scene")
+            .map_err(|e| ServiceError::Unprocessable(e.to_string()))?;
+        self.arrange(&scene, None).map(|_| ())
+    }
+
     /// Which model places scenes, in words.
     pub fn method(&self) -> &str {
         &self.name
