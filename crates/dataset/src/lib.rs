@@ -5,6 +5,8 @@
 //! scene it was made from, the schema that made the goal and the edit distance
 //! between the two.
 
+#![warn(missing_docs)]
+
 mod error;
 mod files;
 mod generate;

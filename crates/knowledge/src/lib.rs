@@ -9,6 +9,8 @@
 //! binary affordance labels (affordance schema), plus whether the paper's training
 //! set uses it (seen), only its zero-shot test (unseen), or neither (other).
 
+#![warn(missing_docs)]
+
 mod error;
 mod features;
 mod lexicon;

@@ -10,6 +10,8 @@
 //!
 //! Every request is answered by `consor_service`, the library the CLI calls too.
 
+#![warn(missing_docs)]
+
 pub mod api;
 pub mod load;
 pub mod metrics;
