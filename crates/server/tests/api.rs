@@ -287,7 +287,9 @@ async fn a_slow_body_is_408_and_the_server_keeps_serving() {
     .await;
     let head = "POST /v1/arrange HTTP/1.1\r\nhost: x\r\ncontent-length: 100\r\n\r\n";
     assert_eq!(raw(server.addr, head, b"{\"sce").await, Some(408));
-    let (status, _) = request(server.addr, "POST", "/v1/arrange", KITCHEN).await;
+    // Still serving (a cheap route: a scene of new names may take longer than this
+    // server's 300 ms in a debug build).
+    let (status, _) = request(server.addr, "GET", "/v1/health", "").await;
     assert_eq!(status, 200);
 }
 
@@ -329,7 +331,8 @@ async fn beyond_the_concurrency_limit_is_503() {
     let mut buf = vec![0u8; 1024];
     let n = holder.read(&mut buf).await.unwrap();
     assert!(String::from_utf8_lossy(&buf[..n]).contains("408"));
-    let (status, _) = request(server.addr, "POST", "/v1/arrange", KITCHEN).await;
+    // The slot is free again.
+    let (status, _) = request(server.addr, "GET", "/v1/health", "").await;
     assert_eq!(status, 200);
 }
 

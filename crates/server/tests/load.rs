@@ -26,7 +26,7 @@ fn scenes_are_ten_object_scenes_and_reproducible() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_small_run_counts_every_request_and_refuses_every_hostile_one() {
     let server = start(ServerConfig {
-        request_timeout: Duration::from_millis(400),
+        request_timeout: Duration::from_millis(1000),
         ..ServerConfig::default()
     })
     .await;
