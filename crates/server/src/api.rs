@@ -235,6 +235,14 @@ fn parse<T: serde::de::DeserializeOwned>(body: &[u8]) -> Result<T, ApiError> {
     })
 }
 
+/// Reads and parses a JSON body ([`read_body`], then [`parse`]).
+async fn read_json<T: serde::de::DeserializeOwned>(
+    state: &AppState,
+    request: Request,
+) -> Result<T, ApiError> {
+    parse(&read_body(state, request).await?)
+}
+
 /// Runs CPU work on the blocking pool, one permit per scene placed at once.
 async fn work<T: Send + 'static>(
     state: &AppState,
@@ -271,8 +279,7 @@ pub async fn arrange(
     State(state): State<AppState>,
     request: Request,
 ) -> Result<Json<Arrangement>, ApiError> {
-    let body = read_body(&state, request).await?;
-    let request: ArrangeRequest = parse(&body)?;
+    let request: ArrangeRequest = read_json(&state, request).await?;
     let placer = state.placer.clone();
     let arranged = work(&state, move || {
         placer.arrange(&request.scene, request.ask_below)
@@ -294,8 +301,7 @@ pub async fn knowledge(
     State(state): State<AppState>,
     request: Request,
 ) -> Result<Json<Vec<Value>>, ApiError> {
-    let body = read_body(&state, request).await?;
-    let request: KnowledgeRequest = parse(&body)?;
+    let request: KnowledgeRequest = read_json(&state, request).await?;
     let placer = state.placer.clone();
     let entries = work(&state, move || {
         let v = placer.vocabulary();
@@ -322,8 +328,7 @@ pub async fn schemas(
     State(state): State<AppState>,
     request: Request,
 ) -> Result<Json<Value>, ApiError> {
-    let body = read_body(&state, request).await?;
-    let request: SchemasRequest = parse(&body)?;
+    let request: SchemasRequest = read_json(&state, request).await?;
     let goals = work(&state, move || {
         let knowledge = Knowledge::builtin();
         let objects = answers::resolve(knowledge, &request.objects)?;
@@ -343,8 +348,7 @@ pub async fn schemas(
         (status = 422, description = "Not a scene consor can take", body = ApiError),
     ))]
 pub async fn draw(State(state): State<AppState>, request: Request) -> Result<Response, ApiError> {
-    let body = read_body(&state, request).await?;
-    let request: DrawRequest = parse(&body)?;
+    let request: DrawRequest = read_json(&state, request).await?;
     state.placer.limits().check(&request.scene)?;
     let title = request.title.unwrap_or_else(|| "scene".to_string());
     let drawing = consor_report::SceneDrawing::of_named(&request.scene, &title);

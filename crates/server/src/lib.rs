@@ -123,6 +123,10 @@ pub async fn bind(addr: &str) -> Result<TcpListener, ServerError> {
 
 /// Serves `state` on `listener` until `shutdown` resolves, then stops accepting and
 /// lets the requests in flight finish (at most 10 s).
+///
+/// The accept loop is our own (hyper-util's connection builder and graceful shutdown)
+/// rather than `axum::serve`, which sets no timeout for reading a request's headers:
+/// a client sending them a byte at a time would hold its connection forever.
 pub async fn serve(
     listener: TcpListener,
     state: AppState,

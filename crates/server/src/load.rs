@@ -222,14 +222,9 @@ const ROOMS: &[(&str, &[&str])] = &[
 /// `n` request bodies, each a scene of 3 receptacles holding 7 objects with 3 more on
 /// the table (10 objects), drawn with a fixed seed.
 pub fn scenes(n: usize) -> Vec<String> {
-    // A small LCG: the scenes need variety, not statistical quality.
-    let mut state: u64 = 0x5eed_c0de;
-    let mut next = |m: usize| {
-        state = state
-            .wrapping_mul(6_364_136_223_846_793_005)
-            .wrapping_add(1_442_695_040_888_963_407);
-        ((state >> 33) as usize) % m
-    };
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x5eed_c0de);
+    let mut next = |m: usize| rng.gen_range(0..m);
     (0..n)
         .map(|_| {
             let mut rooms: Vec<usize> = Vec::new();
@@ -264,34 +259,36 @@ pub fn scenes(n: usize) -> Vec<String> {
         .collect()
 }
 
-/// A keep-alive connection for good requests.
-struct Connection {
+/// A keep-alive HTTP/1.1 connection to the server (the good clients', and the tests').
+pub struct Connection {
+    addr: SocketAddr,
     sender: hyper::client::conn::http1::SendRequest<Full<Bytes>>,
 }
 
 impl Connection {
-    async fn open(addr: SocketAddr) -> Result<Connection, String> {
+    /// Connects to `addr`.
+    pub async fn open(addr: SocketAddr) -> Result<Connection, String> {
         let stream = TcpStream::connect(addr).await.map_err(|e| e.to_string())?;
         let _ = stream.set_nodelay(true);
         let (sender, conn) = hyper::client::conn::http1::handshake(TokioIo::new(stream))
             .await
             .map_err(|e| e.to_string())?;
         tokio::spawn(conn);
-        Ok(Connection { sender })
+        Ok(Connection { addr, sender })
     }
 
-    async fn send(
+    /// Sends one request with a JSON body and reads the whole answer: status and body.
+    pub async fn send(
         &mut self,
-        addr: SocketAddr,
         method: &str,
         path: &str,
         body: &str,
-    ) -> Result<u16, String> {
+    ) -> Result<(u16, Bytes), String> {
         self.sender.ready().await.map_err(|e| e.to_string())?;
         let request = hyper::Request::builder()
             .method(method)
             .uri(path)
-            .header("host", addr.to_string())
+            .header("host", self.addr.to_string())
             .header("content-type", "application/json")
             .body(Full::new(Bytes::from(body.to_string())))
             .map_err(|e| e.to_string())?;
@@ -301,12 +298,13 @@ impl Connection {
             .await
             .map_err(|e| e.to_string())?;
         let status = response.status().as_u16();
-        response
+        let body = response
             .into_body()
             .collect()
             .await
-            .map_err(|e| e.to_string())?;
-        Ok(status)
+            .map_err(|e| e.to_string())?
+            .to_bytes();
+        Ok((status, body))
     }
 }
 
@@ -351,10 +349,10 @@ async fn phase(
                 };
                 let t = Instant::now();
                 match c
-                    .send(addr, "POST", "/v1/arrange", &bodies[i % bodies.len()])
+                    .send("POST", "/v1/arrange", &bodies[i % bodies.len()])
                     .await
                 {
-                    Ok(200) => latencies.push(t.elapsed().as_secs_f64() * 1e3),
+                    Ok((200, _)) => latencies.push(t.elapsed().as_secs_f64() * 1e3),
                     Ok(_) => errors += 1,
                     Err(_) => {
                         errors += 1;
@@ -488,6 +486,8 @@ fn hostile(
     })
 }
 
+/// The resident set of process `pid`, from the `VmRSS` line of `/proc/PID/status`
+/// (one line of one file: a process-information crate would bring far more than it).
 fn rss_mib(pid: u32) -> Option<f64> {
     let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
     let line = status.lines().find(|l| l.starts_with("VmRSS:"))?;
@@ -510,7 +510,7 @@ pub async fn run(
         .await
         .map_err(|reason| LoadError::Unreachable { addr, reason })?;
     probe
-        .send(addr, "GET", "/v1/health", "")
+        .send("GET", "/v1/health", "")
         .await
         .map_err(|reason| LoadError::Unreachable { addr, reason })?;
     let bodies = Arc::new(scenes(200));
@@ -562,7 +562,7 @@ pub async fn run(
         (None, Vec::new())
     };
     let healthy_after = match Connection::open(addr).await {
-        Ok(mut c) => c.send(addr, "GET", "/v1/health", "").await == Ok(200),
+        Ok(mut c) => matches!(c.send("GET", "/v1/health", "").await, Ok((200, _))),
         Err(_) => false,
     };
     sampling.store(false, Ordering::Relaxed);

@@ -97,10 +97,16 @@ impl<'a> Evidence<'a> {
 
     /// How a receptacle is called in sentences.
     pub fn label(&self, r: usize) -> String {
-        match self.scene.key_style() {
-            KeyStyle::Numbered => format!("container {}", r + 1),
-            KeyStyle::Named => self.scene.receptacles()[r].name.clone(),
-        }
+        receptacle_label(self.scene, r)
+    }
+}
+
+/// How receptacle `r` of `scene` is called in sentences: its name, or "container N" in
+/// the published key style.
+pub fn receptacle_label(scene: &NamedScene, r: usize) -> String {
+    match scene.key_style() {
+        KeyStyle::Numbered => format!("container {}", r + 1),
+        KeyStyle::Named => scene.receptacles()[r].name.clone(),
     }
 }
 

@@ -153,6 +153,9 @@ pub struct RunnerUp {
     /// The benchmark model's similarity to it; absent for the open model.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub similarity: Option<f64>,
+    /// Index of the receptacle in the scene (not sent).
+    #[serde(skip)]
+    pub receptacle: usize,
 }
 
 /// One table object put away, and why.
@@ -414,6 +417,7 @@ impl Placer {
                     container: key(r),
                     probability: probabilities.then_some(s),
                     similarity: (!probabilities).then_some(s),
+                    receptacle: r,
                 }),
                 because,
                 principle,

@@ -7,7 +7,8 @@
 use super::models::service_failure;
 use super::{read_input, source_name};
 use crate::{bad_input, Failure};
-use consor_scene::{parse_named_scene, KeyStyle, NamedScene};
+use consor_scene::{parse_named_scene, NamedScene};
+use consor_service::explain::receptacle_label;
 use consor_service::{Arrangement, Limits, ModelChoice, Placer};
 use serde_json::json;
 use std::io::{BufRead, Write};
@@ -109,14 +110,7 @@ fn run_jsonl(placer: &Placer, ask_below: Option<f64>) -> Result<(), Failure> {
 }
 
 fn print_text(initial: &NamedScene, arranged: &Arrangement) {
-    let numbered = initial.key_style() == KeyStyle::Numbered;
-    let label = |r: usize| {
-        if numbered {
-            format!("container {}", r + 1)
-        } else {
-            initial.receptacles()[r].name.clone()
-        }
-    };
+    let label = |r: usize| receptacle_label(initial, r);
     let placed = &arranged.placements;
     println!(
         "{} objects put away by {}:\n",
@@ -180,11 +174,7 @@ fn print_text(initial: &NamedScene, arranged: &Arrangement) {
             None => "no other container".to_string(),
             Some(r) => {
                 let s = r.probability.or(r.similarity).unwrap_or(f64::NAN);
-                let name = match &r.container {
-                    consor_service::ContainerKey::Id(i) => format!("container {i}"),
-                    consor_service::ContainerKey::Name(n) => n.clone(),
-                };
-                format!("next best {s:.3}, {name}")
+                format!("next best {s:.3}, {}", label(r.receptacle))
             }
         };
         let because = if p.because.is_empty() {

@@ -2,13 +2,10 @@
 
 #![allow(dead_code)]
 
+use consor_server::load::Connection;
 use consor_server::{AppState, ServerConfig};
 use consor_service::{Limits, ModelChoice, Placer};
-use http_body_util::{BodyExt, Full};
-use hyper::body::Bytes;
-use hyper_util::rt::TokioIo;
 use std::net::SocketAddr;
-use tokio::net::TcpStream;
 
 /// A running server: its address and the sender that stops it.
 pub struct Running {
@@ -40,21 +37,8 @@ pub async fn start(config: ServerConfig) -> Running {
 
 /// One request on a fresh connection: status and body text.
 pub async fn request(addr: SocketAddr, method: &str, path: &str, body: &str) -> (u16, String) {
-    let stream = TcpStream::connect(addr).await.unwrap();
-    let (mut sender, conn) = hyper::client::conn::http1::handshake(TokioIo::new(stream))
-        .await
-        .unwrap();
-    tokio::spawn(conn);
-    let request = hyper::Request::builder()
-        .method(method)
-        .uri(path)
-        .header("host", addr.to_string())
-        .header("content-type", "application/json")
-        .body(Full::new(Bytes::from(body.to_string())))
-        .unwrap();
-    let response = sender.send_request(request).await.unwrap();
-    let status = response.status().as_u16();
-    let bytes = response.into_body().collect().await.unwrap().to_bytes();
+    let mut connection = Connection::open(addr).await.unwrap();
+    let (status, bytes) = connection.send(method, path, body).await.unwrap();
     (status, String::from_utf8_lossy(&bytes).into_owned())
 }
 
