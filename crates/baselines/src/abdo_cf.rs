@@ -12,9 +12,9 @@
 
 use crate::BaselineError;
 use consor_dataset::{write_atomic, Example};
-use consor_eval::Method;
+use consor_eval::{EvalError, Method};
 use consor_knowledge::{Knowledge, ObjectId, Split};
-use consor_scene::{Scene, Schema};
+use consor_scene::{Scene, SceneError, Schema};
 use linfa::traits::{Fit, Predict};
 use linfa::DatasetBase;
 use linfa_clustering::KMeans;
@@ -514,14 +514,14 @@ impl AbdoCfMethod<'_> {
     }
 
     /// The arrangement of `initial` under `schema`.
-    pub fn arrange(&self, initial: &Scene, schema: Schema, seed: u64) -> Scene {
+    pub fn arrange(&self, initial: &Scene, schema: Schema, seed: u64) -> Result<Scene, SceneError> {
         match self.variant {
             Variant::Published => self.cluster(initial, schema, seed),
             Variant::Context => self.by_context(initial, schema),
         }
     }
 
-    fn cluster(&self, initial: &Scene, schema: Schema, seed: u64) -> Scene {
+    fn cluster(&self, initial: &Scene, schema: Schema, seed: u64) -> Result<Scene, SceneError> {
         let objects = initial.objects();
         let n = objects.len();
         let k = initial.num_containers();
@@ -541,10 +541,9 @@ impl AbdoCfMethod<'_> {
             containers[l.min(k - 1)].push(*o);
         }
         Scene::with_objects(objects.to_vec(), containers, Vec::new())
-            .unwrap_or_else(|_| initial.clone())
     }
 
-    fn by_context(&self, initial: &Scene, schema: Schema) -> Scene {
+    fn by_context(&self, initial: &Scene, schema: Schema) -> Result<Scene, SceneError> {
         let targets: Vec<usize> = initial
             .table()
             .iter()
@@ -564,9 +563,7 @@ impl AbdoCfMethod<'_> {
                 best.1
             })
             .collect();
-        initial
-            .place_table_objects(&targets)
-            .unwrap_or_else(|_| initial.clone())
+        initial.place_table_objects(&targets)
     }
 }
 
@@ -578,11 +575,19 @@ impl Method for AbdoCfMethod<'_> {
         }
     }
 
-    fn predict(&self, examples: &[Example]) -> Vec<Scene> {
+    fn predict(&self, examples: &[Example]) -> Result<Vec<Scene>, EvalError> {
         let seed = self.model.config.seed;
         examples
             .iter()
-            .map(|e| self.arrange(&e.initial, e.schema, seed))
+            .enumerate()
+            .map(|(i, e)| {
+                self.arrange(&e.initial, e.schema, seed)
+                    .map_err(|source| EvalError::Failed {
+                        method: self.name(),
+                        example: i,
+                        source: source.into(),
+                    })
+            })
             .collect()
     }
 }

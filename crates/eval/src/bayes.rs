@@ -201,7 +201,7 @@ impl<'a> BayesOracle<'a> {
 
     /// `initial` with every table object placed by [`BayesOracle::decide`] (into
     /// container 1 when no schema fits).
-    pub fn arrange(&self, initial: &Scene) -> Scene {
+    pub fn arrange(&self, initial: &Scene) -> Result<Scene, consor_scene::SceneError> {
         crate::oracle::complete(initial, self.decide(initial).map(|d| d.goal).as_ref())
     }
 }
@@ -211,8 +211,8 @@ impl Method for BayesOracle<'_> {
         "bayes-oracle".into()
     }
 
-    fn predict(&self, examples: &[Example]) -> Vec<Scene> {
-        examples.iter().map(|e| self.arrange(&e.initial)).collect()
+    fn predict(&self, examples: &[Example]) -> Result<Vec<Scene>, crate::EvalError> {
+        crate::oracle::predict_each("bayes-oracle", examples, |s| self.arrange(s))
     }
 }
 

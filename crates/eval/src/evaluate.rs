@@ -1,7 +1,7 @@
 //! Evaluating a method's predictions on a dataset: the metrics of SPEC §5 with the
 //! uniform-prior consistency bound of the same examples beside them.
 
-use crate::{ceiling::example_ceiling, Metrics, Outcome};
+use crate::{ceiling::example_ceiling, EvalError, Metrics, Outcome};
 use consor_dataset::Example;
 use consor_knowledge::Knowledge;
 use consor_scene::{scene_edit_distance, Scene, Schema};
@@ -13,7 +13,7 @@ pub trait Method {
     /// A short name (`consor`, `abdo-cf`, `oracle` …).
     fn name(&self) -> String;
     /// One predicted scene per example, with every table object placed.
-    fn predict(&self, examples: &[Example]) -> Vec<Scene>;
+    fn predict(&self, examples: &[Example]) -> Result<Vec<Scene>, EvalError>;
 }
 
 /// Metrics of one group of examples with its bounds.
@@ -78,18 +78,20 @@ fn group(metrics: &Metrics, ceilings: &[f64]) -> GroupResult {
     }
 }
 
-/// Scores predictions against the examples' goals.
+/// Scores predictions against the examples' goals (one prediction per example).
 pub fn evaluate(
     knowledge: &Knowledge,
     method: &str,
     examples: &[Example],
     predictions: &[Scene],
-) -> Evaluation {
-    assert_eq!(
-        examples.len(),
-        predictions.len(),
-        "one prediction per example"
-    );
+) -> Result<Evaluation, EvalError> {
+    if examples.len() != predictions.len() {
+        return Err(EvalError::PredictionCount {
+            method: method.to_string(),
+            examples: examples.len(),
+            predictions: predictions.len(),
+        });
+    }
     let outcomes: Vec<Outcome> = examples
         .iter()
         .zip(predictions)
@@ -114,12 +116,12 @@ pub fn evaluate(
         let c: Vec<f64> = idx.iter().map(|&i| ceilings[i]).collect();
         by_schema.insert(s, group(&m, &c));
     }
-    Evaluation {
+    Ok(Evaluation {
         method: method.to_string(),
         examples: examples.len(),
         by_schema,
         overall: group(&Metrics::of(&outcomes), &ceilings),
-    }
+    })
 }
 
 /// Evaluates a method on examples.
@@ -127,8 +129,8 @@ pub fn evaluate_method(
     knowledge: &Knowledge,
     method: &dyn Method,
     examples: &[Example],
-) -> Evaluation {
-    let predictions = method.predict(examples);
+) -> Result<Evaluation, EvalError> {
+    let predictions = method.predict(examples)?;
     evaluate(knowledge, &method.name(), examples, &predictions)
 }
 

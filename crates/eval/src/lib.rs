@@ -6,6 +6,7 @@
 
 pub mod bayes;
 mod ceiling;
+mod error;
 mod evaluate;
 pub mod household;
 mod oracle;
@@ -13,8 +14,9 @@ pub mod published;
 
 pub use bayes::{bayes_bound, BayesBound, BayesOracle, BoundValue};
 pub use ceiling::{ceiling, consistent_schemas, example_ceiling};
+pub use error::EvalError;
 pub use evaluate::{evaluate, evaluate_method, Evaluation, GroupResult, Method};
-pub use oracle::Oracle;
+pub use oracle::{predict_each, Oracle};
 
 use consor_scene::Schema;
 use serde::Serialize;

@@ -7,10 +7,10 @@
 //! likely schemas is the uniform-prior consistency bound. The Bayes oracle
 //! ([`crate::BayesOracle`]) also knows the generator's prior.
 
-use crate::{consistent_schemas, Method};
+use crate::{consistent_schemas, EvalError, Method};
 use consor_dataset::Example;
 use consor_knowledge::Knowledge;
-use consor_scene::{Partition, Scene};
+use consor_scene::{Partition, Scene, SceneError};
 
 /// The oracle of the uniform-prior consistency bound (SPEC §9's ceiling).
 pub struct Oracle<'a> {
@@ -37,21 +37,39 @@ impl<'a> Oracle<'a> {
     }
 
     /// `initial` with every table object placed (into container 1 when no schema fits).
-    pub fn arrange(&self, initial: &Scene) -> Scene {
+    pub fn arrange(&self, initial: &Scene) -> Result<Scene, SceneError> {
         complete(initial, self.choose(initial).as_ref())
     }
 }
 
 /// `initial` with every table object placed towards `goal` (into container 1 without
 /// one), as both oracles place.
-pub(crate) fn complete(initial: &Scene, goal: Option<&Partition>) -> Scene {
+pub(crate) fn complete(initial: &Scene, goal: Option<&Partition>) -> Result<Scene, SceneError> {
     let targets = match goal {
         Some(p) => p.targets(initial),
         None => vec![1; initial.table().len()],
     };
-    initial
-        .place_table_objects(&targets)
-        .unwrap_or_else(|_| initial.clone())
+    initial.place_table_objects(&targets)
+}
+
+/// Each example's scene arranged by `arrange`, the first failure named (for
+/// [`Method::predict`] of methods that take one scene at a time).
+pub fn predict_each<E: std::error::Error + Send + Sync + 'static>(
+    method: &str,
+    examples: &[Example],
+    arrange: impl Fn(&Scene) -> Result<Scene, E>,
+) -> Result<Vec<Scene>, EvalError> {
+    examples
+        .iter()
+        .enumerate()
+        .map(|(i, e)| {
+            arrange(&e.initial).map_err(|source| EvalError::Failed {
+                method: method.to_string(),
+                example: i,
+                source: source.into(),
+            })
+        })
+        .collect()
 }
 
 impl Method for Oracle<'_> {
@@ -59,7 +77,7 @@ impl Method for Oracle<'_> {
         "oracle".into()
     }
 
-    fn predict(&self, examples: &[Example]) -> Vec<Scene> {
-        examples.iter().map(|e| self.arrange(&e.initial)).collect()
+    fn predict(&self, examples: &[Example]) -> Result<Vec<Scene>, EvalError> {
+        predict_each("oracle", examples, |s| self.arrange(s))
     }
 }

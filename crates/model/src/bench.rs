@@ -2,14 +2,13 @@
 //! model FLOPs utilisation against a large matrix multiply on the same backend, all
 //! measured in one run.
 
-use crate::batch::collate;
 use crate::config::TrainConfig;
 use crate::encoding::EncodedScene;
-use crate::loss::objective;
 use crate::model::{Model, ModelMethod};
 use crate::network::ConsorNet;
-use crate::train::{bucketed_batches, encode_examples};
-use burn::optim::{AdamConfig, GradientsParams};
+use crate::train::{bucketed_batches, encode_examples, train_step};
+use crate::ModelError;
+use burn::optim::AdamConfig;
 use burn::prelude::*;
 use consor_dataset::Example;
 use consor_eval::Method;
@@ -103,7 +102,7 @@ pub fn bench(
     train_batches: usize,
     place_scenes: usize,
     trained: Option<&Model>,
-) -> BenchReport {
+) -> Result<BenchReport, ModelError> {
     let cpu = crate::cpu_device();
     let matmul = matmul_gflops(&cpu);
 
@@ -113,6 +112,7 @@ pub fn bench(
     let token_dim = crate::encoding::token_dim(knowledge, &config.model.input());
     let mut net = ConsorNet::new(&config.model, token_dim, &device);
     let mut optim = AdamConfig::new().init();
+    let word_dims = crate::encoding::word_dim(knowledge, &config.model.input());
     let encoded = encode_examples(knowledge, train_set, config, true);
     let lengths: Vec<usize> = encoded.iter().map(EncodedScene::len).collect();
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
@@ -132,20 +132,22 @@ pub fn bench(
             flops = 0.0;
         }
         let refs: Vec<&EncodedScene> = b.iter().map(|&j| &encoded[j]).collect();
-        let batch = collate(&refs, true, &device);
-        let [bb, n, _] = batch.features.dims();
-        let k = batch.container_valid.dims()[1];
-        let emb = net.forward(
-            batch.features.clone(),
-            batch.pad.clone(),
-            batch.relations.clone(),
+        let (stepped, step) = train_step(
+            config,
+            net,
+            &mut optim,
+            config.learning_rate,
+            &refs,
+            &device,
+            config.seed ^ i as u64,
+            word_dims,
         );
-        let loss = objective(config, &emb, &batch);
-        let grads = GradientsParams::from_grads(loss.backward(), &net);
-        net = optim.step(config.learning_rate, net, grads);
-        scenes += bb;
-        // Backward costs about twice the forward pass.
-        flops += 3.0 * forward_flops(&config.model, token_dim, bb, n, k);
+        net = stepped;
+        for [bb, n, k] in step.shapes {
+            scenes += bb;
+            // Backward costs about twice the forward pass.
+            flops += 3.0 * forward_flops(&config.model, token_dim, bb, n, k);
+        }
     }
     let train_s = started.elapsed().as_secs_f64();
     let train_scenes_per_s = scenes as f64 / train_s;
@@ -163,14 +165,12 @@ pub fn bench(
         ),
         None => Model::new(config.model.clone(), net.valid(), cpu, "bench".into()),
     };
-    let mut measure = |sequential: bool| -> (f64, f64, f64, usize) {
+    let mut measure = |sequential: bool| -> Result<(f64, f64, f64, usize), ModelError> {
         model.sequential = sequential;
         let mut latencies = Vec::with_capacity(place_scenes);
         for e in test_set.iter().cycle().take(place_scenes + 20) {
             let t = Instant::now();
-            let _ = model
-                .arrange(knowledge, &e.initial)
-                .expect("bench scenes are valid");
+            model.arrange(knowledge, &e.initial)?;
             latencies.push(t.elapsed().as_secs_f64() * 1e3);
         }
         let mut latencies: Vec<f64> = latencies.split_off(20.min(latencies.len()));
@@ -182,16 +182,16 @@ pub fn bench(
             order: config.model.token_order,
             name: "consor".into(),
         };
-        let _ = method.predict(&test_set[..test_set.len().min(256)]);
+        method.predict(&test_set[..test_set.len().min(256)])?;
         let t = Instant::now();
-        let _ = method.predict(test_set);
+        method.predict(test_set)?;
         let eval = test_set.len() as f64 / t.elapsed().as_secs_f64();
-        (pct(0.5), pct(0.99), eval, latencies.len())
+        Ok((pct(0.5), pct(0.99), eval, latencies.len()))
     };
-    let (p50, p99, eval_scenes_per_s, n) = measure(true);
-    let (one_p50, one_p99, one_eval, _) = measure(false);
+    let (p50, p99, eval_scenes_per_s, n) = measure(true)?;
+    let (one_p50, one_p99, one_eval, _) = measure(false)?;
 
-    BenchReport {
+    Ok(BenchReport {
         train_scenes_per_s,
         place_p50_ms: p50,
         place_p99_ms: p99,
@@ -203,5 +203,5 @@ pub fn bench(
         mfu: train_gflops / matmul,
         train_gflops,
         place_scenes: n,
-    }
+    })
 }

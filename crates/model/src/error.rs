@@ -33,6 +33,9 @@ pub enum ModelError {
     /// The data cannot be used for this.
     #[error("{0}")]
     Data(String),
+    /// A model could not be evaluated.
+    #[error(transparent)]
+    Evaluation(#[from] consor_eval::EvalError),
     /// Reading or writing failed.
     #[error("{path}: {source}")]
     Io {

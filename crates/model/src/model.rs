@@ -12,6 +12,7 @@ use burn::store::{BurnpackStore, ModuleSnapshot};
 use burn::tensor::Bytes;
 use consor_knowledge::{Knowledge, ObjectId};
 use consor_scene::Scene;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -135,7 +136,9 @@ impl Model {
             return Vec::new();
         }
         let batch = collate(scenes, false, &self.device);
-        let out = self.net.forward(batch.features, batch.pad, batch.relations);
+        let out = self
+            .net
+            .forward(batch.features, batch.pad, batch.relations, None);
         let [b, n, d] = out.dims();
         let data = out.into_data();
         let flat: &[f32] = data.as_slice().expect("f32 embeddings");
@@ -150,12 +153,21 @@ impl Model {
         let d = self.config.d_embedding;
         let mut order: Vec<usize> = (0..scenes.len()).collect();
         order.sort_by_key(|&i| scenes[i].len());
+        let placed: Vec<(usize, Vec<Choice>)> = order
+            .par_chunks(batch_size.max(1))
+            .flat_map_iter(|chunk| {
+                let batch: Vec<&EncodedScene> = chunk.iter().map(|&i| scenes[i]).collect();
+                let embeddings = self.embed(&batch);
+                chunk
+                    .iter()
+                    .zip(embeddings)
+                    .map(|(&i, emb)| (i, place(&emb, d, scenes[i], self.config.placement)))
+                    .collect::<Vec<_>>()
+            })
+            .collect();
         let mut out: Vec<Vec<Choice>> = vec![Vec::new(); scenes.len()];
-        for chunk in order.chunks(batch_size.max(1)) {
-            let batch: Vec<&EncodedScene> = chunk.iter().map(|&i| scenes[i]).collect();
-            for ((emb, s), &i) in self.embed(&batch).iter().zip(&batch).zip(chunk) {
-                out[i] = place(emb, d, s, self.config.placement);
-            }
+        for (i, c) in placed {
+            out[i] = c;
         }
         out
     }
@@ -198,15 +210,54 @@ impl Model {
         goals: &[Scene],
         order: TokenOrder,
     ) -> Vec<(Scene, Vec<Choice>)> {
-        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(7);
+        // Data-parallel over the cores: each scene's placements depend on that scene
+        // alone, so contiguous groups run on rayon's threads and the result does not
+        // depend on how many there are.
+        let groups = rayon::current_num_threads().max(1);
+        let group = scenes.len().div_ceil(groups).max(1);
+        let index: Vec<usize> = (0..scenes.len()).collect();
+        index
+            .par_chunks(group)
+            .flat_map_iter(|idx| {
+                let first = idx[0];
+                let group_goals = if order == TokenOrder::Published {
+                    &goals[first..first + idx.len()]
+                } else {
+                    &[]
+                };
+                self.place_group(
+                    knowledge,
+                    &scenes[first..first + idx.len()],
+                    group_goals,
+                    order,
+                    first,
+                )
+            })
+            .collect()
+    }
+
+    /// [`Model::place_scenes`] on one thread; `first` is the index of `scenes[0]` in
+    /// the whole call (it seeds each scene's shuffles).
+    fn place_group(
+        &self,
+        knowledge: &Knowledge,
+        scenes: &[Scene],
+        goals: &[Scene],
+        order: TokenOrder,
+        first: usize,
+    ) -> Vec<(Scene, Vec<Choice>)> {
         let spec = self.config.input_in(order);
+        // One generator per scene, so a scene's shuffles do not depend on its batch.
+        let mut rngs: Vec<rand_chacha::ChaCha8Rng> = (0..scenes.len())
+            .map(|i| rand::SeedableRng::seed_from_u64(7 ^ (((first + i) as u64) << 8)))
+            .collect();
         let mut encode_all = |current: &[&Scene], idx: &[usize]| -> Vec<EncodedScene> {
             current
                 .iter()
                 .zip(idx)
                 .map(|(s, &i)| {
                     let goal = (order == TokenOrder::Published).then(|| &goals[i]);
-                    encode(knowledge, s, goal, spec, Some(&mut rng), None)
+                    encode(knowledge, s, goal, spec, Some(&mut rngs[i]), None)
                 })
                 .collect()
         };
@@ -433,7 +484,10 @@ impl consor_eval::Method for ModelMethod<'_> {
         self.name.clone()
     }
 
-    fn predict(&self, examples: &[consor_dataset::Example]) -> Vec<Scene> {
+    fn predict(
+        &self,
+        examples: &[consor_dataset::Example],
+    ) -> Result<Vec<Scene>, consor_eval::EvalError> {
         let initials: Vec<Scene> = examples.iter().map(|e| e.initial.clone()).collect();
         // Only the published order looks at the goal (that is its flaw).
         let goals: Vec<Scene> = if self.order == TokenOrder::Published {
@@ -441,10 +495,11 @@ impl consor_eval::Method for ModelMethod<'_> {
         } else {
             Vec::new()
         };
-        self.model
+        Ok(self
+            .model
             .place_scenes(self.knowledge, &initials, &goals, self.order)
             .into_iter()
             .map(|(s, _)| s)
-            .collect()
+            .collect())
     }
 }

@@ -13,6 +13,42 @@ use burn::nn::transformer::{
 use burn::nn::{Dropout, DropoutConfig, LayerNorm, LayerNormConfig, Linear, LinearConfig};
 use burn::prelude::*;
 use burn::tensor::activation::{relu, softmax};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// Dropout masks drawn from a generator the caller seeds. burn's `Dropout` draws from
+/// one process-wide generator, so two batch shards trained on two threads at once would
+/// race for it and a run would not repeat; this draws each shard's masks from its own.
+#[derive(Debug, Clone)]
+pub struct DropoutMasks {
+    rng: ChaCha8Rng,
+    p: f64,
+}
+
+impl DropoutMasks {
+    /// Masks that zero each value with probability `p` (and scale the rest by
+    /// `1 / (1 - p)`), drawn from `seed`.
+    pub fn new(p: f64, seed: u64) -> Self {
+        DropoutMasks {
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            p,
+        }
+    }
+
+    fn apply<const D: usize>(&mut self, x: Tensor<D>) -> Tensor<D> {
+        if self.p <= 0.0 {
+            return x;
+        }
+        let shape = x.shape();
+        let keep = (1.0 / (1.0 - self.p)) as f32;
+        let p = self.p as f32;
+        let mask: Vec<f32> = (0..shape.num_elements())
+            .map(|_| if self.rng.gen::<f32>() < p { 0.0 } else { keep })
+            .collect();
+        let device = x.device();
+        x * Tensor::<D>::from_data(TensorData::new(mask, shape), &device)
+    }
+}
 
 /// The network.
 #[derive(Module, Debug)]
@@ -83,12 +119,18 @@ impl RelationalLayer {
     }
 
     /// `[B, N, D]` tokens, `[B, N]` padding, `[B, N, N, R]` relations → `[B, N, D]`.
+    /// Dropout draws from `masks` when given, else it is burn's (identity at inference).
     pub(crate) fn forward(
         &self,
         x: Tensor<3>,
         pad: Tensor<2, Bool>,
         relations: Tensor<4>,
+        mut masks: Option<&mut DropoutMasks>,
     ) -> Tensor<3> {
+        let mut drop = |t: Tensor<4>| match masks.as_deref_mut() {
+            Some(m) => m.apply(t),
+            None => self.dropout.forward(t),
+        };
         let [b, n, d] = x.dims();
         let h = self.n_heads;
         let dk = d / h;
@@ -99,15 +141,17 @@ impl RelationalLayer {
         let bias = self.relation_bias.forward(relations).permute([0, 3, 1, 2]);
         let scores = q.matmul(k.transpose()).div_scalar((dk as f32).sqrt()) + bias;
         let scores = scores.mask_fill(pad.reshape([b, 1, 1, n]), -1.0e4);
-        let weights = self.dropout.forward(softmax(scores, 3));
+        let weights = drop(softmax(scores, 3));
         let context = weights.matmul(v).swap_dims(1, 2).reshape([b, n, d]);
+        // The 3-d tensors go through `drop` as [1, B, N, ·].
+        let mut drop3 = |t: Tensor<3>| drop(t.unsqueeze_dim::<4>(0)).squeeze_dim::<3>(0);
         let x = self
             .norm_attention
-            .forward(x + self.dropout.forward(self.output.forward(context)));
+            .forward(x + drop3(self.output.forward(context)));
         let ff = self
             .ff_out
-            .forward(self.dropout.forward(relu(self.ff_in.forward(x.clone()))));
-        self.norm_ff.forward(x + self.dropout.forward(ff))
+            .forward(drop3(relu(self.ff_in.forward(x.clone()))));
+        self.norm_ff.forward(x + drop3(ff))
     }
 }
 
@@ -149,11 +193,14 @@ impl ConsorNet {
     /// # Panics
     /// When a relational network gets no relations (the encoding and the network come
     /// from the same config, so this is a programming error).
+    /// Dropout of the relational layers draws from `masks` when given (training on
+    /// threads); the plain encoder's is burn's.
     pub fn forward(
         &self,
         features: Tensor<3>,
         pad: Tensor<2, Bool>,
         relations: Option<Tensor<4>>,
+        mut masks: Option<&mut DropoutMasks>,
     ) -> Tensor<3> {
         let mut x = match &self.input {
             Some(p) => p.forward(features),
@@ -166,7 +213,7 @@ impl ConsorNet {
         } else {
             let relations = relations.expect("a relational network needs the pair relations");
             for layer in &self.relational {
-                x = layer.forward(x, pad.clone(), relations.clone());
+                x = layer.forward(x, pad.clone(), relations.clone(), masks.as_deref_mut());
             }
         }
         let x = self.head.forward(relu(x));

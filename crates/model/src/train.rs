@@ -11,9 +11,11 @@ use crate::config::TrainConfig;
 use crate::encoding::{encode, token_dim, EncodedScene};
 use crate::loss::objective;
 use crate::model::{write_atomic, Model};
-use crate::network::ConsorNet;
+use crate::network::{ConsorNet, DropoutMasks};
 use crate::ModelError;
-use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, OptimizerRecord};
+use burn::optim::{
+    AdamConfig, GradientsAccumulator, GradientsParams, ModuleOptimizer, OptimizerRecord,
+};
 use burn::prelude::*;
 use burn::tensor::Bytes;
 use burn::tensor::Distribution;
@@ -23,6 +25,7 @@ use consor_scene::{scene_edit_distance, Schema};
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -344,18 +347,12 @@ pub fn train(
         let (mut loss_sum, mut scenes) = (0.0, 0usize);
         for (i, b) in batches.iter().enumerate() {
             let scenes_b: Vec<&EncodedScene> = b.iter().map(|&j| &encoded[j]).collect();
-            let batch = collate(&scenes_b, true, &device);
-            let features = with_noise(
-                batch.features.clone(),
-                &batch,
-                config.input_noise,
-                word_dims,
+            let mask_seed = config.seed ^ ((epoch as u64) << 40) ^ ((i as u64) << 8);
+            let (stepped, step) = train_step(
+                config, net, &mut optim, lr, &scenes_b, &device, mask_seed, word_dims,
             );
-            let emb = net.forward(features, batch.pad.clone(), batch.relations.clone());
-            let loss = objective(config, &emb, &batch);
-            let value = f64::from(loss.clone().into_scalar::<f32>());
-            let grads = GradientsParams::from_grads(loss.backward(), &net);
-            net = optim.step(lr, net, grads);
+            net = stepped;
+            let value = step.loss;
             loss_sum += value * b.len() as f64;
             scenes += b.len();
             progress(TrainEvent::Batch {
@@ -416,6 +413,91 @@ pub fn train(
         best_checkpoint: best_path,
         stopped_early,
     })
+}
+
+/// Each training batch is split into this many shards, run on threads at once, their
+/// gradients summed into one step. Fixed, so a run repeats on any number of cores.
+pub const TRAIN_SHARDS: usize = 2;
+
+/// What one optimizer step did.
+#[derive(Debug, Clone)]
+pub struct StepReport {
+    /// The batch's loss (the shards' losses weighted by their share).
+    pub loss: f64,
+    /// `[scenes, tokens, containers]` of each shard's padded batch.
+    pub shapes: Vec<[usize; 3]>,
+}
+
+/// One optimizer step on `scenes`: [`TRAIN_SHARDS`] shards, each forward and backward
+/// on its own thread (relational networks; the plain encoder's dropout is burn's, whose
+/// generator the threads would race for, so its shards run one after the other), each
+/// shard's loss weighted by its share of the batch (table objects for the prototype
+/// loss, scenes otherwise) so that the summed gradient is the whole batch's.
+#[allow(clippy::too_many_arguments)]
+pub fn train_step(
+    config: &TrainConfig,
+    net: ConsorNet,
+    optim: &mut ModuleOptimizer,
+    learning_rate: f64,
+    scenes: &[&EncodedScene],
+    device: &Device,
+    mask_seed: u64,
+    word_dims: usize,
+) -> (ConsorNet, StepReport) {
+    let per_shard = scenes.len().div_ceil(TRAIN_SHARDS).max(1);
+    let shards: Vec<&[&EncodedScene]> = scenes.chunks(per_shard).collect();
+    let share = |shard: &[&EncodedScene]| -> f64 {
+        let count = |s: &[&EncodedScene]| -> usize {
+            match config.loss {
+                crate::config::LossKind::Prototype => s.iter().map(|e| e.table_tokens.len()).sum(),
+                _ => s.len(),
+            }
+        };
+        count(shard) as f64 / count(scenes).max(1) as f64
+    };
+    let run = |(s, shard): (usize, &&[&EncodedScene])| {
+        // Each shard differentiates its own leaves of the same parameters (same ids):
+        // burn's autodiff graphs deadlock when two threads run backward and forward
+        // passes through shared leaves.
+        let net = net.clone().fork(device);
+        let batch = collate(shard, true, device);
+        let features = with_noise(
+            batch.features.clone(),
+            &batch,
+            config.input_noise,
+            word_dims,
+        );
+        let mut masks = DropoutMasks::new(config.model.dropout, mask_seed ^ s as u64);
+        let emb = net.forward(
+            features,
+            batch.pad.clone(),
+            batch.relations.clone(),
+            Some(&mut masks),
+        );
+        let loss = objective(config, &emb, &batch) * share(shard);
+        let value = f64::from(loss.clone().into_scalar::<f32>());
+        let [b, n, _] = batch.features.dims();
+        let k = batch.container_valid.dims()[1];
+        let grads = GradientsParams::from_grads(loss.backward(), &net);
+        (value, [b, n, k], grads)
+    };
+    let results: Vec<(f64, [usize; 3], GradientsParams)> = if config.model.relations {
+        shards.par_iter().enumerate().map(run).collect()
+    } else {
+        shards.iter().enumerate().map(run).collect()
+    };
+    let mut accumulator = GradientsAccumulator::<ConsorNet>::new();
+    let mut report = StepReport {
+        loss: 0.0,
+        shapes: Vec::new(),
+    };
+    for (value, shape, grads) in results {
+        report.loss += value;
+        report.shapes.push(shape);
+        accumulator.accumulate(&net, grads);
+    }
+    let net = optim.step(learning_rate, net, accumulator.grads());
+    (net, report)
 }
 
 /// Adds `N(0, std²)` noise to the word-vector part of real tokens.

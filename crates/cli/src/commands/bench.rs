@@ -123,7 +123,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
         args.train_batches,
         args.place_scenes,
         shipped.as_ref(),
-    );
+    )?;
     if args.json {
         println!(
             "{}",

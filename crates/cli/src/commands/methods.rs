@@ -155,7 +155,7 @@ pub fn evaluate_named(
                 order: setup.token_order.unwrap_or(model.config.token_order),
                 name: "consor".to_string(),
             };
-            Ok(evaluate_method(knowledge, &method, examples))
+            Ok(evaluate_method(knowledge, &method, examples)?)
         }
         MethodName::AbdoCf | MethodName::AbdoCfContext => {
             let path = setup.model.ok_or_else(|| {
@@ -171,7 +171,7 @@ pub fn evaluate_named(
             knowledge,
             &Oracle::new(knowledge),
             examples,
-        )),
+        )?),
         MethodName::BayesOracle => {
             let (prior, split) = generator_prior(setup.data)?;
             let split = split.ok_or_else(|| {
@@ -184,7 +184,7 @@ pub fn evaluate_named(
                 knowledge,
                 &BayesOracle::new(knowledge, &prior, split),
                 examples,
-            ))
+            )?)
         }
         MethodName::ConsorOpen => {
             let model = super::models::load_open_model(setup.model.map(Path::new))?;
@@ -199,7 +199,7 @@ pub fn evaluate_named(
                 model: &model,
                 encoder: &encoder,
             };
-            Ok(evaluate_method(knowledge, &method, examples))
+            Ok(evaluate_method(knowledge, &method, examples)?)
         }
         MethodName::Nearest | MethodName::Context | MethodName::Affinity => Err(bad_input(anyhow::anyhow!(
             "--method {} places household scenarios (a JSON Lines file with answers), not ConSOR benchmark examples",
@@ -257,7 +257,7 @@ pub fn evaluate_abdo(
         Variant::Published
     };
     let method = AbdoCfMethod { model, variant };
-    Ok(evaluate_method(knowledge, &method, examples))
+    Ok(evaluate_method(knowledge, &method, examples)?)
 }
 
 /// Fits Abdo-CF on a dataset folder's training split.
@@ -328,5 +328,5 @@ pub fn evaluate_llm(
         eprintln!("llm log: {}", log.display());
         out
     };
-    Ok((evaluate(knowledge, "llm", examples, &predictions), summary))
+    Ok((evaluate(knowledge, "llm", examples, &predictions)?, summary))
 }

@@ -14,7 +14,8 @@ use consor_baselines::llm;
 use consor_dataset::{Example, SplitName};
 use consor_eval::published;
 use consor_eval::{
-    bayes_bound, evaluate, example_ceiling, BayesOracle, Evaluation, GroupResult, Method, Oracle,
+    bayes_bound, evaluate, example_ceiling, BayesOracle, EvalError, Evaluation, GroupResult,
+    Method, Oracle,
 };
 use consor_knowledge::Knowledge;
 use consor_model::config::TrainConfig;
@@ -87,14 +88,18 @@ struct Scored {
     eval: Evaluation,
 }
 
-fn score(knowledge: &Knowledge, method: &dyn Method, examples: &[Example]) -> Scored {
-    let predictions = method.predict(examples);
-    let eval = evaluate(knowledge, &method.name(), examples, &predictions);
-    Scored {
+fn score(
+    knowledge: &Knowledge,
+    method: &dyn Method,
+    examples: &[Example],
+) -> Result<Scored, EvalError> {
+    let predictions = method.predict(examples)?;
+    let eval = evaluate(knowledge, &method.name(), examples, &predictions)?;
+    Ok(Scored {
         name: method.name(),
         predictions,
         eval,
-    }
+    })
 }
 
 fn results_table(md: &mut String, scored: &[Scored], not_run: &[(String, String)], seen: bool) {
@@ -227,7 +232,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     let mut tables: Vec<(Vec<Scored>, NotRun)> = Vec::new();
     for (split, file, examples) in &sets {
         let seen = *split == SplitName::Test;
-        let mut scored = vec![score(knowledge, &consor_method, examples)];
+        let mut scored = vec![score(knowledge, &consor_method, examples)?];
         let mut not_run = Vec::new();
         if seen {
             for variant in [Variant::Published, Variant::Context] {
@@ -235,7 +240,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
                     model: &abdo,
                     variant,
                 };
-                scored.push(score(knowledge, &m, examples));
+                scored.push(score(knowledge, &m, examples)?);
             }
         } else {
             for name in ["abdo-cf", "abdo-cf-context"] {
@@ -245,14 +250,14 @@ pub fn run(args: Args) -> Result<(), Failure> {
                 ));
             }
         }
-        scored.push(score(knowledge, &Oracle::new(knowledge), examples));
+        scored.push(score(knowledge, &Oracle::new(knowledge), examples)?);
         let log = args
             .models
             .join("llm")
             .join(format!("{}.jsonl", split.name()));
         if log.exists() {
             let (predictions, _) = llm::replay(knowledge, &log, examples).map_err(bad_input)?;
-            let eval = evaluate(knowledge, "llm", examples, &predictions);
+            let eval = evaluate(knowledge, "llm", examples, &predictions)?;
             scored.push(Scored {
                 name: "llm".into(),
                 predictions,
@@ -263,7 +268,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
         }
         let (prior, _) = generator_prior(file)?;
         let bayes = BayesOracle::new(knowledge, &prior, *split);
-        scored.push(score(knowledge, &bayes, examples));
+        scored.push(score(knowledge, &bayes, examples)?);
         let bound = bayes_bound(&bayes, examples);
         for s in &mut scored {
             s.eval.attach_bayes_bound(&bound);
@@ -482,7 +487,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
                         name: name.into(),
                     };
                     row.push(
-                        score(knowledge, &method, examples)
+                        score(knowledge, &method, examples)?
                             .eval
                             .overall
                             .success_rate,
@@ -651,13 +656,13 @@ pub fn run(args: Args) -> Result<(), Failure> {
             order: m.config.token_order,
             name: "consor".into(),
         };
-        let c = score(knowledge, &cm, &curve_test);
+        let c = score(knowledge, &cm, &curve_test)?;
         let a = AbdoCf::fit(knowledge, &subset, &FitConfig::default()).map_err(bad_input)?;
         let am = AbdoCfMethod {
             model: &a,
             variant: Variant::Published,
         };
-        let ab = score(knowledge, &am, &curve_test);
+        let ab = score(knowledge, &am, &curve_test)?;
         let nonzero = |s: &Scored| -> Vec<f64> {
             s.predictions
                 .iter()

@@ -402,7 +402,17 @@ impl consor_eval::Method for OpenMethod<'_> {
         "consor-open".to_string()
     }
 
-    fn predict(&self, examples: &[consor_dataset::Example]) -> Vec<consor_scene::Scene> {
+    fn predict(
+        &self,
+        examples: &[consor_dataset::Example],
+    ) -> Result<Vec<consor_scene::Scene>, consor_eval::EvalError> {
+        let failed = |example: usize, source: Box<dyn std::error::Error + Send + Sync>| {
+            consor_eval::EvalError::Failed {
+                method: self.name(),
+                example,
+                source,
+            }
+        };
         let knowledge = self.encoder.vocabulary.knowledge();
         let display = |ids: &[consor_knowledge::ObjectId]| -> Vec<String> {
             ids.iter()
@@ -410,10 +420,11 @@ impl consor_eval::Method for OpenMethod<'_> {
                 .collect()
         };
         let mut out = Vec::with_capacity(examples.len());
-        for chunk in examples.chunks(256) {
-            let encoded: Vec<Option<OpenEncoded>> = chunk
+        for (c, chunk) in examples.chunks(256).enumerate() {
+            let encoded: Vec<OpenEncoded> = chunk
                 .iter()
-                .map(|e| {
+                .enumerate()
+                .map(|(i, e)| {
                     let receptacles = e
                         .initial
                         .containers()
@@ -424,26 +435,25 @@ impl consor_eval::Method for OpenMethod<'_> {
                             objects: display(c),
                         })
                         .collect();
-                    consor_scene::NamedScene::new(receptacles, display(e.initial.table()))
-                        .ok()
-                        .and_then(|s| self.encoder.encode(&s, None).ok())
+                    let example = c * 256 + i;
+                    let scene =
+                        consor_scene::NamedScene::new(receptacles, display(e.initial.table()))
+                            .map_err(|s| failed(example, s.into()))?;
+                    self.encoder
+                        .encode(&scene, None)
+                        .map_err(|s| failed(example, s.into()))
                 })
-                .collect();
-            let ready: Vec<&OpenEncoded> = encoded.iter().flatten().collect();
-            let mut placed = self.model.place(&ready).into_iter();
-            for (e, enc) in chunk.iter().zip(&encoded) {
-                // A scene that cannot be encoded keeps its table (scored as a failure).
-                let scene = enc
-                    .as_ref()
-                    .and_then(|_| placed.next())
-                    .and_then(|p| {
-                        let targets: Vec<usize> = p.iter().map(|c| c.receptacle + 1).collect();
-                        e.initial.place_table_objects(&targets).ok()
-                    })
-                    .unwrap_or_else(|| e.initial.clone());
+                .collect::<Result<_, _>>()?;
+            let ready: Vec<&OpenEncoded> = encoded.iter().collect();
+            for (i, (e, p)) in chunk.iter().zip(self.model.place(&ready)).enumerate() {
+                let targets: Vec<usize> = p.iter().map(|c| c.receptacle + 1).collect();
+                let scene = e
+                    .initial
+                    .place_table_objects(&targets)
+                    .map_err(|s| failed(c * 256 + i, s.into()))?;
                 out.push(scene);
             }
         }
-        out
+        Ok(out)
     }
 }

@@ -187,7 +187,7 @@ impl OpenNet {
     pub fn forward(&self, batch: &OpenBatch) -> Tensor<3> {
         let mut x = self.input.forward(batch.features.clone());
         for layer in &self.layers {
-            x = layer.forward(x, batch.pad.clone(), batch.relations.clone());
+            x = layer.forward(x, batch.pad.clone(), batch.relations.clone(), None);
         }
         let table = batch.table_select.clone().matmul(x.clone()); // [B, T, D]
         let receptacles = batch.receptacle_select.clone().matmul(x); // [B, K, D]

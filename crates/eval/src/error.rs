@@ -1,0 +1,26 @@
+use thiserror::Error;
+
+/// What can go wrong when a method is evaluated.
+#[derive(Debug, Error)]
+pub enum EvalError {
+    /// A method returned another number of scenes than it was given examples.
+    #[error("{method} returned {predictions} predictions for {examples} examples; a method predicts one scene per example")]
+    PredictionCount {
+        /// The method's name.
+        method: String,
+        /// Examples given.
+        examples: usize,
+        /// Scenes returned.
+        predictions: usize,
+    },
+    /// A method could not arrange the scene of an example.
+    #[error("{method} could not arrange example {example}: {source}")]
+    Failed {
+        /// The method's name.
+        method: String,
+        /// Index of the example.
+        example: usize,
+        /// Why.
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+}
