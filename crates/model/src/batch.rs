@@ -1,9 +1,10 @@
-//! Padded batches of encoded scenes as tensors.
+//! Padded batches of encoded scenes as tensors, and their training labels apart.
 
-use crate::encoding::EncodedScene;
+use crate::encoding::{EncodedScene, LabelledScene};
 use burn::prelude::*;
 
-/// A batch: token features with their padding mask, and what the losses need.
+/// A batch of model inputs: token features with their padding mask and the scenes'
+/// initial containers (no goal: that is [`goal_one_hot`]'s, for training).
 #[derive(Debug, Clone)]
 pub struct Batch {
     /// `[B, N, F]` token features, zero-padded.
@@ -18,15 +19,25 @@ pub struct Batch {
     pub membership: Tensor<3>,
     /// `[B, K]`, 1 for the scene's containers (k may be less than K).
     pub container_valid: Tensor<2>,
-    /// `[B, N, K]` one-hot goal container of each real token (training only).
-    pub goal: Option<Tensor<3>>,
     /// `[B, N, N, R]` pair relations, zero at padding, when the scenes carry them.
     pub relations: Option<Tensor<4>>,
 }
 
-/// Pads and stacks scenes; `with_goal` also builds the goal one-hot (every scene must
-/// then carry goal labels).
-pub fn collate(scenes: &[&EncodedScene], with_goal: bool, device: &Device) -> Batch {
+/// `[B, N, K]` one-hot goal container of each real token of labelled scenes, padded to
+/// the `[B, N]` tokens and `K` containers of their [`collate`]d inputs.
+pub fn goal_one_hot(scenes: &[&LabelledScene], n: usize, k: usize, device: &Device) -> Tensor<3> {
+    let b = scenes.len();
+    let mut goal = vec![0f32; b * n * k];
+    for (i, s) in scenes.iter().enumerate() {
+        for (t, &g) in s.goal.iter().enumerate() {
+            goal[(i * n + t) * k + g - 1] = 1.0;
+        }
+    }
+    Tensor::<3>::from_data(TensorData::new(goal, [b, n, k]), device)
+}
+
+/// Pads and stacks scenes.
+pub fn collate(scenes: &[&EncodedScene], device: &Device) -> Batch {
     let b = scenes.len();
     let n = scenes.iter().map(|s| s.len()).max().unwrap_or(0).max(1);
     let k = scenes
@@ -42,7 +53,6 @@ pub fn collate(scenes: &[&EncodedScene], with_goal: bool, device: &Device) -> Ba
     let mut table = vec![0f32; b * n];
     let mut membership = vec![0f32; b * k * n];
     let mut container_valid = vec![0f32; b * k];
-    let mut goal = vec![0f32; if with_goal { b * n * k } else { 0 }];
     let with_relations = scenes.iter().all(|s| s.relations.is_some()) && !scenes.is_empty();
     let r = crate::encoding::RELATION_DIM;
     let mut relations = vec![0f32; if with_relations { b * n * n * r } else { 0 }];
@@ -55,10 +65,6 @@ pub fn collate(scenes: &[&EncodedScene], with_goal: bool, device: &Device) -> Ba
             match s.container[t] {
                 0 => table[i * n + t] = 1.0,
                 c => membership[(i * k + c - 1) * n + t] = 1.0,
-            }
-            if with_goal {
-                let g = s.goal.as_ref().expect("training scenes carry goal labels")[t];
-                goal[(i * n + t) * k + g - 1] = 1.0;
             }
         }
         container_valid[i * k..i * k + s.num_containers].fill(1.0);
@@ -80,7 +86,6 @@ pub fn collate(scenes: &[&EncodedScene], with_goal: bool, device: &Device) -> Ba
         table: t2(table, [b, n]),
         membership: t3(membership, [b, k, n]),
         container_valid: t2(container_valid, [b, k]),
-        goal: with_goal.then(|| t3(goal, [b, n, k])),
         relations: with_relations
             .then(|| Tensor::<4>::from_data(TensorData::new(relations, [b, n, n, r]), device)),
     }

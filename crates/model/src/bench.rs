@@ -3,7 +3,7 @@
 //! measured in one run.
 
 use crate::config::TrainConfig;
-use crate::encoding::EncodedScene;
+use crate::encoding::LabelledScene;
 use crate::model::{Model, ModelMethod};
 use crate::network::ConsorNet;
 use crate::train::{bucketed_batches, encode_examples, train_step};
@@ -114,7 +114,7 @@ pub fn bench(
     let mut optim = AdamConfig::new().init();
     let word_dims = crate::encoding::word_dim(knowledge, &config.model.input());
     let encoded = encode_examples(knowledge, train_set, config, true);
-    let lengths: Vec<usize> = encoded.iter().map(EncodedScene::len).collect();
+    let lengths: Vec<usize> = encoded.iter().map(|s| s.input.len()).collect();
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
     let batches = bucketed_batches(&lengths, config.batch_size, &mut rng);
     let warmup = 3.min(batches.len());
@@ -131,7 +131,7 @@ pub fn bench(
             scenes = 0;
             flops = 0.0;
         }
-        let refs: Vec<&EncodedScene> = b.iter().map(|&j| &encoded[j]).collect();
+        let refs: Vec<&LabelledScene> = b.iter().map(|&j| &encoded[j]).collect();
         let (stepped, step) = train_step(
             config,
             net,

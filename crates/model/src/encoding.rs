@@ -47,7 +47,8 @@ pub fn positional_encoding(p: usize, d: usize, out: &mut [f32]) {
     }
 }
 
-/// One scene as tokens.
+/// One scene as the model's input tokens. It holds nothing of the goal: training
+/// labels live beside it in [`LabelledScene`].
 #[derive(Debug, Clone)]
 pub struct EncodedScene {
     /// Token features, `len × dim` row-major.
@@ -56,8 +57,6 @@ pub struct EncodedScene {
     pub dim: usize,
     /// Initial container of each token (0 = table; a placeholder's is its container).
     pub container: Vec<usize>,
-    /// Goal container of each token, when a goal was given (training).
-    pub goal: Option<Vec<usize>>,
     /// Token of each table object, in the order of the scene's table list.
     pub table_tokens: Vec<usize>,
     /// Number of containers `k`.
@@ -78,6 +77,15 @@ impl EncodedScene {
     pub fn is_empty(&self) -> bool {
         self.container.is_empty()
     }
+}
+
+/// A training scene: the input tokens and, separately, each token's goal container.
+#[derive(Debug, Clone)]
+pub struct LabelledScene {
+    /// What the model reads.
+    pub input: EncodedScene,
+    /// Goal container of each token (a placeholder's is its own container).
+    pub goal: Vec<usize>,
 }
 
 /// Token width: vector + container PE + instance PE + identity and container codes +
@@ -146,6 +154,39 @@ pub struct InputSpec {
     pub threshold_bits: bool,
 }
 
+/// What an encoding draws at random.
+pub enum Draws<'a> {
+    /// Nothing: tokens in the spec's order as they are, each category's fixed identity
+    /// code (inference with the canonical order).
+    Fixed,
+    /// Shuffle the tokens of [`TokenOrder::Shuffled`] with this generator; fixed codes.
+    Shuffle(&'a mut dyn rand::RngCore),
+    /// Training: shuffle with `shuffle`, draw each scene's identity codes from `codes`.
+    Training {
+        /// Shuffles [`TokenOrder::Shuffled`].
+        shuffle: &'a mut dyn rand::RngCore,
+        /// Draws the per-scene identity codes.
+        codes: &'a mut dyn rand::RngCore,
+    },
+}
+
+impl Draws<'_> {
+    fn shuffle(&mut self) -> Option<&mut dyn rand::RngCore> {
+        match self {
+            Draws::Fixed => None,
+            Draws::Shuffle(r) => Some(&mut **r),
+            Draws::Training { shuffle, .. } => Some(&mut **shuffle),
+        }
+    }
+
+    fn codes(&mut self) -> Option<&mut dyn rand::RngCore> {
+        match self {
+            Draws::Training { codes, .. } => Some(&mut **codes),
+            _ => None,
+        }
+    }
+}
+
 /// A code vector: random from `rng`, or fixed for `key`.
 fn code<R: rand::RngCore + ?Sized>(key: u64, rng: Option<&mut R>, out: &mut [f32]) {
     match rng {
@@ -171,7 +212,6 @@ struct Token {
     word: Option<consor_knowledge::ObjectId>,
     container: usize,
     instance: usize,
-    goal: usize,
     table_slot: Option<usize>,
 }
 
@@ -181,35 +221,93 @@ pub fn table_goals(initial: &Scene, goal: &Scene) -> Vec<usize> {
     consor_scene::schema::table_targets(initial, goal.containers())
 }
 
-/// Encodes `initial`; `goal` labels the tokens (needed for [`TokenOrder::Published`]);
-/// `rng` shuffles for [`TokenOrder::Shuffled`]; `code_rng` draws random identity codes
-/// (training), else each category's fixed code is used.
-pub fn encode(
-    knowledge: &Knowledge,
-    initial: &Scene,
-    goal: Option<&Scene>,
-    spec: InputSpec,
-    rng: Option<&mut dyn rand::RngCore>,
-    mut code_rng: Option<&mut dyn rand::RngCore>,
-) -> EncodedScene {
-    let order = spec.order;
+/// The relation features of a scene's token pairs that depend on their categories
+/// alone (same category, the three similarities, the threshold bits): computed once per
+/// scene and reused by every round of sequential placement, where only "same
+/// container" changes.
+#[derive(Debug, Clone, Default)]
+pub struct PairRelations {
+    categories: Vec<consor_knowledge::ObjectId>,
+    /// `categories² × RELATION_DIM`, the "same container" feature left 0.
+    values: Vec<f32>,
+}
+
+impl PairRelations {
+    /// The pair features of `scene`'s categories (empty unless `spec` asks for
+    /// relations).
+    pub fn new(knowledge: &Knowledge, scene: &Scene, spec: &InputSpec) -> Self {
+        if !spec.relations {
+            return PairRelations::default();
+        }
+        let mut categories = scene.objects().to_vec();
+        categories.sort_unstable();
+        categories.dedup();
+        let c = categories.len();
+        let mut values = vec![0f32; c * c * RELATION_DIM];
+        for (i, &x) in categories.iter().enumerate() {
+            for (j, &y) in categories.iter().enumerate() {
+                let cell = &mut values[(i * c + j) * RELATION_DIM..(i * c + j + 1) * RELATION_DIM];
+                cell[0] = f32::from(u8::from(x == y));
+                for (s, schema) in [Schema::Class, Schema::Utility, Schema::Affordance]
+                    .into_iter()
+                    .enumerate()
+                {
+                    if let (Ok(d), Some(t)) = (schema.distance(knowledge, x, y), schema.threshold())
+                    {
+                        cell[2 + s] = (1.0 - d) as f32;
+                        if spec.threshold_bits {
+                            cell[5 + s] = f32::from(u8::from(d < t));
+                        }
+                    }
+                }
+            }
+        }
+        PairRelations { categories, values }
+    }
+
+    /// Index of a category of the scene.
+    fn index(&self, o: consor_knowledge::ObjectId) -> usize {
+        self.categories
+            .binary_search(&o)
+            .expect("the pair relations were made from this scene's categories")
+    }
+
+    /// `len × len × RELATION_DIM` features of these tokens.
+    fn of(&self, tokens: &[Token]) -> Vec<f32> {
+        let n = tokens.len();
+        let c = self.categories.len();
+        let index: Vec<Option<usize>> = tokens.iter().map(|t| t.word.map(|o| self.index(o))).collect();
+        let mut r = vec![0f32; n * n * RELATION_DIM];
+        for (i, a) in tokens.iter().enumerate() {
+            for (j, b) in tokens.iter().enumerate() {
+                let cell = &mut r[(i * n + j) * RELATION_DIM..(i * n + j + 1) * RELATION_DIM];
+                if let (Some(x), Some(y)) = (index[i], index[j]) {
+                    cell.copy_from_slice(
+                        &self.values[(x * c + y) * RELATION_DIM..(x * c + y + 1) * RELATION_DIM],
+                    );
+                }
+                cell[1] = f32::from(u8::from(a.container != TABLE && a.container == b.container));
+            }
+        }
+        r
+    }
+}
+
+/// The scene's tokens in the canonical order: containers by id, each with its
+/// objects (or its placeholder when empty), then the table.
+fn canonical_tokens(initial: &Scene) -> Vec<Token> {
     let k = initial.num_containers();
-    let table_goal = goal.map(|g| table_goals(initial, g));
     let mut tokens: Vec<Token> = Vec::with_capacity(initial.objects().len() + k);
     let mut table_slot = 0;
     for p in initial.placements() {
-        let (goal_c, slot) = if p.container == TABLE {
-            let g = table_goal.as_ref().map_or(0, |t| t[table_slot]);
+        let slot = (p.container == TABLE).then(|| {
             table_slot += 1;
-            (g, Some(table_slot - 1))
-        } else {
-            (p.container, None)
-        };
+            table_slot - 1
+        });
         tokens.push(Token {
             word: Some(p.object.category),
             container: p.container,
             instance: p.object.instance,
-            goal: goal_c,
             table_slot: slot,
         });
     }
@@ -219,32 +317,112 @@ pub fn encode(
                 word: None,
                 container: c,
                 instance: 0,
-                goal: c,
                 table_slot: None,
             });
         }
     }
-    // placements() puts the table last in table order; placeholders after it. Keep the
-    // canonical order: containers by id with their placeholder, then the table.
-    tokens.sort_by_key(|t| {
-        if t.container == TABLE {
-            (usize::MAX, 0)
-        } else {
-            (t.container, 0)
-        }
-    });
-    match order {
+    // placements() puts the table last; placeholders came after it.
+    tokens.sort_by_key(|t| if t.container == TABLE { usize::MAX } else { t.container });
+    tokens
+}
+
+/// Each canonical token's goal container: its own container for placed objects and
+/// placeholders, [`table_goals`] for table objects.
+fn goal_labels(initial: &Scene, goal: &Scene, tokens: &[Token]) -> Vec<usize> {
+    let table_goal = table_goals(initial, goal);
+    tokens
+        .iter()
+        .map(|t| t.table_slot.map_or(t.container, |s| table_goal[s]))
+        .collect()
+}
+
+/// Encodes `initial` for the model: nothing here reads a goal. The published order is
+/// read off the goal, so it is refused ([`encode_labelled`] builds it for training and
+/// for reproducing that flaw).
+pub fn encode(
+    knowledge: &Knowledge,
+    initial: &Scene,
+    spec: InputSpec,
+    draws: Draws<'_>,
+) -> Result<EncodedScene, crate::ModelError> {
+    encode_with_pairs(
+        knowledge,
+        initial,
+        spec,
+        draws,
+        &PairRelations::new(knowledge, initial, &spec),
+    )
+}
+
+/// [`encode`] with the scene's pair relations already computed (sequential placement
+/// reuses them between rounds).
+pub fn encode_with_pairs(
+    knowledge: &Knowledge,
+    initial: &Scene,
+    spec: InputSpec,
+    mut draws: Draws<'_>,
+    pairs: &PairRelations,
+) -> Result<EncodedScene, crate::ModelError> {
+    let mut tokens = canonical_tokens(initial);
+    match spec.order {
         TokenOrder::Canonical => {}
         TokenOrder::Shuffled => {
-            if let Some(rng) = rng {
+            if let Some(rng) = draws.shuffle() {
                 tokens.shuffle(rng);
+            }
+        }
+        TokenOrder::Published => return Err(crate::ModelError::PublishedOrderNeedsGoal),
+    }
+    Ok(assemble(knowledge, initial, spec, draws.codes(), &tokens, pairs))
+}
+
+/// Encodes a training scene: the input (in the spec's order; the published order is
+/// derived from `goal`, which is that order's leak) and each token's goal container.
+pub fn encode_labelled(
+    knowledge: &Knowledge,
+    initial: &Scene,
+    goal: &Scene,
+    spec: InputSpec,
+    mut draws: Draws<'_>,
+) -> LabelledScene {
+    let tokens = canonical_tokens(initial);
+    let labels = goal_labels(initial, goal, &tokens);
+    let mut order: Vec<usize> = (0..tokens.len()).collect();
+    match spec.order {
+        TokenOrder::Canonical => {}
+        TokenOrder::Shuffled => {
+            if let Some(rng) = draws.shuffle() {
+                order.shuffle(rng);
             }
         }
         TokenOrder::Published => {
             // Container by container; each table object right after its goal container.
-            tokens.sort_by_key(|t| (t.goal, t.container == TABLE));
+            order.sort_by_key(|&i| (labels[i], tokens[i].container == TABLE));
         }
     }
+    let goal = order.iter().map(|&i| labels[i]).collect();
+    let mut slots: Vec<Option<Token>> = tokens.into_iter().map(Some).collect();
+    let tokens: Vec<Token> = order
+        .iter()
+        .map(|&i| slots[i].take().expect("a permutation"))
+        .collect();
+    let pairs = PairRelations::new(knowledge, initial, &spec);
+    LabelledScene {
+        input: assemble(knowledge, initial, spec, draws.codes(), &tokens, &pairs),
+        goal,
+    }
+}
+
+/// Token features and pair relations of tokens in their final order.
+fn assemble(
+    knowledge: &Knowledge,
+    initial: &Scene,
+    spec: InputSpec,
+    mut code_rng: Option<&mut dyn rand::RngCore>,
+    tokens: &[Token],
+    pairs: &PairRelations,
+) -> EncodedScene {
+    let k = initial.num_containers();
     // The instance PE follows the model's convention, whatever the order.
     let positional_instance = spec.positional_instance;
     let dim = token_dim(knowledge, &spec);
@@ -299,40 +477,12 @@ pub fn encode(
             table_tokens[s] = i;
         }
     }
-    let relations = spec.relations.then(|| {
-        let n = tokens.len();
-        let mut r = vec![0f32; n * n * RELATION_DIM];
-        for (i, a) in tokens.iter().enumerate() {
-            for (j, b) in tokens.iter().enumerate() {
-                let cell = &mut r[(i * n + j) * RELATION_DIM..(i * n + j + 1) * RELATION_DIM];
-                cell[1] = f32::from(u8::from(a.container != TABLE && a.container == b.container));
-                if let (Some(x), Some(y)) = (a.word, b.word) {
-                    cell[0] = f32::from(u8::from(x == y));
-                    for (s, schema) in [Schema::Class, Schema::Utility, Schema::Affordance]
-                        .into_iter()
-                        .enumerate()
-                    {
-                        if let (Ok(d), Some(t)) =
-                            (schema.distance(knowledge, x, y), schema.threshold())
-                        {
-                            cell[2 + s] = (1.0 - d) as f32;
-                            if spec.threshold_bits {
-                                cell[5 + s] = f32::from(u8::from(d < t));
-                            }
-                        }
-                    }
-                }
-            }
-        }
-        r
-    });
     EncodedScene {
         words: tokens.iter().map(|t| t.word).collect(),
-        relations,
+        relations: spec.relations.then(|| pairs.of(tokens)),
         features,
         dim,
         container: tokens.iter().map(|t| t.container).collect(),
-        goal: goal.map(|_| tokens.iter().map(|t| t.goal).collect()),
         table_tokens,
         num_containers: k,
     }

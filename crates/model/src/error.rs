@@ -30,6 +30,9 @@ pub enum ModelError {
     /// The configuration cannot work.
     #[error("invalid model configuration: {0}")]
     Config(String),
+    /// The published token order was asked for without a goal to read it from.
+    #[error("the published token order is derived from the goal (it leaks the answer): it exists only to reproduce that flaw on a dataset, not to arrange scenes")]
+    PublishedOrderNeedsGoal,
     /// The data cannot be used for this.
     #[error("{0}")]
     Data(String),

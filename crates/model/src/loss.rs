@@ -20,8 +20,7 @@ pub fn centroid_similarity(emb: &Tensor<3>, batch: &Batch) -> Tensor<3> {
 
 /// Prototype loss: cross-entropy of each table object's softmax over the container
 /// centroids (cosine / temperature) against its goal container; mean over table objects.
-pub fn prototype_loss(emb: &Tensor<3>, batch: &Batch, temperature: f64) -> Tensor<1> {
-    let goal = batch.goal.clone().expect("training batch");
+pub fn prototype_loss(emb: &Tensor<3>, batch: &Batch, goal: Tensor<3>, temperature: f64) -> Tensor<1> {
     let logp = log_softmax(centroid_similarity(emb, batch) / temperature, 2);
     let per_token = (logp * goal).sum_dim(2).squeeze_dim::<2>(2).neg() * batch.table.clone();
     per_token.sum() / batch.table.clone().sum().clamp_min(1.0)
@@ -30,8 +29,8 @@ pub fn prototype_loss(emb: &Tensor<3>, batch: &Batch, temperature: f64) -> Tenso
 /// Triplet margin loss of the paper over all (anchor, positive, negative) triplets of
 /// each scene, Euclidean distance between unit embeddings; the mean of the non-zero
 /// losses.
-pub fn triplet_loss(emb: &Tensor<3>, batch: &Batch, margin: f64) -> Tensor<1> {
-    let goal = batch.goal.clone().expect("training batch"); // [B, N, K]
+pub fn triplet_loss(emb: &Tensor<3>, batch: &Batch, goal: Tensor<3>, margin: f64) -> Tensor<1> {
+    // goal: [B, N, K]
     let [_, n, _] = emb.dims();
     let device = emb.device();
     let gram = emb.clone().matmul(emb.clone().swap_dims(1, 2)); // [B, N, N]
@@ -56,13 +55,15 @@ pub fn triplet_loss(emb: &Tensor<3>, batch: &Batch, margin: f64) -> Tensor<1> {
     losses.sum() / nonzero
 }
 
-/// The training objective a configuration asks for.
-pub fn objective(config: &TrainConfig, emb: &Tensor<3>, batch: &Batch) -> Tensor<1> {
+/// The training objective a configuration asks for, against `[B, N, K]` one-hot goals
+/// ([`crate::batch::goal_one_hot`]).
+pub fn objective(config: &TrainConfig, emb: &Tensor<3>, batch: &Batch, goal: Tensor<3>) -> Tensor<1> {
     match config.loss {
-        LossKind::Prototype => prototype_loss(emb, batch, config.temperature),
-        LossKind::Triplet => triplet_loss(emb, batch, config.margin),
+        LossKind::Prototype => prototype_loss(emb, batch, goal, config.temperature),
+        LossKind::Triplet => triplet_loss(emb, batch, goal, config.margin),
         LossKind::Both => {
-            prototype_loss(emb, batch, config.temperature) + triplet_loss(emb, batch, config.margin)
+            prototype_loss(emb, batch, goal.clone(), config.temperature)
+                + triplet_loss(emb, batch, goal, config.margin)
         }
     }
 }

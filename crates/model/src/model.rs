@@ -3,7 +3,10 @@
 
 use crate::batch::collate;
 use crate::config::ModelConfig;
-use crate::encoding::{encode, token_dim, EncodedScene, TokenOrder};
+use crate::encoding::{
+    encode, encode_labelled, encode_with_pairs, token_dim, Draws, EncodedScene, LabelledScene,
+    PairRelations, TokenOrder,
+};
 use crate::network::ConsorNet;
 use crate::placement::{place, Choice};
 use crate::ModelError;
@@ -54,7 +57,8 @@ pub struct Model {
     /// In sequential placement, every object whose margin between its best and
     /// second-best container reaches this is placed in the same round as the most
     /// confident one (fewer rounds, less time); above 2 (the largest cosine margin),
-    /// strictly one object per round.
+    /// one object per round (or the share [`MAX_ROUNDS`] asks of a scene with more
+    /// table objects).
     pub confident_margin: f32,
 }
 
@@ -62,6 +66,14 @@ pub struct Model {
 /// from 0.2 up to one object per round gave the same 95.3 % there, 0.4 in a fifth of
 /// the time.
 pub const DEFAULT_CONFIDENT_MARGIN: f32 = 0.4;
+
+/// Sequential placement finishes within this many rounds: each round places at least
+/// this fraction of the scene's initial table objects (the most confident), so a scene
+/// costs at most this many network passes and time grows with the square of its object
+/// count, not the cube. Benchmark scenes have at most 24 table objects, so they still
+/// place one object (or more, past the margin) per round. Chosen on the validation
+/// set: 24 leaves its 95.3 % as it was; 12, 8 and 4 rounds give 93.5, 92.0 and 89.0 %.
+pub const MAX_ROUNDS: usize = 24;
 
 /// One placed table object.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -94,40 +106,17 @@ impl Model {
         }
     }
 
-    /// Encodes a scene the way this model reads it; the published order needs the goal.
-    pub fn encode(
-        &self,
-        knowledge: &Knowledge,
-        initial: &Scene,
-        goal: Option<&Scene>,
-    ) -> Result<EncodedScene, ModelError> {
-        self.encode_with(knowledge, initial, goal, self.config.token_order)
+    /// Encodes a scene the way this model reads it (the published order is refused: it
+    /// is read off the goal).
+    pub fn encode(&self, knowledge: &Knowledge, initial: &Scene) -> Result<EncodedScene, ModelError> {
+        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
+        encode(knowledge, initial, self.config.input(), Draws::Shuffle(&mut rng))
     }
 
-    /// Encodes with an explicit token order (to test a model on other orders).
-    pub fn encode_with(
-        &self,
-        knowledge: &Knowledge,
-        initial: &Scene,
-        goal: Option<&Scene>,
-        order: TokenOrder,
-    ) -> Result<EncodedScene, ModelError> {
-        if order == TokenOrder::Published && goal.is_none() {
-            return Err(ModelError::Data(
-                "the published token order is derived from the goal (it leaks the answer): \
-                 it exists only to reproduce that flaw on a dataset, not to arrange scenes"
-                    .into(),
-            ));
-        }
+    /// Encodes a scene with its goal labels (figures of what the model learned).
+    pub fn encode_labelled(&self, knowledge: &Knowledge, initial: &Scene, goal: &Scene) -> LabelledScene {
         let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
-        Ok(encode(
-            knowledge,
-            initial,
-            goal,
-            self.config.input_in(order),
-            Some(&mut rng),
-            None,
-        ))
+        encode_labelled(knowledge, initial, goal, self.config.input(), Draws::Shuffle(&mut rng))
     }
 
     /// Unit embeddings of each scene's tokens (`len × d_embedding`, row-major).
@@ -135,7 +124,7 @@ impl Model {
         if scenes.is_empty() {
             return Vec::new();
         }
-        let batch = collate(scenes, false, &self.device);
+        let batch = collate(scenes, &self.device);
         let out = self
             .net
             .forward(batch.features, batch.pad, batch.relations, None);
@@ -180,8 +169,7 @@ impl Model {
     ) -> Result<Arrangement, ModelError> {
         let order = self.config.token_order;
         if order == TokenOrder::Published {
-            // Fails with the reason: the published order needs the goal.
-            self.encode(knowledge, initial, None)?;
+            return Err(ModelError::PublishedOrderNeedsGoal);
         }
         let (scene, choices) = self
             .place_scenes(knowledge, std::slice::from_ref(initial), &[], order)
@@ -251,13 +239,24 @@ impl Model {
         let mut rngs: Vec<rand_chacha::ChaCha8Rng> = (0..scenes.len())
             .map(|i| rand::SeedableRng::seed_from_u64(7 ^ (((first + i) as u64) << 8)))
             .collect();
+        // What depends on the categories alone is computed once per scene.
+        let pairs: Vec<PairRelations> = scenes
+            .iter()
+            .map(|s| PairRelations::new(knowledge, s, &spec))
+            .collect();
         let mut encode_all = |current: &[&Scene], idx: &[usize]| -> Vec<EncodedScene> {
             current
                 .iter()
                 .zip(idx)
                 .map(|(s, &i)| {
-                    let goal = (order == TokenOrder::Published).then(|| &goals[i]);
-                    encode(knowledge, s, goal, spec, Some(&mut rngs[i]), None)
+                    let draws = Draws::Shuffle(&mut rngs[i]);
+                    if order == TokenOrder::Published {
+                        // The leak reproduced: the order is read off the goal.
+                        encode_labelled(knowledge, s, &goals[i], spec, draws).input
+                    } else {
+                        encode_with_pairs(knowledge, s, spec, draws, &pairs[i])
+                            .expect("only the published order can be refused")
+                    }
                 })
                 .collect()
         };
@@ -298,12 +297,17 @@ impl Model {
             let enc_refs: Vec<&EncodedScene> = encoded.iter().collect();
             for (&i, c) in active.iter().zip(self.choose(&enc_refs, 256)) {
                 let margin = |x: &Choice| x.runner_up.map_or(f32::INFINITY, |(_, r)| x.score - r);
-                let j_best = (0..c.len())
-                    .max_by(|&a, &b| margin(&c[a]).total_cmp(&margin(&c[b])).then(b.cmp(&a)))
-                    .expect("a scene with table objects has choices");
-                // The most confident object, and every other one as sure as the margin.
-                let mut take: Vec<usize> = (0..c.len())
-                    .filter(|&j| j == j_best || margin(&c[j]) >= self.confident_margin)
+                // Most confident first (ties: the earlier table object).
+                let mut by_margin: Vec<usize> = (0..c.len()).collect();
+                by_margin.sort_by(|&a, &b| margin(&c[b]).total_cmp(&margin(&c[a])).then(a.cmp(&b)));
+                let at_least = scenes[i].table().len().div_ceil(MAX_ROUNDS).max(1);
+                // The most confident objects (one, or enough to finish within
+                // MAX_ROUNDS), and every other one as sure as the margin.
+                let mut take: Vec<usize> = by_margin
+                    .iter()
+                    .enumerate()
+                    .filter(|&(rank, &j)| rank < at_least || margin(&c[j]) >= self.confident_margin)
+                    .map(|(_, &j)| j)
                     .collect();
                 take.sort_unstable_by(|a, b| b.cmp(a));
                 let s = &current[i];

@@ -118,13 +118,14 @@ impl RelationalLayer {
         }
     }
 
-    /// `[B, N, D]` tokens, `[B, N]` padding, `[B, N, N, R]` relations → `[B, N, D]`.
-    /// Dropout draws from `masks` when given, else it is burn's (identity at inference).
-    pub(crate) fn forward(
+    /// `[B, N, D]` tokens, `[B, N]` padding, `[B, H, N, N]` attention biases (from the
+    /// relations, see [`relational_stack`]) → `[B, N, D]`. Dropout draws from `masks`
+    /// when given, else it is burn's (identity at inference).
+    fn forward(
         &self,
         x: Tensor<3>,
         pad: Tensor<2, Bool>,
-        relations: Tensor<4>,
+        bias: Tensor<4>,
         mut masks: Option<&mut DropoutMasks>,
     ) -> Tensor<3> {
         let mut drop = |t: Tensor<4>| match masks.as_deref_mut() {
@@ -138,7 +139,6 @@ impl RelationalLayer {
         let q = heads(self.query.forward(x.clone()));
         let k = heads(self.key.forward(x.clone()));
         let v = heads(self.value.forward(x.clone()));
-        let bias = self.relation_bias.forward(relations).permute([0, 3, 1, 2]);
         let scores = q.matmul(k.transpose()).div_scalar((dk as f32).sqrt()) + bias;
         let scores = scores.mask_fill(pad.reshape([b, 1, 1, n]), -1.0e4);
         let weights = drop(softmax(scores, 3));
@@ -153,6 +153,48 @@ impl RelationalLayer {
             .forward(drop3(relu(self.ff_in.forward(x.clone()))));
         self.norm_ff.forward(x + drop3(ff))
     }
+}
+
+/// Runs relational layers over `[B, N, D]` tokens with `[B, N, N, R]` relations. The
+/// relation biases of all layers come from one product (`[B·N·N, R] × [R, L·H]`, the
+/// same values as each layer's own `relation_bias`): a product with 8 inputs and 4
+/// outputs is mostly packing, so one wide product instead of one per layer saves time.
+pub(crate) fn relational_stack(
+    layers: &[RelationalLayer],
+    mut x: Tensor<3>,
+    pad: Tensor<2, Bool>,
+    relations: Tensor<4>,
+    mut masks: Option<&mut DropoutMasks>,
+) -> Tensor<3> {
+    let Some(first) = layers.first() else {
+        return x;
+    };
+    let [b, n, _, r] = relations.dims();
+    let (l, h) = (layers.len(), first.n_heads);
+    let weight = Tensor::cat(
+        layers.iter().map(|l| l.relation_bias.weight.val()).collect(),
+        1,
+    );
+    let bias = Tensor::cat(
+        layers
+            .iter()
+            .map(|l| {
+                l.relation_bias
+                    .bias
+                    .as_ref()
+                    .expect("burn's Linear has a bias by default")
+                    .val()
+            })
+            .collect(),
+        0,
+    );
+    let all = relations.reshape([b * n * n, r]).matmul(weight) + bias.unsqueeze_dim::<2>(0);
+    let all = all.reshape([b, n, n, l, h]).permute([3, 0, 4, 1, 2]); // [L, B, H, N, N]
+    for (i, layer) in layers.iter().enumerate() {
+        let layer_bias = all.clone().narrow(0, i, 1).squeeze_dim::<4>(0);
+        x = layer.forward(x, pad.clone(), layer_bias, masks.as_deref_mut());
+    }
+    x
 }
 
 impl ConsorNet {
@@ -212,9 +254,7 @@ impl ConsorNet {
                 .forward(TransformerEncoderInput::new(x).mask_pad(pad));
         } else {
             let relations = relations.expect("a relational network needs the pair relations");
-            for layer in &self.relational {
-                x = layer.forward(x, pad.clone(), relations.clone(), masks.as_deref_mut());
-            }
+            x = relational_stack(&self.relational, x, pad, relations, masks.as_deref_mut());
         }
         let x = self.head.forward(relu(x));
         let norm = (x.clone().powf_scalar(2.0).sum_dim(2) + 1e-12).sqrt();

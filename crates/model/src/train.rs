@@ -6,9 +6,9 @@
 //! `state.json` and `log.csv` (one row per epoch). Every file is written atomically
 //! after each epoch, so an interruption loses at most the epoch in progress.
 
-use crate::batch::{collate, Batch};
+use crate::batch::{collate, goal_one_hot, Batch};
 use crate::config::TrainConfig;
-use crate::encoding::{encode, token_dim, EncodedScene};
+use crate::encoding::{encode_labelled, token_dim, Draws, EncodedScene, LabelledScene};
 use crate::loss::objective;
 use crate::model::{write_atomic, Model};
 use crate::network::{ConsorNet, DropoutMasks};
@@ -102,20 +102,21 @@ pub fn encode_examples(
     examples: &[Example],
     config: &TrainConfig,
     training: bool,
-) -> Vec<EncodedScene> {
+) -> Vec<LabelledScene> {
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
     let mut code_rng = ChaCha8Rng::seed_from_u64(config.seed ^ 0xC0DE);
     examples
         .iter()
         .map(|e| {
-            encode(
-                knowledge,
-                &e.initial,
-                Some(&e.goal),
-                config.model.input(),
-                Some(&mut rng),
-                training.then_some(&mut code_rng as &mut dyn rand::RngCore),
-            )
+            let draws = if training {
+                Draws::Training {
+                    shuffle: &mut rng,
+                    codes: &mut code_rng,
+                }
+            } else {
+                Draws::Shuffle(&mut rng)
+            };
+            encode_labelled(knowledge, &e.initial, &e.goal, config.model.input(), draws)
         })
         .collect()
 }
@@ -159,8 +160,9 @@ pub fn augmented(e: &Example, rng: &mut ChaCha8Rng) -> Example {
 }
 
 /// Success rate of `model` on encoded examples (placements vs goals).
-pub fn success_rate(model: &Model, encoded: &[EncodedScene], examples: &[Example]) -> f64 {
-    let refs: Vec<&EncodedScene> = encoded.iter().collect();
+pub fn success_rate(model: &Model, encoded: &[LabelledScene], examples: &[Example]) -> f64 {
+    // The labels only ordered the published order's tokens; the model reads the input.
+    let refs: Vec<&EncodedScene> = encoded.iter().map(|s| &s.input).collect();
     let choices = model.choose(&refs, 256);
     let ok = examples
         .iter()
@@ -331,7 +333,7 @@ pub fn train(
         rng.set_stream(epoch as u64);
         device.seed(config.seed.wrapping_mul(1000).wrapping_add(epoch as u64));
         let fresh;
-        let encoded: &[EncodedScene] = if config.augment && epoch > 1 {
+        let encoded: &[LabelledScene] = if config.augment && epoch > 1 {
             let mut arng = ChaCha8Rng::seed_from_u64(config.seed ^ 0xA06);
             arng.set_stream(epoch as u64);
             let examples: Vec<Example> =
@@ -341,12 +343,12 @@ pub fn train(
         } else {
             &encoded
         };
-        let lengths: Vec<usize> = encoded.iter().map(EncodedScene::len).collect();
+        let lengths: Vec<usize> = encoded.iter().map(|s| s.input.len()).collect();
         let batches = bucketed_batches(&lengths, config.batch_size, &mut rng);
         let lr = lr_at(config, epoch);
         let (mut loss_sum, mut scenes) = (0.0, 0usize);
         for (i, b) in batches.iter().enumerate() {
-            let scenes_b: Vec<&EncodedScene> = b.iter().map(|&j| &encoded[j]).collect();
+            let scenes_b: Vec<&LabelledScene> = b.iter().map(|&j| &encoded[j]).collect();
             let mask_seed = config.seed ^ ((epoch as u64) << 40) ^ ((i as u64) << 8);
             let (stepped, step) = train_step(
                 config, net, &mut optim, lr, &scenes_b, &device, mask_seed, word_dims,
@@ -439,28 +441,31 @@ pub fn train_step(
     net: ConsorNet,
     optim: &mut ModuleOptimizer,
     learning_rate: f64,
-    scenes: &[&EncodedScene],
+    scenes: &[&LabelledScene],
     device: &Device,
     mask_seed: u64,
     word_dims: usize,
 ) -> (ConsorNet, StepReport) {
     let per_shard = scenes.len().div_ceil(TRAIN_SHARDS).max(1);
-    let shards: Vec<&[&EncodedScene]> = scenes.chunks(per_shard).collect();
-    let share = |shard: &[&EncodedScene]| -> f64 {
-        let count = |s: &[&EncodedScene]| -> usize {
+    let shards: Vec<&[&LabelledScene]> = scenes.chunks(per_shard).collect();
+    let share = |shard: &[&LabelledScene]| -> f64 {
+        let count = |s: &[&LabelledScene]| -> usize {
             match config.loss {
-                crate::config::LossKind::Prototype => s.iter().map(|e| e.table_tokens.len()).sum(),
+                crate::config::LossKind::Prototype => s.iter().map(|e| e.input.table_tokens.len()).sum(),
                 _ => s.len(),
             }
         };
         count(shard) as f64 / count(scenes).max(1) as f64
     };
-    let run = |(s, shard): (usize, &&[&EncodedScene])| {
+    let run = |(s, shard): (usize, &&[&LabelledScene])| {
         // Each shard differentiates its own leaves of the same parameters (same ids):
         // burn's autodiff graphs deadlock when two threads run backward and forward
         // passes through shared leaves.
         let net = net.clone().fork(device);
-        let batch = collate(shard, true, device);
+        let inputs: Vec<&EncodedScene> = shard.iter().map(|s| &s.input).collect();
+        let batch = collate(&inputs, device);
+        let [_, n, _] = batch.features.dims();
+        let goal = goal_one_hot(shard, n, batch.container_valid.dims()[1], device);
         let features = with_noise(
             batch.features.clone(),
             &batch,
@@ -474,7 +479,7 @@ pub fn train_step(
             batch.relations.clone(),
             Some(&mut masks),
         );
-        let loss = objective(config, &emb, &batch) * share(shard);
+        let loss = objective(config, &emb, &batch, goal) * share(shard);
         let value = f64::from(loss.clone().into_scalar::<f32>());
         let [b, n, _] = batch.features.dims();
         let k = batch.container_valid.dims()[1];

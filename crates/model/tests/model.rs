@@ -3,9 +3,9 @@
 
 use consor_dataset::{generate, DatasetConfig, Example, SplitName};
 use consor_knowledge::Knowledge;
-use consor_model::batch::collate;
+use consor_model::batch::{collate, goal_one_hot};
 use consor_model::config::{Preset, TrainConfig};
-use consor_model::encoding::{encode, token_dim, InputSpec, TokenOrder};
+use consor_model::encoding::{encode, encode_labelled, token_dim, Draws, InputSpec, TokenOrder};
 use consor_model::network::ConsorNet;
 use consor_model::train::{encode_examples, success_rate, train};
 use consor_model::{cpu_device, Model, ModelError};
@@ -162,7 +162,9 @@ fn the_shipped_relational_architecture_learns() {
     config.model.n_layers = 1;
     config.model.n_heads = 2;
     config.model.d_ff = 64;
-    config.epochs = 3;
+    // At 3 epochs the best of the 111 validation scenes sat one scene either side of
+    // the bar, as training batches were split into shards or not; 5 leave no doubt.
+    config.epochs = 5;
     config.learning_rate = 3e-3;
     let (train_set, val_set) = (split(SplitName::Train), split(SplitName::Val));
     let summary = train(
@@ -196,22 +198,8 @@ fn padding_does_not_change_the_real_tokens() {
             .iter()
             .max_by_key(|e| e.initial.objects().len())
             .unwrap();
-        let a = encode(
-            k(),
-            &e.initial,
-            None,
-            config.model.input_in(TokenOrder::Canonical),
-            None,
-            None,
-        );
-        let b = encode(
-            k(),
-            &long.initial,
-            None,
-            config.model.input_in(TokenOrder::Canonical),
-            None,
-            None,
-        );
+        let a = encode(k(), &e.initial, config.model.input_in(TokenOrder::Canonical), Draws::Fixed).unwrap();
+        let b = encode(k(), &long.initial, config.model.input_in(TokenOrder::Canonical), Draws::Fixed).unwrap();
         assert!(b.len() > a.len());
         let alone = model.embed(&[&a]).remove(0);
         let padded = model.embed(&[&a, &b]).remove(0);
@@ -232,25 +220,11 @@ fn evaluation_is_deterministic_and_order_free() {
         let model = fresh_model(&config);
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         for e in split(SplitName::Test).iter().take(40) {
-            let canonical = encode(
-                k(),
-                &e.initial,
-                None,
-                config.model.input_in(TokenOrder::Canonical),
-                None,
-                None,
-            );
+            let canonical = encode(k(), &e.initial, config.model.input_in(TokenOrder::Canonical), Draws::Fixed).unwrap();
             let c1 = model.choose(&[&canonical], 1).remove(0);
             let c2 = model.choose(&[&canonical], 1).remove(0);
             assert_eq!(c1, c2, "deterministic");
-            let shuffled = encode(
-                k(),
-                &e.initial,
-                None,
-                config.model.input_in(TokenOrder::Shuffled),
-                Some(&mut rng),
-                None,
-            );
+            let shuffled = encode(k(), &e.initial, config.model.input_in(TokenOrder::Shuffled), Draws::Shuffle(&mut rng)).unwrap();
             let c3 = model.choose(&[&shuffled], 1).remove(0);
             let containers = |c: &[consor_model::placement::Choice]| {
                 c.iter().map(|x| x.container).collect::<Vec<_>>()
@@ -274,14 +248,7 @@ fn checkpoints_round_trip_and_bad_ones_are_refused() {
     let loaded = Model::load(&path, &cpu_device()).unwrap();
     assert_eq!(loaded.config, model.config);
     let e = &split(SplitName::Test)[3];
-    let s = encode(
-        k(),
-        &e.initial,
-        None,
-        spec(TokenOrder::Canonical),
-        None,
-        None,
-    );
+    let s = encode(k(), &e.initial, spec(TokenOrder::Canonical), Draws::Fixed).unwrap();
     assert_eq!(model.embed(&[&s]), loaded.embed(&[&s]));
 
     let bytes = std::fs::read(&path).unwrap();
@@ -335,20 +302,19 @@ fn the_published_order_needs_the_goal_and_leaks_it() {
     let e = &split(SplitName::Test)[5];
     assert!(matches!(
         m.arrange(k(), &e.initial),
-        Err(ModelError::Data(_))
+        Err(ModelError::PublishedOrderNeedsGoal)
     ));
     // In the published order each table object follows the objects of its goal
     // container: "the container of the nearest preceding placed token" reads the goal
     // off the order without any model (SPEC §9).
-    let enc = encode(
+    let labelled = encode_labelled(
         k(),
         &e.initial,
-        Some(&e.goal),
+        &e.goal,
         spec(TokenOrder::Published),
-        None,
-        None,
+        Draws::Fixed,
     );
-    let goals = enc.goal.clone().unwrap();
+    let (enc, goals) = (&labelled.input, labelled.goal.clone());
     let mut last_container = 0;
     for (t, &c) in enc.container.iter().enumerate() {
         if c != 0 {
@@ -359,10 +325,10 @@ fn the_published_order_needs_the_goal_and_leaks_it() {
     }
     assert!(enc.container.contains(&0));
     // The batch carries that goal as a one-hot row per token, nothing on padding.
-    let batch = collate(&[&enc], true, &cpu_device());
+    let batch = collate(&[enc], &cpu_device());
     let containers = e.initial.num_containers();
     assert_eq!(batch.features.dims(), [1, enc.len(), enc.dim]);
-    let goal = batch.goal.expect("a training batch").into_data();
+    let goal = goal_one_hot(&[&labelled], enc.len(), containers, &cpu_device()).into_data();
     let goal: &[f32] = goal.as_slice().unwrap();
     for (t, &g) in goals.iter().enumerate() {
         let row = &goal[t * containers..(t + 1) * containers];
@@ -406,8 +372,8 @@ fn identity_codes_mark_categories_and_nothing_else() {
         .iter()
         .find(|e| e.schema == consor_scene::Schema::Ooe && e.edit_distance > 2)
         .unwrap();
-    let a = encode(k(), &e.initial, None, spec, None, None);
-    let b = encode(k(), &e.initial, None, spec, None, None);
+    let a = encode(k(), &e.initial, spec, Draws::Fixed).unwrap();
+    let b = encode(k(), &e.initial, spec, Draws::Fixed).unwrap();
     assert_eq!(a.features, b.features, "fixed codes at inference");
     let code = |s: &consor_model::encoding::EncodedScene, t: usize| {
         s.features[(t + 1) * s.dim - 8..(t + 1) * s.dim].to_vec()
@@ -434,7 +400,17 @@ fn identity_codes_mark_categories_and_nothing_else() {
     }
     // Training draws fresh codes.
     let mut rng = ChaCha8Rng::seed_from_u64(2);
-    let c = encode(k(), &e.initial, None, spec, None, Some(&mut rng));
+    let mut shuffle = ChaCha8Rng::seed_from_u64(0);
+    let c = encode(
+        k(),
+        &e.initial,
+        spec,
+        Draws::Training {
+            shuffle: &mut shuffle,
+            codes: &mut rng,
+        },
+    )
+    .unwrap();
     assert_ne!(code(&a, 0), code(&c, 0));
 }
 
@@ -457,8 +433,8 @@ fn relations_say_how_objects_relate_and_nothing_about_the_goal() {
     .unwrap();
     let mut spec = spec(TokenOrder::Canonical);
     spec.relations = true;
-    let with_goal = encode(k(), &initial, Some(&goal), spec, None, None);
-    let without = encode(k(), &initial, None, spec, None, None);
+    let with_goal = encode_labelled(k(), &initial, &goal, spec, Draws::Fixed).input;
+    let without = encode(k(), &initial, spec, Draws::Fixed).unwrap();
     assert_eq!(with_goal.relations, without.relations);
     let n = without.len();
     let r = without.relations.clone().unwrap();
@@ -482,14 +458,13 @@ fn relations_say_how_objects_relate_and_nothing_about_the_goal() {
     let generic = encode(
         k(),
         &initial,
-        None,
         InputSpec {
             threshold_bits: false,
             ..spec
         },
-        None,
-        None,
-    );
+        Draws::Fixed,
+    )
+    .unwrap();
     let g = generic.relations.unwrap();
     let gcell = |i: usize, j: usize| &g[(i * n + j) * RELATION_DIM..(i * n + j + 1) * RELATION_DIM];
     assert_eq!(&gcell(0, 3)[..5], &ap[..5]);
@@ -507,14 +482,11 @@ fn relations_say_how_objects_relate_and_nothing_about_the_goal() {
     ] {
         let mut s = spec;
         s.order = order;
-        let other = encode(
-            k(),
-            &initial,
-            goal,
-            s,
-            Some(&mut shuffle_rng as &mut dyn rand::RngCore),
-            None,
-        );
+        let draws = Draws::Shuffle(&mut shuffle_rng);
+        let other = match goal {
+            Some(g) => encode_labelled(k(), &initial, g, s, draws).input,
+            None => encode(k(), &initial, s, draws).unwrap(),
+        };
         let rel = other.relations.as_ref().unwrap();
         let at = |i: usize| {
             (0..n)

@@ -547,13 +547,12 @@ pub fn run(args: Args) -> Result<(), Failure> {
                     &format!("tsne-{name}-prediction"),
                     &format!("{name}: consor's prediction, SED {sed} to the goal"),
                 )?;
-                let encoded = model
-                    .encode(knowledge, &initial, Some(&goal))
-                    .map_err(bad_input)?;
-                let emb = model.embed(&[&encoded]).remove(0);
+                let labelled = model.encode_labelled(knowledge, &initial, &goal);
+                let encoded = &labelled.input;
+                let emb = model.embed(&[encoded]).remove(0);
                 let d = model.config.d_embedding;
                 let points = tsne(&emb, d, 1);
-                let goals = encoded.goal.clone().unwrap_or_default();
+                let goals = &labelled.goal;
                 let k = goal.num_containers();
                 let scatter = Scatter {
                     title: format!("{name}: t-SNE of the token embeddings"),

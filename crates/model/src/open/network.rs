@@ -4,7 +4,7 @@
 //! over a scene's receptacles gives each placement's probability.
 
 use super::encoding::{OpenEncoded, PAIR_DIM, RELATION_DIM, TOKEN_DIM};
-use crate::network::RelationalLayer;
+use crate::network::{relational_stack, RelationalLayer};
 use burn::nn::{Linear, LinearConfig};
 use burn::prelude::*;
 use burn::tensor::activation::relu;
@@ -185,10 +185,13 @@ impl OpenNet {
 
     /// `[B, T, K]` logits of each table object for each receptacle, padding at −1e4.
     pub fn forward(&self, batch: &OpenBatch) -> Tensor<3> {
-        let mut x = self.input.forward(batch.features.clone());
-        for layer in &self.layers {
-            x = layer.forward(x, batch.pad.clone(), batch.relations.clone(), None);
-        }
+        let x = relational_stack(
+            &self.layers,
+            self.input.forward(batch.features.clone()),
+            batch.pad.clone(),
+            batch.relations.clone(),
+            None,
+        );
         let table = batch.table_select.clone().matmul(x.clone()); // [B, T, D]
         let receptacles = batch.receptacle_select.clone().matmul(x); // [B, K, D]
         let [b, t, _] = table.dims();
