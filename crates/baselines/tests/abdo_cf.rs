@@ -67,7 +67,7 @@ fn abdo_cf_solves_the_similarity_schemas_and_not_one_of_everything() {
         model: model(),
         variant: Variant::Published,
     };
-    let ev = evaluate_method(k(), &method, test);
+    let ev = evaluate_method(k(), &method, test).unwrap();
     assert_eq!(ev.method, "abdo-cf");
     let sr = |s: Schema| ev.by_schema[&s].success_rate;
     for s in [Schema::Class, Schema::Utility, Schema::Affordance] {
@@ -79,7 +79,7 @@ fn abdo_cf_solves_the_similarity_schemas_and_not_one_of_everything() {
         model: model(),
         variant: Variant::Context,
     };
-    for (e, p) in test.iter().zip(context.predict(test)) {
+    for (e, p) in test.iter().zip(context.predict(test).unwrap()) {
         assert!(p.is_arranged());
         for c in 1..=e.initial.num_containers() {
             assert!(p.container(c).starts_with(e.initial.container(c)));
@@ -103,7 +103,7 @@ fn model_files_round_trip_and_bad_ones_are_refused() {
         model: &loaded,
         variant: Variant::Published,
     };
-    assert_eq!(a.predict(test), b.predict(test));
+    assert_eq!(a.predict(test).unwrap(), b.predict(test).unwrap());
 
     let text = std::fs::read_to_string(&path).unwrap();
     std::fs::write(&path, &text[..text.len() / 2]).unwrap();

@@ -7,6 +7,12 @@ mod commands;
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+// The network's tensors are fresh allocations of up to megabytes each; glibc's malloc
+// maps and unmaps those from the kernel every time (page faults were a sixth of a
+// 400-object placement), mimalloc keeps reusing them.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// Context-aware semantic object rearrangement (ConSOR, IROS 2023).
 #[derive(Parser)]
 #[command(name = "consor", version, about, long_about = None)]

@@ -19,7 +19,7 @@ fn oracle_never_fails_where_the_context_decides_and_tracks_the_ceiling() {
     let mut decided = 0;
     for split in [SplitName::Train, SplitName::UnseenTest] {
         let examples = &data.splits[&split];
-        let predictions = oracle.predict(examples);
+        let predictions = oracle.predict(examples).unwrap();
         for (e, p) in examples.iter().zip(&predictions) {
             assert!(p.is_arranged());
             // Objects already placed stay where they are.
@@ -31,7 +31,7 @@ fn oracle_never_fails_where_the_context_decides_and_tracks_the_ceiling() {
                 assert_eq!(scene_edit_distance(p, &e.goal), Some(0), "{:?}", e.key);
             }
         }
-        let ev = evaluate_method(k, &oracle, examples);
+        let ev = evaluate_method(k, &oracle, examples).unwrap();
         assert_eq!(ev.method, "oracle");
         let gap = (ev.overall.success_rate - ev.overall.ceiling).abs();
         assert!(

@@ -15,6 +15,7 @@ use consor_eval::Method;
 use consor_knowledge::Knowledge;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 use serde::Serialize;
 use std::time::Instant;
 
@@ -30,9 +31,12 @@ pub struct BenchReport {
     pub place_p99_ms: f64,
     /// Scenes per second of batched evaluation (encoding, network, placement).
     pub eval_scenes_per_s: f64,
-    /// GFLOP/s of a 1024³ f32 matrix multiply on the same backend.
+    /// GFLOP/s of 1024³ f32 matrix multiplies on the same backend, one per core at
+    /// once (the machine's practical limit).
     pub matmul_gflops: f64,
-    /// Achieved training FLOP rate / `matmul_gflops`.
+    /// The same on one core.
+    pub matmul_gflops_one_core: f64,
+    /// Achieved training FLOP rate / `matmul_gflops` (both cores).
     pub mfu: f64,
     /// Training GFLOP/s achieved (FLOPs counted from the batch shapes).
     pub train_gflops: f64,
@@ -45,6 +49,59 @@ pub struct BenchReport {
     pub one_shot_eval_scenes_per_s: f64,
     /// Scenes in the latency measurement.
     pub place_scenes: usize,
+    /// Threads the data-parallel parts ran on (one per core).
+    pub cores: usize,
+    /// Sequential placement of large scenes (two containers, everything else on the
+    /// table: the most rounds), by object count.
+    pub large_scenes: Vec<LargeScene>,
+}
+
+/// The time to arrange one large scene.
+#[derive(Debug, Clone, Serialize)]
+pub struct LargeScene {
+    /// Objects in the scene.
+    pub objects: usize,
+    /// Of which on the table.
+    pub table: usize,
+    /// Milliseconds to arrange it (median of three).
+    pub ms: f64,
+}
+
+/// Object counts of the large-scene measurement (each twice the one before, so the
+/// ratio of times shows the growth: 4 for quadratic, 8 for cubic).
+pub const LARGE_SCENE_SIZES: [usize; 4] = [50, 100, 200, 400];
+
+/// Arranges seeded scenes of `sizes` objects (two containers holding one object each,
+/// the rest on the table), categories drawn from the known objects.
+pub fn bench_large(
+    model: &Model,
+    knowledge: &Knowledge,
+    sizes: &[usize],
+) -> Result<Vec<LargeScene>, ModelError> {
+    let mut rng = ChaCha8Rng::seed_from_u64(400);
+    let pool = knowledge.split(consor_knowledge::Split::Seen);
+    sizes
+        .iter()
+        .map(|&n| {
+            let mut draw = || pool[rand::Rng::gen_range(&mut rng, 0..pool.len())];
+            let containers = vec![vec![draw()], vec![draw()]];
+            let table: Vec<_> = (2..n.max(3)).map(|_| draw()).collect();
+            let scene = consor_scene::Scene::new(containers, table)
+                .map_err(|e| ModelError::Data(e.to_string()))?;
+            let mut times = Vec::new();
+            for _ in 0..3 {
+                let t = Instant::now();
+                model.arrange(knowledge, &scene)?;
+                times.push(t.elapsed().as_secs_f64() * 1e3);
+            }
+            times.sort_by(f64::total_cmp);
+            Ok(LargeScene {
+                objects: scene.objects().len(),
+                table: scene.table().len(),
+                ms: times[1],
+            })
+        })
+        .collect()
 }
 
 /// Forward FLOPs of the network on a `[b, n]` batch (multiply-adds count 2).
@@ -79,17 +136,22 @@ pub fn forward_flops(
     input + config.n_layers as f64 * per_layer + head + placement
 }
 
-fn matmul_gflops(device: &Device) -> f64 {
+/// GFLOP/s of 1024³ f32 matrix multiplies on `threads` threads at once (each its own
+/// product, as the training shards run).
+fn matmul_gflops(device: &Device, threads: usize) -> f64 {
     let n = 1024;
-    let a = Tensor::<2>::random([n, n], burn::tensor::Distribution::Default, device);
-    let b = Tensor::<2>::random([n, n], burn::tensor::Distribution::Default, device);
-    let _ = a.clone().matmul(b.clone()).into_data(); // warm-up
     let reps = 5;
+    let one = || {
+        let a = Tensor::<2>::random([n, n], burn::tensor::Distribution::Default, device);
+        let b = Tensor::<2>::random([n, n], burn::tensor::Distribution::Default, device);
+        let _ = a.clone().matmul(b.clone()).into_data(); // warm-up
+        for _ in 0..reps {
+            let _ = a.clone().matmul(b.clone()).into_data();
+        }
+    };
     let t = Instant::now();
-    for _ in 0..reps {
-        let _ = a.clone().matmul(b.clone()).into_data();
-    }
-    2.0 * (n as f64).powi(3) * reps as f64 / t.elapsed().as_secs_f64() / 1e9
+    (0..threads).into_par_iter().for_each(|_| one());
+    2.0 * (n as f64).powi(3) * ((reps + 1) * threads) as f64 / t.elapsed().as_secs_f64() / 1e9
 }
 
 /// Runs every measurement; `train_batches` batches of training, `place_scenes` single
@@ -104,7 +166,8 @@ pub fn bench(
     trained: Option<&Model>,
 ) -> Result<BenchReport, ModelError> {
     let cpu = crate::cpu_device();
-    let matmul = matmul_gflops(&cpu);
+    let matmul_one_core = matmul_gflops(&cpu, 1);
+    let matmul = matmul_gflops(&cpu, rayon::current_num_threads());
 
     // Training: real scenes, batch 64, bucketed by length, the real loss and Adam.
     let device = cpu.clone().autodiff();
@@ -190,6 +253,8 @@ pub fn bench(
     };
     let (p50, p99, eval_scenes_per_s, n) = measure(true)?;
     let (one_p50, one_p99, one_eval, _) = measure(false)?;
+    model.sequential = true;
+    let large_scenes = bench_large(&model, knowledge, &LARGE_SCENE_SIZES)?;
 
     Ok(BenchReport {
         train_scenes_per_s,
@@ -200,8 +265,11 @@ pub fn bench(
         one_shot_place_p99_ms: one_p99,
         one_shot_eval_scenes_per_s: one_eval,
         matmul_gflops: matmul,
+        matmul_gflops_one_core: matmul_one_core,
         mfu: train_gflops / matmul,
         train_gflops,
         place_scenes: n,
+        cores: rayon::current_num_threads(),
+        large_scenes,
     })
 }

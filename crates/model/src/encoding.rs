@@ -276,7 +276,10 @@ impl PairRelations {
     fn of(&self, tokens: &[Token]) -> Vec<f32> {
         let n = tokens.len();
         let c = self.categories.len();
-        let index: Vec<Option<usize>> = tokens.iter().map(|t| t.word.map(|o| self.index(o))).collect();
+        let index: Vec<Option<usize>> = tokens
+            .iter()
+            .map(|t| t.word.map(|o| self.index(o)))
+            .collect();
         let mut r = vec![0f32; n * n * RELATION_DIM];
         for (i, a) in tokens.iter().enumerate() {
             for (j, b) in tokens.iter().enumerate() {
@@ -322,7 +325,13 @@ fn canonical_tokens(initial: &Scene) -> Vec<Token> {
         }
     }
     // placements() puts the table last; placeholders came after it.
-    tokens.sort_by_key(|t| if t.container == TABLE { usize::MAX } else { t.container });
+    tokens.sort_by_key(|t| {
+        if t.container == TABLE {
+            usize::MAX
+        } else {
+            t.container
+        }
+    });
     tokens
 }
 
@@ -373,7 +382,14 @@ pub fn encode_with_pairs(
         }
         TokenOrder::Published => return Err(crate::ModelError::PublishedOrderNeedsGoal),
     }
-    Ok(assemble(knowledge, initial, spec, draws.codes(), &tokens, pairs))
+    Ok(assemble(
+        knowledge,
+        initial,
+        spec,
+        draws.codes(),
+        &tokens,
+        pairs,
+    ))
 }
 
 /// Encodes a training scene: the input (in the spec's order; the published order is

@@ -20,7 +20,12 @@ pub fn centroid_similarity(emb: &Tensor<3>, batch: &Batch) -> Tensor<3> {
 
 /// Prototype loss: cross-entropy of each table object's softmax over the container
 /// centroids (cosine / temperature) against its goal container; mean over table objects.
-pub fn prototype_loss(emb: &Tensor<3>, batch: &Batch, goal: Tensor<3>, temperature: f64) -> Tensor<1> {
+pub fn prototype_loss(
+    emb: &Tensor<3>,
+    batch: &Batch,
+    goal: Tensor<3>,
+    temperature: f64,
+) -> Tensor<1> {
     let logp = log_softmax(centroid_similarity(emb, batch) / temperature, 2);
     let per_token = (logp * goal).sum_dim(2).squeeze_dim::<2>(2).neg() * batch.table.clone();
     per_token.sum() / batch.table.clone().sum().clamp_min(1.0)
@@ -57,7 +62,12 @@ pub fn triplet_loss(emb: &Tensor<3>, batch: &Batch, goal: Tensor<3>, margin: f64
 
 /// The training objective a configuration asks for, against `[B, N, K]` one-hot goals
 /// ([`crate::batch::goal_one_hot`]).
-pub fn objective(config: &TrainConfig, emb: &Tensor<3>, batch: &Batch, goal: Tensor<3>) -> Tensor<1> {
+pub fn objective(
+    config: &TrainConfig,
+    emb: &Tensor<3>,
+    batch: &Batch,
+    goal: Tensor<3>,
+) -> Tensor<1> {
     match config.loss {
         LossKind::Prototype => prototype_loss(emb, batch, goal, config.temperature),
         LossKind::Triplet => triplet_loss(emb, batch, goal, config.margin),

@@ -108,15 +108,35 @@ impl Model {
 
     /// Encodes a scene the way this model reads it (the published order is refused: it
     /// is read off the goal).
-    pub fn encode(&self, knowledge: &Knowledge, initial: &Scene) -> Result<EncodedScene, ModelError> {
+    pub fn encode(
+        &self,
+        knowledge: &Knowledge,
+        initial: &Scene,
+    ) -> Result<EncodedScene, ModelError> {
         let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
-        encode(knowledge, initial, self.config.input(), Draws::Shuffle(&mut rng))
+        encode(
+            knowledge,
+            initial,
+            self.config.input(),
+            Draws::Shuffle(&mut rng),
+        )
     }
 
     /// Encodes a scene with its goal labels (figures of what the model learned).
-    pub fn encode_labelled(&self, knowledge: &Knowledge, initial: &Scene, goal: &Scene) -> LabelledScene {
+    pub fn encode_labelled(
+        &self,
+        knowledge: &Knowledge,
+        initial: &Scene,
+        goal: &Scene,
+    ) -> LabelledScene {
         let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
-        encode_labelled(knowledge, initial, goal, self.config.input(), Draws::Shuffle(&mut rng))
+        encode_labelled(
+            knowledge,
+            initial,
+            goal,
+            self.config.input(),
+            Draws::Shuffle(&mut rng),
+        )
     }
 
     /// Unit embeddings of each scene's tokens (`len × d_embedding`, row-major).

@@ -118,13 +118,13 @@ impl RelationalLayer {
         }
     }
 
-    /// `[B, N, D]` tokens, `[B, N]` padding, `[B, H, N, N]` attention biases (from the
-    /// relations, see [`relational_stack`]) → `[B, N, D]`. Dropout draws from `masks`
-    /// when given, else it is burn's (identity at inference).
+    /// `[B, N, D]` tokens, `[B, N]` padding (`None`: there is none), `[B, H, N, N]`
+    /// attention biases (from the relations, see [`relational_stack`]) → `[B, N, D]`.
+    /// Dropout draws from `masks` when given, else it is burn's (identity at inference).
     fn forward(
         &self,
         x: Tensor<3>,
-        pad: Tensor<2, Bool>,
+        pad: Option<Tensor<2, Bool>>,
         bias: Tensor<4>,
         mut masks: Option<&mut DropoutMasks>,
     ) -> Tensor<3> {
@@ -140,7 +140,10 @@ impl RelationalLayer {
         let k = heads(self.key.forward(x.clone()));
         let v = heads(self.value.forward(x.clone()));
         let scores = q.matmul(k.transpose()).div_scalar((dk as f32).sqrt()) + bias;
-        let scores = scores.mask_fill(pad.reshape([b, 1, 1, n]), -1.0e4);
+        let scores = match pad {
+            Some(pad) => scores.mask_fill(pad.reshape([b, 1, 1, n]), -1.0e4),
+            None => scores,
+        };
         let weights = drop(softmax(scores, 3));
         let context = weights.matmul(v).swap_dims(1, 2).reshape([b, n, d]);
         // The 3-d tensors go through `drop` as [1, B, N, ·].
@@ -156,7 +159,7 @@ impl RelationalLayer {
 }
 
 /// Runs relational layers over `[B, N, D]` tokens with `[B, N, N, R]` relations. The
-/// relation biases of all layers come from one product (`[B·N·N, R] × [R, L·H]`, the
+/// relation biases of all layers come from one product (`[L·H, R] × [R, B·N·N]`, the
 /// same values as each layer's own `relation_bias`): a product with 8 inputs and 4
 /// outputs is mostly packing, so one wide product instead of one per layer saves time.
 pub(crate) fn relational_stack(
@@ -172,7 +175,10 @@ pub(crate) fn relational_stack(
     let [b, n, _, r] = relations.dims();
     let (l, h) = (layers.len(), first.n_heads);
     let weight = Tensor::cat(
-        layers.iter().map(|l| l.relation_bias.weight.val()).collect(),
+        layers
+            .iter()
+            .map(|l| l.relation_bias.weight.val())
+            .collect(),
         1,
     );
     let bias = Tensor::cat(
@@ -188,10 +194,20 @@ pub(crate) fn relational_stack(
             .collect(),
         0,
     );
-    let all = relations.reshape([b * n * n, r]).matmul(weight) + bias.unsqueeze_dim::<2>(0);
-    let all = all.reshape([b, n, n, l, h]).permute([3, 0, 4, 1, 2]); // [L, B, H, N, N]
+    // [L·H, R] × [B, R, N·N]: the biases come out as [B, L, H, N, N] in memory order,
+    // so that the attention scores they are added to stay contiguous (ops on permuted
+    // tensors walk memory out of order and cost several times as much).
+    let all = weight
+        .transpose()
+        .unsqueeze_dim::<3>(0)
+        .matmul(relations.reshape([b, n * n, r]).swap_dims(1, 2))
+        + bias.reshape([1, l * h, 1]);
+    let all = all.reshape([b, l, h, n, n]);
+    // Masking a batch without padding would change nothing (one scene, or scenes of
+    // one length): skip it.
+    let pad = pad.clone().any().into_scalar::<bool>().then_some(pad);
     for (i, layer) in layers.iter().enumerate() {
-        let layer_bias = all.clone().narrow(0, i, 1).squeeze_dim::<4>(0);
+        let layer_bias = all.clone().narrow(1, i, 1).squeeze_dim::<4>(1);
         x = layer.forward(x, pad.clone(), layer_bias, masks.as_deref_mut());
     }
     x
@@ -242,7 +258,7 @@ impl ConsorNet {
         features: Tensor<3>,
         pad: Tensor<2, Bool>,
         relations: Option<Tensor<4>>,
-        mut masks: Option<&mut DropoutMasks>,
+        masks: Option<&mut DropoutMasks>,
     ) -> Tensor<3> {
         let mut x = match &self.input {
             Some(p) => p.forward(features),
@@ -254,7 +270,7 @@ impl ConsorNet {
                 .forward(TransformerEncoderInput::new(x).mask_pad(pad));
         } else {
             let relations = relations.expect("a relational network needs the pair relations");
-            x = relational_stack(&self.relational, x, pad, relations, masks.as_deref_mut());
+            x = relational_stack(&self.relational, x, pad, relations, masks);
         }
         let x = self.head.forward(relu(x));
         let norm = (x.clone().powf_scalar(2.0).sum_dim(2) + 1e-12).sqrt();

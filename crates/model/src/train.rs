@@ -451,7 +451,9 @@ pub fn train_step(
     let share = |shard: &[&LabelledScene]| -> f64 {
         let count = |s: &[&LabelledScene]| -> usize {
             match config.loss {
-                crate::config::LossKind::Prototype => s.iter().map(|e| e.input.table_tokens.len()).sum(),
+                crate::config::LossKind::Prototype => {
+                    s.iter().map(|e| e.input.table_tokens.len()).sum()
+                }
                 _ => s.len(),
             }
         };

@@ -198,8 +198,20 @@ fn padding_does_not_change_the_real_tokens() {
             .iter()
             .max_by_key(|e| e.initial.objects().len())
             .unwrap();
-        let a = encode(k(), &e.initial, config.model.input_in(TokenOrder::Canonical), Draws::Fixed).unwrap();
-        let b = encode(k(), &long.initial, config.model.input_in(TokenOrder::Canonical), Draws::Fixed).unwrap();
+        let a = encode(
+            k(),
+            &e.initial,
+            config.model.input_in(TokenOrder::Canonical),
+            Draws::Fixed,
+        )
+        .unwrap();
+        let b = encode(
+            k(),
+            &long.initial,
+            config.model.input_in(TokenOrder::Canonical),
+            Draws::Fixed,
+        )
+        .unwrap();
         assert!(b.len() > a.len());
         let alone = model.embed(&[&a]).remove(0);
         let padded = model.embed(&[&a, &b]).remove(0);
@@ -220,11 +232,23 @@ fn evaluation_is_deterministic_and_order_free() {
         let model = fresh_model(&config);
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         for e in split(SplitName::Test).iter().take(40) {
-            let canonical = encode(k(), &e.initial, config.model.input_in(TokenOrder::Canonical), Draws::Fixed).unwrap();
+            let canonical = encode(
+                k(),
+                &e.initial,
+                config.model.input_in(TokenOrder::Canonical),
+                Draws::Fixed,
+            )
+            .unwrap();
             let c1 = model.choose(&[&canonical], 1).remove(0);
             let c2 = model.choose(&[&canonical], 1).remove(0);
             assert_eq!(c1, c2, "deterministic");
-            let shuffled = encode(k(), &e.initial, config.model.input_in(TokenOrder::Shuffled), Draws::Shuffle(&mut rng)).unwrap();
+            let shuffled = encode(
+                k(),
+                &e.initial,
+                config.model.input_in(TokenOrder::Shuffled),
+                Draws::Shuffle(&mut rng),
+            )
+            .unwrap();
             let c3 = model.choose(&[&shuffled], 1).remove(0);
             let containers = |c: &[consor_model::placement::Choice]| {
                 c.iter().map(|x| x.container).collect::<Vec<_>>()

@@ -133,11 +133,15 @@ pub fn run(args: Args) -> Result<(), Failure> {
                 "place_p99_ms": r.place_p99_ms,
                 "eval_scenes_per_s": r.eval_scenes_per_s,
                 "matmul_gflops": r.matmul_gflops,
+                "matmul_gflops_one_core": r.matmul_gflops_one_core,
+                "train_gflops": r.train_gflops,
+                "cores": r.cores,
                 "mfu": r.mfu,
                 "placement": "sequential",
                 "one_shot_place_p50_ms": r.one_shot_place_p50_ms,
                 "one_shot_place_p99_ms": r.one_shot_place_p99_ms,
                 "one_shot_eval_scenes_per_s": r.one_shot_eval_scenes_per_s,
+                "large_scenes": r.large_scenes,
             })
         );
         return Ok(());
@@ -147,33 +151,56 @@ pub fn run(args: Args) -> Result<(), Failure> {
         args.preset
     );
     println!(
-        "  training           {:>9.0} scenes/s   (batch {}, goal ≥ 300)",
+        "  training           {:>9.0} scenes/s   (batch {}, goal ≥ 900)",
         r.train_scenes_per_s, config.batch_size
     );
     println!(
-        "  placement p50      {:>9.3} ms         (one scene, sequential placement, goal ≤ 1 ms)",
+        "  placement p50      {:>9.3} ms         (one scene, sequential placement, goal ≤ 0.4 ms)",
         r.place_p50_ms
     );
     println!(
-        "  placement p99      {:>9.3} ms         ({} scenes)",
+        "  placement p99      {:>9.3} ms         ({} scenes, goal ≤ 2 ms)",
         r.place_p99_ms, r.place_scenes
     );
     println!(
-        "  evaluation         {:>9.0} scenes/s   (batched, goal ≥ 2000)",
+        "  evaluation         {:>9.0} scenes/s   (batched sequential placement, goal ≥ 3000)",
         r.eval_scenes_per_s
     );
     println!(
         "  one-shot placement {:>9.3} ms p50, {:.3} ms p99, evaluation {:.0} scenes/s (all objects at once, the paper's procedure)",
         r.one_shot_place_p50_ms, r.one_shot_place_p99_ms, r.one_shot_eval_scenes_per_s
     );
-    println!("  1024³ f32 matmul   {:>9.1} GFLOP/s", r.matmul_gflops);
+    let mut previous: Option<f64> = None;
+    for l in &r.large_scenes {
+        let growth = previous.map_or(String::new(), |p| {
+            format!(", ×{:.1} the time of half as many", l.ms / p)
+        });
+        let goal = if l.objects == 400 {
+            "; goal ≤ 300 ms"
+        } else {
+            ""
+        };
+        println!(
+            "  large scene        {:>9.1} ms         ({} objects, {} on the table, 2 containers{growth}{goal})",
+            l.ms, l.objects, l.table
+        );
+        previous = Some(l.ms);
+    }
+    println!(
+        "  1024³ f32 matmul   {:>9.1} GFLOP/s    ({} cores at once; {:.1} on one)",
+        r.matmul_gflops, r.cores, r.matmul_gflops_one_core
+    );
     println!(
         "  training rate      {:>9.1} GFLOP/s    (counted from the batch shapes)",
         r.train_gflops
     );
     println!(
-        "  MFU                {:>9.1} %          (training rate / matmul rate)",
+        "  MFU                {:>9.1} %          (training rate / matmul rate on every core)",
         100.0 * r.mfu
+    );
+    println!(
+        "  training ceiling   {:>9.0} scenes/s   (these batches' FLOPs at the matmul rate)",
+        r.train_scenes_per_s / r.mfu
     );
     Ok(())
 }
