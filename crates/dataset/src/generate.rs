@@ -1,5 +1,6 @@
 //! The dataset generator of SPEC §4, seeded and reproducible.
 
+pub use crate::config::DatasetConfig;
 use crate::stats::DatasetStats;
 use crate::{DatasetError, Example, SplitName};
 use consor_knowledge::{Knowledge, ObjectId, Split};
@@ -8,42 +9,11 @@ use consor_scene::{Partition, Scene, Schema};
 use rand::seq::{index, SliceRandom};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
 use std::collections::{BTreeMap, HashSet};
 
 /// Stream of the unseen-val object sets (streams 0 and 1 draw the seen and unseen-test
 /// sets, `2 + split` each split's partial scenes).
 const UNSEEN_VAL_STREAM: u64 = 2 + SplitName::ALL.len() as u64;
-
-/// Settings of the generator; [`Default`] gives the published ones.
-#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
-pub struct DatasetConfig {
-    /// Seed of every random choice (default: the published generator's 843846553).
-    pub seed: u64,
-    /// Seen-object goal scenes per schema, split 90/5/5 (default 2200).
-    pub goal_scenes_per_schema: usize,
-    /// Unseen-object goal scenes per schema, all test (default 174).
-    pub unseen_goal_scenes_per_schema: usize,
-    /// Fewest categories in an object set (4).
-    pub min_categories: usize,
-    /// Most categories in an object set (6).
-    pub max_categories: usize,
-    /// Most instances of one category (4).
-    pub max_instances: usize,
-}
-
-impl Default for DatasetConfig {
-    fn default() -> Self {
-        DatasetConfig {
-            seed: 843_846_553,
-            goal_scenes_per_schema: 2200,
-            unseen_goal_scenes_per_schema: 174,
-            min_categories: 4,
-            max_categories: 6,
-            max_instances: 4,
-        }
-    }
-}
 
 /// A progress report: `done` of `total` in the named stage.
 #[derive(Debug, Clone, Copy)]
@@ -146,10 +116,10 @@ pub fn generate(
         rng.set_stream(2 + split as u64);
         let mut examples = Vec::new();
         for g in &goals {
-            stats.record_goal(split, g);
+            stats.record_goal(split, g.schema, g.aliased, &g.scene);
             let before = examples.len();
             partial_scenes(g, &mut rng, &mut examples)?;
-            stats.record_examples(split, g, examples.len() - before);
+            stats.record_examples(split, g.schema, g.aliased, examples.len() - before);
             done += 1;
             if done % 256 == 0 || done == total_goals {
                 progress(Progress {

@@ -7,6 +7,7 @@
 
 #![warn(missing_docs)]
 
+mod config;
 mod error;
 mod files;
 mod generate;

@@ -1,7 +1,8 @@
 //! Counts of a generated dataset, written to `stats.json` and printed as a summary.
 
-use crate::generate::{DatasetConfig, GoalScene};
+use crate::DatasetConfig;
 use crate::SplitName;
+use consor_scene::{Scene, Schema};
 use serde::Serialize;
 use std::collections::BTreeMap;
 
@@ -72,18 +73,30 @@ impl DatasetStats {
         );
     }
 
-    fn cell(&mut self, split: SplitName, g: &GoalScene) -> (&mut SplitStats, String, String) {
+    fn cell(
+        &mut self,
+        split: SplitName,
+        schema: Schema,
+        aliased: bool,
+    ) -> (&mut SplitStats, String, String) {
         let s = self.splits.entry(split.name().to_string()).or_default();
-        let class = if g.aliased { "aliased" } else { "unaliased" };
-        (s, g.schema.name().to_string(), class.to_string())
+        let class = if aliased { "aliased" } else { "unaliased" };
+        (s, schema.name().to_string(), class.to_string())
     }
 
-    pub(crate) fn record_goal(&mut self, split: SplitName, g: &GoalScene) {
-        let n = g.scene.objects().len();
-        let k = g.scene.num_containers();
+    /// Counts a goal scene of `split`.
+    pub(crate) fn record_goal(
+        &mut self,
+        split: SplitName,
+        schema: Schema,
+        aliased: bool,
+        scene: &Scene,
+    ) {
+        let n = scene.objects().len();
+        let k = scene.num_containers();
         self.max_objects = self.max_objects.max(n);
         self.max_containers = self.max_containers.max(k);
-        let (s, schema, class) = self.cell(split, g);
+        let (s, schema, class) = self.cell(split, schema, aliased);
         s.total.goal_scenes += 1;
         s.max_objects = s.max_objects.max(n);
         s.max_containers = s.max_containers.max(k);
@@ -95,8 +108,15 @@ impl DatasetStats {
             .goal_scenes += 1;
     }
 
-    pub(crate) fn record_examples(&mut self, split: SplitName, g: &GoalScene, examples: usize) {
-        let (s, schema, class) = self.cell(split, g);
+    /// Counts the examples made from a goal scene of `split`.
+    pub(crate) fn record_examples(
+        &mut self,
+        split: SplitName,
+        schema: Schema,
+        aliased: bool,
+        examples: usize,
+    ) {
+        let (s, schema, class) = self.cell(split, schema, aliased);
         s.total.examples += examples;
         s.by_schema
             .entry(schema)

@@ -86,8 +86,7 @@ pub fn bench_large(
             let mut draw = || pool[rand::Rng::gen_range(&mut rng, 0..pool.len())];
             let containers = vec![vec![draw()], vec![draw()]];
             let table: Vec<_> = (2..n.max(3)).map(|_| draw()).collect();
-            let scene = consor_scene::Scene::new(containers, table)
-                .map_err(|e| ModelError::Data(e.to_string()))?;
+            let scene = consor_scene::Scene::new(containers, table)?;
             let mut times = Vec::new();
             for _ in 0..3 {
                 let t = Instant::now();

@@ -1,11 +1,12 @@
 //! Model and training configurations, with the paper's values as a preset.
 
 use crate::encoding::TokenOrder;
+use crate::ConfigError;
 use consor_scene::Schema;
 use serde::{Deserialize, Serialize};
 
 /// How a table object's container is chosen from the container centroids.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum PlacementRule {
     /// Highest cosine similarity to the centroid (the paper).
@@ -15,7 +16,7 @@ pub enum PlacementRule {
 }
 
 /// The training objective.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum LossKind {
     /// Triplet margin loss over all triplets of a scene (the paper).
@@ -143,25 +144,25 @@ impl ModelConfig {
     }
 
     /// Checks the values fit together.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), ConfigError> {
         if self.d_model == 0 || self.n_heads == 0 || !self.d_model.is_multiple_of(self.n_heads) {
-            return Err(format!(
-                "d_model {} must be a positive multiple of n_heads {}",
-                self.d_model, self.n_heads
-            ));
+            return Err(ConfigError::HeadsDoNotDivide {
+                d_model: self.d_model,
+                n_heads: self.n_heads,
+            });
         }
         if self.n_layers == 0 || self.d_ff == 0 || self.d_embedding == 0 {
-            return Err("n_layers, d_ff and d_embedding must be positive".into());
+            return Err(ConfigError::NotPositive("n_layers, d_ff and d_embedding"));
         }
         if !(0.0..1.0).contains(&self.dropout) {
-            return Err(format!("dropout {} must be in [0, 1)", self.dropout));
+            return Err(ConfigError::Dropout(self.dropout));
         }
         Ok(())
     }
 }
 
 /// Named starting points for `consor train --preset`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Preset {
     /// consor's default model and objective.

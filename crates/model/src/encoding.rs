@@ -25,7 +25,7 @@ pub const INSTANCE_PE: usize = 8;
 pub const RELATION_DIM: usize = 8;
 
 /// How tokens are ordered and what the instance encoding holds.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum TokenOrder {
     /// Containers in id order, then the table; the instance PE is the per-category

@@ -1,4 +1,52 @@
+use std::path::PathBuf;
 use thiserror::Error;
+
+/// Settings that cannot work together.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ConfigError {
+    /// The attention heads do not divide the width.
+    #[error("d_model {d_model} must be a positive multiple of n_heads {n_heads}")]
+    HeadsDoNotDivide {
+        /// The width.
+        d_model: usize,
+        /// The heads.
+        n_heads: usize,
+    },
+    /// A size or count is zero.
+    #[error("{0} must be positive")]
+    NotPositive(&'static str),
+    /// Dropout outside `[0, 1)`.
+    #[error("dropout {0} must be in [0, 1)")]
+    Dropout(f64),
+    /// The checkpoint was made for other knowledge.
+    #[error("the model reads tokens of width {model}, the knowledge gives {knowledge}")]
+    TokenWidth {
+        /// Width the network reads.
+        model: usize,
+        /// Width this knowledge gives.
+        knowledge: usize,
+    },
+    /// A run folder resumed with other settings.
+    #[error("{} was made with other settings; resume it with the same flags (only {may_change} may change), or train into a new folder", run.display())]
+    ResumeWithOtherSettings {
+        /// The run folder.
+        run: PathBuf,
+        /// The flags a resumed run may change.
+        may_change: &'static str,
+    },
+    /// A fresh run asked for in a folder that holds one.
+    #[error("{} already holds a run; pass --resume to continue it, or choose another --out", run.display())]
+    RunExists {
+        /// The run folder.
+        run: PathBuf,
+    },
+    /// An ensemble of no model.
+    #[error("an ensemble needs at least one member")]
+    EmptyEnsemble,
+    /// Ensemble members of different sizes.
+    #[error("ensemble members must have the same sizes")]
+    EnsembleSizes,
+}
 
 /// What can go wrong with a model: its checkpoint, its input or its training.
 #[derive(Debug, Error)]
@@ -29,13 +77,36 @@ pub enum ModelError {
     },
     /// The configuration cannot work.
     #[error("invalid model configuration: {0}")]
-    Config(String),
+    Config(#[from] ConfigError),
     /// The published token order was asked for without a goal to read it from.
     #[error("the published token order is derived from the goal (it leaks the answer): it exists only to reproduce that flaw on a dataset, not to arrange scenes")]
     PublishedOrderNeedsGoal,
-    /// The data cannot be used for this.
-    #[error("{0}")]
-    Data(String),
+    /// None of the examples is of a schema being trained.
+    #[error("training needs non-empty train and val sets (schemas {schemas})")]
+    NoExamples {
+        /// The schemas trained, comma-separated.
+        schemas: String,
+    },
+    /// A run folder's JSON file cannot be read.
+    #[error("{}: {source}", path.display())]
+    RunFile {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: serde_json::Error,
+    },
+    /// Weights or optimizer state could not be written out.
+    #[error("cannot serialise the weights: {0}")]
+    Weights(Box<dyn std::error::Error + Send + Sync>),
+    /// A dataset could not be made or written.
+    #[error(transparent)]
+    Dataset(#[from] consor_dataset::DatasetError),
+    /// A scene cannot be used.
+    #[error(transparent)]
+    Scene(#[from] consor_scene::SceneError),
+    /// The knowledge of names failed.
+    #[error(transparent)]
+    Knowledge(#[from] consor_knowledge::KnowledgeError),
     /// A model could not be evaluated.
     #[error(transparent)]
     Evaluation(#[from] consor_eval::EvalError),

@@ -19,7 +19,7 @@ pub mod train;
 
 mod error;
 
-pub use error::ModelError;
+pub use error::{ConfigError, ModelError};
 pub use model::{Arrangement, Model, ModelMethod, PlacedObject};
 
 /// The CPU device consor runs on: burn's NdArray backend, measured faster than Flex on

@@ -9,7 +9,7 @@ use crate::encoding::{
 };
 use crate::network::ConsorNet;
 use crate::placement::{place, Choice};
-use crate::ModelError;
+use crate::{ConfigError, ModelError};
 use burn::prelude::*;
 use burn::store::{BurnpackStore, ModuleSnapshot};
 use burn::tensor::Bytes;
@@ -361,10 +361,10 @@ impl Model {
         let mut store = BurnpackStore::from_bytes(None);
         self.net
             .save_into(&mut store)
-            .map_err(|e| ModelError::Data(format!("cannot serialise the weights: {e}")))?;
+            .map_err(|e| ModelError::Weights(e.into()))?;
         let weights = store
             .get_bytes()
-            .map_err(|e| ModelError::Data(format!("cannot serialise the weights: {e}")))?;
+            .map_err(|e| ModelError::Weights(e.into()))?;
         let mut out = write_frame(MAGIC, CHECKPOINT_FORMAT, &header);
         out.extend_from_slice(&weights);
         Ok(out)
@@ -400,7 +400,10 @@ impl Model {
         let (_, header, weights) = read_frame(bytes, MAGIC, &[CHECKPOINT_FORMAT], name)?;
         let header: CheckpointHeader = serde_json::from_slice(header)
             .map_err(|e| corrupt(&format!("unreadable header: {e}")))?;
-        header.model.validate().map_err(|e| corrupt(&e))?;
+        header
+            .model
+            .validate()
+            .map_err(|e| corrupt(&e.to_string()))?;
         let mut net = ConsorNet::new(&header.model, header.token_dim, device);
         let mut store = BurnpackStore::from_bytes(Some(Bytes::from_bytes_vec(weights.to_vec())));
         let result = net
@@ -428,9 +431,11 @@ impl Model {
         let want = self.token_dim_of_net();
         let have = token_dim(knowledge, &self.config.input());
         if have != want {
-            return Err(ModelError::Config(format!(
-                "the model reads tokens of width {want}, the knowledge gives {have}"
-            )));
+            return Err(ConfigError::TokenWidth {
+                model: want,
+                knowledge: have,
+            }
+            .into());
         }
         Ok(())
     }
@@ -481,13 +486,7 @@ pub(crate) fn read_frame<'a>(
 
 /// Writes bytes atomically (a temporary file in the same folder, then rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ModelError> {
-    consor_dataset::write_atomic(path, bytes).map_err(|e| ModelError::Io {
-        path: path.display().to_string(),
-        source: match e {
-            consor_dataset::DatasetError::Io { source, .. } => source,
-            other => std::io::Error::other(other.to_string()),
-        },
-    })
+    Ok(consor_dataset::write_atomic(path, bytes)?)
 }
 
 /// A model as an evaluation method, reading its input in a given token order (its own

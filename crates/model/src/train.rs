@@ -12,7 +12,7 @@ use crate::encoding::{encode_labelled, token_dim, Draws, EncodedScene, LabelledS
 use crate::loss::objective;
 use crate::model::{write_atomic, Model};
 use crate::network::{ConsorNet, DropoutMasks};
-use crate::ModelError;
+use crate::{ConfigError, ModelError};
 use burn::optim::{
     AdamConfig, GradientsAccumulator, GradientsParams, ModuleOptimizer, OptimizerRecord,
 };
@@ -217,7 +217,7 @@ pub fn train(
     resume: bool,
     progress: &mut dyn FnMut(TrainEvent),
 ) -> Result<TrainSummary, ModelError> {
-    config.model.validate().map_err(ModelError::Config)?;
+    config.model.validate()?;
     let kept = |set: &[Example]| -> Vec<Example> {
         set.iter()
             .filter(|e| config.schemas.contains(&e.schema))
@@ -233,15 +233,14 @@ pub fn train(
         (&train_kept[..], &val_kept[..])
     };
     if train_set.is_empty() || val_set.is_empty() {
-        return Err(ModelError::Data(format!(
-            "training needs non-empty train and val sets (schemas {})",
-            config
+        return Err(ModelError::NoExamples {
+            schemas: config
                 .schemas
                 .iter()
                 .map(|s| s.name())
                 .collect::<Vec<_>>()
-                .join(",")
-        )));
+                .join(","),
+        });
     }
     std::fs::create_dir_all(run_dir).map_err(io(run_dir))?;
     let config_path = run_dir.join("config.json");
@@ -255,26 +254,33 @@ pub fn train(
     let (mut net, mut optim, mut state) = if resume && state_path.exists() {
         let saved: TrainConfig =
             serde_json::from_slice(&std::fs::read(&config_path).map_err(io(&config_path))?)
-                .map_err(|e| ModelError::Data(format!("{}: {e}", config_path.display())))?;
+                .map_err(|source| ModelError::RunFile {
+                    path: config_path.clone(),
+                    source,
+                })?;
         // Patience only decides when to stop, so a resumed run may change it.
         let same_but_patience = TrainConfig {
             patience: config.patience,
             ..saved.clone()
         };
         if same_but_patience != *config {
-            return Err(ModelError::Config(format!(
-                "{} was made with other settings; resume it with the same flags (only \
-                 --patience may change), or train into a new folder",
-                run_dir.display()
-            )));
+            return Err(ConfigError::ResumeWithOtherSettings {
+                run: run_dir.to_path_buf(),
+                may_change: "--patience",
+            }
+            .into());
         }
         if saved.patience != config.patience {
             let json = serde_json::to_vec_pretty(config).expect("config serialises");
             write_atomic(&config_path, &json)?;
         }
-        let state: RunState =
-            serde_json::from_slice(&std::fs::read(&state_path).map_err(io(&state_path))?)
-                .map_err(|e| ModelError::Data(format!("{}: {e}", state_path.display())))?;
+        let state: RunState = serde_json::from_slice(
+            &std::fs::read(&state_path).map_err(io(&state_path))?,
+        )
+        .map_err(|source| ModelError::RunFile {
+            path: state_path.clone(),
+            source,
+        })?;
         let last = Model::load(&last_path, &device)?;
         let record = OptimizerRecord::from_bytes(Bytes::from_bytes_vec(
             std::fs::read(&optim_path).map_err(io(&optim_path))?,
@@ -287,10 +293,10 @@ pub fn train(
         (last.net, optim, state)
     } else {
         if state_path.exists() {
-            return Err(ModelError::Config(format!(
-                "{} already holds a run; pass --resume to continue it, or choose another --out",
-                run_dir.display()
-            )));
+            return Err(ConfigError::RunExists {
+                run: run_dir.to_path_buf(),
+            }
+            .into());
         }
         device.seed(config.seed);
         let net = ConsorNet::new(
@@ -395,7 +401,7 @@ pub fn train(
         let optim_bytes = optim
             .to_record()
             .into_bytes()
-            .map_err(|e| ModelError::Data(e.to_string()))?;
+            .map_err(|e| ModelError::Weights(e.into()))?;
         write_atomic(&optim_path, &optim_bytes)?;
         state.epochs_done = epoch;
         state.log.push(record);

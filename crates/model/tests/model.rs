@@ -586,7 +586,10 @@ fn held_out_schemas_are_left_out_of_training_and_validation() {
         &mut |_| {},
     );
     match r {
-        Err(ModelError::Data(m)) => assert!(m.contains("schemas ooe"), "{m}"),
+        Err(e @ ModelError::NoExamples { .. }) => {
+            let m = e.to_string();
+            assert!(m.contains("schemas ooe"), "{m}")
+        }
         other => panic!("expected a data error, got {:?}", other.map(|s| s.best)),
     }
     // The same sets with class kept train.

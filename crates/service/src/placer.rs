@@ -471,7 +471,9 @@ impl Placer {
                     )
                 })?;
                 let arranged = model.arrange(knowledge, &scene).map_err(|e| match e {
-                    ModelError::Data(m) => ServiceError::Unprocessable(m),
+                    e @ ModelError::PublishedOrderNeedsGoal => {
+                        ServiceError::Unprocessable(e.to_string())
+                    }
                     e => ServiceError::Model(e),
                 })?;
                 let raw = arranged

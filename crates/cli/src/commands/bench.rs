@@ -11,7 +11,7 @@ use consor_model::config::{Preset, TrainConfig};
 #[derive(clap::Args)]
 pub struct Args {
     /// Model settings to measure.
-    #[arg(long, value_enum, default_value_t = Preset::Consor)]
+    #[arg(long, value_parser = super::choices::parser(super::choices::PRESETS), default_value = "consor")]
     preset: Preset,
     /// Training batches to time.
     #[arg(long, default_value_t = 60)]

@@ -37,7 +37,7 @@ pub struct Args {
     #[arg(long)]
     model: Option<String>,
     /// consor: feed the inputs in this token order instead of the model's own.
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = super::choices::parser(super::choices::TOKEN_ORDERS))]
     token_order: Option<TokenOrder>,
     /// consor: place one object at a time, most confident first, re-encoding after each
     /// (true) or all at once (false); default: the checkpoint's setting.

@@ -3,6 +3,7 @@
 pub mod arrange;
 pub mod bench;
 pub mod bench_serve;
+pub mod choices;
 pub mod compare;
 pub mod dataset;
 pub mod draw;

@@ -21,7 +21,7 @@ pub struct Args {
     #[arg(long)]
     out: PathBuf,
     /// Starting point of the settings.
-    #[arg(long, value_enum, default_value_t = Preset::Consor)]
+    #[arg(long, value_parser = super::choices::parser(super::choices::PRESETS), default_value = "consor")]
     preset: Preset,
     /// Epochs at most.
     #[arg(long)]
@@ -33,13 +33,13 @@ pub struct Args {
     #[arg(long)]
     resume: bool,
     /// Token order of the input (`published` leaks the goal: for comparison only).
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = super::choices::parser(super::choices::TOKEN_ORDERS))]
     token_order: Option<TokenOrder>,
     /// Training objective.
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = super::choices::parser(super::choices::LOSSES))]
     loss: Option<LossKind>,
     /// Placement rule.
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = super::choices::parser(super::choices::PLACEMENTS))]
     placement: Option<PlacementRule>,
     /// Encoder dropout.
     #[arg(long)]
@@ -143,10 +143,7 @@ impl Args {
 /// Runs the command.
 pub fn run(args: Args) -> Result<(), Failure> {
     let config = args.config();
-    config
-        .model
-        .validate()
-        .map_err(|e| bad_input(anyhow::anyhow!(e)))?;
+    config.model.validate().map_err(bad_input)?;
     let mut train_set = load(&split_file(&args.data, "train")?)?;
     if let Some(n) = args.limit {
         train_set.truncate(n);
@@ -222,7 +219,9 @@ pub fn run(args: Args) -> Result<(), Failure> {
         &mut on_event,
     )
     .map_err(|e| match e {
-        ModelError::Config(_) | ModelError::Data(_) => bad_input(e),
+        ModelError::Config(_) | ModelError::NoExamples { .. } | ModelError::RunFile { .. } => {
+            bad_input(e)
+        }
         other => Failure::Other(other.into()),
     })?;
     bar.finish_and_clear();

@@ -103,13 +103,9 @@ impl OpenModel {
         temperature: f64,
         provenance: String,
     ) -> Result<OpenModel, ModelError> {
-        let first = models
-            .first()
-            .ok_or_else(|| ModelError::Config("an ensemble needs a member".into()))?;
+        let first = models.first().ok_or(crate::ConfigError::EmptyEnsemble)?;
         if models.iter().any(|m| m.config != first.config) {
-            return Err(ModelError::Config(
-                "ensemble members must have the same sizes".into(),
-            ));
+            return Err(crate::ConfigError::EnsembleSizes.into());
         }
         let (config, device) = (first.config, first.device.clone());
         Ok(OpenModel {
@@ -177,9 +173,7 @@ impl OpenModel {
         encoder: &OpenEncoder<'_>,
         scene: &consor_scene::NamedScene,
     ) -> Result<Vec<OpenPlacement>, ModelError> {
-        let encoded = encoder
-            .encode(scene, None)
-            .map_err(|e| ModelError::Data(e.to_string()))?;
+        let encoded = encoder.encode(scene, None)?;
         Ok(self.place(&[&encoded]).pop().unwrap_or_default())
     }
 
@@ -198,10 +192,10 @@ impl OpenModel {
         for net in &self.members {
             let mut store = BurnpackStore::from_bytes(None);
             net.save_into(&mut store)
-                .map_err(|e| ModelError::Data(format!("cannot serialise the weights: {e}")))?;
+                .map_err(|e| ModelError::Weights(e.into()))?;
             let weights = store
                 .get_bytes()
-                .map_err(|e| ModelError::Data(format!("cannot serialise the weights: {e}")))?;
+                .map_err(|e| ModelError::Weights(e.into()))?;
             out.extend_from_slice(&(weights.len() as u64).to_le_bytes());
             out.extend_from_slice(&weights);
         }
@@ -232,7 +226,7 @@ impl OpenModel {
             crate::model::read_frame(bytes, MAGIC, &[1, OPEN_CHECKPOINT_FORMAT], name)?;
         let header: OpenHeader = serde_json::from_slice(header)
             .map_err(|e| corrupt(&format!("unreadable header: {e}")))?;
-        header.net.validate().map_err(|e| corrupt(&e))?;
+        header.net.validate().map_err(|e| corrupt(&e.to_string()))?;
         if !(header.temperature.is_finite() && header.temperature > 0.0) {
             return Err(corrupt("the temperature must be positive"));
         }
@@ -369,7 +363,7 @@ pub fn bench_scene(
             encoder
                 .encode(scene, None)
                 .map(|_| ())
-                .map_err(|e| ModelError::Data(e.to_string()))
+                .map_err(ModelError::from)
         })?);
     }
     let pct = |v: &mut Vec<f64>, q: f64| {

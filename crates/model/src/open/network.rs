@@ -43,15 +43,19 @@ impl Default for OpenNetConfig {
 
 impl OpenNetConfig {
     /// Checks that the sizes fit together.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), crate::ConfigError> {
+        use crate::ConfigError;
         if self.d_model == 0 || self.n_heads == 0 || !self.d_model.is_multiple_of(self.n_heads) {
-            return Err(format!(
-                "d_model {} must be a positive multiple of n_heads {}",
-                self.d_model, self.n_heads
-            ));
+            return Err(ConfigError::HeadsDoNotDivide {
+                d_model: self.d_model,
+                n_heads: self.n_heads,
+            });
         }
-        if self.d_ff == 0 || self.d_pair == 0 || !(0.0..1.0).contains(&self.dropout) {
-            return Err("d_ff and d_pair must be positive and dropout in [0, 1)".into());
+        if self.d_ff == 0 || self.d_pair == 0 {
+            return Err(ConfigError::NotPositive("d_ff and d_pair"));
+        }
+        if !(0.0..1.0).contains(&self.dropout) {
+            return Err(ConfigError::Dropout(self.dropout));
         }
         Ok(())
     }

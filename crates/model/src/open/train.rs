@@ -223,8 +223,7 @@ pub fn training_scenes(
             seed: config.seed,
             scenes: config.scenes + config.val_scenes,
         },
-    )
-    .map_err(|e| ModelError::Data(e.to_string()))?;
+    )?;
     let val = scenes.split_off(config.scenes);
     Ok((scenes, val))
 }
@@ -257,11 +256,7 @@ fn encode_all(
 ) -> Result<Vec<OpenEncoded>, ModelError> {
     let mut out = Vec::with_capacity(scenes.len());
     for (i, s) in scenes.iter().enumerate() {
-        out.push(
-            encoder
-                .encode(&s.scene, Some(s.answers.clone()))
-                .map_err(|e| ModelError::Data(e.to_string()))?,
-        );
+        out.push(encoder.encode(&s.scene, Some(s.answers.clone()))?);
         if i % 200 == 199 || i + 1 == scenes.len() {
             progress(OpenTrainEvent::Preparing {
                 stage,
@@ -311,11 +306,12 @@ pub fn train_open(
     resume: bool,
     progress: &mut dyn FnMut(OpenTrainEvent),
 ) -> Result<OpenTrainSummary, ModelError> {
-    config.net.validate().map_err(ModelError::Config)?;
+    config.net.validate()?;
     if config.scenes == 0 || config.val_scenes == 0 || config.batch_size == 0 {
-        return Err(ModelError::Config(
-            "training needs training and validation scenes and a positive batch size".into(),
-        ));
+        return Err(crate::ConfigError::NotPositive(
+            "the training and validation scenes and the batch size",
+        )
+        .into());
     }
     std::fs::create_dir_all(run_dir).map_err(io(run_dir))?;
     let config_path = run_dir.join("config.json");
@@ -329,26 +325,33 @@ pub fn train_open(
     let (mut net, mut optim, mut state) = if resume && state_path.exists() {
         let saved: OpenTrainConfig =
             serde_json::from_slice(&std::fs::read(&config_path).map_err(io(&config_path))?)
-                .map_err(|e| ModelError::Data(format!("{}: {e}", config_path.display())))?;
+                .map_err(|source| ModelError::RunFile {
+                    path: config_path.clone(),
+                    source,
+                })?;
         let same_but_length = OpenTrainConfig {
             patience: config.patience,
             epochs: config.epochs,
             ..saved
         };
         if same_but_length != *config {
-            return Err(ModelError::Config(format!(
-                "{} was made with other settings; resume it with the same flags (only \
-                 --epochs and --patience may change), or train into a new folder",
-                run_dir.display()
-            )));
+            return Err(crate::ConfigError::ResumeWithOtherSettings {
+                run: run_dir.to_path_buf(),
+                may_change: "--epochs and --patience",
+            }
+            .into());
         }
         write_atomic(
             &config_path,
             &serde_json::to_vec_pretty(config).expect("config serialises"),
         )?;
-        let state: RunState =
-            serde_json::from_slice(&std::fs::read(&state_path).map_err(io(&state_path))?)
-                .map_err(|e| ModelError::Data(format!("{}: {e}", state_path.display())))?;
+        let state: RunState = serde_json::from_slice(
+            &std::fs::read(&state_path).map_err(io(&state_path))?,
+        )
+        .map_err(|source| ModelError::RunFile {
+            path: state_path.clone(),
+            source,
+        })?;
         let last = OpenModel::load(&last_path, &device)?;
         let record = OptimizerRecord::from_bytes(Bytes::from_bytes_vec(
             std::fs::read(&optim_path).map_err(io(&optim_path))?,
@@ -366,10 +369,10 @@ pub fn train_open(
         (net, optim, state)
     } else {
         if state_path.exists() {
-            return Err(ModelError::Config(format!(
-                "{} already holds a run; pass --resume to continue it, or choose another --out",
-                run_dir.display()
-            )));
+            return Err(crate::ConfigError::RunExists {
+                run: run_dir.to_path_buf(),
+            }
+            .into());
         }
         device.seed(config.seed);
         let net = OpenNet::new(&config.net, &device);
@@ -402,10 +405,7 @@ pub fn train_open(
     names.sort_unstable();
     names.dedup();
     for (i, chunk) in names.chunks(128).enumerate() {
-        encoder
-            .vocabulary
-            .embed(chunk)
-            .map_err(|e| ModelError::Data(e.to_string()))?;
+        encoder.vocabulary.embed(chunk)?;
         progress(OpenTrainEvent::Preparing {
             stage: "embedding names",
             done: ((i + 1) * 128).min(names.len()),
@@ -482,7 +482,7 @@ pub fn train_open(
         let optim_bytes = optim
             .to_record()
             .into_bytes()
-            .map_err(|e| ModelError::Data(e.to_string()))?;
+            .map_err(|e| ModelError::Weights(e.into()))?;
         write_atomic(&optim_path, &optim_bytes)?;
         state.epochs_done = epoch;
         state.log.push(record);
@@ -544,9 +544,7 @@ pub fn train_open_ensemble(
     progress: &mut dyn FnMut(OpenTrainEvent),
 ) -> Result<EnsembleSummary, ModelError> {
     if members == 0 {
-        return Err(ModelError::Config(
-            "an ensemble needs at least one member".into(),
-        ));
+        return Err(crate::ConfigError::EmptyEnsemble.into());
     }
     let mut summaries = Vec::with_capacity(members);
     let mut models = Vec::with_capacity(members);
