@@ -191,6 +191,16 @@ pub fn bucketed_batches(lengths: &[usize], batch: usize, rng: &mut ChaCha8Rng) -
     batches
 }
 
+/// Reads a run folder's JSON file (`config.json`, `state.json`).
+pub(crate) fn read_run_file<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, ModelError> {
+    serde_json::from_slice(&std::fs::read(path).map_err(io(path))?).map_err(|source| {
+        ModelError::RunFile {
+            path: path.to_path_buf(),
+            source,
+        }
+    })
+}
+
 fn io(path: &Path) -> impl Fn(std::io::Error) -> ModelError + '_ {
     move |source| ModelError::Io {
         path: path.display().to_string(),
@@ -252,12 +262,7 @@ pub fn train(
     let infer_device = crate::cpu_device();
 
     let (mut net, mut optim, mut state) = if resume && state_path.exists() {
-        let saved: TrainConfig =
-            serde_json::from_slice(&std::fs::read(&config_path).map_err(io(&config_path))?)
-                .map_err(|source| ModelError::RunFile {
-                    path: config_path.clone(),
-                    source,
-                })?;
+        let saved: TrainConfig = read_run_file(&config_path)?;
         // Patience only decides when to stop, so a resumed run may change it.
         let same_but_patience = TrainConfig {
             patience: config.patience,
@@ -274,13 +279,7 @@ pub fn train(
             let json = serde_json::to_vec_pretty(config).expect("config serialises");
             write_atomic(&config_path, &json)?;
         }
-        let state: RunState = serde_json::from_slice(
-            &std::fs::read(&state_path).map_err(io(&state_path))?,
-        )
-        .map_err(|source| ModelError::RunFile {
-            path: state_path.clone(),
-            source,
-        })?;
+        let state: RunState = read_run_file(&state_path)?;
         let last = Model::load(&last_path, &device)?;
         let record = OptimizerRecord::from_bytes(Bytes::from_bytes_vec(
             std::fs::read(&optim_path).map_err(io(&optim_path))?,

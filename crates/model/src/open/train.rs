@@ -13,6 +13,7 @@ use super::encoding::{OpenEncoded, OpenEncoder};
 use super::network::{collate, loss, OpenNet, OpenNetConfig};
 use super::OpenModel;
 use crate::model::write_atomic;
+use crate::train::read_run_file;
 use crate::ModelError;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, OptimizerRecord};
 use burn::prelude::*;
@@ -323,12 +324,7 @@ pub fn train_open(
     let infer_device = crate::cpu_device();
 
     let (mut net, mut optim, mut state) = if resume && state_path.exists() {
-        let saved: OpenTrainConfig =
-            serde_json::from_slice(&std::fs::read(&config_path).map_err(io(&config_path))?)
-                .map_err(|source| ModelError::RunFile {
-                    path: config_path.clone(),
-                    source,
-                })?;
+        let saved: OpenTrainConfig = read_run_file(&config_path)?;
         let same_but_length = OpenTrainConfig {
             patience: config.patience,
             epochs: config.epochs,
@@ -345,13 +341,7 @@ pub fn train_open(
             &config_path,
             &serde_json::to_vec_pretty(config).expect("config serialises"),
         )?;
-        let state: RunState = serde_json::from_slice(
-            &std::fs::read(&state_path).map_err(io(&state_path))?,
-        )
-        .map_err(|source| ModelError::RunFile {
-            path: state_path.clone(),
-            source,
-        })?;
+        let state: RunState = read_run_file(&state_path)?;
         let last = OpenModel::load(&last_path, &device)?;
         let record = OptimizerRecord::from_bytes(Bytes::from_bytes_vec(
             std::fs::read(&optim_path).map_err(io(&optim_path))?,
