@@ -2,7 +2,8 @@
 # Re-checks the README's design choices on validation data only (issue 11): each
 # variant trained by `consor train` on the small 400-goal-scene dataset for 6 epochs
 # (seed 1), then scored on its seen validation split and on unseen-val. No test split
-# is read. Usage: scripts/design-recheck.sh OUT_DIR
+# is read. (Its knowledge-features variant was dropped with that option, measured and
+# not kept.) Usage: scripts/design-recheck.sh OUT_DIR
 set -euo pipefail
 out=${1:?output folder}
 consor=${CONSOR:-target/release/consor}
@@ -10,10 +11,9 @@ mkdir -p "$out"
 [ -f "$out/data/val.jsonl" ] || "$consor" dataset --out "$out/data" --goal-scenes-per-schema 100 >/dev/null
 variants=(
   "paper|--preset paper"
-  "step1-objective-size|--preset consor --relations false --no-word-vectors false"
-  "step2-relations|--preset consor --relations true --no-word-vectors false"
+  "step1-objective-size|--preset consor --relations false --word-vectors true"
+  "step2-relations|--preset consor --relations true --word-vectors true"
   "step3-no-word-vectors|--preset consor"
-  "knowledge-features|--preset consor --knowledge-features true"
   "four-layers|--preset consor --layers 4"
 )
 for v in "${variants[@]}"; do

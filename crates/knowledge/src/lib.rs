@@ -12,7 +12,6 @@
 #![warn(missing_docs)]
 
 mod error;
-mod features;
 mod lexicon;
 pub mod open;
 mod similarity;
@@ -100,7 +99,6 @@ pub struct Knowledge {
     affordance_labels: Vec<String>,
     vector_dim: usize,
     similarity: similarity::Tables,
-    features: features::Features,
 }
 
 #[derive(Deserialize)]
@@ -209,9 +207,7 @@ impl Knowledge {
                 .or_insert(ObjectId(i as u16));
         }
         let similarity = similarity::Tables::build(&objects, &wordnet);
-        let features = features::Features::build(&objects, &wordnet);
         Ok(Knowledge {
-            features,
             objects,
             lookup,
             wordnet,
@@ -301,19 +297,6 @@ impl Knowledge {
     /// the objects' paths; `None` when one has no retail path.
     pub fn retail_similarity(&self, a: ObjectId, b: ObjectId) -> Option<f64> {
         self.similarity.retail(a, b)
-    }
-
-    /// Width of [`Knowledge::features`].
-    pub fn feature_dim(&self) -> usize {
-        self.features.dim
-    }
-
-    /// The category's knowledge as a feature vector: its WordNet ancestors, retail
-    /// nodes and affordance labels, each group L2-normalised (zero where unknown).
-    /// Only nodes shared by some but not all categories count.
-    pub fn features(&self, id: ObjectId) -> &[f32] {
-        let d = self.features.dim;
-        &self.features.values[id.index() * d..(id.index() + 1) * d]
     }
 
     /// Jaccard distance of the affordance labels (0 when equal); `None` when unknown.

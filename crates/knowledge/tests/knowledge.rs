@@ -183,27 +183,3 @@ fn invalid_files_are_rejected_with_reasons() {
         other => panic!("{other:?}"),
     }
 }
-
-#[test]
-fn feature_vectors_share_what_the_schemas_share() {
-    let k = k();
-    let dot = |a: &str, b: &str| -> f32 {
-        k.features(id(a))
-            .iter()
-            .zip(k.features(id(b)))
-            .map(|(x, y)| x * y)
-            .sum()
-    };
-    assert!(k.feature_dim() > 6);
-    for o in k.objects() {
-        let f = k.features(k.lookup(&o.name).unwrap());
-        assert_eq!(f.len(), k.feature_dim());
-        assert!(f.iter().all(|x| x.is_finite() && *x >= 0.0));
-    }
-    // Same category: every group matches (three unit groups).
-    assert!((dot("Cup", "Cup") - 3.0).abs() < 1e-5);
-    // Cup and Bowl are close in WordNet and share affordances; Cup and Book are not.
-    assert!(dot("Cup", "Bowl") > dot("Cup", "Book"));
-    // Book and Newspaper share their retail category.
-    assert!(dot("Book", "Newspaper") > dot("Book", "Apple"));
-}

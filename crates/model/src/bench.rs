@@ -174,7 +174,6 @@ pub fn bench(
     let token_dim = crate::encoding::token_dim(knowledge, &config.model.input());
     let mut net = ConsorNet::new(&config.model, token_dim, &device);
     let mut optim = AdamConfig::new().init();
-    let word_dims = crate::encoding::word_dim(knowledge, &config.model.input());
     let encoded = encode_examples(knowledge, train_set, config, true);
     let lengths: Vec<usize> = encoded.iter().map(|s| s.input.len()).collect();
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
@@ -202,7 +201,6 @@ pub fn bench(
             &refs,
             &device,
             config.seed ^ i as u64,
-            word_dims,
         );
         net = stepped;
         for [bb, n, k] in step.shapes {

@@ -24,16 +24,14 @@ pub enum LossKind {
     /// Softmax of each table object over the scene's container centroids against its
     /// goal container (aligned with the placement rule).
     Prototype,
-    /// The sum of both.
-    Both,
 }
 
 /// The network and its input.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(try_from = "StoredModelConfig")]
 pub struct ModelConfig {
-    /// Width of the encoder; when it differs from the token width (312) a linear
-    /// layer projects the tokens first.
+    /// Width of the encoder; when it differs from the token width a linear layer
+    /// projects the tokens first.
     pub d_model: usize,
     /// Encoder layers.
     pub n_layers: usize,
@@ -45,39 +43,97 @@ pub struct ModelConfig {
     pub dropout: f64,
     /// Width of the output embedding (L2-normalised).
     pub d_embedding: usize,
-    /// Layer norm before (true) or after (false, the paper) each sub-layer.
-    pub norm_first: bool,
     /// Token order of the input.
     pub token_order: TokenOrder,
     /// Placement rule.
     pub placement: PlacementRule,
     /// Width of the per-scene category identity code (0: the paper's tokens); see
     /// [`crate::encoding::InputSpec`].
-    #[serde(default)]
     pub identity_dim: usize,
-    /// Width of the per-scene container code (0: none); see
-    /// [`crate::encoding::InputSpec`].
-    #[serde(default)]
-    pub container_code_dim: usize,
-    /// Append the categories' knowledge features to the tokens; see
-    /// [`crate::encoding::InputSpec`].
-    #[serde(default)]
-    pub knowledge_features: bool,
     /// Pair relations as attention biases; see [`crate::encoding::InputSpec`].
-    #[serde(default)]
     pub relations: bool,
-    /// Leave the word vectors out of the tokens; see [`crate::encoding::InputSpec`].
-    #[serde(default)]
-    pub no_word_vectors: bool,
+    /// The Numberbatch word vectors in the tokens; see [`crate::encoding::InputSpec`].
+    pub word_vectors: bool,
     /// With [`ModelConfig::relations`], also give each pair whether its similarity
     /// passes the schema's threshold (the generator's own rule; a model given these
     /// bits is "rule-informed"); see [`crate::encoding::InputSpec`].
-    #[serde(default = "yes")]
     pub threshold_bits: bool,
+}
+
+/// A [`ModelConfig`] as checkpoints and run folders store it, older ones included:
+/// those also name options that were measured and not kept (layer norm first,
+/// per-scene container codes, knowledge features as token features) and say
+/// `no_word_vectors` for `word_vectors`; they are read when those options are off.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct StoredModelConfig {
+    d_model: usize,
+    n_layers: usize,
+    n_heads: usize,
+    d_ff: usize,
+    dropout: f64,
+    d_embedding: usize,
+    token_order: TokenOrder,
+    placement: PlacementRule,
+    #[serde(default)]
+    identity_dim: usize,
+    #[serde(default)]
+    relations: bool,
+    word_vectors: Option<bool>,
+    #[serde(default = "yes")]
+    threshold_bits: bool,
+    #[serde(default)]
+    no_word_vectors: Option<bool>,
+    #[serde(default)]
+    norm_first: bool,
+    #[serde(default)]
+    container_code_dim: usize,
+    #[serde(default)]
+    knowledge_features: bool,
 }
 
 fn yes() -> bool {
     true
+}
+
+impl TryFrom<StoredModelConfig> for ModelConfig {
+    type Error = ConfigError;
+
+    fn try_from(s: StoredModelConfig) -> Result<Self, ConfigError> {
+        if s.norm_first {
+            return Err(ConfigError::RemovedOption("norm_first"));
+        }
+        if s.container_code_dim != 0 {
+            return Err(ConfigError::RemovedOption("container_code_dim"));
+        }
+        if s.knowledge_features {
+            return Err(ConfigError::RemovedOption("knowledge_features"));
+        }
+        let word_vectors = match (s.word_vectors, s.no_word_vectors) {
+            (Some(w), None) => w,
+            (None, Some(no)) => !no,
+            (None, None) => true,
+            (Some(_), Some(_)) => {
+                return Err(ConfigError::RemovedOption(
+                    "no_word_vectors (beside word_vectors)",
+                ))
+            }
+        };
+        Ok(ModelConfig {
+            d_model: s.d_model,
+            n_layers: s.n_layers,
+            n_heads: s.n_heads,
+            d_ff: s.d_ff,
+            dropout: s.dropout,
+            d_embedding: s.d_embedding,
+            token_order: s.token_order,
+            placement: s.placement,
+            identity_dim: s.identity_dim,
+            relations: s.relations,
+            word_vectors,
+            threshold_bits: s.threshold_bits,
+        })
+    }
 }
 
 impl ModelConfig {
@@ -91,36 +147,27 @@ impl ModelConfig {
             d_ff: 256,
             dropout: 0.5,
             d_embedding: 64,
-            norm_first: false,
             token_order: TokenOrder::Canonical,
             placement: PlacementRule::Cosine,
             identity_dim: 0,
-            container_code_dim: 0,
-            knowledge_features: false,
             relations: false,
-            no_word_vectors: false,
+            word_vectors: true,
             threshold_bits: false,
         }
     }
 
-    /// consor's default (see the README's results for why).
+    /// consor's default (see the README's results for why): the paper's model with
+    /// what differs.
     pub fn consor() -> Self {
         ModelConfig {
             d_model: 128,
-            n_layers: 3,
             n_heads: 4,
-            d_ff: 256,
             dropout: 0.1,
-            d_embedding: 64,
-            norm_first: false,
-            token_order: TokenOrder::Canonical,
-            placement: PlacementRule::Cosine,
             identity_dim: 16,
-            container_code_dim: 0,
-            knowledge_features: false,
             relations: true,
-            no_word_vectors: true,
+            word_vectors: false,
             threshold_bits: true,
+            ..ModelConfig::paper()
         }
     }
 
@@ -134,11 +181,9 @@ impl ModelConfig {
         crate::encoding::InputSpec {
             order,
             identity_dim: self.identity_dim,
-            container_code_dim: self.container_code_dim,
             positional_instance: self.token_order == TokenOrder::Published,
-            knowledge_features: self.knowledge_features,
             relations: self.relations,
-            no_word_vectors: self.no_word_vectors,
+            word_vectors: self.word_vectors,
             threshold_bits: self.threshold_bits,
         }
     }
@@ -173,7 +218,7 @@ pub enum Preset {
 
 /// How the model is trained.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(try_from = "StoredTrainConfig")]
 pub struct TrainConfig {
     /// The network.
     pub model: ModelConfig,
@@ -195,19 +240,60 @@ pub struct TrainConfig {
     pub seed: u64,
     /// Cosine decay of the learning rate to 5 % over the epochs (false: constant).
     pub cosine_decay: bool,
-    /// Standard deviation of Gaussian noise added to the word vectors in training
-    /// (0: none), so that the network learns smooth functions of them and transfers
-    /// to unseen categories.
-    #[serde(default)]
-    pub input_noise: f64,
     /// Each epoch, redraw which objects of each training example's goal are on the
     /// table (same goal, same number moved) and relabel its containers at random.
-    #[serde(default)]
     pub augment: bool,
     /// The schemas whose examples are trained and validated on (all four unless a
     /// schema is held out, as in leave-one-schema-out).
-    #[serde(default = "all_schemas")]
     pub schemas: Vec<Schema>,
+}
+
+/// A [`TrainConfig`] as run folders store it, older ones included (their
+/// `input_noise`, Gaussian noise on the word vectors, was measured and not kept; they
+/// are read when it is 0).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct StoredTrainConfig {
+    model: ModelConfig,
+    loss: LossKind,
+    margin: f64,
+    temperature: f64,
+    learning_rate: f64,
+    batch_size: usize,
+    epochs: usize,
+    patience: usize,
+    seed: u64,
+    cosine_decay: bool,
+    #[serde(default)]
+    augment: bool,
+    #[serde(default = "all_schemas")]
+    schemas: Vec<Schema>,
+    #[serde(default)]
+    input_noise: f64,
+}
+
+impl TryFrom<StoredTrainConfig> for TrainConfig {
+    type Error = ConfigError;
+
+    fn try_from(s: StoredTrainConfig) -> Result<Self, ConfigError> {
+        if s.input_noise != 0.0 {
+            return Err(ConfigError::RemovedOption("input_noise"));
+        }
+        Ok(TrainConfig {
+            model: s.model,
+            loss: s.loss,
+            margin: s.margin,
+            temperature: s.temperature,
+            learning_rate: s.learning_rate,
+            batch_size: s.batch_size,
+            epochs: s.epochs,
+            patience: s.patience,
+            seed: s.seed,
+            cosine_decay: s.cosine_decay,
+            augment: s.augment,
+            schemas: s.schemas,
+        })
+    }
 }
 
 fn all_schemas() -> Vec<Schema> {
@@ -215,38 +301,31 @@ fn all_schemas() -> Vec<Schema> {
 }
 
 impl TrainConfig {
-    /// The settings of a preset.
+    /// The settings of a preset: the paper's, and consor's as what differs from it.
     pub fn preset(p: Preset) -> Self {
+        let paper = TrainConfig {
+            model: ModelConfig::paper(),
+            loss: LossKind::Triplet,
+            margin: 0.75,
+            temperature: 0.1,
+            learning_rate: 1e-3,
+            batch_size: 64,
+            epochs: 30,
+            patience: 30,
+            seed: 1,
+            cosine_decay: false,
+            augment: false,
+            schemas: all_schemas(),
+        };
         match p {
-            Preset::Paper => TrainConfig {
-                model: ModelConfig::paper(),
-                loss: LossKind::Triplet,
-                margin: 0.75,
-                temperature: 0.1,
-                learning_rate: 1e-3,
-                batch_size: 64,
-                epochs: 30,
-                patience: 30,
-                seed: 1,
-                cosine_decay: false,
-                input_noise: 0.0,
-                augment: false,
-                schemas: all_schemas(),
-            },
+            Preset::Paper => paper,
             Preset::Consor => TrainConfig {
                 model: ModelConfig::consor(),
                 loss: LossKind::Prototype,
-                margin: 0.75,
-                temperature: 0.1,
-                learning_rate: 1e-3,
-                batch_size: 64,
-                epochs: 30,
                 patience: 6,
-                seed: 1,
                 cosine_decay: true,
-                input_noise: 0.0,
                 augment: true,
-                schemas: all_schemas(),
+                ..paper
             },
         }
     }

@@ -88,27 +88,17 @@ pub struct LabelledScene {
     pub goal: Vec<usize>,
 }
 
-/// Token width: vector + container PE + instance PE + identity and container codes +
-/// knowledge features.
+/// Token width: vector + container PE + instance PE + identity code.
 pub fn token_dim(knowledge: &Knowledge, spec: &InputSpec) -> usize {
-    word_dim(knowledge, spec)
-        + CONTAINER_PE
-        + INSTANCE_PE
-        + spec.identity_dim
-        + spec.container_code_dim
-        + if spec.knowledge_features {
-            knowledge.feature_dim()
-        } else {
-            0
-        }
+    word_dim(knowledge, spec) + CONTAINER_PE + INSTANCE_PE + spec.identity_dim
 }
 
 /// Width of the word-vector part of a token (0 without word vectors).
 pub fn word_dim(knowledge: &Knowledge, spec: &InputSpec) -> usize {
-    if spec.no_word_vectors {
-        0
-    } else {
+    if spec.word_vectors {
         knowledge.vector_dim()
+    } else {
+        0
     }
 }
 
@@ -125,29 +115,20 @@ pub struct InputSpec {
     /// form that does not depend on the category, so "one of everything" transfers to
     /// unseen categories. It carries no goal information.
     pub identity_dim: usize,
-    /// Width of the per-scene container code (0: none): every token of an initial
-    /// container (its placeholder included) gets that container's code, table tokens
-    /// none; random per scene in training, fixed per container id otherwise. It says
-    /// which tokens share a container more plainly than the container PE.
-    pub container_code_dim: usize,
     /// The instance PE holds the token's position in the sequence instead of the
     /// per-category counter: the published loader's convention, used by models trained
     /// in the published order whatever order they are fed.
     pub positional_instance: bool,
-    /// Append each category's knowledge features ([`Knowledge::features`]: WordNet
-    /// ancestors, retail nodes, affordances) to its tokens; placeholders get zeros.
-    /// Object knowledge only, the same for every scene: no goal information.
-    pub knowledge_features: bool,
     /// Give the encoder the relation of every token pair ([`RELATION_DIM`] features:
     /// same category, same initial container, the three schema similarities of their
     /// categories and whether each links them; 0 for placeholders) as an attention bias. Relations do not
     /// name any category, so what is learned about them holds for unseen objects too;
     /// they come from the initial scene and the object knowledge, not from the goal.
     pub relations: bool,
-    /// Leave the Numberbatch vectors out of the tokens, so that nothing in the input
+    /// Put the Numberbatch vectors into the tokens; without them nothing in the input
     /// names a category (with [`InputSpec::relations`] the model then sees only how
     /// objects relate, which holds for unseen categories as for seen ones).
-    pub no_word_vectors: bool,
+    pub word_vectors: bool,
     /// With [`InputSpec::relations`], set the three "links the pair" features
     /// (similarity past the schema's threshold: the generator's rule); false leaves
     /// them 0, so the model sees continuous similarities only (generic relations).
@@ -445,17 +426,7 @@ fn assemble(
     let vd = word_dim(knowledge, &spec);
     let pe_end = vd + CONTAINER_PE + INSTANCE_PE;
     let mut codes: Vec<(consor_knowledge::ObjectId, Vec<f32>)> = Vec::new();
-    let container_codes: Vec<Vec<f32>> = (1..=k)
-        .map(|c| {
-            let mut v = vec![0f32; spec.container_code_dim];
-            if spec.container_code_dim > 0 {
-                code(1 << 32 | c as u64, code_rng.as_deref_mut(), &mut v);
-            }
-            v
-        })
-        .collect();
     let id_end = pe_end + spec.identity_dim;
-    let code_end = id_end + spec.container_code_dim;
     if spec.identity_dim > 0 {
         for o in initial.objects() {
             if !codes.iter().any(|(c, _)| c == o) {
@@ -482,12 +453,6 @@ fn assemble(
             if let Some((_, code)) = codes.iter().find(|(c, _)| *c == o) {
                 row[pe_end..id_end].copy_from_slice(code);
             }
-        }
-        if t.container != TABLE {
-            row[id_end..code_end].copy_from_slice(&container_codes[t.container - 1]);
-        }
-        if let (true, Some(o)) = (spec.knowledge_features, t.word) {
-            row[code_end..].copy_from_slice(knowledge.features(o));
         }
         if let Some(s) = t.table_slot {
             table_tokens[s] = i;

@@ -40,6 +40,9 @@ pub enum ConfigError {
         /// The run folder.
         run: PathBuf,
     },
+    /// A stored configuration uses an option that was measured and not kept.
+    #[error("the configuration sets {0}, an option this consor no longer has (measured and not kept); retrain without it")]
+    RemovedOption(&'static str),
     /// An ensemble of no model.
     #[error("an ensemble needs at least one member")]
     EmptyEnsemble,

@@ -71,9 +71,5 @@ pub fn objective(
     match config.loss {
         LossKind::Prototype => prototype_loss(emb, batch, goal, config.temperature),
         LossKind::Triplet => triplet_loss(emb, batch, goal, config.margin),
-        LossKind::Both => {
-            prototype_loss(emb, batch, goal.clone(), config.temperature)
-                + triplet_loss(emb, batch, goal, config.margin)
-        }
     }
 }

@@ -20,7 +20,9 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// Checkpoint format version written and read by this consor.
-pub const CHECKPOINT_FORMAT: u32 = 1;
+/// (2: the model settings without the options not kept, `word_vectors` for
+/// `no_word_vectors`; 1 is still read.)
+pub const CHECKPOINT_FORMAT: u32 = 2;
 const MAGIC: &[u8; 8] = b"CONSORCK";
 
 /// What a checkpoint says about itself, before the weights.
@@ -397,7 +399,7 @@ impl Model {
             path: name.to_string(),
             reason: reason.to_string(),
         };
-        let (_, header, weights) = read_frame(bytes, MAGIC, &[CHECKPOINT_FORMAT], name)?;
+        let (version, header, weights) = read_frame(bytes, MAGIC, &[1, CHECKPOINT_FORMAT], name)?;
         let header: CheckpointHeader = serde_json::from_slice(header)
             .map_err(|e| corrupt(&format!("unreadable header: {e}")))?;
         header
@@ -406,6 +408,11 @@ impl Model {
             .map_err(|e| corrupt(&e.to_string()))?;
         let mut net = ConsorNet::new(&header.model, header.token_dim, device);
         let mut store = BurnpackStore::from_bytes(Some(Bytes::from_bytes_vec(weights.to_vec())));
+        if version == 1 {
+            for (from, to) in crate::network::FORMAT_1_KEYS {
+                store = store.with_remap_pattern(from, to);
+            }
+        }
         let result = net
             .load_from(&mut store)
             .map_err(|e| corrupt(&format!("unreadable weights: {e}")))?;

@@ -55,13 +55,27 @@ impl DropoutMasks {
 pub struct ConsorNet {
     /// Projection of the tokens to `d_model`, when it differs from the token width.
     pub input: Option<Linear>,
-    /// The encoder layers (none when the relational layers are used).
-    pub encoder: TransformerEncoder,
-    /// Relational encoder layers (empty unless the config asks for relations).
-    pub relational: Vec<RelationalLayer>,
+    /// The encoder layers.
+    pub encoder: Encoder,
     /// The output head.
     pub head: Linear,
 }
+
+/// The encoder's layers: burn's Transformer encoder (the paper's), or relational
+/// layers ([`ModelConfig::relations`]).
+#[derive(Module, Debug)]
+pub enum Encoder {
+    /// burn's post-norm Transformer encoder.
+    Plain(TransformerEncoder),
+    /// [`RelationalLayer`]s, which read the pair relations.
+    Relational(Vec<RelationalLayer>),
+}
+
+/// Checkpoint names of format 1, before the encoder was one enum, and their names now.
+pub(crate) const FORMAT_1_KEYS: [(&str, &str); 2] = [
+    (r"^encoder\.layers\.", "encoder.Plain.layers."),
+    (r"^relational\.", "encoder.Relational."),
+];
 
 /// A post-norm Transformer encoder layer whose attention scores get a bias from the
 /// token pairs' relation features (burn's encoder layer has no such input).
@@ -218,29 +232,29 @@ impl ConsorNet {
     pub fn new(config: &ModelConfig, token_dim: usize, device: &Device) -> Self {
         let input = (config.d_model != token_dim)
             .then(|| LinearConfig::new(token_dim, config.d_model).init(device));
-        let plain_layers = if config.relations { 0 } else { config.n_layers };
-        let encoder = TransformerEncoderConfig::new(
-            config.d_model,
-            config.d_ff,
-            config.n_heads,
-            plain_layers,
-        )
-        .with_dropout(config.dropout)
-        .with_norm_first(config.norm_first)
-        .with_activation(burn::nn::activation::ActivationConfig::Relu)
-        .init(device);
-        let relational = if config.relations {
-            (0..config.n_layers)
-                .map(|_| RelationalLayer::new(config, device))
-                .collect()
+        let encoder = if config.relations {
+            Encoder::Relational(
+                (0..config.n_layers)
+                    .map(|_| RelationalLayer::new(config, device))
+                    .collect(),
+            )
         } else {
-            Vec::new()
+            Encoder::Plain(
+                TransformerEncoderConfig::new(
+                    config.d_model,
+                    config.d_ff,
+                    config.n_heads,
+                    config.n_layers,
+                )
+                .with_dropout(config.dropout)
+                .with_activation(burn::nn::activation::ActivationConfig::Relu)
+                .init(device),
+            )
         };
         let head = LinearConfig::new(config.d_model, config.d_embedding).init(device);
         ConsorNet {
             input,
             encoder,
-            relational,
             head,
         }
     }
@@ -264,13 +278,14 @@ impl ConsorNet {
             Some(p) => p.forward(features),
             None => features,
         };
-        if self.relational.is_empty() {
-            x = self
-                .encoder
-                .forward(TransformerEncoderInput::new(x).mask_pad(pad));
-        } else {
-            let relations = relations.expect("a relational network needs the pair relations");
-            x = relational_stack(&self.relational, x, pad, relations, masks);
+        match &self.encoder {
+            Encoder::Plain(encoder) => {
+                x = encoder.forward(TransformerEncoderInput::new(x).mask_pad(pad));
+            }
+            Encoder::Relational(layers) => {
+                let relations = relations.expect("a relational network needs the pair relations");
+                x = relational_stack(layers, x, pad, relations, masks);
+            }
         }
         let x = self.head.forward(relu(x));
         let norm = (x.clone().powf_scalar(2.0).sum_dim(2) + 1e-12).sqrt();

@@ -6,7 +6,7 @@
 //! `state.json` and `log.csv` (one row per epoch). Every file is written atomically
 //! after each epoch, so an interruption loses at most the epoch in progress.
 
-use crate::batch::{collate, goal_one_hot, Batch};
+use crate::batch::{collate, goal_one_hot};
 use crate::config::TrainConfig;
 use crate::encoding::{encode_labelled, token_dim, Draws, EncodedScene, LabelledScene};
 use crate::loss::objective;
@@ -18,7 +18,6 @@ use burn::optim::{
 };
 use burn::prelude::*;
 use burn::tensor::Bytes;
-use burn::tensor::Distribution;
 use consor_dataset::Example;
 use consor_knowledge::Knowledge;
 use consor_scene::{scene_edit_distance, Schema};
@@ -326,7 +325,6 @@ pub fn train(
             config.seed
         )
     };
-    let word_dims = crate::encoding::word_dim(knowledge, &config.model.input());
     let mut stopped_early = false;
     for epoch in state.epochs_done + 1..=config.epochs {
         if state.stale_epochs >= config.patience {
@@ -355,9 +353,8 @@ pub fn train(
         for (i, b) in batches.iter().enumerate() {
             let scenes_b: Vec<&LabelledScene> = b.iter().map(|&j| &encoded[j]).collect();
             let mask_seed = config.seed ^ ((epoch as u64) << 40) ^ ((i as u64) << 8);
-            let (stepped, step) = train_step(
-                config, net, &mut optim, lr, &scenes_b, &device, mask_seed, word_dims,
-            );
+            let (stepped, step) =
+                train_step(config, net, &mut optim, lr, &scenes_b, &device, mask_seed);
             net = stepped;
             let value = step.loss;
             loss_sum += value * b.len() as f64;
@@ -449,7 +446,6 @@ pub fn train_step(
     scenes: &[&LabelledScene],
     device: &Device,
     mask_seed: u64,
-    word_dims: usize,
 ) -> (ConsorNet, StepReport) {
     let per_shard = scenes.len().div_ceil(TRAIN_SHARDS).max(1);
     let shards: Vec<&[&LabelledScene]> = scenes.chunks(per_shard).collect();
@@ -473,15 +469,9 @@ pub fn train_step(
         let batch = collate(&inputs, device);
         let [_, n, _] = batch.features.dims();
         let goal = goal_one_hot(shard, n, batch.container_valid.dims()[1], device);
-        let features = with_noise(
-            batch.features.clone(),
-            &batch,
-            config.input_noise,
-            word_dims,
-        );
         let mut masks = DropoutMasks::new(config.model.dropout, mask_seed ^ s as u64);
         let emb = net.forward(
-            features,
+            batch.features.clone(),
             batch.pad.clone(),
             batch.relations.clone(),
             Some(&mut masks),
@@ -510,21 +500,6 @@ pub fn train_step(
     }
     let net = optim.step(learning_rate, net, accumulator.grads());
     (net, report)
-}
-
-/// Adds `N(0, std²)` noise to the word-vector part of real tokens.
-fn with_noise(features: Tensor<3>, batch: &Batch, std: f64, word_dims: usize) -> Tensor<3> {
-    if std <= 0.0 {
-        return features;
-    }
-    let [b, n, f] = features.dims();
-    let device = features.device();
-    let noise = Tensor::<3>::random([b, n, f], Distribution::Normal(0.0, std), &device);
-    let mut dims = vec![0f32; f];
-    dims[..word_dims].fill(1.0);
-    let dims = Tensor::<1>::from_data(TensorData::new(dims, [f]), &device).reshape([1, 1, f]);
-    let real = batch.valid.clone().unsqueeze_dim::<3>(2);
-    features + noise * dims * real
 }
 
 fn log_csv(log: &[EpochRecord]) -> String {

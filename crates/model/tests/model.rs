@@ -44,7 +44,7 @@ fn tiny() -> TrainConfig {
     c.model.dropout = 0.0;
     c.model.identity_dim = 0; // the tests below build the paper's tokens by hand
     c.model.relations = false;
-    c.model.no_word_vectors = false;
+    c.model.word_vectors = true;
     c.epochs = 3;
     c.batch_size = 32;
     c.learning_rate = 3e-3;
@@ -56,11 +56,9 @@ fn spec(order: TokenOrder) -> InputSpec {
     InputSpec {
         order,
         identity_dim: 0,
-        container_code_dim: 0,
         positional_instance: false,
-        knowledge_features: false,
         relations: false,
-        no_word_vectors: false,
+        word_vectors: true,
         threshold_bits: true,
     }
 }
@@ -157,7 +155,7 @@ fn the_shipped_relational_architecture_learns() {
     // narrower and shallower so that the test stays short.
     let dir = tempfile::tempdir().unwrap();
     let mut config = TrainConfig::preset(Preset::Consor);
-    assert!(config.model.relations && config.model.no_word_vectors);
+    assert!(config.model.relations && !config.model.word_vectors);
     config.model.d_model = 32;
     config.model.n_layers = 1;
     config.model.n_heads = 2;
@@ -191,7 +189,7 @@ fn padding_does_not_change_the_real_tokens() {
     for relational in [false, true] {
         let mut config = tiny();
         config.model.relations = relational;
-        config.model.no_word_vectors = relational;
+        config.model.word_vectors = !relational;
         let model = fresh_model(&config);
         let e = &split(SplitName::Test)[0];
         let long = split(SplitName::Test)
@@ -227,7 +225,7 @@ fn evaluation_is_deterministic_and_order_free() {
     for relational in [false, true] {
         let mut config = tiny();
         config.model.relations = relational;
-        config.model.no_word_vectors = relational;
+        config.model.word_vectors = !relational;
         config.model.dropout = 0.5; // dropout must be off at inference
         let model = fresh_model(&config);
         let mut rng = ChaCha8Rng::seed_from_u64(1);
@@ -385,11 +383,9 @@ fn identity_codes_mark_categories_and_nothing_else() {
     let spec = InputSpec {
         order: TokenOrder::Canonical,
         identity_dim: 8,
-        container_code_dim: 0,
         positional_instance: false,
-        knowledge_features: false,
         relations: false,
-        no_word_vectors: false,
+        word_vectors: true,
         threshold_bits: true,
     };
     let e = split(SplitName::Test)
@@ -537,7 +533,7 @@ fn relations_say_how_objects_relate_and_nothing_about_the_goal() {
 fn sequential_placement_places_everything_and_ignores_token_order() {
     let mut config = tiny();
     config.model.relations = true;
-    config.model.no_word_vectors = true;
+    config.model.word_vectors = false;
     let model = fresh_model(&config);
     assert!(model.sequential, "sequential placement is the default");
     let examples: Vec<Example> = split(SplitName::Test).iter().take(30).cloned().collect();
@@ -608,4 +604,30 @@ fn held_out_schemas_are_left_out_of_training_and_validation() {
         &mut |_| {},
     );
     assert!(r.is_ok(), "{:?}", r.err());
+}
+
+#[test]
+fn stored_settings_of_removed_options_are_read_only_when_off() {
+    use consor_model::config::ModelConfig;
+    let mut json = serde_json::to_value(ModelConfig::consor()).unwrap();
+    let map = json.as_object_mut().unwrap();
+    assert!(!map.contains_key("no_word_vectors") && map.contains_key("word_vectors"));
+    // What format 1 wrote: the negative name and the options not kept, all off.
+    map.remove("word_vectors");
+    map.insert("no_word_vectors".into(), true.into());
+    map.insert("norm_first".into(), false.into());
+    map.insert("container_code_dim".into(), 0.into());
+    map.insert("knowledge_features".into(), false.into());
+    let read: ModelConfig = serde_json::from_value(json.clone()).unwrap();
+    assert_eq!(read, ModelConfig::consor());
+    for (option, on) in [
+        ("norm_first", serde_json::json!(true)),
+        ("container_code_dim", serde_json::json!(8)),
+        ("knowledge_features", serde_json::json!(true)),
+    ] {
+        let mut with = json.clone();
+        with[option] = on;
+        let e = serde_json::from_value::<ModelConfig>(with).unwrap_err().to_string();
+        assert!(e.contains(option) && e.contains("no longer has"), "{e}");
+    }
 }

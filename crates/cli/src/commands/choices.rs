@@ -46,7 +46,6 @@ pub const LOSSES: &[(LossKind, &str, &str)] = &[
         "prototype",
         "softmax of each table object over the container centroids against its goal container",
     ),
-    (LossKind::Both, "both", "the sum of both"),
 ];
 
 /// `--placement`.

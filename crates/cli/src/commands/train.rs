@@ -68,20 +68,14 @@ pub struct Args {
     /// Width of the per-scene category identity code (0: the paper's tokens).
     #[arg(long)]
     identity_dim: Option<usize>,
-    /// Width of the per-scene container code (0: none).
-    #[arg(long)]
-    container_code_dim: Option<usize>,
-    /// Append the categories' knowledge features (WordNet ancestors, retail nodes,
-    /// affordances) to the tokens: true or false (default: the preset's).
-    #[arg(long)]
-    knowledge_features: Option<bool>,
     /// Give the encoder each token pair's relation (same category, same container,
     /// the three schema similarities) as an attention bias: true or false.
     #[arg(long)]
     relations: Option<bool>,
-    /// Leave the word vectors out of the tokens: true or false.
+    /// Put the Numberbatch word vectors into the tokens: true or false (default: the
+    /// preset's).
     #[arg(long)]
-    no_word_vectors: Option<bool>,
+    word_vectors: Option<bool>,
     /// With --relations, also give each pair whether its similarity passes the
     /// schema's threshold (the generator's rule: "rule-informed"); false gives the
     /// continuous similarities only (generic relations): true or false.
@@ -91,12 +85,10 @@ pub struct Args {
     /// `class,utility,affordance` (leave-one-schema-out); default all four.
     #[arg(long, value_delimiter = ',')]
     schemas: Option<Vec<Schema>>,
-    /// Redraw each example's table objects and container labels every epoch.
+    /// Redraw each example's table objects and container labels every epoch: true or
+    /// false (default: the preset's).
     #[arg(long)]
-    augment: bool,
-    /// Gaussian noise on the word vectors in training (standard deviation).
-    #[arg(long)]
-    input_noise: Option<f64>,
+    augment: Option<bool>,
     /// Use at most this many training examples (quick experiments).
     #[arg(long)]
     limit: Option<usize>,
@@ -123,19 +115,14 @@ impl Args {
         c.model.placement = self.placement.unwrap_or(c.model.placement);
         c.model.dropout = self.dropout.unwrap_or(c.model.dropout);
         c.learning_rate = self.lr.unwrap_or(c.learning_rate);
-        c.input_noise = self.input_noise.unwrap_or(c.input_noise);
         set(&mut c.model.identity_dim, self.identity_dim);
-        set(&mut c.model.container_code_dim, self.container_code_dim);
-        c.model.knowledge_features = self
-            .knowledge_features
-            .unwrap_or(c.model.knowledge_features);
         c.model.relations = self.relations.unwrap_or(c.model.relations);
-        c.model.no_word_vectors = self.no_word_vectors.unwrap_or(c.model.no_word_vectors);
+        c.model.word_vectors = self.word_vectors.unwrap_or(c.model.word_vectors);
         c.model.threshold_bits = self.threshold_bits.unwrap_or(c.model.threshold_bits);
         if let Some(s) = &self.schemas {
             c.schemas = s.clone();
         }
-        c.augment |= self.augment;
+        c.augment = self.augment.unwrap_or(c.augment);
         c
     }
 }
