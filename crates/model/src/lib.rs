@@ -15,6 +15,7 @@ pub mod model;
 pub mod network;
 pub mod open;
 pub mod placement;
+mod run;
 pub mod train;
 
 mod error;

@@ -12,12 +12,10 @@ use crate::encoding::{encode_labelled, token_dim, Draws, EncodedScene, LabelledS
 use crate::loss::objective;
 use crate::model::{write_atomic, Model};
 use crate::network::{ConsorNet, DropoutMasks};
+use crate::run::RunFiles;
 use crate::{ConfigError, ModelError};
-use burn::optim::{
-    AdamConfig, GradientsAccumulator, GradientsParams, ModuleOptimizer, OptimizerRecord,
-};
+use burn::optim::{AdamConfig, GradientsAccumulator, GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
-use burn::tensor::Bytes;
 use consor_dataset::Example;
 use consor_knowledge::Knowledge;
 use consor_scene::{scene_edit_distance, Schema};
@@ -71,15 +69,7 @@ pub struct EpochRecord {
     pub seconds: f64,
 }
 
-/// `state.json`: where a run stands.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-struct RunState {
-    epochs_done: usize,
-    best_val: f64,
-    best_epoch: usize,
-    stale_epochs: usize,
-    log: Vec<EpochRecord>,
-}
+type RunState = crate::run::RunState<EpochRecord>;
 
 /// How a run ended.
 #[derive(Debug, Clone)]
@@ -252,16 +242,13 @@ pub fn train(
         });
     }
     std::fs::create_dir_all(run_dir).map_err(io(run_dir))?;
-    let config_path = run_dir.join("config.json");
-    let state_path = run_dir.join("state.json");
-    let last_path = run_dir.join("last.ckpt");
-    let best_path = run_dir.join("best.ckpt");
-    let optim_path = run_dir.join("optimizer.bpk");
+    let files = RunFiles::new(run_dir);
+    let (config_path, state_path) = (&files.config, &files.state);
     let device = crate::cpu_device().autodiff();
     let infer_device = crate::cpu_device();
 
     let (mut net, mut optim, mut state) = if resume && state_path.exists() {
-        let saved: TrainConfig = read_run_file(&config_path)?;
+        let saved: TrainConfig = read_run_file(config_path)?;
         // Patience only decides when to stop, so a resumed run may change it.
         let same_but_patience = TrainConfig {
             patience: config.patience,
@@ -276,19 +263,11 @@ pub fn train(
         }
         if saved.patience != config.patience {
             let json = serde_json::to_vec_pretty(config).expect("config serialises");
-            write_atomic(&config_path, &json)?;
+            write_atomic(config_path, &json)?;
         }
-        let state: RunState = read_run_file(&state_path)?;
-        let last = Model::load(&last_path, &device)?;
-        let record = OptimizerRecord::from_bytes(Bytes::from_bytes_vec(
-            std::fs::read(&optim_path).map_err(io(&optim_path))?,
-        ))
-        .map_err(|e| ModelError::Corrupt {
-            path: optim_path.display().to_string(),
-            reason: e.to_string(),
-        })?;
-        let optim: ModuleOptimizer = AdamConfig::new().init().load_record(record);
-        (last.net, optim, state)
+        let state: RunState = read_run_file(state_path)?;
+        let last = Model::load(&files.last, &device)?;
+        (last.net, files.optimizer()?, state)
     } else {
         if state_path.exists() {
             return Err(ConfigError::RunExists {
@@ -303,15 +282,8 @@ pub fn train(
             &device,
         );
         let config_json = serde_json::to_vec_pretty(config).expect("config serialises");
-        write_atomic(&config_path, &config_json)?;
-        let state = RunState {
-            epochs_done: 0,
-            best_val: -1.0,
-            best_epoch: 0,
-            stale_epochs: 0,
-            log: Vec::new(),
-        };
-        (net, AdamConfig::new().init(), state)
+        write_atomic(config_path, &config_json)?;
+        (net, AdamConfig::new().init(), RunState::new())
     };
 
     let encoded = encode_examples(knowledge, train_set, config, true);
@@ -384,27 +356,14 @@ pub fn train(
             scenes_per_s: scenes as f64 / train_seconds,
             seconds: started.elapsed().as_secs_f64(),
         };
-        // Save everything of this epoch before reporting it.
-        if val > state.best_val {
-            state.best_val = val;
-            state.best_epoch = epoch;
-            state.stale_epochs = 0;
-            model.save(&best_path)?;
-        } else {
-            state.stale_epochs += 1;
-        }
-        model.save(&last_path)?;
-        let optim_bytes = optim
-            .to_record()
-            .into_bytes()
-            .map_err(|e| ModelError::Weights(e.into()))?;
-        write_atomic(&optim_path, &optim_bytes)?;
-        state.epochs_done = epoch;
-        state.log.push(record);
-        write_atomic(&run_dir.join("log.csv"), log_csv(&state.log).as_bytes())?;
-        write_atomic(
-            &state_path,
-            &serde_json::to_vec_pretty(&state).expect("state serialises"),
+        files.finish_epoch(
+            &mut state,
+            epoch,
+            val,
+            record,
+            |path| model.save(path),
+            &optim,
+            log_csv,
         )?;
         progress(TrainEvent::Epoch(record));
     }
@@ -414,7 +373,7 @@ pub fn train(
     Ok(TrainSummary {
         log: state.log,
         best: (state.best_val, state.best_epoch),
-        best_checkpoint: best_path,
+        best_checkpoint: files.best,
         stopped_early,
     })
 }

@@ -627,7 +627,9 @@ fn stored_settings_of_removed_options_are_read_only_when_off() {
     ] {
         let mut with = json.clone();
         with[option] = on;
-        let e = serde_json::from_value::<ModelConfig>(with).unwrap_err().to_string();
+        let e = serde_json::from_value::<ModelConfig>(with)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains(option) && e.contains("no longer has"), "{e}");
     }
 }

@@ -13,11 +13,11 @@ use super::encoding::{OpenEncoded, OpenEncoder};
 use super::network::{collate, loss, OpenNet, OpenNetConfig};
 use super::OpenModel;
 use crate::model::write_atomic;
+use crate::run::RunFiles;
 use crate::train::read_run_file;
 use crate::ModelError;
-use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, OptimizerRecord};
+use burn::optim::{AdamConfig, GradientsParams};
 use burn::prelude::*;
-use burn::tensor::Bytes;
 use consor_dataset::{generate_open, OpenConfig, OpenScene};
 use consor_knowledge::Lexicon;
 use consor_scene::{NamedScene, Receptacle};
@@ -109,14 +109,7 @@ pub enum OpenTrainEvent {
     Epoch(OpenEpochRecord),
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
-struct RunState {
-    epochs_done: usize,
-    best_val: f64,
-    best_epoch: usize,
-    stale_epochs: usize,
-    log: Vec<OpenEpochRecord>,
-}
+type RunState = crate::run::RunState<OpenEpochRecord>;
 
 /// How a run ended.
 #[derive(Debug, Clone)]
@@ -315,16 +308,13 @@ pub fn train_open(
         .into());
     }
     std::fs::create_dir_all(run_dir).map_err(io(run_dir))?;
-    let config_path = run_dir.join("config.json");
-    let state_path = run_dir.join("state.json");
-    let last_path = run_dir.join("last.ckpt");
-    let best_path = run_dir.join("best.ckpt");
-    let optim_path = run_dir.join("optimizer.bpk");
+    let files = RunFiles::new(run_dir);
+    let (config_path, state_path) = (&files.config, &files.state);
     let device = crate::cpu_device().autodiff();
     let infer_device = crate::cpu_device();
 
     let (mut net, mut optim, mut state) = if resume && state_path.exists() {
-        let saved: OpenTrainConfig = read_run_file(&config_path)?;
+        let saved: OpenTrainConfig = read_run_file(config_path)?;
         let same_but_length = OpenTrainConfig {
             patience: config.patience,
             epochs: config.epochs,
@@ -338,19 +328,12 @@ pub fn train_open(
             .into());
         }
         write_atomic(
-            &config_path,
+            config_path,
             &serde_json::to_vec_pretty(config).expect("config serialises"),
         )?;
-        let state: RunState = read_run_file(&state_path)?;
-        let last = OpenModel::load(&last_path, &device)?;
-        let record = OptimizerRecord::from_bytes(Bytes::from_bytes_vec(
-            std::fs::read(&optim_path).map_err(io(&optim_path))?,
-        ))
-        .map_err(|e| ModelError::Corrupt {
-            path: optim_path.display().to_string(),
-            reason: e.to_string(),
-        })?;
-        let optim: ModuleOptimizer = AdamConfig::new().init().load_record(record);
+        let state: RunState = read_run_file(state_path)?;
+        let last = OpenModel::load(&files.last, &device)?;
+        let optim = files.optimizer()?;
         let net = last
             .members
             .into_iter()
@@ -367,17 +350,10 @@ pub fn train_open(
         device.seed(config.seed);
         let net = OpenNet::new(&config.net, &device);
         write_atomic(
-            &config_path,
+            config_path,
             &serde_json::to_vec_pretty(config).expect("config serialises"),
         )?;
-        let state = RunState {
-            epochs_done: 0,
-            best_val: -1.0,
-            best_epoch: 0,
-            stale_epochs: 0,
-            log: Vec::new(),
-        };
-        (net, AdamConfig::new().init(), state)
+        (net, AdamConfig::new().init(), RunState::new())
     };
 
     progress(OpenTrainEvent::Preparing {
@@ -460,37 +436,25 @@ pub fn train_open(
             val_accuracy: val,
             seconds: started.elapsed().as_secs_f64(),
         };
-        if val > state.best_val {
-            state.best_val = val;
-            state.best_epoch = epoch;
-            state.stale_epochs = 0;
-            model.save(&best_path)?;
-        } else {
-            state.stale_epochs += 1;
-        }
-        model.save(&last_path)?;
-        let optim_bytes = optim
-            .to_record()
-            .into_bytes()
-            .map_err(|e| ModelError::Weights(e.into()))?;
-        write_atomic(&optim_path, &optim_bytes)?;
-        state.epochs_done = epoch;
-        state.log.push(record);
-        write_atomic(&run_dir.join("log.csv"), log_csv(&state.log).as_bytes())?;
-        write_atomic(
-            &state_path,
-            &serde_json::to_vec_pretty(&state).expect("state serialises"),
+        files.finish_epoch(
+            &mut state,
+            epoch,
+            val,
+            record,
+            |path| model.save(path),
+            &optim,
+            log_csv,
         )?;
         progress(OpenTrainEvent::Epoch(record));
     }
-    let mut best = OpenModel::load(&best_path, &infer_device)?;
+    let mut best = OpenModel::load(&files.best, &infer_device)?;
     best.temperature = fit_temperature(&best, &val_encoded);
-    best.save(&best_path)?;
+    best.save(&files.best)?;
     let per_rule = per_rule(&best, &val_set, &val_encoded);
     Ok(OpenTrainSummary {
         log: state.log,
         best: (state.best_val, state.best_epoch),
-        best_checkpoint: best_path,
+        best_checkpoint: files.best,
         temperature: best.temperature,
         per_rule,
     })
