@@ -298,7 +298,8 @@ pub fn bayes_bound(oracle: &BayesOracle, examples: &[Example]) -> BayesBound {
         }
         let n = kept.len() as f64;
         let mean = kept.iter().map(|r| r.right).sum::<f64>() / n;
-        let mut by_set: HashMap<&str, f64> = HashMap::new();
+        // Ordered, so that the sum of squares is the same in every run.
+        let mut by_set: BTreeMap<&str, f64> = BTreeMap::new();
         for r in &kept {
             *by_set.entry(r.set).or_default() += r.right - mean;
         }

@@ -69,6 +69,12 @@ pub struct Model {
 /// the time.
 pub const DEFAULT_CONFIDENT_MARGIN: f32 = 0.4;
 
+/// Scenes per network pass at inference. Small batches keep a pass's activations in
+/// the cores' caches: `consor bench` evaluation (2,000 scenes of its own generated
+/// set) ran 3,490–3,740 scenes/s sequential at 16 against 2,180 at 256 (and 3,340–3,580
+/// at 32, 2,700–3,070 at 64) in one session; placements do not depend on it.
+pub const INFERENCE_BATCH: usize = 16;
+
 /// Sequential placement finishes within this many rounds: each round places at least
 /// this fraction of the scene's initial table objects (the most confident), so a scene
 /// costs at most this many network passes and time grows with the square of its object
@@ -289,7 +295,7 @@ impl Model {
             let enc_refs: Vec<&EncodedScene> = encoded.iter().collect();
             return scenes
                 .iter()
-                .zip(self.choose(&enc_refs, 256))
+                .zip(self.choose(&enc_refs, INFERENCE_BATCH))
                 .map(|(s, c)| {
                     let targets: Vec<usize> = c.iter().map(|c| c.container).collect();
                     let placed = s
@@ -317,7 +323,7 @@ impl Model {
             let refs: Vec<&Scene> = active.iter().map(|&i| &current[i]).collect();
             let encoded = encode_all(&refs, &active);
             let enc_refs: Vec<&EncodedScene> = encoded.iter().collect();
-            for (&i, c) in active.iter().zip(self.choose(&enc_refs, 256)) {
+            for (&i, c) in active.iter().zip(self.choose(&enc_refs, INFERENCE_BATCH)) {
                 let margin = |x: &Choice| x.runner_up.map_or(f32::INFINITY, |(_, r)| x.score - r);
                 // Most confident first (ties: the earlier table object).
                 let mut by_margin: Vec<usize> = (0..c.len()).collect();

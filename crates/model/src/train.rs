@@ -152,7 +152,7 @@ pub fn augmented(e: &Example, rng: &mut ChaCha8Rng) -> Example {
 pub fn success_rate(model: &Model, encoded: &[LabelledScene], examples: &[Example]) -> f64 {
     // The labels only ordered the published order's tokens; the model reads the input.
     let refs: Vec<&EncodedScene> = encoded.iter().map(|s| &s.input).collect();
-    let choices = model.choose(&refs, 256);
+    let choices = model.choose(&refs, crate::model::INFERENCE_BATCH);
     let ok = examples
         .iter()
         .zip(&choices)
