@@ -164,8 +164,9 @@ impl Model {
             .collect()
     }
 
-    /// Places the table objects of many encoded scenes, `batch_size` at a time; scenes of
-    /// similar length share a batch (less padding), results come back in input order.
+    /// Places the table objects of many encoded scenes, `batch_size` at a time, the
+    /// batches spread over the cores; scenes of similar length share a batch (less
+    /// padding), results come back in input order.
     pub fn choose(&self, scenes: &[&EncodedScene], batch_size: usize) -> Vec<Vec<Choice>> {
         let d = self.config.d_embedding;
         let mut order: Vec<usize> = (0..scenes.len()).collect();
