@@ -71,8 +71,8 @@ pub const DEFAULT_CONFIDENT_MARGIN: f32 = 0.4;
 
 /// Scenes per network pass at inference. Small batches keep a pass's activations in
 /// the cores' caches: `consor bench` evaluation (2,000 scenes of its own generated
-/// set) ran 3,490–3,740 scenes/s sequential at 16 against 2,180 at 256 (and 3,340–3,580
-/// at 32, 2,700–3,070 at 64) in one session; placements do not depend on it.
+/// set) ran 3,486–3,737 scenes/s sequential at 16 against 2,180 at 256 (and 3,215–3,578
+/// at 32, 2,696–3,071 at 64) in one session; placements do not depend on it.
 pub const INFERENCE_BATCH: usize = 16;
 
 /// Sequential placement finishes within this many rounds: each round places at least
