@@ -232,23 +232,17 @@ impl Model {
         // depend on how many there are.
         let groups = rayon::current_num_threads().max(1);
         let group = scenes.len().div_ceil(groups).max(1);
-        let index: Vec<usize> = (0..scenes.len()).collect();
-        index
+        scenes
             .par_chunks(group)
-            .flat_map_iter(|idx| {
-                let first = idx[0];
+            .enumerate()
+            .flat_map_iter(|(g, chunk)| {
+                let first = g * group;
                 let group_goals = if order == TokenOrder::Published {
-                    &goals[first..first + idx.len()]
+                    &goals[first..first + chunk.len()]
                 } else {
                     &[]
                 };
-                self.place_group(
-                    knowledge,
-                    &scenes[first..first + idx.len()],
-                    group_goals,
-                    order,
-                    first,
-                )
+                self.place_group(knowledge, chunk, group_goals, order, first)
             })
             .collect()
     }

@@ -8,6 +8,24 @@ use burn::tensor::Bytes;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
+/// A reading or writing error of `path`.
+pub(crate) fn io(path: &Path) -> impl Fn(std::io::Error) -> ModelError + '_ {
+    move |source| ModelError::Io {
+        path: path.display().to_string(),
+        source,
+    }
+}
+
+/// Reads a run folder's JSON file (`config.json`, `state.json`).
+pub(crate) fn read_run_file<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, ModelError> {
+    serde_json::from_slice(&std::fs::read(path).map_err(io(path))?).map_err(|source| {
+        ModelError::RunFile {
+            path: path.to_path_buf(),
+            source,
+        }
+    })
+}
+
 /// The files of a run folder.
 pub(crate) struct RunFiles {
     /// `config.json`: the settings.
@@ -62,10 +80,7 @@ impl RunFiles {
 
     /// Adam with the state the run saved.
     pub fn optimizer(&self) -> Result<ModuleOptimizer, ModelError> {
-        let bytes = std::fs::read(&self.optimizer).map_err(|source| ModelError::Io {
-            path: self.optimizer.display().to_string(),
-            source,
-        })?;
+        let bytes = std::fs::read(&self.optimizer).map_err(io(&self.optimizer))?;
         let record = OptimizerRecord::from_bytes(Bytes::from_bytes_vec(bytes)).map_err(|e| {
             ModelError::Corrupt {
                 path: self.optimizer.display().to_string(),

@@ -12,7 +12,7 @@ use crate::encoding::{encode_labelled, token_dim, Draws, EncodedScene, LabelledS
 use crate::loss::objective;
 use crate::model::{write_atomic, Model};
 use crate::network::{ConsorNet, DropoutMasks};
-use crate::run::RunFiles;
+use crate::run::{io, read_run_file, RunFiles};
 use crate::{ConfigError, ModelError};
 use burn::optim::{AdamConfig, GradientsAccumulator, GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
@@ -178,23 +178,6 @@ pub fn bucketed_batches(lengths: &[usize], batch: usize, rng: &mut ChaCha8Rng) -
     let mut batches: Vec<Vec<usize>> = idx.chunks(batch).map(<[usize]>::to_vec).collect();
     batches.shuffle(rng);
     batches
-}
-
-/// Reads a run folder's JSON file (`config.json`, `state.json`).
-pub(crate) fn read_run_file<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, ModelError> {
-    serde_json::from_slice(&std::fs::read(path).map_err(io(path))?).map_err(|source| {
-        ModelError::RunFile {
-            path: path.to_path_buf(),
-            source,
-        }
-    })
-}
-
-fn io(path: &Path) -> impl Fn(std::io::Error) -> ModelError + '_ {
-    move |source| ModelError::Io {
-        path: path.display().to_string(),
-        source,
-    }
 }
 
 fn lr_at(config: &TrainConfig, epoch: usize) -> f64 {

@@ -13,8 +13,7 @@ use super::encoding::{OpenEncoded, OpenEncoder};
 use super::network::{collate, loss, OpenNet, OpenNetConfig};
 use super::OpenModel;
 use crate::model::write_atomic;
-use crate::run::RunFiles;
-use crate::train::read_run_file;
+use crate::run::{io, read_run_file, RunFiles};
 use crate::ModelError;
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::prelude::*;
@@ -124,13 +123,6 @@ pub struct OpenTrainSummary {
     pub temperature: f64,
     /// Validation accuracy of the best checkpoint per rule.
     pub per_rule: Vec<(&'static str, f64)>,
-}
-
-fn io(path: &Path) -> impl Fn(std::io::Error) -> ModelError + '_ {
-    move |source| ModelError::Io {
-        path: path.display().to_string(),
-        source,
-    }
 }
 
 /// The scene's objects split anew between receptacles and table; scenes with several
