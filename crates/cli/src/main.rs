@@ -3,6 +3,7 @@
 //! Exit codes: 0 success, 2 bad usage or bad input (message on stderr), 1 other failures.
 
 mod commands;
+mod progress;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -73,6 +74,15 @@ impl<E: Into<anyhow::Error>> From<E> for Failure {
 /// Marks an error as the input's fault.
 pub fn bad_input(e: impl Into<anyhow::Error>) -> Failure {
     Failure::Input(e.into())
+}
+
+/// An experiment's error, exit 2 when the input is at fault.
+pub fn experiment_failure(e: consor_experiments::ExperimentError) -> Failure {
+    if e.is_input() {
+        Failure::Input(e.into())
+    } else {
+        Failure::Other(e.into())
+    }
 }
 
 fn main() -> ExitCode {

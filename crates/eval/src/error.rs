@@ -23,4 +23,30 @@ pub enum EvalError {
         /// Why.
         source: Box<dyn std::error::Error + Send + Sync>,
     },
+    /// Another number of household predictions than scenarios.
+    #[error("{predictions} predictions for {scenarios} scenarios")]
+    ScenarioCount {
+        /// Scenarios given.
+        scenarios: usize,
+        /// Lists of placements returned.
+        predictions: usize,
+    },
+    /// Another number of placements than a scenario has table objects.
+    #[error("scenario {scenario}: {placements} placements for {table_objects} table objects")]
+    PlacementCount {
+        /// The scenario's id.
+        scenario: String,
+        /// Objects on its table.
+        table_objects: usize,
+        /// Placements returned.
+        placements: usize,
+    },
+    /// A placement names a receptacle the scenario does not have.
+    #[error("scenario {scenario}: no receptacle {index}")]
+    NoReceptacle {
+        /// The scenario's id.
+        scenario: String,
+        /// The receptacle index placed into.
+        index: usize,
+    },
 }

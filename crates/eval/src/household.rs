@@ -9,6 +9,7 @@
 //! A scene's accuracy is the share of its table objects put into an answer
 //! receptacle; the macro mean averages scenes, the micro mean objects.
 
+use crate::EvalError;
 use consor_scene::{NamedScene, SceneError};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -116,27 +117,34 @@ pub struct HouseholdScores {
     pub unseen_categories: Option<Accuracy>,
 }
 
+/// Checks that there is one list of placements per scenario and one placement per
+/// table object.
+fn check_counts<T>(scenarios: &[Scenario], placed: &[Vec<T>]) -> Result<(), EvalError> {
+    if scenarios.len() != placed.len() {
+        return Err(EvalError::ScenarioCount {
+            scenarios: scenarios.len(),
+            predictions: placed.len(),
+        });
+    }
+    for (s, p) in scenarios.iter().zip(placed) {
+        if p.len() != s.answers.len() {
+            return Err(EvalError::PlacementCount {
+                scenario: s.id.clone(),
+                table_objects: s.answers.len(),
+                placements: p.len(),
+            });
+        }
+    }
+    Ok(())
+}
+
 /// Scores predictions: `placed[s][i]` is the receptacle (an index into the scene's
 /// receptacles) chosen for the i-th table object of scenario `s`.
-pub fn score(scenarios: &[Scenario], placed: &[Vec<usize>]) -> Result<HouseholdScores, String> {
-    if scenarios.len() != placed.len() {
-        return Err(format!(
-            "{} predictions for {} scenarios",
-            placed.len(),
-            scenarios.len()
-        ));
-    }
+pub fn score(scenarios: &[Scenario], placed: &[Vec<usize>]) -> Result<HouseholdScores, EvalError> {
+    check_counts(scenarios, placed)?;
     let mut per_scene: Vec<(usize, usize)> = Vec::new();
     let mut unseen_per_scene: Vec<(usize, usize)> = Vec::new();
     for (s, p) in scenarios.iter().zip(placed) {
-        if p.len() != s.answers.len() {
-            return Err(format!(
-                "scenario {}: {} placements for {} table objects",
-                s.id,
-                p.len(),
-                s.answers.len()
-            ));
-        }
         let mut right = 0;
         let mut unseen = (0usize, 0usize);
         for ((object, &r), answer) in s.scene.table().iter().zip(p).zip(&s.answers) {
@@ -145,7 +153,10 @@ pub fn score(scenarios: &[Scenario], placed: &[Vec<usize>]) -> Result<HouseholdS
                 .receptacles()
                 .get(r)
                 .map(|x| x.name.as_str())
-                .ok_or_else(|| format!("scenario {}: no receptacle {r}", s.id))?;
+                .ok_or_else(|| EvalError::NoReceptacle {
+                    scenario: s.id.clone(),
+                    index: r,
+                })?;
             let ok = answer.iter().any(|a| a == name);
             right += usize::from(ok);
             if s.unseen_categories.contains(object) {
@@ -248,24 +259,10 @@ pub fn calibration(
     scenarios: &[Scenario],
     placed: &[Vec<(usize, f64)>],
     threshold: f64,
-) -> Result<Calibration, String> {
-    if scenarios.len() != placed.len() {
-        return Err(format!(
-            "{} scenarios but {} placements",
-            scenarios.len(),
-            placed.len()
-        ));
-    }
+) -> Result<Calibration, EvalError> {
+    check_counts(scenarios, placed)?;
     let mut pairs = Vec::new();
     for (s, p) in scenarios.iter().zip(placed) {
-        if p.len() != s.answers.len() {
-            return Err(format!(
-                "scenario {}: {} table objects but {} placements",
-                s.id,
-                s.answers.len(),
-                p.len()
-            ));
-        }
         for ((r, prob), answers) in p.iter().zip(&s.answers) {
             let name = s.scene.receptacles().get(*r).map(|x| x.name.as_str());
             pairs.push((*prob, name.is_some_and(|n| answers.iter().any(|a| a == n))));

@@ -1,9 +1,14 @@
-//! Model and training configurations, with the paper's values as a preset.
+//! Model and training settings as burn [`Config`]s: their defaults are consor's
+//! shipped settings, and the paper's preset states what differs from them.
+//!
+//! Checkpoints and run folders are read through [`StoredModelConfig`] and
+//! [`StoredTrainConfig`], which also take the names older versions wrote.
 
 use crate::encoding::TokenOrder;
 use crate::ConfigError;
+use burn::config::Config;
 use consor_scene::Schema;
-use serde::{Deserialize, Serialize};
+use serde::{Deserialize, Deserializer, Serialize};
 
 /// How a table object's container is chosen from the container centroids.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -26,37 +31,48 @@ pub enum LossKind {
     Prototype,
 }
 
-/// The network and its input.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(try_from = "StoredModelConfig")]
+/// The network and its input; the defaults are consor's shipped model.
+#[derive(Config, Debug, PartialEq)]
 pub struct ModelConfig {
     /// Width of the encoder; when it differs from the token width a linear layer
     /// projects the tokens first.
+    #[config(default = 128)]
     pub d_model: usize,
     /// Encoder layers.
+    #[config(default = 3)]
     pub n_layers: usize,
     /// Attention heads.
+    #[config(default = 4)]
     pub n_heads: usize,
     /// Width of the feed-forward layers.
+    #[config(default = 256)]
     pub d_ff: usize,
     /// Dropout in the encoder.
+    #[config(default = 0.1)]
     pub dropout: f64,
     /// Width of the output embedding (L2-normalised).
+    #[config(default = 64)]
     pub d_embedding: usize,
     /// Token order of the input.
+    #[config(default = "TokenOrder::Canonical")]
     pub token_order: TokenOrder,
     /// Placement rule.
+    #[config(default = "PlacementRule::Cosine")]
     pub placement: PlacementRule,
     /// Width of the per-scene category identity code (0: the paper's tokens); see
     /// [`crate::encoding::InputSpec`].
+    #[config(default = 16)]
     pub identity_dim: usize,
     /// Pair relations as attention biases; see [`crate::encoding::InputSpec`].
+    #[config(default = true)]
     pub relations: bool,
     /// The Numberbatch word vectors in the tokens; see [`crate::encoding::InputSpec`].
+    #[config(default = false)]
     pub word_vectors: bool,
     /// With [`ModelConfig::relations`], also give each pair whether its similarity
     /// passes the schema's threshold (the generator's own rule; a model given these
     /// bits is "rule-informed"); see [`crate::encoding::InputSpec`].
+    #[config(default = true)]
     pub threshold_bits: bool,
 }
 
@@ -64,9 +80,10 @@ pub struct ModelConfig {
 /// those also name options that were measured and not kept (layer norm first,
 /// per-scene container codes, knowledge features as token features) and say
 /// `no_word_vectors` for `word_vectors`; they are read when those options are off.
+/// Unknown names are refused.
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-struct StoredModelConfig {
+pub struct StoredModelConfig {
     d_model: usize,
     n_layers: usize,
     n_heads: usize,
@@ -138,37 +155,29 @@ impl TryFrom<StoredModelConfig> for ModelConfig {
 
 impl ModelConfig {
     /// The paper's model (SPEC §6): 3 post-norm layers, d 312, 2 heads, ff 256,
-    /// ReLU, dropout 0.5, head 64, cosine placement; order-free input.
+    /// ReLU, dropout 0.5, head 64, cosine placement; order-free input without the
+    /// relations and identity codes consor adds.
     pub fn paper() -> Self {
-        ModelConfig {
-            d_model: 312,
-            n_layers: 3,
-            n_heads: 2,
-            d_ff: 256,
-            dropout: 0.5,
-            d_embedding: 64,
-            token_order: TokenOrder::Canonical,
-            placement: PlacementRule::Cosine,
-            identity_dim: 0,
-            relations: false,
-            word_vectors: true,
-            threshold_bits: false,
-        }
+        ModelConfig::new()
+            .with_d_model(312)
+            .with_n_heads(2)
+            .with_dropout(0.5)
+            .with_identity_dim(0)
+            .with_relations(false)
+            .with_word_vectors(true)
+            .with_threshold_bits(false)
     }
 
-    /// consor's default (see the README's results for why): the paper's model with
-    /// what differs.
+    /// consor's shipped model (see the README's results for why): the defaults.
     pub fn consor() -> Self {
-        ModelConfig {
-            d_model: 128,
-            n_heads: 4,
-            dropout: 0.1,
-            identity_dim: 16,
-            relations: true,
-            word_vectors: false,
-            threshold_bits: true,
-            ..ModelConfig::paper()
-        }
+        ModelConfig::new()
+    }
+
+    /// Reads settings as checkpoints and run folders store them (older names taken,
+    /// removed options refused when on, unknown names refused).
+    pub fn from_stored(value: serde_json::Value) -> Result<ModelConfig, serde_json::Error> {
+        let stored: StoredModelConfig = serde_json::from_value(value)?;
+        stored.try_into().map_err(serde::de::Error::custom)
     }
 
     /// What the tokens hold.
@@ -216,44 +225,56 @@ pub enum Preset {
     Paper,
 }
 
-/// How the model is trained.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(try_from = "StoredTrainConfig")]
+/// How the model is trained; the defaults are consor's shipped training.
+#[derive(Config, Debug, PartialEq)]
 pub struct TrainConfig {
     /// The network.
+    #[config(default = "ModelConfig::new()")]
     pub model: ModelConfig,
     /// The objective.
+    #[config(default = "LossKind::Prototype")]
     pub loss: LossKind,
     /// Triplet margin (0.75).
+    #[config(default = 0.75)]
     pub margin: f64,
     /// Softmax temperature of the prototype loss.
+    #[config(default = 0.1)]
     pub temperature: f64,
     /// Adam learning rate (1e-3).
+    #[config(default = 1e-3)]
     pub learning_rate: f64,
     /// Scenes per batch (64).
+    #[config(default = 64)]
     pub batch_size: usize,
     /// Epochs at most (30).
+    #[config(default = 30)]
     pub epochs: usize,
     /// Stop after this many epochs without a better validation success rate.
+    #[config(default = 6)]
     pub patience: usize,
     /// Seed of initialisation and batch order.
+    #[config(default = 1)]
     pub seed: u64,
     /// Cosine decay of the learning rate to 5 % over the epochs (false: constant).
+    #[config(default = true)]
     pub cosine_decay: bool,
     /// Each epoch, redraw which objects of each training example's goal are on the
     /// table (same goal, same number moved) and relabel its containers at random.
+    #[config(default = true)]
     pub augment: bool,
     /// The schemas whose examples are trained and validated on (all four unless a
     /// schema is held out, as in leave-one-schema-out).
+    #[config(default = "Schema::ALL.to_vec()")]
     pub schemas: Vec<Schema>,
 }
 
 /// A [`TrainConfig`] as run folders store it, older ones included (their
 /// `input_noise`, Gaussian noise on the word vectors, was measured and not kept; they
-/// are read when it is 0).
+/// are read when it is 0). Unknown names are refused.
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-struct StoredTrainConfig {
+pub struct StoredTrainConfig {
+    #[serde(deserialize_with = "stored_model")]
     model: ModelConfig,
     loss: LossKind,
     margin: f64,
@@ -300,33 +321,32 @@ fn all_schemas() -> Vec<Schema> {
     Schema::ALL.to_vec()
 }
 
+/// Deserialises a [`ModelConfig`] through [`StoredModelConfig`] (for
+/// `#[serde(deserialize_with)]`).
+pub fn stored_model<'de, D: Deserializer<'de>>(d: D) -> Result<ModelConfig, D::Error> {
+    let stored = StoredModelConfig::deserialize(d)?;
+    stored.try_into().map_err(serde::de::Error::custom)
+}
+
 impl TrainConfig {
-    /// The settings of a preset: the paper's, and consor's as what differs from it.
+    /// The settings of a preset: consor's are the defaults, the paper's state what
+    /// differs from them.
     pub fn preset(p: Preset) -> Self {
-        let paper = TrainConfig {
-            model: ModelConfig::paper(),
-            loss: LossKind::Triplet,
-            margin: 0.75,
-            temperature: 0.1,
-            learning_rate: 1e-3,
-            batch_size: 64,
-            epochs: 30,
-            patience: 30,
-            seed: 1,
-            cosine_decay: false,
-            augment: false,
-            schemas: all_schemas(),
-        };
         match p {
-            Preset::Paper => paper,
-            Preset::Consor => TrainConfig {
-                model: ModelConfig::consor(),
-                loss: LossKind::Prototype,
-                patience: 6,
-                cosine_decay: true,
-                augment: true,
-                ..paper
-            },
+            Preset::Consor => TrainConfig::new(),
+            Preset::Paper => TrainConfig::new()
+                .with_model(ModelConfig::paper())
+                .with_loss(LossKind::Triplet)
+                .with_patience(30)
+                .with_cosine_decay(false)
+                .with_augment(false),
         }
+    }
+
+    /// Reads settings as run folders store them (older names taken, removed options
+    /// refused when on, unknown names refused).
+    pub fn from_stored(value: serde_json::Value) -> Result<TrainConfig, serde_json::Error> {
+        let stored: StoredTrainConfig = serde_json::from_value(value)?;
+        stored.try_into().map_err(serde::de::Error::custom)
     }
 }

@@ -22,10 +22,15 @@ mod error;
 
 pub use error::{ConfigError, ModelError};
 pub use model::{Arrangement, Model, ModelMethod, PlacedObject};
+pub use run::RunSummary;
+
+/// Where tensors live (the CPU, [`cpu_device`]); re-exported so callers need not
+/// depend on burn.
+pub use burn::tensor::Device;
 
 /// The CPU device consor runs on: burn's NdArray backend, measured faster than Flex on
 /// this model (../shared/STACK.md); deprecated upstream, so the choice lives here alone.
 #[allow(deprecated)]
-pub fn cpu_device() -> burn::tensor::Device {
+pub fn cpu_device() -> Device {
     burn::tensor::Device::ndarray()
 }

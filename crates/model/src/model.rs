@@ -32,6 +32,7 @@ pub struct CheckpointHeader {
     /// [`CHECKPOINT_FORMAT`] at writing.
     pub format_version: u32,
     /// The network and its input.
+    #[serde(deserialize_with = "crate::config::stored_model")]
     pub model: ModelConfig,
     /// Token width the network was built for.
     pub token_dim: usize,

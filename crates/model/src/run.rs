@@ -2,9 +2,11 @@
 //! optimizer state of a resumed run, and what each finished epoch writes.
 
 use crate::model::write_atomic;
-use crate::ModelError;
+use crate::{ConfigError, ModelError};
 use burn::optim::{AdamConfig, ModuleOptimizer, OptimizerRecord};
 use burn::tensor::Bytes;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -42,6 +44,46 @@ pub(crate) struct RunFiles {
     log: PathBuf,
 }
 
+/// One epoch's row of a run's log.
+pub(crate) trait EpochLog: Serialize {
+    /// The columns of `log.csv`.
+    const CSV_HEADER: &'static str;
+    /// The epoch (1-based).
+    fn epoch(&self) -> usize;
+    /// The validation score the best checkpoint is chosen by.
+    fn validation(&self) -> f64;
+    /// The row of `log.csv`.
+    fn csv_row(&self) -> String;
+}
+
+/// The seeded generators of one epoch, the same for both trainers: the batch order's
+/// and the redrawn scenes' (augmentation); also seeds `device`'s generator.
+pub(crate) fn epoch_generators(
+    seed: u64,
+    epoch: usize,
+    device: &crate::Device,
+) -> (ChaCha8Rng, ChaCha8Rng) {
+    let mut order = ChaCha8Rng::seed_from_u64(seed);
+    order.set_stream(epoch as u64);
+    device.seed(seed.wrapping_mul(1000).wrapping_add(epoch as u64));
+    let mut redraw = ChaCha8Rng::seed_from_u64(seed ^ 0xA06);
+    redraw.set_stream(epoch as u64);
+    (order, redraw)
+}
+
+/// How a training run ended.
+#[derive(Debug, Clone)]
+pub struct RunSummary<R> {
+    /// Every epoch of the run (earlier sessions included).
+    pub log: Vec<R>,
+    /// Best validation score and its epoch.
+    pub best: (f64, usize),
+    /// Where the best checkpoint is.
+    pub best_checkpoint: PathBuf,
+    /// True when early stopping ended the run.
+    pub stopped_early: bool,
+}
+
 /// `state.json`: where a run stands, with one record `R` per finished epoch.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub(crate) struct RunState<R> {
@@ -65,7 +107,60 @@ impl<R> RunState<R> {
     }
 }
 
+/// How a run resumes: the state it saved and Adam's state; `None`: a fresh run.
+pub(crate) type Resumed<R> = Option<(RunState<R>, ModuleOptimizer)>;
+
 impl RunFiles {
+    /// Opens the run in `dir` and writes `config` to `config.json`. With `resume` and a
+    /// saved state, the saved settings must be `config` but for what `may_change`
+    /// names (`unchanged` reads the stored settings and compares them), and the run's
+    /// state and optimizer are returned; otherwise an existing run is refused and
+    /// `None` returned (a fresh run).
+    pub fn open<C: Serialize, R: serde::de::DeserializeOwned>(
+        &self,
+        dir: &Path,
+        resume: bool,
+        config: &C,
+        unchanged: impl FnOnce(serde_json::Value) -> Result<bool, serde_json::Error>,
+        may_change: &'static str,
+    ) -> Result<Resumed<R>, ModelError> {
+        let resumed = if resume && self.state.exists() {
+            let same =
+                unchanged(read_run_file(&self.config)?).map_err(|source| ModelError::RunFile {
+                    path: self.config.clone(),
+                    source,
+                })?;
+            if !same {
+                return Err(ConfigError::ResumeWithOtherSettings {
+                    run: dir.to_path_buf(),
+                    may_change,
+                }
+                .into());
+            }
+            Some((read_run_file(&self.state)?, self.optimizer()?))
+        } else if self.state.exists() {
+            return Err(ConfigError::RunExists {
+                run: dir.to_path_buf(),
+            }
+            .into());
+        } else {
+            None
+        };
+        let json = serde_json::to_vec_pretty(config).expect("settings serialise");
+        write_atomic(&self.config, &json)?;
+        Ok(resumed)
+    }
+
+    /// The summary of a run that stands at `state`.
+    pub fn summary<R>(self, state: RunState<R>, stopped_early: bool) -> RunSummary<R> {
+        RunSummary {
+            log: state.log,
+            best: (state.best_val, state.best_epoch),
+            best_checkpoint: self.best,
+            stopped_early,
+        }
+    }
+
     /// The files of the run in `dir`.
     pub fn new(dir: &Path) -> Self {
         RunFiles {
@@ -91,20 +186,17 @@ impl RunFiles {
     }
 
     /// Writes everything of a finished epoch before it is reported, each file
-    /// atomically: the best checkpoint when `val` beats the best so far (`save` writes
-    /// the model to a path), the last checkpoint, the optimizer, `log.csv` (from
-    /// `log_csv`) and `state.json`.
-    #[allow(clippy::too_many_arguments)]
-    pub fn finish_epoch<R: Serialize>(
+    /// atomically: the best checkpoint when the record's validation score beats the
+    /// best so far (`save` writes the model to a path), the last checkpoint, the
+    /// optimizer, `log.csv` and `state.json`.
+    pub fn finish_epoch<R: EpochLog>(
         &self,
         state: &mut RunState<R>,
-        epoch: usize,
-        val: f64,
         record: R,
-        save: impl Fn(&Path) -> Result<(), ModelError>,
         optim: &ModuleOptimizer,
-        log_csv: impl Fn(&[R]) -> String,
+        save: impl Fn(&Path) -> Result<(), ModelError>,
     ) -> Result<(), ModelError> {
+        let (epoch, val) = (record.epoch(), record.validation());
         if val > state.best_val {
             state.best_val = val;
             state.best_epoch = epoch;
@@ -121,7 +213,12 @@ impl RunFiles {
         write_atomic(&self.optimizer, &optim_bytes)?;
         state.epochs_done = epoch;
         state.log.push(record);
-        write_atomic(&self.log, log_csv(&state.log).as_bytes())?;
+        let mut csv = format!("{}\n", R::CSV_HEADER);
+        for r in &state.log {
+            csv += &r.csv_row();
+            csv.push('\n');
+        }
+        write_atomic(&self.log, csv.as_bytes())?;
         write_atomic(
             &self.state,
             &serde_json::to_vec_pretty(&state).expect("state serialises"),

@@ -10,10 +10,10 @@ use crate::batch::{collate, goal_one_hot};
 use crate::config::TrainConfig;
 use crate::encoding::{encode_labelled, token_dim, Draws, EncodedScene, LabelledScene};
 use crate::loss::objective;
-use crate::model::{write_atomic, Model};
+use crate::model::Model;
 use crate::network::{ConsorNet, DropoutMasks};
-use crate::run::{io, read_run_file, RunFiles};
-use crate::{ConfigError, ModelError};
+use crate::run::{epoch_generators, io, EpochLog, RunFiles};
+use crate::ModelError;
 use burn::optim::{AdamConfig, GradientsAccumulator, GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
 use consor_dataset::Example;
@@ -24,7 +24,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
 /// Progress of training, for a progress bar.
@@ -72,17 +72,7 @@ pub struct EpochRecord {
 type RunState = crate::run::RunState<EpochRecord>;
 
 /// How a run ended.
-#[derive(Debug, Clone)]
-pub struct TrainSummary {
-    /// Every epoch of the run (earlier sessions included).
-    pub log: Vec<EpochRecord>,
-    /// Best validation success rate and its epoch.
-    pub best: (f64, usize),
-    /// Where the best checkpoint is.
-    pub best_checkpoint: PathBuf,
-    /// True when early stopping ended the run.
-    pub stopped_early: bool,
-}
+pub type TrainSummary = crate::run::RunSummary<EpochRecord>;
 
 /// Encodes examples with goal labels; `training` draws random identity codes (see
 /// [`crate::encoding::InputSpec`]), else the fixed ones inference uses.
@@ -226,48 +216,30 @@ pub fn train(
     }
     std::fs::create_dir_all(run_dir).map_err(io(run_dir))?;
     let files = RunFiles::new(run_dir);
-    let (config_path, state_path) = (&files.config, &files.state);
     let device = crate::cpu_device().autodiff();
     let infer_device = crate::cpu_device();
 
-    let (mut net, mut optim, mut state) = if resume && state_path.exists() {
-        let saved: TrainConfig = read_run_file(config_path)?;
-        // Patience only decides when to stop, so a resumed run may change it.
-        let same_but_patience = TrainConfig {
+    // Patience only decides when to stop, so a resumed run may change it.
+    let unchanged = |stored| {
+        let saved = TrainConfig::from_stored(stored)?;
+        Ok(TrainConfig {
             patience: config.patience,
-            ..saved.clone()
-        };
-        if same_but_patience != *config {
-            return Err(ConfigError::ResumeWithOtherSettings {
-                run: run_dir.to_path_buf(),
-                may_change: "--patience",
-            }
-            .into());
-        }
-        if saved.patience != config.patience {
-            let json = serde_json::to_vec_pretty(config).expect("config serialises");
-            write_atomic(config_path, &json)?;
-        }
-        let state: RunState = read_run_file(state_path)?;
-        let last = Model::load(&files.last, &device)?;
-        (last.net, files.optimizer()?, state)
-    } else {
-        if state_path.exists() {
-            return Err(ConfigError::RunExists {
-                run: run_dir.to_path_buf(),
-            }
-            .into());
-        }
-        device.seed(config.seed);
-        let net = ConsorNet::new(
-            &config.model,
-            token_dim(knowledge, &config.model.input()),
-            &device,
-        );
-        let config_json = serde_json::to_vec_pretty(config).expect("config serialises");
-        write_atomic(config_path, &config_json)?;
-        (net, AdamConfig::new().init(), RunState::new())
+            ..saved
+        } == *config)
     };
+    let (mut net, mut optim, mut state) =
+        match files.open(run_dir, resume, config, unchanged, "--patience")? {
+            Some((state, optim)) => (Model::load(&files.last, &device)?.net, optim, state),
+            None => {
+                device.seed(config.seed);
+                let net = ConsorNet::new(
+                    &config.model,
+                    token_dim(knowledge, &config.model.input()),
+                    &device,
+                );
+                (net, AdamConfig::new().init(), RunState::new())
+            }
+        };
 
     let encoded = encode_examples(knowledge, train_set, config, true);
     let val_encoded = encode_examples(knowledge, val_set, config, false);
@@ -287,13 +259,9 @@ pub fn train(
             break;
         }
         let started = Instant::now();
-        let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
-        rng.set_stream(epoch as u64);
-        device.seed(config.seed.wrapping_mul(1000).wrapping_add(epoch as u64));
+        let (mut rng, mut arng) = epoch_generators(config.seed, epoch, &device);
         let fresh;
         let encoded: &[LabelledScene] = if config.augment && epoch > 1 {
-            let mut arng = ChaCha8Rng::seed_from_u64(config.seed ^ 0xA06);
-            arng.set_stream(epoch as u64);
             let examples: Vec<Example> =
                 train_set.iter().map(|e| augmented(e, &mut arng)).collect();
             fresh = encode_examples(knowledge, &examples, config, true);
@@ -339,26 +307,13 @@ pub fn train(
             scenes_per_s: scenes as f64 / train_seconds,
             seconds: started.elapsed().as_secs_f64(),
         };
-        files.finish_epoch(
-            &mut state,
-            epoch,
-            val,
-            record,
-            |path| model.save(path),
-            &optim,
-            log_csv,
-        )?;
+        files.finish_epoch(&mut state, record, &optim, |path| model.save(path))?;
         progress(TrainEvent::Epoch(record));
     }
     if state.stale_epochs >= config.patience && state.epochs_done < config.epochs {
         stopped_early = true;
     }
-    Ok(TrainSummary {
-        log: state.log,
-        best: (state.best_val, state.best_epoch),
-        best_checkpoint: files.best,
-        stopped_early,
-    })
+    Ok(files.summary(state, stopped_early))
 }
 
 /// Each training batch is split into this many shards, run on threads at once, their
@@ -444,14 +399,27 @@ pub fn train_step(
     (net, report)
 }
 
-fn log_csv(log: &[EpochRecord]) -> String {
-    let mut s =
-        String::from("epoch,train_loss,val_success_rate,learning_rate,scenes_per_s,seconds\n");
-    for r in log {
-        s += &format!(
-            "{},{:.6},{:.6},{:.6e},{:.1},{:.1}\n",
-            r.epoch, r.train_loss, r.val_success_rate, r.learning_rate, r.scenes_per_s, r.seconds
-        );
+impl EpochLog for EpochRecord {
+    const CSV_HEADER: &'static str =
+        "epoch,train_loss,val_success_rate,learning_rate,scenes_per_s,seconds";
+
+    fn epoch(&self) -> usize {
+        self.epoch
     }
-    s
+
+    fn validation(&self) -> f64 {
+        self.val_success_rate
+    }
+
+    fn csv_row(&self) -> String {
+        format!(
+            "{},{:.6},{:.6},{:.6e},{:.1},{:.1}",
+            self.epoch,
+            self.train_loss,
+            self.val_success_rate,
+            self.learning_rate,
+            self.scenes_per_s,
+            self.seconds
+        )
+    }
 }

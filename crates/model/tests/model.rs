@@ -618,7 +618,7 @@ fn stored_settings_of_removed_options_are_read_only_when_off() {
     map.insert("norm_first".into(), false.into());
     map.insert("container_code_dim".into(), 0.into());
     map.insert("knowledge_features".into(), false.into());
-    let read: ModelConfig = serde_json::from_value(json.clone()).unwrap();
+    let read = ModelConfig::from_stored(json.clone()).unwrap();
     assert_eq!(read, ModelConfig::consor());
     for (option, on) in [
         ("norm_first", serde_json::json!(true)),
@@ -627,9 +627,54 @@ fn stored_settings_of_removed_options_are_read_only_when_off() {
     ] {
         let mut with = json.clone();
         with[option] = on;
-        let e = serde_json::from_value::<ModelConfig>(with)
-            .unwrap_err()
-            .to_string();
+        let e = ModelConfig::from_stored(with).unwrap_err().to_string();
         assert!(e.contains(option) && e.contains("no longer has"), "{e}");
     }
+}
+
+#[test]
+fn the_presets_hold_the_papers_and_the_shipped_settings() {
+    use consor_model::config::{LossKind, ModelConfig, PlacementRule};
+    // SPEC §6: the paper's network and objective.
+    let paper = TrainConfig::preset(Preset::Paper);
+    let m = &paper.model;
+    assert_eq!(
+        (m.d_model, m.n_layers, m.n_heads, m.d_ff, m.d_embedding),
+        (312, 3, 2, 256, 64)
+    );
+    assert_eq!(m.dropout, 0.5);
+    assert_eq!(m.placement, PlacementRule::Cosine);
+    assert!(m.word_vectors && !m.relations && !m.threshold_bits && m.identity_dim == 0);
+    assert_eq!(paper.loss, LossKind::Triplet);
+    assert_eq!((paper.margin, paper.learning_rate), (0.75, 1e-3));
+    assert_eq!((paper.batch_size, paper.epochs), (64, 30));
+    assert!(!paper.cosine_decay && !paper.augment);
+    // The defaults are the settings the shipped checkpoint was trained with.
+    let device = consor_model::cpu_device();
+    let shipped = Model::load(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/consor.ckpt"),
+        &device,
+    )
+    .unwrap();
+    assert_eq!(shipped.config, ModelConfig::new());
+    assert_eq!(TrainConfig::preset(Preset::Consor), TrainConfig::new());
+    let stored: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../../models/consor-train-config.json"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    let trained = TrainConfig::from_stored(stored).unwrap();
+    assert_eq!(trained.model, ModelConfig::new());
+    assert_eq!(
+        (
+            trained.loss,
+            trained.patience,
+            trained.cosine_decay,
+            trained.augment
+        ),
+        (LossKind::Prototype, 6, true, true)
+    );
 }

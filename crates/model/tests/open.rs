@@ -54,28 +54,28 @@ fn open_model_learns_beats_chance_and_resumes() {
         },
     };
     let first = train_open(&encoder(), &config, dir.path(), false, &mut |_| {}).unwrap();
-    assert_eq!(first.log.len(), 2);
+    assert_eq!(first.run.log.len(), 2);
     // A second start in the same folder is refused; so is resuming with other data.
     let again = train_open(&encoder(), &config, dir.path(), false, &mut |_| {});
     assert!(matches!(again, Err(ModelError::Config(_))));
     let other = OpenTrainConfig {
         scenes: 97,
-        ..config
+        ..config.clone()
     };
     let wrong = train_open(&encoder(), &other, dir.path(), true, &mut |_| {});
     assert!(matches!(wrong, Err(ModelError::Config(_))));
 
     let longer = OpenTrainConfig {
         epochs: 5,
-        ..config
+        ..config.clone()
     };
     let summary = train_open(&encoder(), &longer, dir.path(), true, &mut |_| {}).unwrap();
-    assert_eq!(summary.log.len(), 5, "resumed after epoch 2");
-    assert_eq!(summary.log[1].train_loss, first.log[1].train_loss);
+    assert_eq!(summary.run.log.len(), 5, "resumed after epoch 2");
+    assert_eq!(summary.run.log[1].train_loss, first.run.log[1].train_loss);
     assert!(
-        summary.log[4].train_loss < summary.log[0].train_loss,
+        summary.run.log[4].train_loss < summary.run.log[0].train_loss,
         "{:?}",
-        summary.log
+        summary.run.log
     );
     // Chance: a receptacle drawn uniformly, on the same validation scenes.
     let (_, val) = training_scenes(&encoder(), &config).unwrap();
@@ -88,12 +88,12 @@ fn open_model_learns_beats_chance_and_resumes() {
         .sum::<f64>()
         / val.len() as f64;
     assert!(
-        summary.best.0 > chance + 0.15,
+        summary.run.best.0 > chance + 0.15,
         "validation accuracy {} vs chance {chance}",
-        summary.best.0
+        summary.run.best.0
     );
     assert!(summary.temperature > 0.0);
-    let model = OpenModel::load(&summary.best_checkpoint, &consor_model::cpu_device()).unwrap();
+    let model = OpenModel::load(&summary.run.best_checkpoint, &consor_model::cpu_device()).unwrap();
     assert_eq!(model.temperature, summary.temperature);
 }
 
@@ -102,7 +102,7 @@ fn probabilities_are_distributions_and_survive_a_checkpoint() {
     let device = consor_model::cpu_device();
     let config = OpenNetConfig::default();
     let model = OpenModel::new(
-        config,
+        config.clone(),
         OpenNet::new(&config, &device),
         1.3,
         "test".into(),
@@ -201,7 +201,7 @@ fn an_ensemble_averages_its_members_and_survives_a_checkpoint() {
     let member = |seed: u64| {
         device.seed(seed);
         OpenModel::new(
-            config,
+            config.clone(),
             OpenNet::new(&config, &device),
             0.8,
             "m".into(),

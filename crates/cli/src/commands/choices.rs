@@ -1,7 +1,8 @@
-//! The model crate's enums as command-line choices. The library crates do not depend
+//! The library crates' enums as command-line choices. The library crates do not depend
 //! on clap, so the names (as serde spells them) and their help lines live here.
 
 use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
+use consor_experiments::methods::MethodName;
 use consor_model::config::{LossKind, PlacementRule, Preset};
 use consor_model::encoding::TokenOrder;
 
@@ -76,6 +77,21 @@ pub fn parser<T: Copy + Send + Sync + 'static>(
             .iter()
             .find(|c| c.1 == name)
             .map(|c| c.0)
+            .expect("clap admits only the listed names")
+    })
+}
+
+/// `--method`, `--methods`: every method with its help line.
+pub fn methods() -> impl TypedValueParser<Value = MethodName> {
+    PossibleValuesParser::new(
+        MethodName::ALL
+            .iter()
+            .map(|m| PossibleValue::new(m.name()).help(m.help())),
+    )
+    .map(|name: String| {
+        MethodName::ALL
+            .into_iter()
+            .find(|m| m.name() == name)
             .expect("clap admits only the listed names")
     })
 }

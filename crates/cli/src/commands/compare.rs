@@ -1,23 +1,11 @@
 //! `consor compare`: every method on the seen and the unseen test sets, printed as the
 //! paper's Table I and Table II with the uniform-prior consistency bound, the Bayes
-//! bound and the published numbers beside ours.
+//! bound and the published numbers beside ours (`consor_experiments::compare`).
 
-use super::methods::{
-    evaluate_abdo, evaluate_llm, evaluate_named, fit_abdo, generator_prior, LlmArgs, MethodName,
-    Setup,
-};
-use super::{load, split_file};
-use crate::{bad_input, Failure};
-use consor_baselines::abdo_cf::AbdoCf;
-use consor_dataset::SplitName;
-use consor_eval::published::{self, PublishedResult};
-use consor_eval::{bayes_bound, BayesOracle};
-use consor_eval::{Evaluation, GroupResult};
-use consor_knowledge::Knowledge;
-use consor_scene::Schema;
-use serde::Serialize;
-use std::collections::BTreeMap;
-use std::fmt::Write as _;
+use crate::progress::Progress;
+use crate::{experiment_failure, Failure};
+use consor_experiments::compare::{compare, CompareOptions};
+use consor_experiments::methods::{MethodName, DEFAULT_KEY_ENV};
 use std::path::PathBuf;
 
 /// Arguments of `consor compare`.
@@ -29,7 +17,7 @@ pub struct Args {
     /// Methods, comma-separated.
     #[arg(
         long,
-        value_enum,
+        value_parser = super::choices::methods(),
         value_delimiter = ',',
         default_value = "consor,consor-open,abdo-cf,abdo-cf-context,oracle,bayes-oracle,llm"
     )]
@@ -51,7 +39,7 @@ pub struct Args {
     #[arg(long)]
     llm_model: Option<String>,
     /// Environment variable holding the LLM API key.
-    #[arg(long, default_value = super::methods::DEFAULT_KEY_ENV)]
+    #[arg(long, default_value = DEFAULT_KEY_ENV)]
     api_key_env: String,
     /// Folder of the LLM logs (`test.jsonl`, `unseen-test.jsonl`).
     #[arg(long, default_value = "out/llm")]
@@ -64,258 +52,25 @@ pub struct Args {
     json: bool,
 }
 
-/// One method's row: its evaluation, or why it was not run.
-#[derive(Serialize)]
-#[serde(untagged)]
-enum Row {
-    Ran(Evaluation),
-    NotRun { not_run: String },
-}
-
-/// One table.
-#[derive(Serialize)]
-struct Table {
-    data: String,
-    examples: usize,
-    /// The uniform-prior consistency bound (named `ceiling` since the first release).
-    ceiling: BTreeMap<String, f64>,
-    /// The Bayes bound, with its error.
-    bayes_bound: BTreeMap<String, consor_eval::BoundValue>,
-    #[serde(serialize_with = "in_order")]
-    methods: Vec<(String, Row)>,
-}
-
-/// The methods as a JSON object, in the order they were asked for.
-fn in_order<S: serde::Serializer>(rows: &[(String, Row)], s: S) -> Result<S::Ok, S::Error> {
-    use serde::ser::SerializeMap;
-    let mut map = s.serialize_map(Some(rows.len()))?;
-    for (name, row) in rows {
-        map.serialize_entry(name, row)?;
-    }
-    map.end()
-}
-
 /// Runs the command.
 pub fn run(args: Args) -> Result<(), Failure> {
-    let knowledge = Knowledge::builtin();
-    let abdo: Option<AbdoCf> = if args
-        .methods
-        .iter()
-        .any(|m| matches!(m, MethodName::AbdoCf | MethodName::AbdoCfContext))
-    {
-        Some(match &args.abdo_cf {
-            Some(path) => AbdoCf::load(knowledge, path).map_err(bad_input)?,
-            None => {
-                eprintln!("fitting Abdo-CF on {} (seed 1) …", args.data_dir.display());
-                fit_abdo(&args.data_dir, 1)?
-            }
-        })
-    } else {
-        None
+    let options = CompareOptions {
+        data_dir: args.data_dir,
+        methods: args.methods,
+        model: args.model,
+        open_model: args.open_model,
+        abdo_cf: args.abdo_cf,
+        endpoint: args.endpoint,
+        llm_model: args.llm_model,
+        api_key_env: args.api_key_env,
+        llm_log_dir: args.llm_log_dir,
+        limit: args.limit,
     };
-    let mut tables = BTreeMap::new();
-    for (split, seen) in [("test", true), ("unseen-test", false)] {
-        let file = split_file(&args.data_dir, split)?;
-        let mut examples = load(&file)?;
-        if let Some(n) = args.limit {
-            examples.truncate(n);
-        }
-        let model = args.model.as_ref().map(|p| p.display().to_string());
-        let open_model = args.open_model.as_ref().map(|p| p.display().to_string());
-        let log = args.llm_log_dir.join(format!("{split}.jsonl"));
-        let (prior, _) = generator_prior(&file)?;
-        let split_name = SplitName::from_stem(split).expect("a split's name");
-        let bound = bayes_bound(&BayesOracle::new(knowledge, &prior, split_name), &examples);
-        let mut bayes = BTreeMap::new();
-        for (s, b) in &bound.by_schema {
-            bayes.insert(s.name().to_string(), *b);
-        }
-        bayes.insert("overall".to_string(), bound.overall);
-        let mut methods = Vec::new();
-        let mut ceiling = BTreeMap::new();
-        for &m in &args.methods {
-            eprintln!("{}: {} on {} examples …", split, m.name(), examples.len());
-            let row = match m {
-                MethodName::AbdoCf | MethodName::AbdoCfContext if !seen => Row::NotRun {
-                    not_run: "Abdo-CF has no ratings for unseen objects (as in the paper)".into(),
-                },
-                MethodName::AbdoCf | MethodName::AbdoCfContext => Row::Ran(evaluate_abdo(
-                    abdo.as_ref().expect("fitted above"),
-                    m,
-                    &examples,
-                )?),
-                MethodName::Llm => {
-                    let llm = LlmArgs {
-                        endpoint: args.endpoint.clone(),
-                        api_key_env: args.api_key_env.clone(),
-                        replay: (args.endpoint.is_none() && log.exists()).then(|| log.clone()),
-                        log: Some(log.clone()),
-                        shots_from: Some(split_file(&args.data_dir, "train")?),
-                        ..LlmArgs::default()
-                    };
-                    if llm.endpoint.is_none() && llm.replay.is_none() {
-                        Row::NotRun {
-                            not_run: format!(
-                                "no LLM endpoint given (--endpoint) and no log at {}",
-                                log.display()
-                            ),
-                        }
-                    } else {
-                        if llm.endpoint.is_some() {
-                            std::fs::create_dir_all(&args.llm_log_dir)?;
-                        }
-                        let setup = Setup {
-                            model: args.llm_model.as_deref(),
-                            token_order: None,
-                            sequential: None,
-                            confident_margin: None,
-                            llm: &llm,
-                            data: &file,
-                        };
-                        Row::Ran(evaluate_llm(&setup, &examples)?.0)
-                    }
-                }
-                _ => {
-                    let none = LlmArgs::default();
-                    let setup = Setup {
-                        model: if m == MethodName::ConsorOpen {
-                            open_model.as_deref()
-                        } else {
-                            model.as_deref()
-                        },
-                        token_order: None,
-                        sequential: None,
-                        confident_margin: None,
-                        llm: &none,
-                        data: &file,
-                    };
-                    Row::Ran(evaluate_named(m, &setup, &examples)?)
-                }
-            };
-            let mut row = row;
-            if let Row::Ran(ev) = &mut row {
-                ev.attach_bayes_bound(&bound);
-            }
-            if let Row::Ran(ev) = &row {
-                for (s, g) in &ev.by_schema {
-                    ceiling.insert(s.name().to_string(), g.ceiling);
-                }
-                ceiling.insert("overall".to_string(), ev.overall.ceiling);
-            }
-            methods.push((m.name().to_string(), row));
-        }
-        if ceiling.is_empty() {
-            let c = consor_eval::ceiling(knowledge, examples.iter().map(|e| &e.initial));
-            ceiling.insert("overall".to_string(), c);
-        }
-        tables.insert(
-            if seen { "seen" } else { "unseen" },
-            Table {
-                data: file.display().to_string(),
-                examples: examples.len(),
-                ceiling,
-                bayes_bound: bayes,
-                methods,
-            },
-        );
-    }
+    let comparison = compare(&options, &Progress::new("llm")).map_err(experiment_failure)?;
     if args.json {
-        let published: BTreeMap<&str, BTreeMap<&str, BTreeMap<&str, PublishedResult>>> =
-            [true, false]
-                .into_iter()
-                .map(|seen| {
-                    let rows = published::table(seen)
-                        .iter()
-                        .map(|(name, v)| {
-                            let by: BTreeMap<&str, PublishedResult> = Schema::TABLE_ORDER
-                                .iter()
-                                .zip(v)
-                                .map(|(s, x)| (s.name(), *x))
-                                .collect();
-                            (*name, by)
-                        })
-                        .collect();
-                    (if seen { "seen" } else { "unseen" }, rows)
-                })
-                .collect();
-        let out = serde_json::json!({ "seen": tables["seen"], "unseen": tables["unseen"], "published": published });
-        println!("{}", serde_json::to_string_pretty(&out)?);
+        println!("{}", serde_json::to_string_pretty(&comparison.to_json())?);
     } else {
-        print!(
-            "{}",
-            render(
-                &tables["seen"],
-                "Table I: seen objects, unseen arrangements",
-                true
-            )
-        );
-        println!();
-        print!(
-            "{}",
-            render(&tables["unseen"], "Table II: unseen objects", false)
-        );
+        print!("{}", comparison.render());
     }
     Ok(())
-}
-
-/// The paper's layout: one row per method, M_SR / M_NSED (SD) per schema.
-fn render(t: &Table, title: &str, seen: bool) -> String {
-    let mut s = String::new();
-    let _ = writeln!(s, "{title} ({}, {} examples)", t.data, t.examples);
-    let _ = writeln!(s, "M_SR / M_NSED (SD)");
-    let w = 24;
-    let _ = write!(s, "{:<34}", "method");
-    for sc in Schema::TABLE_ORDER {
-        let _ = write!(s, " {:>w$}", sc.name());
-    }
-    let _ = writeln!(s, " {:>9}", "overall");
-    for (name, row) in &t.methods {
-        let _ = write!(s, "{name:<34}");
-        match row {
-            Row::Ran(ev) => {
-                for sc in Schema::TABLE_ORDER {
-                    let c = ev
-                        .by_schema
-                        .get(&sc)
-                        .map_or("–".to_string(), GroupResult::cell);
-                    let _ = write!(s, " {c:>w$}");
-                }
-                let _ = writeln!(s, " {:>8.1} %", 100.0 * ev.overall.success_rate);
-            }
-            Row::NotRun { not_run } => {
-                let _ = writeln!(s, " not run: {not_run}");
-            }
-        }
-    }
-    let _ = write!(s, "{:<34}", "uniform-prior consistency bound");
-    for sc in Schema::TABLE_ORDER {
-        let c = t
-            .ceiling
-            .get(sc.name())
-            .map_or("–".to_string(), |c| format!("{:.1} %", 100.0 * c));
-        let _ = write!(s, " {c:>w$}");
-    }
-    let o = t
-        .ceiling
-        .get("overall")
-        .map_or("–".to_string(), |c| format!("{:.1} %", 100.0 * c));
-    let _ = writeln!(s, " {o:>9}");
-    let _ = write!(s, "{:<34}", "Bayes bound (± 2 SE)");
-    let bound = |b: Option<&consor_eval::BoundValue>| {
-        b.map_or("–".to_string(), |b| {
-            format!("{:.1} ± {:.1} %", 100.0 * b.bound, 100.0 * b.error)
-        })
-    };
-    for sc in Schema::TABLE_ORDER {
-        let _ = write!(s, " {:>w$}", bound(t.bayes_bound.get(sc.name())));
-    }
-    let _ = writeln!(s, " {:>9}", bound(t.bayes_bound.get("overall")));
-    for (name, v) in published::table(seen) {
-        let _ = write!(s, "{name:<34}");
-        for x in v {
-            let _ = write!(s, " {:>w$}", x.cell());
-        }
-        let _ = writeln!(s);
-    }
-    s
 }

@@ -1,24 +1,13 @@
 //! `consor eval`: success rate, M_NSED, the uniform-prior consistency bound and the
-//! Bayes bound of a method on a dataset file.
+//! Bayes bound of a method on a dataset file, or accuracy on household scenarios
+//! (`consor_experiments::methods`, `consor_experiments::household`).
 
-use super::load;
-use super::methods::{evaluate_named, generator_prior, LlmArgs, MethodName, Setup};
-use super::models::{load_open_model, model_name};
-use crate::{bad_input, Failure};
-use consor_baselines::context::context_placement;
-use consor_baselines::nearest_placed::nearest_placed;
-use consor_baselines::receptacle_affinity::{affinity_placement, ReceptacleAffinity};
-use consor_eval::{bayes_bound, BayesOracle};
-use consor_knowledge::Knowledge;
-use consor_model::open::encoding::OpenEncoder;
-
-/// Weight of the nearest placed object beside the receptacle-name affinity (chosen on
-/// Housekeep val, own categories left out: 0 → 44.8 %, 0.25 → 43.8, 0.5 → 44.7, 1 → 45.1 % macro).
-const PLACED_WEIGHT: f64 = 1.0;
-/// Placements more probable than this count as confident (issue 10: accuracy above 0.8).
-const CONFIDENT: f64 = 0.8;
+use super::models::model_name;
+use crate::progress::Progress;
+use crate::{experiment_failure, Failure};
 use consor_eval::household;
-use consor_knowledge::open::Vocabulary;
+use consor_experiments::household::{evaluate_household, read_household};
+use consor_experiments::methods::{evaluate_with_bound, MethodName, Setup};
 use consor_model::encoding::TokenOrder;
 use std::path::{Path, PathBuf};
 
@@ -30,7 +19,7 @@ pub struct Args {
     #[arg(long)]
     data: PathBuf,
     /// The method to evaluate.
-    #[arg(long, value_enum, default_value_t = MethodName::Consor)]
+    #[arg(long, value_parser = super::choices::methods(), default_value = "consor")]
     method: MethodName,
     /// consor: checkpoint (default: the shipped one); abdo-cf: the fitted model file;
     /// llm: the model name sent to the endpoint.
@@ -51,7 +40,7 @@ pub struct Args {
     #[arg(long)]
     limit: Option<usize>,
     #[command(flatten)]
-    llm: LlmArgs,
+    llm: super::methods::LlmArgs,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
@@ -59,27 +48,27 @@ pub struct Args {
 
 /// Runs the command.
 pub fn run(args: Args) -> Result<(), Failure> {
-    if let Some(text) = household_text(&args.data)? {
-        return run_household(&args, &text);
+    if let Some(mut scenarios) = read_household(&args.data).map_err(experiment_failure)? {
+        if let Some(n) = args.limit {
+            scenarios.truncate(n);
+        }
+        return print_household(&args, &scenarios);
     }
-    let mut examples = load(&args.data)?;
+    let mut examples = consor_experiments::load(&args.data).map_err(experiment_failure)?;
     if let Some(n) = args.limit {
         examples.truncate(n);
     }
+    let llm = args.llm.clone().into();
     let setup = Setup {
         model: args.model.as_deref(),
         token_order: args.token_order,
         sequential: args.sequential,
         confident_margin: args.confident_margin,
-        llm: &args.llm,
+        llm: &llm,
         data: &args.data,
     };
-    let mut result = evaluate_named(args.method, &setup, &examples)?;
-    let (prior, split) = generator_prior(&args.data)?;
-    if let Some(split) = split {
-        let oracle = BayesOracle::new(Knowledge::builtin(), &prior, split);
-        result.attach_bayes_bound(&bayes_bound(&oracle, &examples));
-    }
+    let result = evaluate_with_bound(args.method, &setup, &examples, &Progress::new("llm"))
+        .map_err(experiment_failure)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&result)?);
     } else {
@@ -103,114 +92,20 @@ pub fn run(args: Args) -> Result<(), Failure> {
     Ok(())
 }
 
-/// The file's text when it holds household scenarios (records with an `answer`).
-fn household_text(path: &Path) -> Result<Option<String>, Failure> {
-    if path.extension().and_then(|e| e.to_str()) != Some("jsonl") {
-        return Ok(None);
-    }
-    // Only the first record decides; a benchmark dataset is not read twice.
-    use std::io::BufRead;
-    let file = std::fs::File::open(path)
-        .map_err(|e| bad_input(anyhow::anyhow!("cannot read {}: {e}", path.display())))?;
-    let mut first = String::new();
-    for line in std::io::BufReader::new(file).lines() {
-        let line =
-            line.map_err(|e| bad_input(anyhow::anyhow!("cannot read {}: {e}", path.display())))?;
-        if !line.trim().is_empty() {
-            first = line;
-            break;
-        }
-    }
-    if !household::is_household(&first) {
-        return Ok(None);
-    }
-    Ok(Some(super::read_input(path)?))
-}
-
 /// `consor eval` on household scenarios: macro and micro accuracy, per tag.
-fn run_household(args: &Args, text: &str) -> Result<(), Failure> {
-    let source = super::source_name(&args.data);
-    let mut scenarios = household::read_scenarios(text, &source).map_err(bad_input)?;
-    if let Some(n) = args.limit {
-        scenarios.truncate(n);
-    }
-    let vocabulary = Vocabulary::new().map_err(|e| Failure::Other(e.into()))?;
-    let affinity = match args.method {
-        MethodName::Affinity | MethodName::ConsorOpen => {
-            Some(ReceptacleAffinity::builtin(&vocabulary).map_err(|e| Failure::Other(e.into()))?)
-        }
-        _ => None,
-    };
-    let open_model = match args.method {
-        MethodName::ConsorOpen => Some(load_open_model(args.model.as_deref().map(Path::new))?),
-        _ => None,
-    };
-    let progress = indicatif::ProgressBar::new(scenarios.len() as u64);
-    let mut placed = Vec::with_capacity(scenarios.len());
-    let mut confidences = Vec::new();
-    for s in &scenarios {
-        let targets = match args.method {
-            MethodName::Nearest => nearest_placed(&vocabulary, &s.scene)
-                .map_err(|e| Failure::Other(e.into()))?
-                .into_iter()
-                .map(|c| c.receptacle)
-                .collect(),
-            MethodName::Context => {
-                context_placement(&vocabulary, &s.scene)
-                    .map_err(|e| Failure::Other(e.into()))?
-                    .receptacles
-            }
-            MethodName::Affinity => affinity_placement(
-                &vocabulary,
-                affinity.as_ref().expect("loaded above"),
-                &s.scene,
-                PLACED_WEIGHT,
-                true,
-            )
-            .map_err(|e| Failure::Other(e.into()))?,
-            MethodName::ConsorOpen => {
-                let encoder = OpenEncoder {
-                    vocabulary: &vocabulary,
-                    affinity: affinity.as_ref().expect("loaded above"),
-                };
-                let choices = open_model
-                    .as_ref()
-                    .expect("loaded above")
-                    .place_scene(&encoder, &s.scene)
-                    .map_err(|e| Failure::Other(e.into()))?;
-                confidences.push(
-                    choices
-                        .iter()
-                        .map(|c| (c.receptacle, c.probability))
-                        .collect::<Vec<_>>(),
-                );
-                choices.into_iter().map(|c| c.receptacle).collect()
-            }
-            m => {
-                return Err(bad_input(anyhow::anyhow!(
-                    "{source} holds household scenarios: --method consor-open, nearest, context or affinity (not {})",
-                    m.name()
-                )))
-            }
-        };
-        placed.push(targets);
-        progress.inc(1);
-    }
-    progress.finish_and_clear();
-    let scores =
-        household::score(&scenarios, &placed).map_err(|e| Failure::Other(anyhow::anyhow!(e)))?;
-    let calibration = (!confidences.is_empty())
-        .then(|| household::calibration(&scenarios, &confidences, CONFIDENT))
-        .transpose()
-        .map_err(|e| Failure::Other(anyhow::anyhow!(e)))?;
+fn print_household(args: &Args, scenarios: &[household::Scenario]) -> Result<(), Failure> {
+    let source = args.data.display().to_string();
+    let result = evaluate_household(
+        args.method,
+        args.model.as_deref().map(Path::new),
+        scenarios,
+        &source,
+        &Progress::new("scenarios"),
+    )
+    .map_err(experiment_failure)?;
+    let (scores, calibration) = (&result.scores, &result.calibration);
     if args.json {
-        let v = serde_json::json!({
-            "method": args.method.name(),
-            "data": source,
-            "scores": scores,
-            "calibration": calibration,
-        });
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        println!("{}", serde_json::to_string_pretty(&result)?);
         return Ok(());
     }
     println!(

@@ -19,7 +19,7 @@ pub mod train;
 pub mod train_baseline;
 pub mod train_open;
 
-use crate::{bad_input, Failure};
+use crate::{bad_input, experiment_failure, Failure};
 use std::io::Read;
 use std::path::Path;
 
@@ -46,20 +46,10 @@ pub fn source_name(path: &Path) -> String {
 
 /// Finds a split's file in a dataset folder, in either format.
 pub fn split_file(dir: &Path, split: &str) -> Result<std::path::PathBuf, Failure> {
-    for ext in ["jsonl", "json"] {
-        let p = dir.join(format!("{split}.{ext}"));
-        if p.exists() {
-            return Ok(p);
-        }
-    }
-    Err(bad_input(anyhow::anyhow!(
-        "{} has no {split}.jsonl or {split}.json; make one with `consor dataset --out {}`",
-        dir.display(),
-        dir.display()
-    )))
+    consor_experiments::split_file(dir, split).map_err(experiment_failure)
 }
 
 /// Loads a dataset file, as bad input on failure.
 pub fn load(path: &Path) -> Result<Vec<consor_dataset::Example>, Failure> {
-    consor_dataset::load_examples(path).map_err(bad_input)
+    consor_experiments::load(path).map_err(experiment_failure)
 }

@@ -1,7 +1,7 @@
 //! `consor train-baseline`: fit a baseline on a dataset folder's training split.
 
-use super::methods::fit_abdo;
-use crate::Failure;
+use crate::{experiment_failure, Failure};
+use consor_experiments::methods::fit_abdo;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -34,7 +34,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     match args.baseline {
         Baseline::AbdoCf => {
             let started = Instant::now();
-            let model = fit_abdo(&args.data, args.seed)?;
+            let model = fit_abdo(&args.data, args.seed).map_err(experiment_failure)?;
             model.save(&args.out)?;
             let f = &model.fit;
             println!(

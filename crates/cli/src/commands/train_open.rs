@@ -112,8 +112,8 @@ pub fn run(args: Args) -> Result<(), Failure> {
         println!(
             "member {}: best validation accuracy {:.1} % (epoch {})",
             i + 1,
-            100.0 * m.best.0,
-            m.best.1
+            100.0 * m.run.best.0,
+            m.run.best.1
         );
     }
     println!(

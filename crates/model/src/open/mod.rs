@@ -107,7 +107,7 @@ impl OpenModel {
         if models.iter().any(|m| m.config != first.config) {
             return Err(crate::ConfigError::EnsembleSizes.into());
         }
-        let (config, device) = (first.config, first.device.clone());
+        let (config, device) = (first.config.clone(), first.device.clone());
         Ok(OpenModel {
             config,
             members: models.into_iter().flat_map(|m| m.members).collect(),
@@ -181,7 +181,7 @@ impl OpenModel {
     pub fn to_bytes(&self) -> Result<Vec<u8>, ModelError> {
         let header = OpenHeader {
             format_version: OPEN_CHECKPOINT_FORMAT,
-            net: self.config,
+            net: self.config.clone(),
             members: self.members.len(),
             temperature: self.temperature,
             consor_version: env!("CARGO_PKG_VERSION").to_string(),

@@ -8,36 +8,33 @@ use crate::network::{relational_stack, RelationalLayer};
 use burn::nn::{Linear, LinearConfig};
 use burn::prelude::*;
 use burn::tensor::activation::relu;
-use serde::{Deserialize, Serialize};
 
-/// Sizes of the open network.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+/// Sizes of the open network; the defaults are the shipped model's.
+#[derive(Config, Debug, PartialEq)]
 pub struct OpenNetConfig {
     /// Token width inside the encoder.
+    #[config(default = 64)]
     pub d_model: usize,
     /// Feed-forward width.
+    #[config(default = 128)]
     pub d_ff: usize,
     /// Attention heads.
+    #[config(default = 4)]
     pub n_heads: usize,
     /// Relational layers.
+    #[config(default = 2)]
     pub n_layers: usize,
     /// Hidden width of the pair scorer.
+    #[config(default = 64)]
     pub d_pair: usize,
     /// Dropout in training.
+    #[config(default = 0.1)]
     pub dropout: f64,
 }
 
 impl Default for OpenNetConfig {
     fn default() -> Self {
-        OpenNetConfig {
-            d_model: 64,
-            d_ff: 128,
-            n_heads: 4,
-            n_layers: 2,
-            d_pair: 64,
-            dropout: 0.1,
-        }
+        OpenNetConfig::new()
     }
 }
 

@@ -12,8 +12,7 @@
 use super::encoding::{OpenEncoded, OpenEncoder};
 use super::network::{collate, loss, OpenNet, OpenNetConfig};
 use super::OpenModel;
-use crate::model::write_atomic;
-use crate::run::{io, read_run_file, RunFiles};
+use crate::run::{epoch_generators, io, EpochLog, RunFiles, RunSummary};
 use crate::ModelError;
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::prelude::*;
@@ -21,50 +20,48 @@ use consor_dataset::{generate_open, OpenConfig, OpenScene};
 use consor_knowledge::Lexicon;
 use consor_scene::{NamedScene, Receptacle};
 use rand::seq::SliceRandom;
-use rand::{Rng, SeedableRng};
+use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// Settings of a training run.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+/// Settings of a training run. The defaults are the shipped model's: scenes and epochs
+/// were chosen on household-dev (the development set): 4,000 scenes for 8 epochs
+/// scored 81.9 % macro (seed 7) and 82.8 % (seed 8); 8,000 scenes for 12 epochs 77.0 %
+/// (seed 7): longer training on synthetic scenes fits them better (validation 85.5 %
+/// vs 83.1 %) and real homes worse.
+#[derive(Config, Debug, PartialEq)]
 pub struct OpenTrainConfig {
     /// Seed of the scenes, the initialisation and the batches.
+    #[config(default = 7)]
     pub seed: u64,
     /// Training scenes.
+    #[config(default = 4000)]
     pub scenes: usize,
     /// Validation scenes (generated with the training ones, kept apart).
+    #[config(default = 400)]
     pub val_scenes: usize,
     /// Most epochs.
+    #[config(default = 8)]
     pub epochs: usize,
     /// Scenes per batch.
+    #[config(default = 32)]
     pub batch_size: usize,
     /// Adam learning rate.
+    #[config(default = 1e-3)]
     pub learning_rate: f64,
     /// Stop after this many epochs without a better validation accuracy.
+    #[config(default = 4)]
     pub patience: usize,
     /// The network.
+    #[config(default = "OpenNetConfig::new()")]
     pub net: OpenNetConfig,
 }
 
-/// The shipped model's settings. Scenes and epochs were chosen on household-dev (the
-/// development set): 4,000 scenes for 8 epochs scored 81.9 % macro (seed 7) and 82.8 %
-/// (seed 8); 8,000 scenes for 12 epochs 77.0 % (seed 7): longer training on synthetic
-/// scenes fits them better (validation 85.5 % vs 83.1 %) and real homes worse.
 impl Default for OpenTrainConfig {
     fn default() -> Self {
-        OpenTrainConfig {
-            seed: 7,
-            scenes: 4000,
-            val_scenes: 400,
-            epochs: 8,
-            batch_size: 32,
-            learning_rate: 1e-3,
-            patience: 4,
-            net: OpenNetConfig::default(),
-        }
+        OpenTrainConfig::new()
     }
 }
 
@@ -113,12 +110,8 @@ type RunState = crate::run::RunState<OpenEpochRecord>;
 /// How a run ended.
 #[derive(Debug, Clone)]
 pub struct OpenTrainSummary {
-    /// Every epoch of the run (earlier sessions included).
-    pub log: Vec<OpenEpochRecord>,
-    /// Best validation accuracy and its epoch.
-    pub best: (f64, usize),
-    /// The best checkpoint, calibrated.
-    pub best_checkpoint: PathBuf,
+    /// The epochs, the best validation accuracy and its calibrated checkpoint.
+    pub run: RunSummary<OpenEpochRecord>,
     /// The fitted temperature.
     pub temperature: f64,
     /// Validation accuracy of the best checkpoint per rule.
@@ -301,51 +294,38 @@ pub fn train_open(
     }
     std::fs::create_dir_all(run_dir).map_err(io(run_dir))?;
     let files = RunFiles::new(run_dir);
-    let (config_path, state_path) = (&files.config, &files.state);
     let device = crate::cpu_device().autodiff();
     let infer_device = crate::cpu_device();
 
-    let (mut net, mut optim, mut state) = if resume && state_path.exists() {
-        let saved: OpenTrainConfig = read_run_file(config_path)?;
-        let same_but_length = OpenTrainConfig {
+    let unchanged = |stored| {
+        let saved: OpenTrainConfig = serde_json::from_value(stored)?;
+        Ok(OpenTrainConfig {
             patience: config.patience,
             epochs: config.epochs,
             ..saved
-        };
-        if same_but_length != *config {
-            return Err(crate::ConfigError::ResumeWithOtherSettings {
-                run: run_dir.to_path_buf(),
-                may_change: "--epochs and --patience",
-            }
-            .into());
+        } == *config)
+    };
+    let (mut net, mut optim, mut state) = match files.open(
+        run_dir,
+        resume,
+        config,
+        unchanged,
+        "--epochs and --patience",
+    )? {
+        Some((state, optim)) => {
+            let last = OpenModel::load(&files.last, &device)?;
+            let net = last
+                .members
+                .into_iter()
+                .next()
+                .expect("a model has a member");
+            (net, optim, state)
         }
-        write_atomic(
-            config_path,
-            &serde_json::to_vec_pretty(config).expect("config serialises"),
-        )?;
-        let state: RunState = read_run_file(state_path)?;
-        let last = OpenModel::load(&files.last, &device)?;
-        let optim = files.optimizer()?;
-        let net = last
-            .members
-            .into_iter()
-            .next()
-            .expect("a model has a member");
-        (net, optim, state)
-    } else {
-        if state_path.exists() {
-            return Err(crate::ConfigError::RunExists {
-                run: run_dir.to_path_buf(),
-            }
-            .into());
+        None => {
+            device.seed(config.seed);
+            let net = OpenNet::new(&config.net, &device);
+            (net, AdamConfig::new().init(), RunState::new())
         }
-        device.seed(config.seed);
-        let net = OpenNet::new(&config.net, &device);
-        write_atomic(
-            config_path,
-            &serde_json::to_vec_pretty(config).expect("config serialises"),
-        )?;
-        (net, AdamConfig::new().init(), RunState::new())
     };
 
     progress(OpenTrainEvent::Preparing {
@@ -378,17 +358,15 @@ pub fn train_open(
             config.scenes, config.val_scenes, config.seed
         )
     };
+    let mut stopped_early = false;
     for epoch in state.epochs_done + 1..=config.epochs {
         if state.stale_epochs >= config.patience {
+            stopped_early = true;
             break;
         }
         let started = Instant::now();
-        let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
-        rng.set_stream(epoch as u64);
-        device.seed(config.seed.wrapping_mul(1000).wrapping_add(epoch as u64));
+        let (mut rng, mut arng) = epoch_generators(config.seed, epoch, &device);
         let epoch_scenes: Vec<OpenScene> = if epoch > 1 {
-            let mut arng = ChaCha8Rng::seed_from_u64(config.seed ^ 0xA06);
-            arng.set_stream(epoch as u64);
             train_set.iter().map(|s| resplit(s, &mut arng)).collect()
         } else {
             train_set.clone()
@@ -415,7 +393,7 @@ pub fn train_open(
             });
         }
         let model = OpenModel::new(
-            config.net,
+            config.net.clone(),
             net.valid(),
             1.0,
             provenance(epoch),
@@ -428,15 +406,7 @@ pub fn train_open(
             val_accuracy: val,
             seconds: started.elapsed().as_secs_f64(),
         };
-        files.finish_epoch(
-            &mut state,
-            epoch,
-            val,
-            record,
-            |path| model.save(path),
-            &optim,
-            log_csv,
-        )?;
+        files.finish_epoch(&mut state, record, &optim, |path| model.save(path))?;
         progress(OpenTrainEvent::Epoch(record));
     }
     let mut best = OpenModel::load(&files.best, &infer_device)?;
@@ -444,23 +414,29 @@ pub fn train_open(
     best.save(&files.best)?;
     let per_rule = per_rule(&best, &val_set, &val_encoded);
     Ok(OpenTrainSummary {
-        log: state.log,
-        best: (state.best_val, state.best_epoch),
-        best_checkpoint: files.best,
+        run: files.summary(state, stopped_early),
         temperature: best.temperature,
         per_rule,
     })
 }
 
-fn log_csv(log: &[OpenEpochRecord]) -> String {
-    let mut s = String::from("epoch,train_loss,val_accuracy,seconds\n");
-    for r in log {
-        s += &format!(
-            "{},{:.6},{:.6},{:.1}\n",
-            r.epoch, r.train_loss, r.val_accuracy, r.seconds
-        );
+impl EpochLog for OpenEpochRecord {
+    const CSV_HEADER: &'static str = "epoch,train_loss,val_accuracy,seconds";
+
+    fn epoch(&self) -> usize {
+        self.epoch
     }
-    s
+
+    fn validation(&self) -> f64 {
+        self.val_accuracy
+    }
+
+    fn csv_row(&self) -> String {
+        format!(
+            "{},{:.6},{:.6},{:.1}",
+            self.epoch, self.train_loss, self.val_accuracy, self.seconds
+        )
+    }
 }
 
 /// How an ensemble run ended.
@@ -497,13 +473,13 @@ pub fn train_open_ensemble(
     for i in 0..members {
         let member = OpenTrainConfig {
             seed: config.seed.wrapping_add(i as u64),
-            ..*config
+            ..config.clone()
         };
         let dir = run_dir.join(format!("member-{}", i + 1));
         let done = resume && dir.join("state.json").exists();
         let summary = train_open(encoder, &member, &dir, done, progress)?;
         models.push(OpenModel::load(
-            &summary.best_checkpoint,
+            &summary.run.best_checkpoint,
             &crate::cpu_device(),
         )?);
         summaries.push(summary);
