@@ -84,21 +84,9 @@ impl Similarity {
                     / 2.0
             }
             Similarity::Words => {
-                let words = |d: &Description| -> std::collections::BTreeSet<String> {
-                    d.name
-                        .to_lowercase()
-                        .split(|c: char| !c.is_alphanumeric())
-                        .filter(|w| !w.is_empty())
-                        .map(str::to_string)
-                        .collect()
-                };
-                let (x, y) = (words(a), words(b));
-                let union = x.union(&y).count();
-                if union == 0 {
-                    0.0
-                } else {
-                    x.intersection(&y).count() as f64 / union as f64
-                }
+                let words =
+                    |d: &Description| consor_knowledge::name_words(&d.name).into_iter().collect();
+                consor_knowledge::jaccard(&words(a), &words(b))
             }
         }
     }

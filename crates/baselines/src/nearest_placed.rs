@@ -34,13 +34,8 @@ pub fn nearest_placed(
         names.extend(receptacles.iter().map(|r| r.name.as_str()));
     }
     // One batch for everything the scene names; repeated names are embedded once.
-    let vectors = vocabulary.embed(&names)?;
-    let by_name: std::collections::HashMap<&str, &[f32]> = names
-        .iter()
-        .copied()
-        .zip(vectors.iter().map(|v| &v[..]))
-        .collect();
-    let vector = |name: &str| by_name[name];
+    let by_name = vocabulary.embed_by_name(&names)?;
+    let vector = |name: &str| &by_name[name][..];
     let mut out = Vec::with_capacity(scene.table().len());
     for object in scene.table() {
         let v = vector(object);

@@ -190,13 +190,8 @@ pub fn affinity_placement(
 ) -> Result<Vec<usize>, KnowledgeError> {
     let mut names: Vec<&str> = scene.objects().iter().map(String::as_str).collect();
     names.extend(scene.receptacles().iter().map(|r| r.name.as_str()));
-    let vectors = vocabulary.embed(&names)?;
-    let by_name: std::collections::HashMap<&str, &[f32]> = names
-        .iter()
-        .copied()
-        .zip(vectors.iter().map(|v| &v[..]))
-        .collect();
-    let vector = |n: &str| by_name[n];
+    let by_name = vocabulary.embed_by_name(&names)?;
+    let vector = |n: &str| &by_name[n][..];
     Ok(scene
         .table()
         .iter()

@@ -36,7 +36,8 @@ impl Progress {
     }
 }
 
-fn bar(template: &str) -> ProgressBar {
+/// A bar drawn after `template`.
+pub fn bar(template: &str) -> ProgressBar {
     let bar = ProgressBar::new(0);
     bar.set_style(
         ProgressStyle::with_template(template)
@@ -44,6 +45,16 @@ fn bar(template: &str) -> ProgressBar {
             .progress_chars("=> "),
     );
     bar
+}
+
+/// Prints `line` above `bar`, or on stderr when the bar is hidden (stderr is not a
+/// terminal), where indicatif would print nothing.
+pub fn say(bar: &ProgressBar, line: String) {
+    if bar.is_hidden() {
+        eprintln!("{line}");
+    } else {
+        bar.println(line);
+    }
 }
 
 impl Observer for Progress {

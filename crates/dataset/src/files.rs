@@ -7,6 +7,7 @@
 //!   authors' released files are; those load unchanged.
 
 use crate::{DatasetError, Example};
+use consor_scene::map::FromJsonMap;
 use consor_scene::{scene_edit_distance, ObjectName, Scene, Schema};
 use serde::de::{self, Deserializer, MapAccess, Visitor};
 use serde::{Deserialize, Serialize};
@@ -166,23 +167,14 @@ struct RawConsor {
     goal: Scene,
 }
 
-impl<'de> Deserialize<'de> for Example {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        d.deserialize_map(ExampleVisitor)
-    }
-}
+consor_scene::deserialize_via_map!(Example);
 
 /// Checks the example inside `visit_map`, so serde_json attaches a position.
-struct ExampleVisitor;
+impl<'de> FromJsonMap<'de> for Example {
+    const EXPECTING: &'static str =
+        "an example object {key, schema, aliased, edit_distance, initial, goal}";
 
-impl<'de> Visitor<'de> for ExampleVisitor {
-    type Value = Example;
-
-    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-        f.write_str("an example object {key, schema, aliased, edit_distance, initial, goal}")
-    }
-
-    fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<Example, A::Error> {
+    fn from_map<A: MapAccess<'de>>(map: A) -> Result<Example, A::Error> {
         let r = RawConsor::deserialize(de::value::MapAccessDeserializer::new(map))?;
         validate(&r.initial, &r.goal, r.edit_distance).map_err(de::Error::custom)?;
         Ok(Example {
@@ -242,22 +234,12 @@ struct RawPublished {
 
 struct PublishedFile(Vec<Example>);
 
-impl<'de> Deserialize<'de> for PublishedFile {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        d.deserialize_map(PublishedVisitor)
-    }
-}
+consor_scene::deserialize_via_map!(PublishedFile);
 
-struct PublishedVisitor;
+impl<'de> FromJsonMap<'de> for PublishedFile {
+    const EXPECTING: &'static str = "a JSON object mapping example keys to examples";
 
-impl<'de> Visitor<'de> for PublishedVisitor {
-    type Value = PublishedFile;
-
-    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-        f.write_str("a JSON object mapping example keys to examples")
-    }
-
-    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<PublishedFile, A::Error> {
+    fn from_map<A: MapAccess<'de>>(mut map: A) -> Result<PublishedFile, A::Error> {
         let mut keys = HashSet::new();
         let mut out = Vec::new();
         while let Some(key) = map.next_key::<String>()? {

@@ -373,3 +373,25 @@ fn validate_object(
         vector: o.vector,
     })
 }
+
+/// The lower-cased words of a name: its runs of letters and digits.
+pub fn name_words(name: &str) -> Vec<String> {
+    name.to_lowercase()
+        .split(|c: char| !c.is_alphanumeric())
+        .filter(|w| !w.is_empty())
+        .map(str::to_string)
+        .collect()
+}
+
+/// Jaccard similarity of two word sets (0 when both are empty).
+pub fn jaccard(
+    x: &std::collections::BTreeSet<String>,
+    y: &std::collections::BTreeSet<String>,
+) -> f64 {
+    let union = x.union(y).count();
+    if union == 0 {
+        0.0
+    } else {
+        x.intersection(y).count() as f64 / union as f64
+    }
+}

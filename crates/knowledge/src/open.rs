@@ -246,6 +246,15 @@ impl Vocabulary {
         self.embedder.embed(names).map_err(embed_error)
     }
 
+    /// [`Vocabulary::embed`] as a map from each name to its embedding (one batch;
+    /// repeated names are embedded once).
+    pub fn embed_by_name<'a>(
+        &self,
+        names: &[&'a str],
+    ) -> Result<std::collections::HashMap<&'a str, Arc<[f32]>>, KnowledgeError> {
+        Ok(names.iter().copied().zip(self.embed(names)?).collect())
+    }
+
     fn anchors(&self) -> Result<&Anchors, KnowledgeError> {
         self.anchors
             .get_or_init(|| self.build_anchors().map_err(|e| e.to_string()))

@@ -96,19 +96,20 @@ pub struct RelationalLayer {
 }
 
 impl RelationalLayer {
-    fn new(config: &ModelConfig, device: &Device) -> Self {
-        RelationalLayer::with_widths(
-            config.d_model,
-            config.d_ff,
-            config.n_heads,
-            config.dropout,
-            RELATION_DIM,
-            device,
-        )
+    /// `n` layers of `(width, feed-forward width, heads, dropout)` with
+    /// `relation_dim` relation features per token pair.
+    pub(crate) fn stack(
+        n: usize,
+        (d, d_ff, n_heads, dropout): (usize, usize, usize, f64),
+        relation_dim: usize,
+        device: &Device,
+    ) -> Vec<Self> {
+        (0..n)
+            .map(|_| RelationalLayer::new(d, d_ff, n_heads, dropout, relation_dim, device))
+            .collect()
     }
 
-    /// A layer of width `d` with `relation_dim` relation features per token pair.
-    pub(crate) fn with_widths(
+    fn new(
         d: usize,
         d_ff: usize,
         n_heads: usize,
@@ -233,11 +234,13 @@ impl ConsorNet {
         let input = (config.d_model != token_dim)
             .then(|| LinearConfig::new(token_dim, config.d_model).init(device));
         let encoder = if config.relations {
-            Encoder::Relational(
-                (0..config.n_layers)
-                    .map(|_| RelationalLayer::new(config, device))
-                    .collect(),
-            )
+            let widths = (config.d_model, config.d_ff, config.n_heads, config.dropout);
+            Encoder::Relational(RelationalLayer::stack(
+                config.n_layers,
+                widths,
+                RELATION_DIM,
+                device,
+            ))
         } else {
             Encoder::Plain(
                 TransformerEncoderConfig::new(

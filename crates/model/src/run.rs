@@ -48,10 +48,6 @@ pub(crate) struct RunFiles {
 pub(crate) trait EpochLog: Serialize {
     /// The columns of `log.csv`.
     const CSV_HEADER: &'static str;
-    /// The epoch (1-based).
-    fn epoch(&self) -> usize;
-    /// The validation score the best checkpoint is chosen by.
-    fn validation(&self) -> f64;
     /// The row of `log.csv`.
     fn csv_row(&self) -> String;
 }
@@ -69,6 +65,27 @@ pub(crate) fn epoch_generators(
     let mut redraw = ChaCha8Rng::seed_from_u64(seed ^ 0xA06);
     redraw.set_stream(epoch as u64);
     (order, redraw)
+}
+
+/// The mean training loss of an epoch so far, each batch weighted by its scenes.
+#[derive(Debug, Default, Clone, Copy)]
+pub(crate) struct RunningLoss {
+    sum: f64,
+    /// Scenes trained on so far.
+    pub scenes: usize,
+}
+
+impl RunningLoss {
+    /// Adds a batch of `scenes` scenes and mean loss `loss`.
+    pub fn add(&mut self, loss: f64, scenes: usize) {
+        self.sum += loss * scenes as f64;
+        self.scenes += scenes;
+    }
+
+    /// The mean so far (0 before any batch).
+    pub fn mean(&self) -> f64 {
+        self.sum / self.scenes.max(1) as f64
+    }
 }
 
 /// How a training run ended.
@@ -95,6 +112,17 @@ pub(crate) struct RunState<R> {
 }
 
 impl<R> RunState<R> {
+    /// The next epoch of a run of at most `epochs`, unless they are done or the last
+    /// `patience` epochs brought no better validation score.
+    pub fn next_epoch(&self, epochs: usize, patience: usize) -> Option<usize> {
+        (self.epochs_done < epochs && self.stale_epochs < patience).then_some(self.epochs_done + 1)
+    }
+
+    /// Whether early stopping ended the run before its last epoch.
+    pub fn stopped_early(&self, epochs: usize, patience: usize) -> bool {
+        self.epochs_done < epochs && self.stale_epochs >= patience
+    }
+
     /// A run that has not finished an epoch.
     pub fn new() -> Self {
         RunState {
@@ -151,8 +179,10 @@ impl RunFiles {
         Ok(resumed)
     }
 
-    /// The summary of a run that stands at `state`.
-    pub fn summary<R>(self, state: RunState<R>, stopped_early: bool) -> RunSummary<R> {
+    /// The summary of a run of at most `epochs` epochs with `patience` that stands at
+    /// `state`.
+    pub fn summary<R>(self, state: RunState<R>, epochs: usize, patience: usize) -> RunSummary<R> {
+        let stopped_early = state.stopped_early(epochs, patience);
         RunSummary {
             log: state.log,
             best: (state.best_val, state.best_epoch),
@@ -186,17 +216,18 @@ impl RunFiles {
     }
 
     /// Writes everything of a finished epoch before it is reported, each file
-    /// atomically: the best checkpoint when the record's validation score beats the
-    /// best so far (`save` writes the model to a path), the last checkpoint, the
-    /// optimizer, `log.csv` and `state.json`.
+    /// atomically: the best checkpoint when `val` beats the best so far (`save` writes
+    /// the model to a path), the last checkpoint, the optimizer, `log.csv` and
+    /// `state.json`.
     pub fn finish_epoch<R: EpochLog>(
         &self,
         state: &mut RunState<R>,
+        epoch: usize,
+        val: f64,
         record: R,
         optim: &ModuleOptimizer,
         save: impl Fn(&Path) -> Result<(), ModelError>,
     ) -> Result<(), ModelError> {
-        let (epoch, val) = (record.epoch(), record.validation());
         if val > state.best_val {
             state.best_val = val;
             state.best_epoch = epoch;

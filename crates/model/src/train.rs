@@ -12,7 +12,7 @@ use crate::encoding::{encode_labelled, token_dim, Draws, EncodedScene, LabelledS
 use crate::loss::objective;
 use crate::model::Model;
 use crate::network::{ConsorNet, DropoutMasks};
-use crate::run::{epoch_generators, io, EpochLog, RunFiles};
+use crate::run::{epoch_generators, io, EpochLog, RunFiles, RunningLoss};
 use crate::ModelError;
 use burn::optim::{AdamConfig, GradientsAccumulator, GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
@@ -252,12 +252,7 @@ pub fn train(
             config.seed
         )
     };
-    let mut stopped_early = false;
-    for epoch in state.epochs_done + 1..=config.epochs {
-        if state.stale_epochs >= config.patience {
-            stopped_early = true;
-            break;
-        }
+    while let Some(epoch) = state.next_epoch(config.epochs, config.patience) {
         let started = Instant::now();
         let (mut rng, mut arng) = epoch_generators(config.seed, epoch, &device);
         let fresh;
@@ -272,22 +267,20 @@ pub fn train(
         let lengths: Vec<usize> = encoded.iter().map(|s| s.input.len()).collect();
         let batches = bucketed_batches(&lengths, config.batch_size, &mut rng);
         let lr = lr_at(config, epoch);
-        let (mut loss_sum, mut scenes) = (0.0, 0usize);
+        let mut running = RunningLoss::default();
         for (i, b) in batches.iter().enumerate() {
             let scenes_b: Vec<&LabelledScene> = b.iter().map(|&j| &encoded[j]).collect();
             let mask_seed = config.seed ^ ((epoch as u64) << 40) ^ ((i as u64) << 8);
             let (stepped, step) =
                 train_step(config, net, &mut optim, lr, &scenes_b, &device, mask_seed);
             net = stepped;
-            let value = step.loss;
-            loss_sum += value * b.len() as f64;
-            scenes += b.len();
+            running.add(step.loss, b.len());
             progress(TrainEvent::Batch {
                 epoch,
                 done: i + 1,
                 total: batches.len(),
-                loss: loss_sum / scenes as f64,
-                scenes_per_s: scenes as f64 / started.elapsed().as_secs_f64(),
+                loss: running.mean(),
+                scenes_per_s: running.scenes as f64 / started.elapsed().as_secs_f64(),
             });
         }
         let train_seconds = started.elapsed().as_secs_f64();
@@ -301,19 +294,16 @@ pub fn train(
         let val = success_rate(&model, &val_encoded, val_set);
         let record = EpochRecord {
             epoch,
-            train_loss: loss_sum / scenes.max(1) as f64,
+            train_loss: running.mean(),
             val_success_rate: val,
             learning_rate: lr,
-            scenes_per_s: scenes as f64 / train_seconds,
+            scenes_per_s: running.scenes as f64 / train_seconds,
             seconds: started.elapsed().as_secs_f64(),
         };
-        files.finish_epoch(&mut state, record, &optim, |path| model.save(path))?;
+        files.finish_epoch(&mut state, epoch, val, record, &optim, |p| model.save(p))?;
         progress(TrainEvent::Epoch(record));
     }
-    if state.stale_epochs >= config.patience && state.epochs_done < config.epochs {
-        stopped_early = true;
-    }
-    Ok(files.summary(state, stopped_early))
+    Ok(files.summary(state, config.epochs, config.patience))
 }
 
 /// Each training batch is split into this many shards, run on threads at once, their
@@ -399,17 +389,24 @@ pub fn train_step(
     (net, report)
 }
 
+impl std::fmt::Display for EpochRecord {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        write!(
+            f,
+            "epoch {:>3}: loss {:.4}, val success {:.2} %, lr {:.1e}, {:.0} scenes/s, {:.0} s",
+            self.epoch,
+            self.train_loss,
+            100.0 * self.val_success_rate,
+            self.learning_rate,
+            self.scenes_per_s,
+            self.seconds
+        )
+    }
+}
+
 impl EpochLog for EpochRecord {
     const CSV_HEADER: &'static str =
         "epoch,train_loss,val_success_rate,learning_rate,scenes_per_s,seconds";
-
-    fn epoch(&self) -> usize {
-        self.epoch
-    }
-
-    fn validation(&self) -> f64 {
-        self.val_success_rate
-    }
 
     fn csv_row(&self) -> String {
         format!(

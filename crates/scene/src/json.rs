@@ -5,6 +5,7 @@
 //! `table`; names are resolved against [`Knowledge::builtin`]. Every problem is
 //! reported through serde, so serde_json attaches the line and column.
 
+use crate::map::FromJsonMap;
 use crate::{Scene, SceneError};
 use consor_knowledge::{Knowledge, ObjectId};
 use serde::de::{self, Deserializer, MapAccess, Visitor};
@@ -57,22 +58,13 @@ struct ContainerMap {
     table: Vec<ObjectId>,
 }
 
-impl<'de> Deserialize<'de> for ContainerMap {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        d.deserialize_map(ContainerMapVisitor)
-    }
-}
+crate::deserialize_via_map!(ContainerMap);
 
-struct ContainerMapVisitor;
+impl<'de> FromJsonMap<'de> for ContainerMap {
+    const EXPECTING: &'static str =
+        r#"a map of container ids ("1", "2", …) and "table" to lists of object names"#;
 
-impl<'de> Visitor<'de> for ContainerMapVisitor {
-    type Value = ContainerMap;
-
-    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-        f.write_str(r#"a map of container ids ("1", "2", …) and "table" to lists of object names"#)
-    }
-
-    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<ContainerMap, A::Error> {
+    fn from_map<A: MapAccess<'de>>(mut map: A) -> Result<ContainerMap, A::Error> {
         let mut by_id: Vec<Option<Vec<ObjectId>>> = Vec::new();
         let mut table: Option<Vec<ObjectId>> = None;
         while let Some(key) = map.next_key::<std::borrow::Cow<'de, str>>()? {
@@ -140,24 +132,15 @@ struct RawScene {
     ask: Option<serde::de::IgnoredAny>,
 }
 
-impl<'de> Deserialize<'de> for Scene {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        d.deserialize_map(SceneVisitor)
-    }
-}
+crate::deserialize_via_map!(Scene);
 
 /// Reads the fields with the derived `RawScene`, then checks the scene inside
 /// `visit_map`, so serde_json attaches the position to scene-level errors too.
-struct SceneVisitor;
+impl<'de> FromJsonMap<'de> for Scene {
+    const EXPECTING: &'static str =
+        r#"a scene: {"objects": [...], "scene": {"1": [...], "table": [...]}}"#;
 
-impl<'de> Visitor<'de> for SceneVisitor {
-    type Value = Scene;
-
-    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-        f.write_str(r#"a scene: {"objects": [...], "scene": {"1": [...], "table": [...]}}"#)
-    }
-
-    fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<Scene, A::Error> {
+    fn from_map<A: MapAccess<'de>>(map: A) -> Result<Scene, A::Error> {
         let raw = RawScene::deserialize(de::value::MapAccessDeserializer::new(map))?;
         let ContainerMap { containers, table } = raw.scene;
         match raw.objects {

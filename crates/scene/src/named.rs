@@ -16,6 +16,7 @@
 //!   characters, no control characters. A repeated name is a repeated instance.
 //! - `objects`, if given, must be the multiset of everything in the scene.
 
+use crate::map::FromJsonMap;
 use crate::{Scene, SceneError};
 use consor_knowledge::{Knowledge, ObjectId};
 use serde::de::{self, Deserializer, MapAccess, Visitor};
@@ -315,22 +316,13 @@ struct ReceptacleMap {
     style: KeyStyle,
 }
 
-impl<'de> Deserialize<'de> for ReceptacleMap {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        d.deserialize_map(ReceptacleMapVisitor)
-    }
-}
+crate::deserialize_via_map!(ReceptacleMap);
 
-struct ReceptacleMapVisitor;
+impl<'de> FromJsonMap<'de> for ReceptacleMap {
+    const EXPECTING: &'static str =
+        r#"a map of receptacle names (or ids "1", "2", …) and "table" to lists of object names"#;
 
-impl<'de> Visitor<'de> for ReceptacleMapVisitor {
-    type Value = ReceptacleMap;
-
-    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-        f.write_str(r#"a map of receptacle names (or ids "1", "2", …) and "table" to lists of object names"#)
-    }
-
-    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<ReceptacleMap, A::Error> {
+    fn from_map<A: MapAccess<'de>>(mut map: A) -> Result<ReceptacleMap, A::Error> {
         let mut entries: Vec<(String, Vec<String>)> = Vec::new();
         let mut table: Option<Vec<String>> = None;
         while let Some(key) = map.next_key::<std::borrow::Cow<'de, str>>()? {
@@ -413,36 +405,29 @@ struct RawNamedScene {
     ask: Option<de::IgnoredAny>,
 }
 
-impl<'de> Deserialize<'de> for NamedScene {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        struct V;
-        impl<'de> Visitor<'de> for V {
-            type Value = NamedScene;
-            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-                f.write_str(
-                    r#"a scene: {"objects": [...], "scene": {"pantry": [...], "table": [...]}}"#,
-                )
-            }
-            fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<NamedScene, A::Error> {
-                let raw = RawNamedScene::deserialize(de::value::MapAccessDeserializer::new(map))?;
-                let ReceptacleMap {
-                    receptacles,
-                    table,
-                    style,
-                } = raw.scene;
-                let objects = match raw.objects {
-                    Some(o) => texts(o),
-                    None => receptacles
-                        .iter()
-                        .flat_map(|r| r.objects.iter())
-                        .chain(&table)
-                        .cloned()
-                        .collect(),
-                };
-                NamedScene::checked(objects, receptacles, table, style).map_err(de::Error::custom)
-            }
-        }
-        d.deserialize_map(V)
+crate::deserialize_via_map!(NamedScene);
+
+impl<'de> FromJsonMap<'de> for NamedScene {
+    const EXPECTING: &'static str =
+        r#"a scene: {"objects": [...], "scene": {"pantry": [...], "table": [...]}}"#;
+
+    fn from_map<A: MapAccess<'de>>(map: A) -> Result<NamedScene, A::Error> {
+        let raw = RawNamedScene::deserialize(de::value::MapAccessDeserializer::new(map))?;
+        let ReceptacleMap {
+            receptacles,
+            table,
+            style,
+        } = raw.scene;
+        let objects = match raw.objects {
+            Some(o) => texts(o),
+            None => receptacles
+                .iter()
+                .flat_map(|r| r.objects.iter())
+                .chain(&table)
+                .cloned()
+                .collect(),
+        };
+        NamedScene::checked(objects, receptacles, table, style).map_err(de::Error::custom)
     }
 }
 

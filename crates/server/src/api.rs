@@ -243,6 +243,23 @@ async fn read_json<T: serde::de::DeserializeOwned>(
     parse(&read_body(state, request).await?)
 }
 
+/// A JSON route's answer.
+type Answer<T> = Result<Json<T>, ApiError>;
+
+/// Reads a JSON request and answers it with `f` on the blocking pool ([`work`]).
+async fn answer<R, T>(
+    state: &AppState,
+    request: Request,
+    f: impl FnOnce(R) -> Result<T, ServiceError> + Send + 'static,
+) -> Answer<T>
+where
+    R: serde::de::DeserializeOwned + Send + 'static,
+    T: Send + 'static,
+{
+    let request: R = read_json(state, request).await?;
+    Ok(Json(work(state, move || f(request)).await?))
+}
+
 /// Runs CPU work on the blocking pool, one permit per scene placed at once.
 async fn work<T: Send + 'static>(
     state: &AppState,
@@ -263,29 +280,36 @@ async fn work<T: Send + 'static>(
     .map_err(ApiError::from)
 }
 
+/// The errors of every JSON route besides its own 422: the OpenAPI document lists
+/// them once.
+#[derive(utoipa::IntoResponses)]
+#[allow(dead_code)] // only the OpenAPI document is made from it
+enum RequestErrors {
+    #[response(status = 400, description = "Malformed JSON (line and column given)")]
+    Malformed(ApiError),
+    #[response(status = 408, description = "The request took longer than the timeout")]
+    Timeout(ApiError),
+    #[response(status = 413, description = "The body is over the limit")]
+    TooLarge(ApiError),
+    #[response(status = 503, description = "Too many requests in flight")]
+    Busy(ApiError),
+}
+
 /// Put away every object on the table of a scene.
 #[utoipa::path(post, path = "/v1/arrange", tag = "consor",
     request_body(content = ArrangeRequest, description = "A scene: named receptacles or the published keys \"1\"..\"k\"; `ask_below` optional",
         example = json!({"scene": {"pantry": ["rice", "Folgers instant coffee"], "top drawer": ["fork"], "table": ["ground coffee", "teaspoon"]}, "ask_below": 0.5})),
     responses(
         (status = 200, description = "The arranged scene, its placements and questions", body = Arrangement),
-        (status = 400, description = "Malformed JSON (line and column given)", body = ApiError),
-        (status = 408, description = "The request took longer than the timeout", body = ApiError),
-        (status = 413, description = "The body is over the limit", body = ApiError),
         (status = 422, description = "Valid JSON that consor cannot take (not a scene, too many objects, …)", body = ApiError),
-        (status = 503, description = "Too many requests in flight", body = ApiError),
+        RequestErrors,
     ))]
-pub async fn arrange(
-    State(state): State<AppState>,
-    request: Request,
-) -> Result<Json<Arrangement>, ApiError> {
-    let request: ArrangeRequest = read_json(&state, request).await?;
+pub async fn arrange(State(state): State<AppState>, request: Request) -> Answer<Arrangement> {
     let placer = state.placer.clone();
-    let arranged = work(&state, move || {
-        placer.arrange(&request.scene, request.ask_below)
+    answer(&state, request, move |r: ArrangeRequest| {
+        placer.arrange(&r.scene, r.ask_below)
     })
-    .await?;
-    Ok(Json(arranged))
+    .await
 }
 
 /// What consor knows or infers about names (the `consor knowledge --json` entries).
@@ -293,26 +317,20 @@ pub async fn arrange(
     request_body(content = KnowledgeRequest, example = json!({"names": ["Folgers instant coffee", "dark purple socks"]})),
     responses(
         (status = 200, description = "One entry per name, in order", body = [Object]),
-        (status = 400, description = "Malformed JSON", body = ApiError),
-        (status = 413, description = "The body is over the limit", body = ApiError),
         (status = 422, description = "A name consor cannot take (empty, too long, control characters), or too many", body = ApiError),
+        RequestErrors,
     ))]
-pub async fn knowledge(
-    State(state): State<AppState>,
-    request: Request,
-) -> Result<Json<Vec<Value>>, ApiError> {
-    let request: KnowledgeRequest = read_json(&state, request).await?;
+pub async fn knowledge(State(state): State<AppState>, request: Request) -> Answer<Vec<Value>> {
     let placer = state.placer.clone();
-    let entries = work(&state, move || {
+    answer(&state, request, move |r: KnowledgeRequest| {
         let v = placer.vocabulary();
-        let described = answers::describe(v, &request.names)?;
+        let described = answers::describe(v, &r.names)?;
         Ok(described
             .iter()
             .map(|d| answers::description_json(v, d))
             .collect())
     })
-    .await?;
-    Ok(Json(entries))
+    .await
 }
 
 /// The goal arrangement of a multiset of known ConSOR objects under each schema (the
@@ -321,22 +339,17 @@ pub async fn knowledge(
     request_body(content = SchemasRequest, example = json!({"objects": ["Bowl", "Cup", "Apple", "Book"]})),
     responses(
         (status = 200, description = "`class`, `utility`, `affordance`, `ooe` (lists of groups, or null where a schema rejects the multiset) and `aliased`", body = Object),
-        (status = 400, description = "Malformed JSON", body = ApiError),
         (status = 422, description = "An unknown object (with the closest known names)", body = ApiError),
+        RequestErrors,
     ))]
-pub async fn schemas(
-    State(state): State<AppState>,
-    request: Request,
-) -> Result<Json<Value>, ApiError> {
-    let request: SchemasRequest = read_json(&state, request).await?;
-    let goals = work(&state, move || {
+pub async fn schemas(State(state): State<AppState>, request: Request) -> Answer<Value> {
+    answer(&state, request, |r: SchemasRequest| {
         let knowledge = Knowledge::builtin();
-        let objects = answers::resolve(knowledge, &request.objects)?;
+        let objects = answers::resolve(knowledge, &r.objects)?;
         let goals = answers::schema_goals(knowledge, &objects)?;
         Ok(answers::schema_goals_json(knowledge, &goals))
     })
-    .await?;
-    Ok(Json(goals))
+    .await
 }
 
 /// The scene as a picture (what `consor draw` draws).
@@ -344,8 +357,8 @@ pub async fn schemas(
     request_body(content = DrawRequest),
     responses(
         (status = 200, description = "SVG", content_type = "image/svg+xml", body = String),
-        (status = 400, description = "Malformed JSON", body = ApiError),
         (status = 422, description = "Not a scene consor can take", body = ApiError),
+        RequestErrors,
     ))]
 pub async fn draw(State(state): State<AppState>, request: Request) -> Result<Response, ApiError> {
     let request: DrawRequest = read_json(&state, request).await?;

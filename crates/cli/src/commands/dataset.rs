@@ -6,7 +6,6 @@ use consor_dataset::{
     SplitName,
 };
 use consor_knowledge::Knowledge;
-use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -52,12 +51,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     std::fs::create_dir_all(&args.out)
         .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", args.out.display()))?;
 
-    let bar = ProgressBar::new(0);
-    bar.set_style(
-        ProgressStyle::with_template("{msg:28} [{bar:30}] {pos}/{len} ({elapsed})")
-            .expect("valid template")
-            .progress_chars("=> "),
-    );
+    let bar = crate::progress::bar("{msg:28} [{bar:30}] {pos}/{len} ({elapsed})");
     let mut stage = "";
     let mut on_progress = |p: Progress| {
         if p.stage != stage {

@@ -1,6 +1,7 @@
 //! `consor train`: train a model on a dataset folder.
 
 use super::{load, split_file};
+use crate::progress;
 use crate::{bad_input, Failure};
 use consor_knowledge::Knowledge;
 use consor_model::config::{LossKind, PlacementRule, Preset, TrainConfig};
@@ -8,7 +9,6 @@ use consor_model::encoding::TokenOrder;
 use consor_model::train::{train, TrainEvent};
 use consor_model::ModelError;
 use consor_scene::Schema;
-use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 
 /// Arguments of `consor train`.
@@ -156,12 +156,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
         config.model.d_model,
         config.epochs
     );
-    let bar = ProgressBar::new(0);
-    bar.set_style(
-        ProgressStyle::with_template("epoch {prefix:>3} [{bar:30}] {pos}/{len} {msg} ({elapsed})")
-            .expect("valid template")
-            .progress_chars("=> "),
-    );
+    let bar = progress::bar("epoch {prefix:>3} [{bar:30}] {pos}/{len} {msg} ({elapsed})");
     let mut on_event = |e: TrainEvent| match e {
         TrainEvent::Batch {
             epoch,
@@ -179,22 +174,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
             bar.set_message(format!("loss {loss:.4}, {scenes_per_s:.0} scenes/s"));
         }
         TrainEvent::Validating { .. } => bar.set_message("validating"),
-        TrainEvent::Epoch(r) => {
-            let line = format!(
-                "epoch {:>3}: loss {:.4}, val success {:.2} %, lr {:.1e}, {:.0} scenes/s, {:.0} s",
-                r.epoch,
-                r.train_loss,
-                100.0 * r.val_success_rate,
-                r.learning_rate,
-                r.scenes_per_s,
-                r.seconds
-            );
-            if bar.is_hidden() {
-                eprintln!("{line}");
-            } else {
-                bar.println(line);
-            }
-        }
+        TrainEvent::Epoch(r) => progress::say(&bar, r.to_string()),
     };
     let summary = train(
         Knowledge::builtin(),

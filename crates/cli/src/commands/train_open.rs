@@ -1,13 +1,13 @@
 //! `consor train-open`: train the open-vocabulary model on broad-vocabulary synthetic
 //! scenes (made on the fly from the shipped WordNet, knowledge and Housekeep votes).
 
+use crate::progress;
 use crate::{bad_input, Failure};
 use consor_baselines::receptacle_affinity::ReceptacleAffinity;
 use consor_knowledge::open::Vocabulary;
 use consor_model::open::encoding::OpenEncoder;
 use consor_model::open::train::{train_open_ensemble, OpenTrainConfig, OpenTrainEvent};
 use consor_model::ModelError;
-use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 
 /// Arguments of `consor train-open`.
@@ -57,12 +57,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
         vocabulary: &vocabulary,
         affinity: &affinity,
     };
-    let bar = ProgressBar::new(1);
-    bar.set_style(
-        ProgressStyle::with_template("{msg:<34} [{bar:30}] {pos}/{len} {elapsed_precise}")
-            .expect("valid template")
-            .progress_chars("=> "),
-    );
+    let bar = progress::bar("{msg:<34} [{bar:30}] {pos}/{len} {elapsed_precise}");
     let started = std::time::Instant::now();
     let summary = train_open_ensemble(
         &encoder,
@@ -86,21 +81,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
                 bar.set_position(done as u64);
                 bar.set_message(format!("epoch {epoch} loss {loss:.4}"));
             }
-            OpenTrainEvent::Epoch(r) => {
-                let line = format!(
-                    "epoch {:>2}: loss {:.4}, validation accuracy {:.1} %, {:.0} s",
-                    r.epoch,
-                    r.train_loss,
-                    100.0 * r.val_accuracy,
-                    r.seconds
-                );
-                // A hidden bar (output not a terminal) prints nothing: say it plainly.
-                if bar.is_hidden() {
-                    println!("{line}");
-                } else {
-                    bar.println(line);
-                }
-            }
+            OpenTrainEvent::Epoch(r) => progress::say(&bar, r.to_string()),
         },
     )
     .map_err(|e| match e {

@@ -73,20 +73,13 @@ impl OpenEncoded {
 
 /// Shared words of two names (Jaccard of their lower-cased word sets).
 fn shared_words(a: &str, b: &str) -> f64 {
-    let words = |s: &str| -> std::collections::BTreeSet<String> {
-        s.to_lowercase()
-            .split(|c: char| !c.is_alphanumeric())
-            .filter(|w| !w.is_empty() && !w.chars().all(|c| c.is_ascii_digit()))
-            .map(str::to_string)
+    let words = |s: &str| {
+        consor_knowledge::name_words(s)
+            .into_iter()
+            .filter(|w| !w.chars().all(|c| c.is_ascii_digit()))
             .collect()
     };
-    let (x, y) = (words(a), words(b));
-    let union = x.union(&y).count();
-    if union == 0 {
-        0.0
-    } else {
-        x.intersection(&y).count() as f64 / union as f64
-    }
+    consor_knowledge::jaccard(&words(a), &words(b))
 }
 
 /// Builds model inputs from the shipped knowledge.

@@ -299,22 +299,17 @@ pub fn most_similar_placed(
     placements: &[OpenPlacement],
 ) -> Result<Vec<Option<String>>, consor_knowledge::KnowledgeError> {
     let names: Vec<&str> = scene.objects().iter().map(String::as_str).collect();
-    let vectors = vocabulary.embed(&names)?;
-    let vector: std::collections::HashMap<&str, &[f32]> = names
-        .iter()
-        .copied()
-        .zip(vectors.iter().map(|v| &v[..]))
-        .collect();
+    let vector = vocabulary.embed_by_name(&names)?;
     Ok(scene
         .table()
         .iter()
         .zip(placements)
         .map(|(object, p)| {
-            let v = vector[object.as_str()];
+            let v = &vector[object.as_str()];
             scene.receptacles().get(p.receptacle).and_then(|r| {
                 r.objects
                     .iter()
-                    .map(|o| (o, consor_embed::cosine(v, vector[o.as_str()])))
+                    .map(|o| (o, consor_embed::cosine(v, &vector[o.as_str()])))
                     .max_by(|a, b| a.1.total_cmp(&b.1))
                     .map(|(o, _)| o.clone())
             })

@@ -165,20 +165,10 @@ impl OpenNet {
     /// A freshly initialised network.
     pub fn new(config: &OpenNetConfig, device: &Device) -> Self {
         let linear = |i, o| LinearConfig::new(i, o).init(device);
+        let widths = (config.d_model, config.d_ff, config.n_heads, config.dropout);
         OpenNet {
             input: linear(TOKEN_DIM, config.d_model),
-            layers: (0..config.n_layers)
-                .map(|_| {
-                    RelationalLayer::with_widths(
-                        config.d_model,
-                        config.d_ff,
-                        config.n_heads,
-                        config.dropout,
-                        RELATION_DIM,
-                        device,
-                    )
-                })
-                .collect(),
+            layers: RelationalLayer::stack(config.n_layers, widths, RELATION_DIM, device),
             pair_hidden: linear(config.d_model + PAIR_DIM, config.d_pair),
             pair_out: linear(config.d_pair, 1),
         }

@@ -12,7 +12,7 @@
 use super::encoding::{OpenEncoded, OpenEncoder};
 use super::network::{collate, loss, OpenNet, OpenNetConfig};
 use super::OpenModel;
-use crate::run::{epoch_generators, io, EpochLog, RunFiles, RunSummary};
+use crate::run::{epoch_generators, io, EpochLog, RunFiles, RunSummary, RunningLoss};
 use crate::ModelError;
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::prelude::*;
@@ -358,12 +358,7 @@ pub fn train_open(
             config.scenes, config.val_scenes, config.seed
         )
     };
-    let mut stopped_early = false;
-    for epoch in state.epochs_done + 1..=config.epochs {
-        if state.stale_epochs >= config.patience {
-            stopped_early = true;
-            break;
-        }
+    while let Some(epoch) = state.next_epoch(config.epochs, config.patience) {
         let started = Instant::now();
         let (mut rng, mut arng) = epoch_generators(config.seed, epoch, &device);
         let epoch_scenes: Vec<OpenScene> = if epoch > 1 {
@@ -375,7 +370,7 @@ pub fn train_open(
         let mut order: Vec<usize> = (0..encoded.len()).collect();
         order.shuffle(&mut rng);
         let batches: Vec<&[usize]> = order.chunks(config.batch_size).collect();
-        let (mut loss_sum, mut seen) = (0.0, 0usize);
+        let mut running = RunningLoss::default();
         for (i, b) in batches.iter().enumerate() {
             let refs: Vec<&OpenEncoded> = b.iter().map(|&j| &encoded[j]).collect();
             let batch = collate(&refs, &device);
@@ -383,13 +378,12 @@ pub fn train_open(
             let value = f64::from(l.clone().into_scalar::<f32>());
             let grads = GradientsParams::from_grads(l.backward(), &net);
             net = optim.step(config.learning_rate, net, grads);
-            loss_sum += value * b.len() as f64;
-            seen += b.len();
+            running.add(value, b.len());
             progress(OpenTrainEvent::Batch {
                 epoch,
                 done: i + 1,
                 total: batches.len(),
-                loss: loss_sum / seen as f64,
+                loss: running.mean(),
             });
         }
         let model = OpenModel::new(
@@ -402,11 +396,11 @@ pub fn train_open(
         let val = macro_accuracy(&model, &val_encoded);
         let record = OpenEpochRecord {
             epoch,
-            train_loss: loss_sum / seen.max(1) as f64,
+            train_loss: running.mean(),
             val_accuracy: val,
             seconds: started.elapsed().as_secs_f64(),
         };
-        files.finish_epoch(&mut state, record, &optim, |path| model.save(path))?;
+        files.finish_epoch(&mut state, epoch, val, record, &optim, |p| model.save(p))?;
         progress(OpenTrainEvent::Epoch(record));
     }
     let mut best = OpenModel::load(&files.best, &infer_device)?;
@@ -414,22 +408,27 @@ pub fn train_open(
     best.save(&files.best)?;
     let per_rule = per_rule(&best, &val_set, &val_encoded);
     Ok(OpenTrainSummary {
-        run: files.summary(state, stopped_early),
+        run: files.summary(state, config.epochs, config.patience),
         temperature: best.temperature,
         per_rule,
     })
 }
 
+impl std::fmt::Display for OpenEpochRecord {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        write!(
+            f,
+            "epoch {:>2}: loss {:.4}, validation accuracy {:.1} %, {:.0} s",
+            self.epoch,
+            self.train_loss,
+            100.0 * self.val_accuracy,
+            self.seconds
+        )
+    }
+}
+
 impl EpochLog for OpenEpochRecord {
     const CSV_HEADER: &'static str = "epoch,train_loss,val_accuracy,seconds";
-
-    fn epoch(&self) -> usize {
-        self.epoch
-    }
-
-    fn validation(&self) -> f64 {
-        self.val_accuracy
-    }
 
     fn csv_row(&self) -> String {
         format!(

@@ -1,0 +1,50 @@
+//! Types read from a JSON object by hand, inside serde's `visit_map`, so that
+//! serde_json attaches the line and column to the errors raised there. The visitor
+//! boilerplate is written once here: a type implements [`FromJsonMap`] and gets its
+//! `Deserialize` from [`deserialize_via_map!`](crate::deserialize_via_map).
+
+use serde::de::{MapAccess, Visitor};
+use serde::Deserializer;
+use std::fmt;
+use std::marker::PhantomData;
+
+/// A type read from a JSON object by hand.
+pub trait FromJsonMap<'de>: Sized {
+    /// What the input should be, for serde's "invalid type" messages.
+    const EXPECTING: &'static str;
+    /// Reads the object.
+    fn from_map<A: MapAccess<'de>>(map: A) -> Result<Self, A::Error>;
+}
+
+struct MapVisitor<T>(PhantomData<T>);
+
+impl<'de, T: FromJsonMap<'de>> Visitor<'de> for MapVisitor<T> {
+    type Value = T;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str(T::EXPECTING)
+    }
+
+    fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<T, A::Error> {
+        T::from_map(map)
+    }
+}
+
+/// `Deserialize::deserialize` of a [`FromJsonMap`] type.
+pub fn deserialize_map<'de, D: Deserializer<'de>, T: FromJsonMap<'de>>(
+    d: D,
+) -> Result<T, D::Error> {
+    d.deserialize_map(MapVisitor(PhantomData))
+}
+
+/// Implements `serde::Deserialize` for a [`FromJsonMap`] type.
+#[macro_export]
+macro_rules! deserialize_via_map {
+    ($t:ty) => {
+        impl<'de> serde::Deserialize<'de> for $t {
+            fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+                $crate::map::deserialize_map(d)
+            }
+        }
+    };
+}
