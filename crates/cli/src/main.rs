@@ -85,6 +85,20 @@ pub fn experiment_failure(e: consor_experiments::ExperimentError) -> Failure {
     }
 }
 
+/// The error and its causes, each cause left out when the message before already says
+/// it (most library errors print their cause in their own message).
+fn describe(e: &anyhow::Error) -> String {
+    let mut out = e.to_string();
+    for cause in e.chain().skip(1) {
+        let cause = cause.to_string();
+        if !out.contains(&cause) {
+            out.push_str(": ");
+            out.push_str(&cause);
+        }
+    }
+    out
+}
+
 fn main() -> ExitCode {
     // Die quietly on a closed pipe (`consor … | head`) like other Unix tools, instead of
     // panicking in println!.
@@ -112,11 +126,11 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(Failure::Input(e)) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", describe(&e));
             ExitCode::from(2)
         }
         Err(Failure::Other(e)) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", describe(&e));
             ExitCode::from(1)
         }
     }

@@ -122,3 +122,13 @@ pub enum ModelError {
         source: std::io::Error,
     },
 }
+
+impl ModelError {
+    /// A file or byte string named `name` that is not what it should be.
+    pub(crate) fn corrupt(name: &str, reason: &str) -> ModelError {
+        ModelError::Corrupt {
+            path: name.to_string(),
+            reason: reason.to_string(),
+        }
+    }
+}

@@ -388,19 +388,13 @@ impl Model {
 
     /// Reads a checkpoint file.
     pub fn load(path: &Path, device: &Device) -> Result<Model, ModelError> {
-        let bytes = std::fs::read(path).map_err(|source| ModelError::Io {
-            path: path.display().to_string(),
-            source,
-        })?;
+        let bytes = std::fs::read(path).map_err(crate::run::io(path))?;
         Model::from_bytes(&bytes, &path.display().to_string(), device)
     }
 
     /// Reads checkpoint bytes; `name` goes into errors.
     pub fn from_bytes(bytes: &[u8], name: &str, device: &Device) -> Result<Model, ModelError> {
-        let corrupt = |reason: &str| ModelError::Corrupt {
-            path: name.to_string(),
-            reason: reason.to_string(),
-        };
+        let corrupt = |reason: &str| ModelError::corrupt(name, reason);
         let (version, header, weights) = read_frame(bytes, MAGIC, &[1, CHECKPOINT_FORMAT], name)?;
         let header: CheckpointHeader = serde_json::from_slice(header)
             .map_err(|e| corrupt(&format!("unreadable header: {e}")))?;

@@ -9,7 +9,7 @@ use consor_knowledge::Knowledge;
 use consor_model::config::PlacementRule;
 use consor_model::open::encoding::OpenEncoder;
 use consor_model::open::OpenModel;
-use consor_model::{Model, ModelError};
+use consor_model::{Device, Model, ModelError};
 use consor_scene::{KeyStyle, NamedScene};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -55,41 +55,46 @@ impl ModelChoice {
 
 /// Loads a ConSOR-benchmark checkpoint at `path`, or the shipped one when `None`.
 pub fn load_benchmark_model(path: Option<&Path>) -> Result<Model, ServiceError> {
-    let device = consor_model::cpu_device();
-    match path {
-        Some(p) => Model::load(p, &device).map_err(ServiceError::BadModel),
-        None => {
-            let bytes = shipped::BENCHMARK.ok_or_else(|| {
-                ServiceError::Unprocessable(
-                    "this build has no shipped checkpoint (models/consor.ckpt); pass a \
-                     checkpoint file as the model"
-                        .into(),
-                )
-            })?;
-            Ok(Model::from_bytes(bytes, "shipped checkpoint", &device)?)
-        }
-    }
+    load_or_shipped(
+        path,
+        shipped::BENCHMARK,
+        "shipped checkpoint",
+        "this build has no shipped checkpoint (models/consor.ckpt); pass a checkpoint \
+         file as the model",
+        Model::load,
+        Model::from_bytes,
+    )
 }
 
 /// Loads an open-vocabulary checkpoint at `path`, or the shipped one when `None`.
 pub fn load_open_model(path: Option<&Path>) -> Result<OpenModel, ServiceError> {
+    load_or_shipped(
+        path,
+        shipped::OPEN,
+        "shipped open-vocabulary checkpoint",
+        "this build has no shipped open-vocabulary checkpoint (models/consor-open.ckpt); \
+         pass a checkpoint file as the model or train one with `consor train-open`",
+        OpenModel::load,
+        OpenModel::from_bytes,
+    )
+}
+
+/// A checkpoint file (a bad one is the caller's fault) or the shipped bytes (`name`
+/// in errors; `missing` when this build has none).
+fn load_or_shipped<M>(
+    path: Option<&Path>,
+    shipped: Option<&'static [u8]>,
+    name: &str,
+    missing: &str,
+    load: fn(&Path, &Device) -> Result<M, ModelError>,
+    from_bytes: fn(&[u8], &str, &Device) -> Result<M, ModelError>,
+) -> Result<M, ServiceError> {
     let device = consor_model::cpu_device();
     match path {
-        Some(p) => OpenModel::load(p, &device).map_err(ServiceError::BadModel),
+        Some(p) => load(p, &device).map_err(ServiceError::BadModel),
         None => {
-            let bytes = shipped::OPEN.ok_or_else(|| {
-                ServiceError::Unprocessable(
-                    "this build has no shipped open-vocabulary checkpoint \
-                     (models/consor-open.ckpt); pass a checkpoint file as the model or \
-                     train one with `consor train-open`"
-                        .into(),
-                )
-            })?;
-            Ok(OpenModel::from_bytes(
-                bytes,
-                "shipped open-vocabulary checkpoint",
-                &device,
-            )?)
+            let bytes = shipped.ok_or_else(|| ServiceError::Unprocessable(missing.into()))?;
+            Ok(from_bytes(bytes, name, &device)?)
         }
     }
 }

@@ -209,19 +209,13 @@ impl OpenModel {
 
     /// Reads a checkpoint file.
     pub fn load(path: &Path, device: &Device) -> Result<OpenModel, ModelError> {
-        let bytes = std::fs::read(path).map_err(|source| ModelError::Io {
-            path: path.display().to_string(),
-            source,
-        })?;
+        let bytes = std::fs::read(path).map_err(crate::run::io(path))?;
         OpenModel::from_bytes(&bytes, &path.display().to_string(), device)
     }
 
     /// Reads checkpoint bytes; `name` goes into errors.
     pub fn from_bytes(bytes: &[u8], name: &str, device: &Device) -> Result<OpenModel, ModelError> {
-        let corrupt = |reason: &str| ModelError::Corrupt {
-            path: name.to_string(),
-            reason: reason.to_string(),
-        };
+        let corrupt = |reason: &str| ModelError::corrupt(name, reason);
         let (version, header, weights) =
             crate::model::read_frame(bytes, MAGIC, &[1, OPEN_CHECKPOINT_FORMAT], name)?;
         let header: OpenHeader = serde_json::from_slice(header)
