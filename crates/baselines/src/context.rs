@@ -117,12 +117,7 @@ pub fn context_placement(
     scene: &NamedScene,
 ) -> Result<ContextPlacement, KnowledgeError> {
     let placed = scene.placed();
-    let table: Vec<&str> = scene.table().iter().map(String::as_str).collect();
-    let names: Vec<&str> = placed
-        .iter()
-        .map(|p| p.1)
-        .chain(table.iter().copied())
-        .collect();
+    let names = scene.placed_then_table();
     let described = vocabulary.describe(&names)?;
     let (placed_d, table_d) = described.split_at(placed.len());
     let best_receptacle =

@@ -105,13 +105,7 @@ pub fn evaluate(
         .map(|e| example_ceiling(knowledge, &e.initial))
         .collect();
     let mut by_schema = BTreeMap::new();
-    for s in Schema::TABLE_ORDER {
-        let idx: Vec<usize> = (0..examples.len())
-            .filter(|&i| examples[i].schema == s)
-            .collect();
-        if idx.is_empty() {
-            continue;
-        }
+    for (s, idx) in examples_by_schema(examples) {
         let m = Metrics::of(idx.iter().map(|&i| &outcomes[i]));
         let c: Vec<f64> = idx.iter().map(|&i| ceilings[i]).collect();
         by_schema.insert(s, group(&m, &c));
@@ -122,6 +116,21 @@ pub fn evaluate(
         by_schema,
         overall: group(&Metrics::of(&outcomes), &ceilings),
     })
+}
+
+/// The indices of each schema's examples, in the tables' schema order; schemas
+/// without examples are left out.
+pub fn examples_by_schema(examples: &[Example]) -> Vec<(Schema, Vec<usize>)> {
+    Schema::TABLE_ORDER
+        .into_iter()
+        .map(|s| {
+            let idx: Vec<usize> = (0..examples.len())
+                .filter(|&i| examples[i].schema == s)
+                .collect();
+            (s, idx)
+        })
+        .filter(|(_, idx)| !idx.is_empty())
+        .collect()
 }
 
 /// Evaluates a method on examples.

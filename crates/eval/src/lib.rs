@@ -15,7 +15,9 @@ pub mod published;
 pub use bayes::{bayes_bound, BayesBound, BayesOracle, BoundValue};
 pub use ceiling::{ceiling, consistent_schemas, example_ceiling};
 pub use error::EvalError;
-pub use evaluate::{evaluate, evaluate_method, Evaluation, GroupResult, Method};
+pub use evaluate::{
+    evaluate, evaluate_method, examples_by_schema, Evaluation, GroupResult, Method,
+};
 pub use oracle::{predict_each, Oracle};
 
 use consor_scene::Schema;

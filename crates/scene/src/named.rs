@@ -148,6 +148,15 @@ impl NamedScene {
             .collect()
     }
 
+    /// The names of the placed objects (receptacle by receptacle), then of the table's.
+    pub fn placed_then_table(&self) -> Vec<&str> {
+        self.placed()
+            .into_iter()
+            .map(|p| p.1)
+            .chain(self.table.iter().map(String::as_str))
+            .collect()
+    }
+
     /// How the input keyed its receptacles.
     pub fn key_style(&self) -> KeyStyle {
         self.style

@@ -183,13 +183,7 @@ pub fn context_breakdown(knowledge: &Knowledge, table: &TestTable) -> ContextBre
         .collect();
     let max_d = examples.iter().map(|e| e.edit_distance).max().unwrap_or(1);
     let mut by_table = Vec::new();
-    for schema in Schema::TABLE_ORDER {
-        let idx: Vec<usize> = (0..examples.len())
-            .filter(|&i| examples[i].schema == schema)
-            .collect();
-        if idx.is_empty() {
-            continue;
-        }
+    for (schema, idx) in consor_eval::examples_by_schema(examples) {
         let by_d = |f: &dyn Fn(usize) -> f64| -> ByTable {
             (1..=max_d)
                 .map(|d| {

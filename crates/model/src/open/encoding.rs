@@ -100,11 +100,7 @@ impl OpenEncoder<'_> {
         let receptacles = scene.receptacles();
         let placed = scene.placed();
         let table: Vec<&str> = scene.table().iter().map(String::as_str).collect();
-        let object_names: Vec<&str> = placed
-            .iter()
-            .map(|p| p.1)
-            .chain(table.iter().copied())
-            .collect();
+        let object_names = scene.placed_then_table();
         let vectors = self.vocabulary.embed(&object_names)?;
         let receptacle_names: Vec<&str> = receptacles.iter().map(|r| r.name.as_str()).collect();
         let receptacle_vectors = self.vocabulary.embed(&receptacle_names)?;
