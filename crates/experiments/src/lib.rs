@@ -102,6 +102,9 @@ pub enum ExperimentError {
     /// A figure could not be drawn.
     #[error(transparent)]
     Figure(#[from] consor_report::ReportError),
+    /// The t-SNE's one-thread pool could not be started.
+    #[error("starting a thread for the t-SNE: {0}")]
+    Threads(#[from] rayon::ThreadPoolBuildError),
     /// Writing the report failed.
     #[error(transparent)]
     Io(#[from] std::io::Error),

@@ -534,10 +534,7 @@ fn four_schema_scenes(
 /// thread: bhtsne sums its gradients on rayon's pool, whose float sums depend on how
 /// the work was split, so the layout changed from run to run.
 fn tsne(points: &[f32], d: usize, seed: u64) -> Result<Vec<(f64, f64)>, ExperimentError> {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .map_err(|e| ExperimentError::Io(std::io::Error::other(e)))?;
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
     Ok(pool.install(|| tsne_here(points, d, seed)))
 }
 
