@@ -1091,3 +1091,33 @@ fn serve_refuses_bad_settings_with_exit_2() {
         assert!(stderr(&o).contains(says), "{args:?}: {}", stderr(&o));
     }
 }
+
+#[test]
+fn messages_escape_and_bound_the_input_they_quote() {
+    let hidden = |e: &str| {
+        e.chars()
+            .any(|c| c.is_control() && c != '\n' || c == '\u{202e}')
+    };
+    // A receptacle name with a terminal escape and a right-to-left override.
+    let e = bad_input(
+        &["arrange", "-"],
+        Some("{\"scene\": {\"bin\\u001b[2J\\u202e\": [\"cup\"], \"table\": [\"fork\"]}}"),
+    );
+    assert!(!hidden(&e) && e.contains(r"\u{1b}[2J\u{202e}"), "{e:?}");
+    // A megabyte-long object name comes back as about 80 characters and its size.
+    let long = "a".repeat(1 << 20);
+    let scene = format!("{{\"scene\": {{\"bin\": [\"cup\"], \"table\": [\"{long}\"]}}}}");
+    let e = bad_input(&["arrange", "-"], Some(&scene));
+    assert!(e.len() < 1_000 && e.contains("(1,048,576 bytes)"), "{e}");
+    // An unknown key of a megabyte (serde's own message quotes it).
+    let scene =
+        format!("{{\"scene\": {{\"bin\": [\"cup\"], \"table\": [\"fork\"]}}, \"{long}\": 1}}");
+    let e = bad_input(&["arrange", "-"], Some(&scene));
+    assert!(e.len() < 1_000 && e.contains("bytes in all"), "{e}");
+    // An unknown ConSOR object with a newline and an escape in its name.
+    let e = bad_input(&["schemas", "Bowl", "Cu\np\u{1b}"], None);
+    assert!(
+        !hidden(e.trim_end()) && e.contains(r"\u{a}p\u{1b}"),
+        "{e:?}"
+    );
+}

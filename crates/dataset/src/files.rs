@@ -334,7 +334,10 @@ pub fn parse_examples(
                         path: source_name.to_string(),
                         line: i + 1,
                         column: 1,
-                        message: format!("example key {} appears twice", ex.key),
+                        message: format!(
+                            "example key {} appears twice",
+                            consor_knowledge::user_message(&ex.key)
+                        ),
                     });
                 }
                 out.push(ex);

@@ -33,7 +33,7 @@ pub enum KnowledgeError {
     #[error("{0}")]
     Embedding(String),
     /// A name that matches no known object category.
-    #[error("unknown object '{name}'{}", did_you_mean(.suggestions))]
+    #[error("unknown object {}{}", crate::user_text(.name, '\''), did_you_mean(.suggestions))]
     UnknownObject {
         /// The name as given.
         name: String,

@@ -15,6 +15,7 @@ mod error;
 mod lexicon;
 pub mod open;
 mod similarity;
+mod user_text;
 mod wordnet;
 
 pub use error::KnowledgeError;
@@ -128,6 +129,8 @@ struct RawObject {
     affordances: Option<Vec<bool>>,
     vector: Vec<f32>,
 }
+
+pub use user_text::{user_message, user_text};
 
 /// The key under which names are looked up: lower case, without spaces, `_` or `-`.
 pub fn name_key(name: &str) -> String {

@@ -10,7 +10,7 @@ pub enum SceneError {
     #[error("scene is empty: it holds no objects")]
     Empty,
     /// The object list and the contents of the containers differ.
-    #[error("the scene's objects list has {listed} × {object} but the containers and table hold {placed}")]
+    #[error("the scene's objects list has {listed} × {} but the containers and table hold {placed}", consor_knowledge::user_text(.object, '\''))]
     ObjectsMismatch {
         /// The first category whose counts differ.
         object: String,
@@ -65,11 +65,14 @@ impl SceneError {
     }
 }
 
-/// serde_json's message without its " at line L column C" suffix.
+/// serde_json's message without its " at line L column C" suffix, the input it quotes
+/// escaped and bounded ([`consor_knowledge::user_message`]).
 pub fn json_message(e: &serde_json::Error) -> String {
     let s = e.to_string();
-    match s.rfind(" at line ") {
-        Some(i) if e.line() > 0 => s[..i].to_string(),
-        _ => s,
-    }
+    let message = match s.rfind(" at line ") {
+        Some(i) if e.line() > 0 => &s[..i],
+        _ => &s,
+    };
+    // serde quotes keys and values as they came: escaped and bounded here.
+    consor_knowledge::user_message(message)
 }

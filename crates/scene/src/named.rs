@@ -84,8 +84,8 @@ impl NamedScene {
             check_receptacle_name(&r.name).map_err(SceneError::Invalid)?;
             if seen.contains(&r.name.as_str()) {
                 return Err(SceneError::Invalid(format!(
-                    "receptacle \"{}\" appears twice",
-                    r.name
+                    "receptacle {} appears twice",
+                    shown(&r.name)
                 )));
             }
             seen.push(&r.name);
@@ -247,26 +247,36 @@ impl NamedScene {
 /// Why a receptacle name is refused, if it is.
 pub fn check_receptacle_name(name: &str) -> Result<(), String> {
     if name.trim() != name || name.is_empty() {
-        return Err(format!("receptacle name {name:?} is empty or not trimmed"));
+        return Err(format!(
+            "receptacle name {} is empty or not trimmed",
+            shown(name)
+        ));
     }
     if name.eq_ignore_ascii_case("table") {
         return Err(format!(
-            "a receptacle may not be named {name:?}: \"table\" is the table, where objects wait to be put away"
+            "a receptacle may not be named {}: \"table\" is the table, where objects wait to be put away",
+            shown(name)
         ));
     }
     let n = name.chars().count();
     if n > MAX_RECEPTACLE_NAME {
         return Err(format!(
-            "receptacle name {:?}… is {n} characters long; at most {MAX_RECEPTACLE_NAME} are accepted",
-            name.chars().take(40).collect::<String>()
+            "receptacle name {} is {n} characters long; at most {MAX_RECEPTACLE_NAME} are accepted",
+            shown(name)
         ));
     }
     if name.chars().any(char::is_control) {
         return Err(format!(
-            "receptacle name {name:?} contains a control character"
+            "receptacle name {} contains a control character",
+            shown(name)
         ));
     }
     Ok(())
+}
+
+/// A name inside a message (escaped, bounded).
+fn shown(name: &str) -> String {
+    consor_knowledge::user_text(name, '"')
 }
 
 /// Why an object name is refused, if it is.
@@ -277,12 +287,15 @@ pub fn check_object_name(name: &str) -> Result<(), String> {
     let n = name.chars().count();
     if n > MAX_OBJECT_NAME {
         return Err(format!(
-            "object name {:?}… is {n} characters long; at most {MAX_OBJECT_NAME} are accepted",
-            name.chars().take(40).collect::<String>()
+            "object name {} is {n} characters long; at most {MAX_OBJECT_NAME} are accepted",
+            shown(name)
         ));
     }
     if name.chars().any(char::is_control) {
-        return Err(format!("object name {name:?} contains a control character"));
+        return Err(format!(
+            "object name {} contains a control character",
+            shown(name)
+        ));
     }
     Ok(())
 }
