@@ -1121,3 +1121,38 @@ fn messages_escape_and_bound_the_input_they_quote() {
         "{e:?}"
     );
 }
+
+#[test]
+fn input_files_are_utf8_a_byte_order_mark_is_skipped_and_others_are_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = r#"{"scene": {"pantry": ["rice"], "table": ["pasta"]}}"#;
+    let file = |name: &str, bytes: Vec<u8>| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, bytes).unwrap();
+        p.display().to_string()
+    };
+    let bom = file(
+        "bom.json",
+        [&b"\xEF\xBB\xBF"[..], scene.as_bytes()].concat(),
+    );
+    assert!(ok(&["arrange", &bom, "--json"], None).contains("pasta"));
+    let utf16: Vec<u8> = [0xFF, 0xFE]
+        .into_iter()
+        .chain(scene.encode_utf16().flat_map(u16::to_le_bytes))
+        .collect();
+    let utf16 = file("utf16.json", utf16);
+    let e = bad_input(&["arrange", &utf16], None);
+    assert!(
+        e.contains("the file is UTF-16 (little-endian); save it as UTF-8"),
+        "{e}"
+    );
+    let bad = file(
+        "bad.json",
+        b"{\"scene\": {\"pantry\": [\"ri\xFFce\"]}}".to_vec(),
+    );
+    let e = bad_input(&["arrange", &bad], None);
+    assert!(
+        e.contains(":1:26: invalid UTF-8 (byte 0xff at offset 25)"),
+        "{e}"
+    );
+}

@@ -10,7 +10,7 @@ pub enum SceneError {
     #[error("scene is empty: it holds no objects")]
     Empty,
     /// The object list and the contents of the containers differ.
-    #[error("the scene's objects list has {listed} × {} but the containers and table hold {placed}", consor_knowledge::user_text(.object, '\''))]
+    #[error("the scene's objects list has {listed} × {} but the containers and table hold {placed}", consor_knowledge::user_message(.object))]
     ObjectsMismatch {
         /// The first category whose counts differ.
         object: String,

@@ -16,12 +16,14 @@ pub mod map;
 pub mod named;
 pub mod schema;
 pub mod sed;
+mod text;
 
 pub use error::{json_message, SceneError};
 pub use json::{parse_scene, ObjectName};
 pub use named::{parse_named_scene, KeyStyle, NamedScene, Receptacle};
 pub use schema::{Partition, Schema};
 pub use sed::scene_edit_distance;
+pub use text::decode_text;
 
 use consor_knowledge::{Knowledge, ObjectId};
 use std::collections::BTreeMap;

@@ -23,16 +23,17 @@ use crate::{bad_input, experiment_failure, Failure};
 use std::io::Read;
 use std::path::Path;
 
-/// Reads a whole file, or standard input for `-`.
+/// Reads a whole file, or standard input for `-`, as UTF-8 text (a byte-order mark
+/// skipped; UTF-16, UTF-32 and invalid UTF-8 refused with the position).
 pub fn read_input(path: &Path) -> Result<String, Failure> {
-    let mut text = String::new();
+    let mut bytes = Vec::new();
     if path == Path::new("-") {
-        std::io::stdin().read_to_string(&mut text)?;
+        std::io::stdin().read_to_end(&mut bytes)?;
     } else {
-        text = std::fs::read_to_string(path)
+        bytes = std::fs::read(path)
             .map_err(|e| bad_input(anyhow::anyhow!("cannot read {}: {e}", path.display())))?;
     }
-    Ok(text)
+    consor_scene::decode_text(bytes, &source_name(path)).map_err(bad_input)
 }
 
 /// The name of an input in messages.
