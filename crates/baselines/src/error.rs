@@ -65,7 +65,7 @@ impl BaselineError {
         BaselineError::Json {
             path: path.to_path_buf(),
             line: e.line(),
-            column: e.column(),
+            column: e.column().max(1),
             message: e.to_string(),
         }
     }

@@ -331,7 +331,7 @@ pub fn read_log(path: &Path) -> Result<HashMap<String, LogEntry>, BaselineError>
         let entry: LogEntry = serde_json::from_str(&line).map_err(|e| BaselineError::Json {
             path: path.to_path_buf(),
             line: i + 1,
-            column: e.column(),
+            column: e.column().max(1),
             message: e.to_string(),
         })?;
         let keep = entry.reply.is_some() || out.get(&entry.key).is_none_or(|e| e.reply.is_none());

@@ -1156,3 +1156,13 @@ fn input_files_are_utf8_a_byte_order_mark_is_skipped_and_others_are_named() {
         "{e}"
     );
 }
+
+#[test]
+fn positions_are_one_based_at_the_start_of_a_line() {
+    // serde_json puts the end of this input at column 0 of line 2.
+    let e = bad_input(
+        &["arrange", "-"],
+        Some("{\"scene\": {\"bin\": [\"cup\"],\n"),
+    );
+    assert!(e.contains("<stdin>:2:1: "), "{e}");
+}

@@ -303,7 +303,7 @@ pub fn parse_examples(
     let err = |line: usize, e: &serde_json::Error| DatasetError::Parse {
         path: source_name.to_string(),
         line,
-        column: e.column(),
+        column: e.column().max(1),
         message: consor_scene::json_message(e),
     };
     match format {

@@ -65,7 +65,7 @@ pub fn read_scenarios(text: &str, source: &str) -> Result<Vec<Scenario>, SceneEr
         let at = |e: &serde_json::Error| SceneError::Json {
             source_name: source.to_string(),
             line: i + 1,
-            column: e.column(),
+            column: e.column().max(1),
             message: consor_scene::json_message(e),
         };
         let raw: RawScenario = serde_json::from_str(line).map_err(|e| at(&e))?;

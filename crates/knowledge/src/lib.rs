@@ -157,7 +157,7 @@ impl Knowledge {
     pub fn from_json(text: &str) -> Result<Knowledge, KnowledgeError> {
         let raw: RawKnowledge = serde_json::from_str(text).map_err(|e| KnowledgeError::Json {
             line: e.line(),
-            column: e.column(),
+            column: e.column().max(1),
             message: e.to_string(),
         })?;
         if raw.format_version != FORMAT_VERSION {

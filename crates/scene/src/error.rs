@@ -59,7 +59,8 @@ impl SceneError {
         SceneError::Json {
             source_name: source_name.to_string(),
             line: e.line(),
-            column: e.column(),
+            // serde_json counts 0 before a line's first character; positions are 1-based.
+            column: e.column().max(1),
             message: json_message(e),
         }
     }

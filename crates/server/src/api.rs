@@ -224,10 +224,10 @@ fn parse<T: serde::de::DeserializeOwned>(body: &[u8]) -> Result<T, ApiError> {
                 error: format!(
                     "malformed JSON at line {}, column {}: {message}",
                     e.line(),
-                    e.column()
+                    e.column().max(1)
                 ),
                 line: Some(e.line()),
-                column: Some(e.column()),
+                column: Some(e.column().max(1)),
                 status: StatusCode::BAD_REQUEST,
             },
             _ => ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, message),

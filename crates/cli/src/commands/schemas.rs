@@ -50,7 +50,7 @@ fn run_jsonl(knowledge: &Knowledge) -> Result<(), Failure> {
         let names: Vec<String> = serde_json::from_str(&line).map_err(|e| {
             at(format!(
                 "{}: expected a JSON array of object names: {}",
-                e.column(),
+                e.column().max(1),
                 consor_scene::json_message(&e)
             ))
         })?;

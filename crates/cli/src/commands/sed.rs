@@ -41,7 +41,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
                 bad_input(anyhow::anyhow!(
                     "<stdin>:{}:{}: {}",
                     i + 1,
-                    e.column(),
+                    e.column().max(1),
                     consor_scene::json_message(&e)
                 ))
             })?;
