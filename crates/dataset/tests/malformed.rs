@@ -468,12 +468,12 @@ fn cases() -> Vec<Case> {
     ));
 
     let t = format!("[\n{PUBLISHED}]");
-    // serde_json points one before the `[`
+    // serde_json points one before the `[` (its column 0); positions are 1-based
     v.push(published(
         "published_top_level_array",
         t,
         1,
-        Some(0),
+        Some(1),
         "invalid type: sequence, expected a JSON object mapping example keys to examples",
     ));
 
@@ -488,7 +488,7 @@ fn cases() -> Vec<Case> {
         "published_empty_file",
         String::new(),
         1,
-        Some(0),
+        Some(1),
         "EOF while parsing a value",
     ));
 

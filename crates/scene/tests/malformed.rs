@@ -161,13 +161,14 @@ const CASES: &[Case] = &[
         1,
         "trailing characters",
     ),
-    case("empty_input", "", 1, 0, "EOF while parsing a value"),
-    // four lines; the input ends after the final newline, at line 4 column 0
+    // positions are 1-based: serde_json's column 0 (before a line's first character) is 1
+    case("empty_input", "", 1, 1, "EOF while parsing a value"),
+    // four lines; the input ends after the final newline, at line 4 column 1
     case(
         "whitespace_only",
         "  \n\n  \t\n",
         4,
-        0,
+        1,
         "EOF while parsing a value",
     ),
     // a UTF-8 byte order mark is not JSON whitespace: rejected at the first character
