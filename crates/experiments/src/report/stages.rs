@@ -321,6 +321,9 @@ pub fn tsne_views(
     let Some(scenes) = four_schema_scenes(knowledge, &tables[0].examples) else {
         return Ok(None);
     };
+    // bhtsne sums its gradients on rayon's pool, whose float sums depend on how the
+    // work was split, so the layout changed from run to run: one thread keeps it fixed.
+    let one_thread = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
     let mut views = Vec::new();
     for (schema, initial, goal) in scenes {
         let arranged = model.arrange(knowledge, &initial)?.scene;
@@ -328,7 +331,7 @@ pub fn tsne_views(
         let labelled = model.encode_labelled(knowledge, &initial, &goal);
         let encoded = &labelled.input;
         let emb = model.embed(&[encoded]).remove(0);
-        let layout = tsne(&emb, model.config.d_embedding, 1)?;
+        let layout = one_thread.install(|| tsne(&emb, model.config.d_embedding, 1));
         let points = layout
             .iter()
             .enumerate()
@@ -530,15 +533,8 @@ fn four_schema_scenes(
     None
 }
 
-/// 2-D t-SNE (exact) of `n × d` row-major points, from a seeded initial layout, on one
-/// thread: bhtsne sums its gradients on rayon's pool, whose float sums depend on how
-/// the work was split, so the layout changed from run to run.
-fn tsne(points: &[f32], d: usize, seed: u64) -> Result<Vec<(f64, f64)>, ExperimentError> {
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
-    Ok(pool.install(|| tsne_here(points, d, seed)))
-}
-
-fn tsne_here(points: &[f32], d: usize, seed: u64) -> Vec<(f64, f64)> {
+/// 2-D t-SNE (exact) of `n × d` row-major points, from a seeded initial layout.
+fn tsne(points: &[f32], d: usize, seed: u64) -> Vec<(f64, f64)> {
     let n = points.len() / d.max(1);
     if n < 3 {
         return (0..n).map(|i| (i as f64, 0.0)).collect();
