@@ -11,6 +11,11 @@ use std::process::{Command, Output, Stdio};
 
 /// Runs `consor ARGS` with `stdin` (empty when `None`).
 fn consor(args: &[&str], stdin: Option<&str>) -> Output {
+    consor_bytes(args, stdin.unwrap_or("").as_bytes())
+}
+
+/// Runs `consor ARGS` with `stdin` given as bytes (not necessarily UTF-8).
+fn consor_bytes(args: &[&str], stdin: &[u8]) -> Output {
     let mut child = Command::new(env!("CARGO_BIN_EXE_consor"))
         .args(args)
         .stdin(Stdio::piped())
@@ -19,11 +24,11 @@ fn consor(args: &[&str], stdin: Option<&str>) -> Output {
         .spawn()
         .expect("start consor");
     let mut pipe = child.stdin.take().unwrap();
-    let input = stdin.unwrap_or("").to_string();
+    let input = stdin.to_vec();
     // a thread, so a large input cannot dead-lock against a full stdout pipe
     let writer = std::thread::spawn(move || {
         // consor may exit before reading everything (a bad line): ignore EPIPE
-        let _ = pipe.write_all(input.as_bytes());
+        let _ = pipe.write_all(&input);
     });
     let out = child.wait_with_output().expect("run consor");
     writer.join().unwrap();
@@ -371,50 +376,76 @@ fn schemas_jsonl_one_object_per_line() {
     assert_eq!(ok(&["schemas", "--jsonl"], Some("")), "");
 }
 
-#[test]
-fn schemas_jsonl_bad_lines_exit_2_naming_the_line() {
-    let good = "[\"Bowl\", \"Apple\"]\n";
-    let cases: &[(&str, String, &str)] = &[
-        (
-            "unknown object",
-            format!("{good}{good}[\"Bowl\", \"Bowel\"]\n"),
-            "did you mean Bowl",
-        ),
-        (
-            "malformed JSON",
-            format!("{good}[\"Bowl\", \n"),
-            "<stdin>:2",
-        ),
-        (
-            "not an array",
-            format!("{good}\n{{\"objects\": [\"Bowl\"]}}\n"),
-            "<stdin>:3",
-        ),
-        (
-            "number in the list",
-            format!("[\"Bowl\", 3]\n{good}"),
-            "<stdin>:1",
-        ),
-        ("empty list", format!("{good}[]\n"), "no objects"),
-        // CD has no WordNet synset: the class schema cannot be applied
-        (
-            "object without knowledge",
-            format!("{good}{good}{good}[\"CD\", \"Bowl\"]\n"),
-            "<stdin>:4: the class schema needs knowledge that CD does not have",
-        ),
-    ];
-    for (what, input, needle) in cases {
-        let e = bad_input(&["schemas", "--jsonl"], Some(input));
-        assert!(e.contains(needle), "{what}: {e}");
-        assert!(e.contains("<stdin>:"), "{what}: {e}");
-    }
-    let e = bad_input(&["schemas", "--jsonl"], Some(&cases[0].1));
+/// Runs a `--jsonl` command that must exit 2, and returns its answers, one per line.
+fn jsonl_answers(args: &[&str], input: &str) -> Vec<Value> {
+    let o = consor(args, Some(input));
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(
-        e.contains("<stdin>:3:") && e.contains("unknown object 'Bowel'"),
-        "{e}"
+        stderr(&o).contains("of the input lines were bad"),
+        "{}",
+        stderr(&o)
     );
-    let e = bad_input(&["schemas", "--jsonl"], Some(&cases[4].1));
-    assert!(e.contains("<stdin>:2:"), "{e}");
+    stdout(&o)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{l}: {e}")))
+        .collect()
+}
+
+#[test]
+fn schemas_jsonl_answers_every_line_naming_the_bad_ones() {
+    let good = "[\"Bowl\", \"Apple\"]\n";
+    let input = [
+        good,
+        "[\"Bowl\", \"Bowel\"]\n",
+        "[\"Bowl\", \n",
+        "\n",
+        "{\"objects\": [\"Bowl\"]}\n",
+        "[\"Bowl\", 3]\n",
+        "[]\n",
+        // CD has no WordNet synset: the class schema cannot be applied
+        "[\"CD\", \"Bowl\"]\n",
+        good,
+    ]
+    .concat();
+    let answers = jsonl_answers(&["schemas", "--jsonl"], &input);
+    let error = |v: &Value| v["error"].as_str().map(str::to_string);
+    let expected: [(Option<usize>, &str); 8] = [
+        (None, ""),
+        (Some(2), "line 2: unknown object 'Bowel'; did you mean Bowl"),
+        (
+            Some(3),
+            "line 3, column 9: expected a JSON array of object names: EOF",
+        ),
+        (
+            Some(5),
+            "line 5, column 1: expected a JSON array of object names: invalid type: map",
+        ),
+        (
+            Some(6),
+            "line 6, column 10: expected a JSON array of object names: invalid type: integer `3`",
+        ),
+        (Some(7), "line 7: no objects"),
+        (
+            Some(8),
+            "line 8: the class schema needs knowledge that CD does not have",
+        ),
+        (None, ""),
+    ];
+    assert_eq!(answers.len(), expected.len(), "{answers:?}");
+    for (v, (line, fragment)) in answers.iter().zip(expected) {
+        match line {
+            None => {
+                assert!(error(v).is_none(), "{v}");
+                assert_eq!(v["ooe"], json!([["Apple", "Bowl"]]), "{v}");
+            }
+            Some(n) => {
+                assert_eq!(v["line"], n, "{v}");
+                assert_eq!(v.as_object().unwrap().len(), 2, "{v}");
+                let e = error(v).unwrap();
+                assert!(e.starts_with(fragment), "line {n}: {e}");
+            }
+        }
+    }
 }
 
 #[test]
@@ -639,23 +670,29 @@ fn sed_jsonl() {
     for v in &got {
         assert_eq!(v.as_object().unwrap().len(), 1, "{v}");
     }
-    // a bad line: exit 2, naming line and column
-    let input = [pair(x, y), pair(x, r#"{"scene": {"1": ["Bowel"]}}"#)].concat();
-    let e = bad_input(&["sed", "--jsonl"], Some(&input));
-    assert!(
-        e.contains("<stdin>:2:") && e.contains("did you mean Bowl"),
-        "{e}"
-    );
-    let e = bad_input(
-        &["sed", "--jsonl"],
-        Some(&format!("{}{{\"a\": {x}}}\n", pair(x, y))),
-    );
-    assert!(
-        e.contains("<stdin>:2:") && e.contains("missing field `b`"),
-        "{e}"
-    );
-    let e = bad_input(&["sed", "--jsonl"], Some("xyz\n"));
-    assert!(e.contains("<stdin>:1:1:"), "{e}");
+    // bad lines are answered with their line and column, the others still answered
+    let input = [
+        pair(x, y),
+        pair(x, r#"{"scene": {"1": ["Bowel"]}}"#),
+        format!("{{\"a\": {x}}}\n"),
+        "xyz\n".to_string(),
+        pair(x, z),
+    ]
+    .concat();
+    let answers = jsonl_answers(&["sed", "--jsonl"], &input);
+    assert_eq!(answers.len(), 5, "{answers:?}");
+    assert_eq!(answers[0], json!({"sed": 1}));
+    assert_eq!(answers[4], json!({"sed": 0}));
+    for (i, fragment) in [
+        (1, "did you mean Bowl"),
+        (2, "missing field `b`"),
+        (3, "line 4, column 1: expected value"),
+    ] {
+        assert_eq!(answers[i]["line"], i + 1, "{}", answers[i]);
+        let e = answers[i]["error"].as_str().unwrap();
+        assert!(e.starts_with(&format!("line {}, column ", i + 1)), "{e}");
+        assert!(e.contains(fragment), "{e}");
+    }
 }
 
 // ------------------------------------------------------------------ consor dataset
@@ -908,7 +945,10 @@ fn arrange_jsonl_answers_every_line() {
     );
     assert_eq!(lines[1]["line"], 2);
     assert!(
-        lines[2]["error"].as_str().unwrap().starts_with("line 3:"),
+        lines[2]["error"]
+            .as_str()
+            .unwrap()
+            .starts_with("line 3, column 2: expected ident"),
         "{}",
         lines[2]
     );
@@ -1155,6 +1195,68 @@ fn input_files_are_utf8_a_byte_order_mark_is_skipped_and_others_are_named() {
         e.contains(":1:26: invalid UTF-8 (byte 0xff at offset 25)"),
         "{e}"
     );
+}
+
+#[test]
+fn jsonl_lines_are_utf8_each_bad_byte_answered_at_its_line() {
+    let scene = r#"{"scene": {"pantry": ["rice"], "table": ["pasta"]}}"#;
+    let published = r#"{"scene": {"1": ["Bowl"], "table": ["Cup"]}}"#;
+    let pair = format!(r#"{{"a": {published}, "b": {published}}}"#);
+    for (args, good) in [
+        (&["arrange", "--jsonl"][..], scene),
+        (&["sed", "--jsonl"][..], pair.as_str()),
+        (&["schemas", "--jsonl"][..], r#"["Bowl", "Apple"]"#),
+    ] {
+        // a byte-order mark on the first line is skipped; line 2 holds a bad byte
+        let i = good.find('e').unwrap();
+        let bad = [&good.as_bytes()[..i], b"\xFF", &good.as_bytes()[i..]].concat();
+        let input = [
+            &b"\xEF\xBB\xBF"[..],
+            good.as_bytes(),
+            b"\r\n",
+            &bad,
+            b"\n",
+            good.as_bytes(),
+            b"\n",
+        ]
+        .concat();
+        let o = consor_bytes(args, &input);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        let answers: Vec<Value> = stdout(&o)
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
+        assert_eq!(answers.len(), 3, "{args:?}: {answers:?}");
+        assert!(
+            answers[0].get("error").is_none(),
+            "{args:?}: {}",
+            answers[0]
+        );
+        assert!(
+            answers[2].get("error").is_none(),
+            "{args:?}: {}",
+            answers[2]
+        );
+        assert_eq!(answers[1]["line"], 2, "{args:?}");
+        let e = answers[1]["error"].as_str().unwrap();
+        assert!(e.starts_with("line 2, column "), "{args:?}: {e}");
+        assert!(
+            e.contains("invalid UTF-8 (byte 0xff at offset"),
+            "{args:?}: {e}"
+        );
+        // UTF-16 has no lines to answer: refused at once, naming the encoding
+        let utf16: Vec<u8> = [0xFF, 0xFE]
+            .into_iter()
+            .chain(good.encode_utf16().flat_map(u16::to_le_bytes))
+            .collect();
+        let o = consor_bytes(args, &utf16);
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        assert!(
+            stderr(&o).contains("the input is UTF-16 (little-endian); send UTF-8"),
+            "{args:?}: {}",
+            stderr(&o)
+        );
+    }
 }
 
 #[test]

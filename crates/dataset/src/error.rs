@@ -37,6 +37,9 @@ pub enum DatasetError {
     /// A schema could not be applied.
     #[error(transparent)]
     Schema(#[from] SchemaError),
+    /// A dataset file is not UTF-8 text (see [`consor_scene::decode_text`]).
+    #[error(transparent)]
+    Text(#[from] consor_scene::SceneError),
     /// A dataset file is malformed.
     #[error("{path}:{line}:{column}: {message}")]
     Parse {

@@ -286,7 +286,8 @@ pub fn detect_format(path: &Path, text: &str) -> FileFormat {
 
 /// Reads a dataset file in either format (see [`detect_format`]).
 pub fn load_examples(path: &Path) -> Result<Vec<Example>, DatasetError> {
-    let text = std::fs::read_to_string(path).map_err(|e| DatasetError::io(path, e))?;
+    let bytes = std::fs::read(path).map_err(|e| DatasetError::io(path, e))?;
+    let text = consor_scene::decode_text(bytes, &path.display().to_string())?;
     parse_examples(
         &text,
         &path.display().to_string(),

@@ -10,6 +10,7 @@
 //! receptacle; the macro mean averages scenes, the micro mean objects.
 
 use crate::EvalError;
+use consor_knowledge::user_text;
 use consor_scene::{NamedScene, SceneError};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -75,7 +76,11 @@ pub fn read_scenarios(text: &str, source: &str) -> Result<Vec<Scenario>, SceneEr
                 source_name: source.to_string(),
                 line: i + 1,
                 column: 1,
-                message: format!("scenario {}: no answer for table object {object:?}", raw.id),
+                message: format!(
+                    "scenario {}: no answer for table object {}",
+                    user_text(&raw.id, '"'),
+                    user_text(object, '"')
+                ),
             })?;
             answers.push(match answer {
                 RawAnswer::One(r) => vec![r.clone()],

@@ -44,18 +44,27 @@ pub fn read_household(path: &Path) -> Result<Option<Vec<Scenario>>, ExperimentEr
         source,
     };
     let file = std::fs::File::open(path).map_err(unreadable)?;
+    let mut reader = std::io::BufReader::new(file);
+    // The first non-blank line decides; it is read leniently here, and the whole file
+    // strictly below (an encoding fault is reported at its position there).
     let mut first = String::new();
-    for line in std::io::BufReader::new(file).lines() {
-        let line = line.map_err(unreadable)?;
-        if !line.trim().is_empty() {
-            first = line;
+    let mut line = Vec::new();
+    loop {
+        line.clear();
+        if reader.read_until(b'\n', &mut line).map_err(unreadable)? == 0 {
+            break;
+        }
+        let text = String::from_utf8_lossy(&line);
+        if !text.trim().is_empty() {
+            first = text.trim_start_matches('\u{feff}').to_string();
             break;
         }
     }
     if !household::is_household(&first) {
         return Ok(None);
     }
-    let text = std::fs::read_to_string(path).map_err(unreadable)?;
+    let bytes = std::fs::read(path).map_err(unreadable)?;
+    let text = consor_scene::decode_text(bytes, &path.display().to_string())?;
     Ok(Some(household::read_scenarios(
         &text,
         &path.display().to_string(),

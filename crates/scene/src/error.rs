@@ -66,8 +66,12 @@ impl SceneError {
     }
 }
 
+/// consor's one rule for null, as messages state it (see [`crate::map::optional`]).
+pub const NULL_RULE: &str = "null is not a value here: give one, or leave an optional key out";
+
 /// serde_json's message without its " at line L column C" suffix, the input it quotes
-/// escaped and bounded ([`consor_knowledge::user_message`]).
+/// escaped and bounded ([`consor_knowledge::user_message`]), and the null rule stated
+/// when a null was refused.
 pub fn json_message(e: &serde_json::Error) -> String {
     let s = e.to_string();
     let message = match s.rfind(" at line ") {
@@ -75,5 +79,10 @@ pub fn json_message(e: &serde_json::Error) -> String {
         _ => &s,
     };
     // serde quotes keys and values as they came: escaped and bounded here.
-    consor_knowledge::user_message(message)
+    let message = consor_knowledge::user_message(message);
+    if message.starts_with("invalid type: null") {
+        format!("{message} ({NULL_RULE})")
+    } else {
+        message
+    }
 }

@@ -120,6 +120,7 @@ impl<'de> FromJsonMap<'de> for ContainerMap {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawScene {
+    #[serde(default, deserialize_with = "crate::map::optional")]
     objects: Option<Vec<ObjectName>>,
     scene: ContainerMap,
     /// `consor arrange --json` adds its placements, questions and method; reading its output back

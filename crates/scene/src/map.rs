@@ -48,3 +48,18 @@ macro_rules! deserialize_via_map {
         }
     };
 }
+
+/// The one rule for null in consor's input: a key holds a value or is left out; null
+/// is refused wherever it appears. Serde reads an `Option` field's null as absent, so
+/// optional keys are read through this:
+/// `#[serde(default, deserialize_with = "consor_scene::map::optional")]`.
+pub fn optional<'de, D: Deserializer<'de>, T: serde::Deserialize<'de>>(
+    d: D,
+) -> Result<Option<T>, D::Error> {
+    match <Option<T> as serde::Deserialize>::deserialize(d)? {
+        Some(v) => Ok(Some(v)),
+        None => Err(serde::de::Error::custom(
+            "null for an optional key: give a value, or leave the key out",
+        )),
+    }
+}

@@ -415,6 +415,7 @@ impl<'de> FromJsonMap<'de> for ReceptacleMap {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawNamedScene {
+    #[serde(default, deserialize_with = "crate::map::optional")]
     objects: Option<Vec<ObjectText>>,
     scene: ReceptacleMap,
     /// `consor arrange --json` adds its placements, questions and method; reading its output back

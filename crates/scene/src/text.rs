@@ -4,23 +4,28 @@
 
 use crate::SceneError;
 
-/// The text of `bytes` read from `source` (a file name or `<stdin>`).
-pub fn decode_text(bytes: Vec<u8>, source: &str) -> Result<String, SceneError> {
+/// The encoding that `bytes` declare by a UTF-16 or UTF-32 byte-order mark, if any.
+pub fn foreign_encoding(bytes: &[u8]) -> Option<&'static str> {
     const BOMS: [(&[u8], &str); 4] = [
         (&[0x00, 0x00, 0xFE, 0xFF], "UTF-32 (big-endian)"),
         (&[0xFF, 0xFE, 0x00, 0x00], "UTF-32 (little-endian)"),
         (&[0xFE, 0xFF], "UTF-16 (big-endian)"),
         (&[0xFF, 0xFE], "UTF-16 (little-endian)"),
     ];
-    for (bom, encoding) in BOMS {
-        if bytes.starts_with(bom) {
-            return Err(SceneError::Json {
-                source_name: source.to_string(),
-                line: 1,
-                column: 1,
-                message: format!("the file is {encoding}; save it as UTF-8"),
-            });
-        }
+    BOMS.iter()
+        .find(|(bom, _)| bytes.starts_with(bom))
+        .map(|&(_, encoding)| encoding)
+}
+
+/// The text of `bytes` read from `source` (a file name or `<stdin>`).
+pub fn decode_text(bytes: Vec<u8>, source: &str) -> Result<String, SceneError> {
+    if let Some(encoding) = foreign_encoding(&bytes) {
+        return Err(SceneError::Json {
+            source_name: source.to_string(),
+            line: 1,
+            column: 1,
+            message: format!("the file is {encoding}; save it as UTF-8"),
+        });
     }
     let mut bytes = bytes;
     if bytes.starts_with(&[0xEF, 0xBB, 0xBF]) {

@@ -387,6 +387,21 @@ const CASES: &[Case] = &[
         20,
         "invalid type: null, expected a sequence",
     ),
+    // one rule for null: refused wherever it appears, optional keys included
+    case(
+        "objects_is_null",
+        "{\"objects\": null, \"scene\": {\"1\": [\"Bowl\"]}}",
+        1,
+        16,
+        "null for an optional key: give a value, or leave the key out",
+    ),
+    case(
+        "table_is_null",
+        "{\"scene\": {\"1\": [\"Bowl\"], \"table\": null}}",
+        1,
+        39,
+        "invalid type: null, expected a sequence (null is not a value here",
+    ),
     case(
         "table_is_string",
         "{\"scene\": {\"1\": [\"Bowl\"], \"table\": \"Cup\"}}",
@@ -811,9 +826,9 @@ fn published_layouts_are_accepted() {
         // keys in another order, scene before objects
         r#"{"scene": {"2": [], "table": ["Apple"], "1": ["Bowl", "Cup"]}, "objects": ["Bowl", "Cup", "Apple"]}"#,
         r#"{"scene": {"2": [], "1": ["Bowl", "Cup"], "table": ["Apple"]}, "objects": ["Apple", "Cup", "Bowl"]}"#,
-        // objects omitted, or null
+        // objects omitted (null is refused: see objects_is_null)
         r#"{"scene": {"1": ["Bowl", "Cup"], "2": [], "table": ["Apple"]}}"#,
-        r#"{"objects": null, "scene": {"table": ["Apple"], "2": [], "1": ["Bowl", "Cup"]}}"#,
+        r#"{"scene": {"table": ["Apple"], "2": [], "1": ["Bowl", "Cup"]}}"#,
         // pretty-printed with indent 4, as the published files
         "{\n    \"objects\": [\n        \"Bowl\",\n        \"Cup\",\n        \"Apple\"\n    ],\n    \"scene\": {\n        \"2\": [],\n        \"table\": [\n            \"Apple\"\n        ],\n        \"1\": [\n            \"Bowl\",\n            \"Cup\"\n        ]\n    }\n}\n",
         // CRLF line ends and surrounding whitespace

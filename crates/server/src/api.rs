@@ -67,6 +67,7 @@ impl IntoResponse for ApiError {
 #[derive(Debug, Deserialize, ToSchema)]
 pub struct ArrangeRequest {
     /// Leave objects whose probability is under this on the table and ask about them.
+    #[serde(default, deserialize_with = "consor_scene::map::optional")]
     pub ask_below: Option<f64>,
     /// The scene: `{"objects"?: [...], "scene": {"pantry": [...], "table": [...]}}`.
     #[serde(flatten)]
@@ -94,6 +95,7 @@ pub struct SchemasRequest {
 #[derive(Debug, Deserialize, ToSchema)]
 pub struct DrawRequest {
     /// The picture's title.
+    #[serde(default, deserialize_with = "consor_scene::map::optional")]
     pub title: Option<String>,
     /// The scene, as for `/v1/arrange`.
     #[serde(flatten)]

@@ -4,14 +4,13 @@
 //! which placed the scene: `consor-open` (the default, any names, probabilities),
 //! `consor-benchmark` (the 67 ConSOR objects, similarities) or a checkpoint file.
 
+use super::jsonl::{answer_lines, line_fault};
 use super::models::service_failure;
 use super::{read_input, source_name};
 use crate::{bad_input, Failure};
 use consor_scene::{parse_named_scene, NamedScene};
 use consor_service::explain::receptacle_label;
 use consor_service::{Arrangement, Limits, ModelChoice, Placer};
-use serde_json::json;
-use std::io::{BufRead, Write};
 use std::path::PathBuf;
 
 /// Arguments of `consor arrange`.
@@ -77,36 +76,13 @@ pub fn run(args: Args) -> Result<(), Failure> {
 }
 
 fn run_jsonl(placer: &Placer, ask_below: Option<f64>) -> Result<(), Failure> {
-    let stdin = std::io::stdin();
-    let mut out = std::io::stdout().lock();
-    let mut bad = 0usize;
-    for (i, line) in stdin.lock().lines().enumerate() {
-        let n = i + 1;
-        let line = line.map_err(|e| bad_input(anyhow::anyhow!("line {n}: cannot read: {e}")))?;
-        if line.trim().is_empty() {
-            continue;
-        }
-        let answer = parse_named_scene(&line, &format!("line {n}"))
-            .map_err(|e| e.to_string())
-            .and_then(|initial| {
-                placer
-                    .arrange(&initial, ask_below)
-                    .map_err(|e| format!("line {n}: {e}"))
-            })
-            .and_then(|a| serde_json::to_value(&a).map_err(|e| e.to_string()));
-        let v = answer.unwrap_or_else(|error| {
-            bad += 1;
-            json!({"error": error, "line": n})
-        });
-        writeln!(out, "{v}")?;
-    }
-    out.flush()?;
-    if bad > 0 {
-        return Err(bad_input(anyhow::anyhow!(
-            "{bad} of the input lines were bad"
-        )));
-    }
-    Ok(())
+    answer_lines(|line, n| {
+        let initial = parse_named_scene(line, "").map_err(|e| line_fault(n, &e))?;
+        let arranged = placer
+            .arrange(&initial, ask_below)
+            .map_err(|e| format!("line {n}: {e}"))?;
+        serde_json::to_value(&arranged).map_err(|e| format!("line {n}: {e}"))
+    })
 }
 
 fn print_text(initial: &NamedScene, arranged: &Arrangement) {

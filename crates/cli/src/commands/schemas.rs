@@ -1,12 +1,12 @@
 //! `consor schemas`: the goal of an object multiset under every schema.
 
+use super::jsonl::answer_lines;
 use super::models::service_failure;
-use crate::{bad_input, Failure};
+use crate::Failure;
 use consor_knowledge::{Knowledge, ObjectId};
 use consor_scene::schema::SchemaGoals;
 use consor_scene::Schema;
 use consor_service::answers;
-use std::io::{BufRead, BufWriter, Write};
 
 /// Arguments of `consor schemas`.
 #[derive(clap::Args)]
@@ -39,28 +39,19 @@ pub fn run(args: Args) -> Result<(), Failure> {
 }
 
 fn run_jsonl(knowledge: &Knowledge) -> Result<(), Failure> {
-    let stdin = std::io::stdin().lock();
-    let mut out = BufWriter::new(std::io::stdout().lock());
-    for (i, line) in stdin.lines().enumerate() {
-        let line = line?;
-        if line.trim().is_empty() {
-            continue;
-        }
-        let at = |m: String| bad_input(anyhow::anyhow!("<stdin>:{}:{m}", i + 1));
-        let names: Vec<String> = serde_json::from_str(&line).map_err(|e| {
-            at(format!(
-                "{}: expected a JSON array of object names: {}",
+    answer_lines(|line, n| {
+        let names: Vec<String> = serde_json::from_str(line).map_err(|e| {
+            format!(
+                "line {n}, column {}: expected a JSON array of object names: {}",
                 e.column().max(1),
                 consor_scene::json_message(&e)
-            ))
+            )
         })?;
-        let objects = answers::resolve(knowledge, &names).map_err(|e| at(format!(" {e}")))?;
-        let goals = answers::schema_goals(knowledge, &objects).map_err(|e| at(format!(" {e}")))?;
-        serde_json::to_writer(&mut out, &answers::schema_goals_json(knowledge, &goals))?;
-        out.write_all(b"\n")?;
-    }
-    out.flush()?;
-    Ok(())
+        let at = |e: consor_service::ServiceError| format!("line {n}: {e}");
+        let objects = answers::resolve(knowledge, &names).map_err(at)?;
+        let goals = answers::schema_goals(knowledge, &objects).map_err(at)?;
+        Ok(answers::schema_goals_json(knowledge, &goals))
+    })
 }
 
 fn table(knowledge: &Knowledge, objects: &[ObjectId], goals: &SchemaGoals) -> String {

@@ -1,10 +1,10 @@
 //! `consor sed`: scene edit distance between two scenes.
 
+use super::jsonl::{answer_lines, line_fault};
 use super::{read_input, source_name};
 use crate::{bad_input, Failure};
-use consor_scene::{parse_scene, scene_edit_distance, Scene};
+use consor_scene::{parse_scene, scene_edit_distance, Scene, SceneError};
 use serde::Deserialize;
-use std::io::{BufRead, BufWriter, Write};
 use std::path::PathBuf;
 
 /// Arguments of `consor sed`.
@@ -31,26 +31,11 @@ struct Pair {
 /// Runs the command.
 pub fn run(args: Args) -> Result<(), Failure> {
     if args.jsonl {
-        let mut out = BufWriter::new(std::io::stdout().lock());
-        for (i, line) in std::io::stdin().lock().lines().enumerate() {
-            let line = line?;
-            if line.trim().is_empty() {
-                continue;
-            }
-            let pair: Pair = serde_json::from_str(&line).map_err(|e| {
-                bad_input(anyhow::anyhow!(
-                    "<stdin>:{}:{}: {}",
-                    i + 1,
-                    e.column().max(1),
-                    consor_scene::json_message(&e)
-                ))
-            })?;
-            let sed = scene_edit_distance(&pair.a, &pair.b);
-            serde_json::to_writer(&mut out, &serde_json::json!({ "sed": sed }))?;
-            out.write_all(b"\n")?;
-        }
-        out.flush()?;
-        return Ok(());
+        return answer_lines(|line, n| {
+            let pair: Pair = serde_json::from_str(line)
+                .map_err(|e| line_fault(n, &SceneError::from_json("", &e)))?;
+            Ok(serde_json::json!({ "sed": scene_edit_distance(&pair.a, &pair.b) }))
+        });
     }
     let (a, b) = (
         args.a.expect("clap requires a"),
