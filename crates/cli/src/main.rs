@@ -6,6 +6,7 @@ mod commands;
 mod progress;
 
 use clap::{Parser, Subcommand};
+use consor_knowledge::terminal_safe;
 use std::process::ExitCode;
 
 // The network's tensors are fresh allocations of up to megabytes each; glibc's malloc
@@ -106,7 +107,16 @@ fn main() -> ExitCode {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        // --help and --version print as clap prints them; a usage error quotes the
+        // argument given, so it goes through the terminal guard like every message.
+        Err(e) if !e.use_stderr() => e.exit(),
+        Err(e) => {
+            eprint!("{}", terminal_safe(&e.render().to_string()));
+            return ExitCode::from(2);
+        }
+    };
     let result = match cli.command {
         Command::Schemas(a) => commands::schemas::run(a),
         Command::Sed(a) => commands::sed::run(a),
@@ -126,11 +136,11 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(Failure::Input(e)) => {
-            eprintln!("error: {}", describe(&e));
+            eprintln!("error: {}", terminal_safe(&describe(&e)));
             ExitCode::from(2)
         }
         Err(Failure::Other(e)) => {
-            eprintln!("error: {}", describe(&e));
+            eprintln!("error: {}", terminal_safe(&describe(&e)));
             ExitCode::from(1)
         }
     }

@@ -1160,6 +1160,17 @@ fn messages_escape_and_bound_the_input_they_quote() {
         !hidden(e.trim_end()) && e.contains(r"\u{a}p\u{1b}"),
         "{e:?}"
     );
+    // File names, model names and usage errors quote what was typed.
+    for args in [
+        &["arrange", "scene\u{1b}[31m\u{202e}.json"][..],
+        &["arrange", "--model", "m\u{1b}[2J", "x.json"],
+        &["sed", "a\u{7}.json", "b.json"],
+        &["eval", "--data", "d\u{1b}]0;title\u{7}.jsonl"],
+        &["arrange", "--ask-below", "\u{1b}[2J", "x.json"],
+    ] {
+        let e = bad_input(args, None);
+        assert!(!hidden(e.trim_end()), "{args:?}: {e:?}");
+    }
 }
 
 #[test]

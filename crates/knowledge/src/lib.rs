@@ -130,7 +130,7 @@ struct RawObject {
     vector: Vec<f32>,
 }
 
-pub use user_text::{user_message, user_text};
+pub use user_text::{terminal_safe, user_message, user_text};
 
 /// The key under which names are looked up: lower case, without spaces, `_` or `-`.
 pub fn name_key(name: &str) -> String {

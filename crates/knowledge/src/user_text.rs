@@ -89,6 +89,21 @@ pub fn user_message(message: &str) -> String {
     out
 }
 
+/// A message as printed to a terminal: hidden characters escaped as `\u{1b}`, except
+/// line breaks and tabs, which messages use; nothing cut. The last guard, for text
+/// that reached a message unrendered (a file name, an operating system's error).
+pub fn terminal_safe(message: &str) -> String {
+    let mut out = String::with_capacity(message.len());
+    for c in message.chars() {
+        if hidden(c) && c != '\n' && c != '\t' {
+            let _ = write!(out, "\\u{{{:x}}}", c as u32);
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -102,6 +117,10 @@ mod tests {
         );
         assert_eq!(user_text(r#"say "hi"\"#, '"'), r#""say \"hi\"\\""#);
         assert_eq!(user_message("line\u{7}\u{200b}"), r"line\u{7}\u{200b}");
+        assert_eq!(
+            terminal_safe("a\u{1b}[2J\u{202e}\n\tb\r"),
+            "a\\u{1b}[2J\\u{202e}\n\tb\\u{d}"
+        );
     }
 
     #[test]

@@ -152,6 +152,20 @@ async fn valid_json_consor_cannot_take_is_422() {
             r#"{"scene": {"a": ["x"], "b": [], "c": [], "table": ["y"]}}"#,
             "3 receptacles",
         ),
+        // one rule for null: refused, optional keys too
+        (
+            r#"{"scene": {"a": ["x"], "table": ["y"]}, "ask_below": null}"#,
+            "null for an optional key",
+        ),
+        (
+            r#"{"objects": null, "scene": {"a": ["x"], "table": ["y"]}}"#,
+            "null for an optional key",
+        ),
+        (
+            r#"{"scene": {"a": ["x"], "table": null}}"#,
+            "null is not a value here",
+        ),
+        (r#"{"scene": {"a": null, "table": ["y"]}}"#, "null"),
     ] {
         let (status, text) = request(server.addr, "POST", "/v1/arrange", body).await;
         assert_eq!(status, 422, "{body}: {text}");

@@ -32,7 +32,7 @@ pub fn read_input(path: &Path) -> Result<String, Failure> {
         std::io::stdin().read_to_end(&mut bytes)?;
     } else {
         bytes = std::fs::read(path)
-            .map_err(|e| bad_input(anyhow::anyhow!("cannot read {}: {e}", path.display())))?;
+            .map_err(|e| bad_input(anyhow::anyhow!("cannot read {}: {e}", source_name(path))))?;
     }
     consor_scene::decode_text(bytes, &source_name(path)).map_err(bad_input)
 }
@@ -42,7 +42,7 @@ pub fn source_name(path: &Path) -> String {
     if path == Path::new("-") {
         "<stdin>".to_string()
     } else {
-        path.display().to_string()
+        consor_knowledge::user_message(&path.display().to_string())
     }
 }
 
