@@ -1171,6 +1171,12 @@ fn messages_escape_and_bound_the_input_they_quote() {
         let e = bad_input(args, None);
         assert!(!hidden(e.trim_end()), "{args:?}: {e:?}");
     }
+    // Names are printed in text output through the same guard; JSON keeps them exact.
+    let scene = r#"{"scene": {"bin\u202e": ["cup"], "table": ["fork"]}}"#;
+    let text = ok(&["arrange", "-"], Some(scene));
+    assert!(!hidden(&text) && text.contains(r"bin\u{202e}:"), "{text}");
+    let json: Value = serde_json::from_str(&ok(&["arrange", "-", "--json"], Some(scene))).unwrap();
+    assert!(json["scene"]["bin\u{202e}"].is_array(), "{json}");
 }
 
 #[test]

@@ -71,7 +71,10 @@ pub fn run(args: Args) -> Result<(), Failure> {
         println!("{}", serde_json::to_string_pretty(&arranged)?);
         return Ok(());
     }
-    print_text(&initial, &arranged);
+    print!(
+        "{}",
+        consor_knowledge::terminal_safe(&text(&initial, &arranged))
+    );
     Ok(())
 }
 
@@ -85,10 +88,15 @@ fn run_jsonl(placer: &Placer, ask_below: Option<f64>) -> Result<(), Failure> {
     })
 }
 
-fn print_text(initial: &NamedScene, arranged: &Arrangement) {
+/// The arranged scene as text; names are the user's, so the caller prints it through
+/// the terminal guard.
+fn text(initial: &NamedScene, arranged: &Arrangement) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
     let label = |r: usize| receptacle_label(initial, r);
     let placed = &arranged.placements;
-    println!(
+    let _ = writeln!(
+        s,
         "{} objects put away by {}:\n",
         placed.len(),
         arranged.method
@@ -110,7 +118,8 @@ fn print_text(initial: &NamedScene, arranged: &Arrangement) {
         } else {
             items.join(", ")
         };
-        println!(
+        let _ = writeln!(
+            s,
             "  {:<width$}  {shown}",
             format!("{}:", label(r)),
             width = width + 1
@@ -118,14 +127,15 @@ fn print_text(initial: &NamedScene, arranged: &Arrangement) {
     }
     if !arranged.ask.is_empty() {
         let left: Vec<&str> = arranged.ask.iter().map(|q| q.object.as_str()).collect();
-        println!(
+        let _ = writeln!(
+            s,
             "  {:<width$}  {}",
             "table:",
             left.join(", "),
             width = width + 1
         );
     }
-    println!("\n  + newly placed\n");
+    let _ = writeln!(s, "\n  + newly placed\n");
     let owidth = placed
         .iter()
         .map(|p| p.object.chars().count())
@@ -142,7 +152,10 @@ fn print_text(initial: &NamedScene, arranged: &Arrangement) {
         "similarity"
     };
     if !placed.is_empty() {
-        println!("  {what} of the chosen container (and of the next best), and why:\n");
+        let _ = writeln!(
+            s,
+            "  {what} of the chosen container (and of the next best), and why:\n"
+        );
     }
     for p in placed {
         let score = p.probability.or(p.similarity).unwrap_or(f64::NAN);
@@ -158,17 +171,19 @@ fn print_text(initial: &NamedScene, arranged: &Arrangement) {
         } else {
             format!("; like {}", p.because.join(", "))
         };
-        println!(
+        let _ = writeln!(
+            s,
             "  {:<owidth$} → {:<lwidth$}   {score:.3} ({runner}){because}",
             p.object,
             label(p.receptacle),
         );
-        println!("  {:<owidth$}   {}", "", p.principle);
+        let _ = writeln!(s, "  {:<owidth$}   {}", "", p.principle);
     }
     if !arranged.ask.is_empty() {
-        println!("\n  left on the table, to ask:\n");
+        let _ = writeln!(s, "\n  left on the table, to ask:\n");
         for q in &arranged.ask {
-            println!("  {} ({:.3})", q.question, q.probability);
+            let _ = writeln!(s, "  {} ({:.3})", q.question, q.probability);
         }
     }
+    s
 }

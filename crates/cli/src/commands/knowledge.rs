@@ -3,6 +3,7 @@
 use super::models::service_failure;
 use crate::Failure;
 use consor_knowledge::open::{Description, Vocabulary};
+use consor_knowledge::terminal_safe;
 use consor_service::answers;
 use serde_json::Value;
 
@@ -41,8 +42,11 @@ pub fn run(args: Args) -> Result<(), Failure> {
 fn print_text(v: &Vocabulary, d: &Description) {
     let k = v.knowledge();
     match d.known {
-        Some(id) => println!("{}: known object {}", d.name, k.name(id)),
-        None => println!("{}: not a known object; labels inferred", d.name),
+        Some(id) => println!("{}: known object {}", terminal_safe(&d.name), k.name(id)),
+        None => println!(
+            "{}: not a known object; labels inferred",
+            terminal_safe(&d.name)
+        ),
     }
     match &d.sense {
         Some(s) => {
