@@ -337,7 +337,7 @@ pub fn parse_examples(
                         column: 1,
                         message: format!(
                             "example key {} appears twice",
-                            consor_knowledge::user_message(&ex.key)
+                            consor_knowledge::user_text(&ex.key, '"')
                         ),
                     });
                 }
