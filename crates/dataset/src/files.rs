@@ -250,14 +250,20 @@ impl<'de> FromJsonMap<'de> for PublishedFile {
             held.sort_unstable();
             if listed != held {
                 return Err(de::Error::custom(format!(
-                    "example {key}: its objects list differs from the objects of its scenes"
+                    "example {}: its objects list differs from the objects of its scenes",
+                    consor_knowledge::user_text(&key, '"')
                 )));
             }
-            validate(&r.initial, &r.goal, r.edit_distance)
-                .map_err(|m| de::Error::custom(format!("example {key}: {m}")))?;
+            validate(&r.initial, &r.goal, r.edit_distance).map_err(|m| {
+                de::Error::custom(format!(
+                    "example {}: {m}",
+                    consor_knowledge::user_text(&key, '"')
+                ))
+            })?;
             if !keys.insert(key.clone()) {
                 return Err(de::Error::custom(format!(
-                    "example key {key} appears twice"
+                    "example key {} appears twice",
+                    consor_knowledge::user_text(&key, '"')
                 )));
             }
             out.push(Example {

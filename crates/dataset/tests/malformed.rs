@@ -346,7 +346,7 @@ fn cases() -> Vec<Case> {
         t,
         3,
         Some(1),
-        "example key a appears twice",
+        r#"example key "a" appears twice"#,
     ));
 
     v.push(jsonl(
@@ -455,7 +455,7 @@ fn cases() -> Vec<Case> {
         t,
         46,
         Some(5),
-        "example class-aliased-id7.dist1: its objects list differs from the objects of its scenes",
+        r#"example "class-aliased-id7.dist1": its objects list differs from the objects of its scenes"#,
     ));
 
     let t = published_with("\"Cup\",\n            \"Apple\"\n", "\"Cup\"\n");
@@ -533,7 +533,7 @@ fn cases() -> Vec<Case> {
         t,
         97,
         Some(1),
-        "example key class-aliased-id7.dist1 appears twice",
+        r#"example key "class-aliased-id7.dist1" appears twice"#,
     ));
 
     let t = published_with("\"edit_distance\": 1", "\"edit_distance\": 3");
@@ -542,7 +542,7 @@ fn cases() -> Vec<Case> {
         t,
         46,
         Some(5),
-        "example class-aliased-id7.dist1: edit_distance is 3 but the scenes are 1 move apart",
+        r#"example "class-aliased-id7.dist1": edit_distance is 3 but the scenes are 1 move apart"#,
     ));
 
     // the goal's "table": [] of the first example holds the Cup instead of container 1
@@ -555,7 +555,7 @@ fn cases() -> Vec<Case> {
         t,
         45,
         Some(5),
-        "example class-aliased-id7.dist1: the goal scene has 1 object on the table",
+        r#"example "class-aliased-id7.dist1": the goal scene has 1 object on the table"#,
     ));
 
     // the first example's goal gets a third container

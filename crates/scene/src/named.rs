@@ -359,7 +359,8 @@ impl<'de> FromJsonMap<'de> for ReceptacleMap {
             check_receptacle_name(name).map_err(de::Error::custom)?;
             if entries.iter().any(|(n, _)| n == name) {
                 return Err(de::Error::custom(format!(
-                    "receptacle \"{name}\" appears twice (names are compared after trimming spaces)"
+                    "receptacle {} appears twice (names are compared after trimming spaces)",
+                    shown(name)
                 )));
             }
             entries.push((name.to_string(), texts(map.next_value()?)));
