@@ -65,6 +65,8 @@ pub struct LargeScene {
     pub table: usize,
     /// Milliseconds to arrange it (median of three).
     pub ms: f64,
+    /// Network passes (rounds of sequential placement) it took.
+    pub rounds: usize,
 }
 
 /// Object counts of the large-scene measurement (each twice the one before, so the
@@ -88,9 +90,10 @@ pub fn bench_large(
             let table: Vec<_> = (2..n.max(3)).map(|_| draw()).collect();
             let scene = consor_scene::Scene::new(containers, table)?;
             let mut times = Vec::new();
+            let mut rounds = 0;
             for _ in 0..3 {
                 let t = Instant::now();
-                model.arrange(knowledge, &scene)?;
+                rounds = model.arrange(knowledge, &scene)?.rounds;
                 times.push(t.elapsed().as_secs_f64() * 1e3);
             }
             times.sort_by(f64::total_cmp);
@@ -98,6 +101,7 @@ pub fn bench_large(
                 objects: scene.objects().len(),
                 table: scene.table().len(),
                 ms: times[1],
+                rounds,
             })
         })
         .collect()

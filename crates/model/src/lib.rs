@@ -21,7 +21,7 @@ pub mod train;
 mod error;
 
 pub use error::{ConfigError, ModelError};
-pub use model::{Arrangement, Model, ModelMethod, PlacedObject};
+pub use model::{Arrangement, Model, ModelMethod, PlacedObject, MAX_ROUNDS};
 pub use run::RunSummary;
 
 /// Where tensors live (the CPU, [`cpu_device`]); re-exported so callers need not

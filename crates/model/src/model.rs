@@ -100,7 +100,13 @@ pub struct Arrangement {
     pub scene: Scene,
     /// Per table object, in the initial scene's table order.
     pub placed: Vec<PlacedObject>,
+    /// Network passes it took: 1 all at once, at most [`MAX_ROUNDS`] sequentially.
+    pub rounds: usize,
 }
+
+/// A scene placed by [`Model::place_group`]: the arranged scene, the choice for each
+/// initial table object, and the network passes it took.
+type Placed = (Scene, Vec<Choice>, usize);
 
 impl Model {
     /// Wraps a network.
@@ -201,17 +207,21 @@ impl Model {
         if order == TokenOrder::Published {
             return Err(ModelError::PublishedOrderNeedsGoal);
         }
-        let (scene, choices) = self
-            .place_scenes(knowledge, std::slice::from_ref(initial), &[], order)
+        let (scene, choices, rounds) = self
+            .place_scenes_counted(knowledge, std::slice::from_ref(initial), &[], order)
             .pop()
-            .unwrap_or_else(|| (initial.clone(), Vec::new()));
+            .unwrap_or_else(|| (initial.clone(), Vec::new(), 0));
         let placed = initial
             .table()
             .iter()
             .zip(choices)
             .map(|(&object, choice)| PlacedObject { object, choice })
             .collect();
-        Ok(Arrangement { scene, placed })
+        Ok(Arrangement {
+            scene,
+            placed,
+            rounds,
+        })
     }
 
     /// Places the table objects of many scenes; `goals` (one per scene) only for the
@@ -228,6 +238,20 @@ impl Model {
         goals: &[Scene],
         order: TokenOrder,
     ) -> Vec<(Scene, Vec<Choice>)> {
+        self.place_scenes_counted(knowledge, scenes, goals, order)
+            .into_iter()
+            .map(|(scene, choices, _)| (scene, choices))
+            .collect()
+    }
+
+    /// [`Model::place_scenes`] with each scene's number of network passes.
+    fn place_scenes_counted(
+        &self,
+        knowledge: &Knowledge,
+        scenes: &[Scene],
+        goals: &[Scene],
+        order: TokenOrder,
+    ) -> Vec<Placed> {
         // Data-parallel over the cores: each scene's placements depend on that scene
         // alone, so contiguous groups run on rayon's threads and the result does not
         // depend on how many there are.
@@ -257,7 +281,7 @@ impl Model {
         goals: &[Scene],
         order: TokenOrder,
         first: usize,
-    ) -> Vec<(Scene, Vec<Choice>)> {
+    ) -> Vec<Placed> {
         let spec = self.config.input_in(order);
         // One generator per scene, so a scene's shuffles do not depend on its batch.
         let mut rngs: Vec<rand_chacha::ChaCha8Rng> = (0..scenes.len())
@@ -297,7 +321,7 @@ impl Model {
                     let placed = s
                         .place_table_objects(&targets)
                         .expect("one valid container per table object");
-                    (placed, c)
+                    (placed, c, 1)
                 })
                 .collect();
         }
@@ -309,6 +333,7 @@ impl Model {
             .collect();
         let mut chosen: Vec<Vec<Option<Choice>>> =
             scenes.iter().map(|s| vec![None; s.table().len()]).collect();
+        let mut rounds = vec![0usize; scenes.len()];
         loop {
             let active: Vec<usize> = (0..current.len())
                 .filter(|&i| !current[i].table().is_empty())
@@ -320,6 +345,7 @@ impl Model {
             let encoded = encode_all(&refs, &active);
             let enc_refs: Vec<&EncodedScene> = encoded.iter().collect();
             for (&i, c) in active.iter().zip(self.choose(&enc_refs, INFERENCE_BATCH)) {
+                rounds[i] += 1;
                 let margin = |x: &Choice| x.runner_up.map_or(f32::INFINITY, |(_, r)| x.score - r);
                 // Most confident first (ties: the earlier table object).
                 let mut by_margin: Vec<usize> = (0..c.len()).collect();
@@ -348,7 +374,8 @@ impl Model {
         current
             .into_iter()
             .zip(chosen)
-            .map(|(s, c)| (s, c.into_iter().flatten().collect()))
+            .zip(rounds)
+            .map(|((s, c), r)| (s, c.into_iter().flatten().collect(), r))
             .collect()
     }
 

@@ -678,3 +678,54 @@ fn the_presets_hold_the_papers_and_the_shipped_settings() {
         (LossKind::Prototype, 6, true, true)
     );
 }
+
+/// The cliff near 495 objects (issue 14): sequential placement used to place one object
+/// per round whenever no remaining object's margin reached `confident_margin`, and on
+/// scenes of hundreds of table objects (the model was trained on at most 24) the margins
+/// of the last objects often stay below it, so a scene needed a network pass per object
+/// — n passes of n² each — and whether it did changed erratically with n (494: a few
+/// dozen passes, 500: about five hundred). Each round now places at least a
+/// `MAX_ROUNDS`-th of the table. At the size limit, with margins that never suffice
+/// (the worst case, forced by an infinite threshold), the pass count must stay at
+/// `MAX_ROUNDS` on both sides of the old cliff.
+#[test]
+fn sequential_placement_at_the_size_limit_needs_at_most_max_rounds_passes() {
+    let device = consor_model::cpu_device();
+    let mut model = Model::load(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/consor.ckpt"),
+        &device,
+    )
+    .unwrap();
+    let id = |n: &str| k().lookup(n).unwrap();
+    let names = [
+        "Apple", "Bowl", "Cup", "Book", "Potato", "Pen", "Plate", "Mug",
+    ];
+    for table_objects in [494, 496] {
+        let table = (0..table_objects)
+            .map(|i| id(names[i % names.len()]))
+            .collect();
+        let scene = consor_scene::Scene::new(
+            vec![vec![id("Apple"), id("Tomato")], vec![id("Book"), id("Pen")]],
+            table,
+        )
+        .unwrap();
+        for margin in [f32::INFINITY, model.confident_margin] {
+            let default = model.confident_margin;
+            model.confident_margin = margin;
+            let arranged = model.arrange(k(), &scene).unwrap();
+            model.confident_margin = default;
+            assert_eq!(arranged.placed.len(), table_objects);
+            assert!(arranged.scene.table().is_empty());
+            let rounds = arranged.rounds;
+            // ⌈n / ⌈n / 24⌉⌉ rounds when no margin ever suffices: 24 here.
+            let worst = table_objects.div_ceil(table_objects.div_ceil(consor_model::MAX_ROUNDS));
+            assert!(
+                rounds <= consor_model::MAX_ROUNDS,
+                "{table_objects} objects, margin {margin}: {rounds} rounds"
+            );
+            if margin.is_infinite() {
+                assert_eq!(rounds, worst, "{table_objects} objects");
+            }
+        }
+    }
+}

@@ -181,8 +181,8 @@ pub fn run(args: Args) -> Result<(), Failure> {
             ""
         };
         println!(
-            "  large scene        {:>9.1} ms         ({} objects, {} on the table, 2 containers{growth}{goal})",
-            l.ms, l.objects, l.table
+            "  large scene        {:>9.1} ms         ({} objects, {} on the table, 2 containers, {} rounds{growth}{goal})",
+            l.ms, l.objects, l.table, l.rounds
         );
         previous = Some(l.ms);
     }
