@@ -23,7 +23,7 @@ pub use json::{parse_scene, ObjectName};
 pub use named::{parse_named_scene, KeyStyle, NamedScene, Receptacle};
 pub use schema::{Partition, Schema};
 pub use sed::scene_edit_distance;
-pub use text::{decode_text, foreign_encoding};
+pub use text::{decode_text, foreign_encoding, utf8_text, TextFault};
 
 use consor_knowledge::{Knowledge, ObjectId};
 use std::collections::BTreeMap;

@@ -17,38 +17,76 @@ pub fn foreign_encoding(bytes: &[u8]) -> Option<&'static str> {
         .map(|&(_, encoding)| encoding)
 }
 
-/// The text of `bytes` read from `source` (a file name or `<stdin>`).
-pub fn decode_text(bytes: Vec<u8>, source: &str) -> Result<String, SceneError> {
-    if let Some(encoding) = foreign_encoding(&bytes) {
-        return Err(SceneError::Json {
-            source_name: source.to_string(),
-            line: 1,
-            column: 1,
-            message: format!("the file is {encoding}; save it as UTF-8"),
-        });
+/// Why bytes are not UTF-8 text.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TextFault {
+    /// A UTF-16 or UTF-32 byte-order mark: the text is in that encoding.
+    Foreign(&'static str),
+    /// Not UTF-8 from this byte on.
+    Invalid {
+        /// 1-based line of the bad byte.
+        line: usize,
+        /// 1-based column (in characters) of the bad byte.
+        column: usize,
+        /// The bad byte.
+        byte: u8,
+        /// Its offset from the start of the bytes.
+        offset: usize,
+    },
+}
+
+/// `bytes` as UTF-8 text, a UTF-8 byte-order mark skipped; callers word the fault
+/// (a file, a batch line and a request body each say what to do differently).
+pub fn utf8_text(bytes: &[u8]) -> Result<&str, TextFault> {
+    if let Some(encoding) = foreign_encoding(bytes) {
+        return Err(TextFault::Foreign(encoding));
     }
-    let mut bytes = bytes;
-    if bytes.starts_with(&[0xEF, 0xBB, 0xBF]) {
-        bytes.drain(..3);
-    }
-    String::from_utf8(bytes).map_err(|e| {
-        let valid = &e.as_bytes()[..e.utf8_error().valid_up_to()];
+    let bytes = bytes.strip_prefix(&[0xEF, 0xBB, 0xBF]).unwrap_or(bytes);
+    std::str::from_utf8(bytes).map_err(|e| {
+        let valid = &bytes[..e.valid_up_to()];
         let line = valid.iter().filter(|&&b| b == b'\n').count() + 1;
         let line_start = valid.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+        // Valid up to here, so this is the column in characters.
         let column = String::from_utf8_lossy(&valid[line_start..])
             .chars()
             .count()
             + 1;
-        SceneError::Json {
-            source_name: source.to_string(),
+        TextFault::Invalid {
             line,
             column,
-            message: format!(
-                "invalid UTF-8 (byte 0x{:02x} at offset {}); save the file as UTF-8",
-                e.as_bytes()[valid.len()],
-                valid.len()
-            ),
+            byte: bytes[valid.len()],
+            offset: valid.len(),
         }
+    })
+}
+
+/// The text of `bytes` read from `source` (a file name or `<stdin>`).
+pub fn decode_text(bytes: Vec<u8>, source: &str) -> Result<String, SceneError> {
+    let fault = match utf8_text(&bytes) {
+        Ok(text) if text.len() == bytes.len() => {
+            return Ok(String::from_utf8(bytes).expect("checked as UTF-8"))
+        }
+        Ok(text) => return Ok(text.to_string()),
+        Err(fault) => fault,
+    };
+    let (line, column, message) = match fault {
+        TextFault::Foreign(encoding) => (1, 1, format!("the file is {encoding}; save it as UTF-8")),
+        TextFault::Invalid {
+            line,
+            column,
+            byte,
+            offset,
+        } => (
+            line,
+            column,
+            format!("invalid UTF-8 (byte 0x{byte:02x} at offset {offset}); save the file as UTF-8"),
+        ),
+    };
+    Err(SceneError::Json {
+        source_name: source.to_string(),
+        line,
+        column,
+        message,
     })
 }
 

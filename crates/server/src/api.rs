@@ -7,8 +7,8 @@ use axum::http::{header, HeaderMap, Method, StatusCode, Uri};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use axum::{Json, Router};
-use consor_knowledge::Knowledge;
-use consor_scene::NamedScene;
+use consor_knowledge::{user_text, Knowledge};
+use consor_scene::{NamedScene, TextFault};
 use consor_service::{answers, Arrangement, Limits, ServiceError};
 use http_body_util::BodyExt;
 use serde::{Deserialize, Serialize};
@@ -175,7 +175,10 @@ async fn overload_or_timeout(e: tower::BoxError) -> ApiError {
 async fn not_found(method: Method, uri: Uri) -> ApiError {
     ApiError::new(
         StatusCode::NOT_FOUND,
-        format!("no route {method} {uri}; the API is described at /v1/openapi.json"),
+        format!(
+            "no route {method} {}; the API is described at /v1/openapi.json",
+            user_text(&uri.to_string(), '\'')
+        ),
     )
 }
 
@@ -184,7 +187,7 @@ async fn method_not_allowed(method: Method, uri: Uri) -> ApiError {
         StatusCode::METHOD_NOT_ALLOWED,
         format!(
             "{} does not take {method}; the API is described at /v1/openapi.json",
-            uri.path()
+            user_text(uri.path(), '\'')
         ),
     )
 }
@@ -218,8 +221,37 @@ async fn read_body(state: &AppState, request: Request) -> Result<axum::body::Byt
 }
 
 /// Parses JSON: malformed is 400 (with line and column), valid but unusable 422.
+/// A body that is not UTF-8 is 400, at its first bad byte; a UTF-8 byte-order mark is
+/// skipped.
 fn parse<T: serde::de::DeserializeOwned>(body: &[u8]) -> Result<T, ApiError> {
-    serde_json::from_slice(body).map_err(|e| {
+    let text = consor_scene::utf8_text(body).map_err(|fault| {
+        let (line, column, error) = match fault {
+            TextFault::Foreign(encoding) => (
+                1,
+                1,
+                format!("the request body is {encoding}; send UTF-8"),
+            ),
+            TextFault::Invalid {
+                line,
+                column,
+                byte,
+                offset,
+            } => (
+                line,
+                column,
+                format!(
+                    "the request body is not UTF-8: byte 0x{byte:02x} at offset {offset} (line {line}, column {column})"
+                ),
+            ),
+        };
+        ApiError {
+            error,
+            line: Some(line),
+            column: Some(column),
+            status: StatusCode::BAD_REQUEST,
+        }
+    })?;
+    serde_json::from_str(text).map_err(|e| {
         let message = consor_scene::json_message(&e);
         match e.classify() {
             serde_json::error::Category::Syntax | serde_json::error::Category::Eof => ApiError {

@@ -277,12 +277,13 @@ impl Connection {
         Ok(Connection { addr, sender })
     }
 
-    /// Sends one request with a JSON body and reads the whole answer: status and body.
+    /// Sends one request with a JSON body (any bytes) and reads the whole answer:
+    /// status and body.
     pub async fn send(
         &mut self,
         method: &str,
         path: &str,
-        body: &str,
+        body: impl AsRef<[u8]>,
     ) -> Result<(u16, Bytes), String> {
         self.sender.ready().await.map_err(|e| e.to_string())?;
         let request = hyper::Request::builder()
@@ -290,7 +291,7 @@ impl Connection {
             .uri(path)
             .header("host", self.addr.to_string())
             .header("content-type", "application/json")
-            .body(Full::new(Bytes::from(body.to_string())))
+            .body(Full::new(Bytes::copy_from_slice(body.as_ref())))
             .map_err(|e| e.to_string())?;
         let response = self
             .sender

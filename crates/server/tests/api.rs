@@ -115,6 +115,45 @@ async fn malformed_json_is_400_with_line_and_column() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn bodies_are_utf8_a_byte_order_mark_is_skipped() {
+    let server = start(ServerConfig::default()).await;
+    let scene = r#"{"scene": {"pantry": ["rice"], "table": ["pasta"]}}"#;
+    let bom = [&b"\xEF\xBB\xBF"[..], scene.as_bytes()].concat();
+    let (status, body) = request(server.addr, "POST", "/v1/arrange", &bom).await;
+    assert_eq!(status, 200, "{body}");
+    let utf16: Vec<u8> = [0xFF, 0xFE]
+        .into_iter()
+        .chain(scene.encode_utf16().flat_map(u16::to_le_bytes))
+        .collect();
+    let (status, body) = request(server.addr, "POST", "/v1/arrange", &utf16).await;
+    assert_eq!(status, 400, "{body}");
+    assert_eq!(
+        error_of(&body),
+        "the request body is UTF-16 (little-endian); send UTF-8"
+    );
+    let bad = b"{\"scene\": {\"pantry\": [\"ri\xFFce\"], \"table\": [\"pasta\"]}}";
+    let (status, body) = request(server.addr, "POST", "/v1/arrange", bad).await;
+    assert_eq!(status, 400, "{body}");
+    let v: Value = serde_json::from_str(&body).unwrap();
+    assert_eq!(
+        (v["line"].as_u64(), v["column"].as_u64()),
+        (Some(1), Some(26))
+    );
+    assert!(error_of(&body).contains("byte 0xff at offset 25"), "{body}");
+    // An unknown route of 8 KiB is quoted cut, with its length.
+    let long = format!("/{}", "x".repeat(8 << 10));
+    let (status, body) = request(server.addr, "GET", &long, "").await;
+    assert_eq!(status, 404);
+    assert!(
+        body.len() < 400 && error_of(&body).contains("(8,193 bytes)"),
+        "{body}"
+    );
+    // and the server still serves
+    let (status, _) = request(server.addr, "POST", "/v1/arrange", scene).await;
+    assert_eq!(status, 200);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn valid_json_consor_cannot_take_is_422() {
     let server = start(ServerConfig {
         limits: consor_service::Limits {

@@ -36,7 +36,12 @@ pub async fn start(config: ServerConfig) -> Running {
 }
 
 /// One request on a fresh connection: status and body text.
-pub async fn request(addr: SocketAddr, method: &str, path: &str, body: &str) -> (u16, String) {
+pub async fn request(
+    addr: SocketAddr,
+    method: &str,
+    path: &str,
+    body: impl AsRef<[u8]>,
+) -> (u16, String) {
     let mut connection = Connection::open(addr).await.unwrap();
     let (status, bytes) = connection.send(method, path, body).await.unwrap();
     (status, String::from_utf8_lossy(&bytes).into_owned())
