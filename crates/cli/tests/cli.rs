@@ -7,6 +7,8 @@ use std::io::Write;
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 
+mod common;
+
 // ------------------------------------------------------------------ running it
 
 /// Runs `consor ARGS` with `stdin` (empty when `None`).
@@ -16,22 +18,7 @@ fn consor(args: &[&str], stdin: Option<&str>) -> Output {
 
 /// Runs `consor ARGS` with `stdin` given as bytes (not necessarily UTF-8).
 fn consor_bytes(args: &[&str], stdin: &[u8]) -> Output {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_consor"))
-        .args(args)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start consor");
-    let mut pipe = child.stdin.take().unwrap();
-    let input = stdin.to_vec();
-    // a thread, so a large input cannot dead-lock against a full stdout pipe
-    let writer = std::thread::spawn(move || {
-        // consor may exit before reading everything (a bad line): ignore EPIPE
-        let _ = pipe.write_all(&input);
-    });
-    let out = child.wait_with_output().expect("run consor");
-    writer.join().unwrap();
+    let out = common::run(args, stdin, None);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
         !stderr.contains("panicked"),

@@ -15,7 +15,9 @@ use consor_dataset::{load_examples, write_examples, FileFormat};
 use consor_scene::{decode_text, parse_named_scene, parse_scene};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
-use std::process::{Command, Output, Stdio};
+use std::process::Output;
+
+mod common;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// A valid scene in the published format.
@@ -223,22 +225,7 @@ fn apply(input: &[u8], mutations: &[Mutation], tokens: &[Vec<u8>], strings: &[St
 
 /// Runs `consor ARGS`.
 fn consor(args: &[&str], stdin: &[u8]) -> Output {
-    use std::io::Write;
-    let mut child = Command::new(env!("CARGO_BIN_EXE_consor"))
-        .args(args)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start consor");
-    let mut pipe = child.stdin.take().unwrap();
-    let input = stdin.to_vec();
-    let writer = std::thread::spawn(move || {
-        let _ = pipe.write_all(&input);
-    });
-    let out = child.wait_with_output().expect("run consor");
-    writer.join().unwrap();
-    out
+    common::run(args, stdin, None)
 }
 
 /// Whether a message is safe to print: no control, invisible or bidirectional

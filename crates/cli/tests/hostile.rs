@@ -5,7 +5,7 @@
 //! of panics. (The scene and dataset parsers have their own corpora, with positions, in
 //! `crates/scene/tests/malformed.rs` and `crates/dataset/tests/malformed.rs`.)
 
-use std::process::{Command, Stdio};
+mod common;
 
 /// What a case feeds consor: a file, whose path replaces `@` in the arguments (named
 /// `input.json`, or `input.jsonl` when the argument is `@l`), or standard input.
@@ -203,21 +203,7 @@ fn every_hostile_input_gets_its_exit_code_and_a_clear_bounded_message() {
                 a => a.to_string(),
             })
             .collect();
-        let mut child = Command::new(env!("CARGO_BIN_EXE_consor"))
-            .args(&args)
-            .current_dir(dir.path())
-            .stdin(Stdio::piped())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        let mut pipe = child.stdin.take().unwrap();
-        let writer = std::thread::spawn(move || {
-            use std::io::Write;
-            let _ = pipe.write_all(&stdin_bytes);
-        });
-        let out = child.wait_with_output().unwrap();
-        writer.join().unwrap();
+        let out = common::run(&args, &stdin_bytes, Some(dir.path()));
         let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
         let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
         let mut wrong = Vec::new();
