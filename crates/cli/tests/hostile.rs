@@ -143,7 +143,7 @@ fn corpus() -> Vec<Case> {
         file("too_many_receptacles", ARRANGE, format!(r#"{{"scene": {{{}, "table": ["y"]}}}}"#, receptacles.join(", ")).as_bytes(), "129 receptacles"),
         // --- batch lines: every line answered, exit 2 at the end ---
         stdin("arrange_jsonl_bad_line", &["arrange", "--jsonl"], format!("{good}\nnot json\n").as_bytes(), r#"{"error":"line 2, column 2: expected ident","line":2}"#),
-        stdin("schemas_jsonl_bad_byte", &["schemas", "--jsonl"], b"[\"Bo\xFFwl\"]\n", r#"{"error":"line 1, column 5: invalid UTF-8 (byte 0xff at offset 4); save the file as UTF-8","line":1}"#),
+        stdin("schemas_jsonl_bad_byte", &["schemas", "--jsonl"], b"[\"Bo\xFFwl\"]\n", r#"{"error":"line 1, column 5: invalid UTF-8 (byte 0xff at offset 4); send UTF-8","line":1}"#),
         stdin("schemas_jsonl_null", &["schemas", "--jsonl"], b"[\"Bowl\", null]\n", "null is not a value here"),
         stdin("sed_jsonl_utf16", &["sed", "--jsonl"], &utf16le("{}\n"), "<stdin>:1:1: the input is UTF-16 (little-endian); send UTF-8"),
         stdin("arrange_jsonl_megabyte_name", &["arrange", "--jsonl"], format!(r#"{{"scene": {{"bin": ["cup"], "table": ["{mib}"]}}}}"#).as_bytes(), "(1,048,576 bytes)"),

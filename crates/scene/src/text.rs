@@ -60,6 +60,26 @@ pub fn utf8_text(bytes: &[u8]) -> Result<&str, TextFault> {
     })
 }
 
+impl TextFault {
+    /// The 1-based line and column of the fault (1:1 for a foreign encoding).
+    pub fn position(&self) -> (usize, usize) {
+        match *self {
+            TextFault::Foreign(_) => (1, 1),
+            TextFault::Invalid { line, column, .. } => (line, column),
+        }
+    }
+
+    /// What is wrong with `subject` ("the file"), then `remedy` ("save it as UTF-8").
+    pub fn message(&self, subject: &str, remedy: &str) -> String {
+        match *self {
+            TextFault::Foreign(encoding) => format!("{subject} is {encoding}; {remedy}"),
+            TextFault::Invalid { byte, offset, .. } => {
+                format!("invalid UTF-8 (byte 0x{byte:02x} at offset {offset}); {remedy}")
+            }
+        }
+    }
+}
+
 /// The text of `bytes` read from `source` (a file name or `<stdin>`).
 pub fn decode_text(bytes: Vec<u8>, source: &str) -> Result<String, SceneError> {
     let fault = match utf8_text(&bytes) {
@@ -69,24 +89,12 @@ pub fn decode_text(bytes: Vec<u8>, source: &str) -> Result<String, SceneError> {
         Ok(text) => return Ok(text.to_string()),
         Err(fault) => fault,
     };
-    let (line, column, message) = match fault {
-        TextFault::Foreign(encoding) => (1, 1, format!("the file is {encoding}; save it as UTF-8")),
-        TextFault::Invalid {
-            line,
-            column,
-            byte,
-            offset,
-        } => (
-            line,
-            column,
-            format!("invalid UTF-8 (byte 0x{byte:02x} at offset {offset}); save the file as UTF-8"),
-        ),
-    };
+    let (line, column) = fault.position();
     Err(SceneError::Json {
         source_name: source.to_string(),
         line,
         column,
-        message,
+        message: fault.message("the file", "save it as UTF-8"),
     })
 }
 
@@ -124,7 +132,7 @@ mod tests {
             .to_string();
         assert_eq!(
             e,
-            "<stdin>:2:6: invalid UTF-8 (byte 0xff at offset 8); save the file as UTF-8"
+            "<stdin>:2:6: invalid UTF-8 (byte 0xff at offset 8); save it as UTF-8"
         );
     }
 }

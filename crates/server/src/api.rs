@@ -8,7 +8,7 @@ use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use axum::{Json, Router};
 use consor_knowledge::{user_text, Knowledge};
-use consor_scene::{NamedScene, TextFault};
+use consor_scene::NamedScene;
 use consor_service::{answers, Arrangement, Limits, ServiceError};
 use http_body_util::BodyExt;
 use serde::{Deserialize, Serialize};
@@ -225,27 +225,9 @@ async fn read_body(state: &AppState, request: Request) -> Result<axum::body::Byt
 /// skipped.
 fn parse<T: serde::de::DeserializeOwned>(body: &[u8]) -> Result<T, ApiError> {
     let text = consor_scene::utf8_text(body).map_err(|fault| {
-        let (line, column, error) = match fault {
-            TextFault::Foreign(encoding) => (
-                1,
-                1,
-                format!("the request body is {encoding}; send UTF-8"),
-            ),
-            TextFault::Invalid {
-                line,
-                column,
-                byte,
-                offset,
-            } => (
-                line,
-                column,
-                format!(
-                    "the request body is not UTF-8: byte 0x{byte:02x} at offset {offset} (line {line}, column {column})"
-                ),
-            ),
-        };
+        let (line, column) = fault.position();
         ApiError {
-            error,
+            error: fault.message("the request body", "send UTF-8"),
             line: Some(line),
             column: Some(column),
             status: StatusCode::BAD_REQUEST,

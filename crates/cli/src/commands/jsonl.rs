@@ -4,7 +4,7 @@
 //! was bad. Blank lines are skipped, not answered.
 
 use crate::{bad_input, Failure};
-use consor_scene::SceneError;
+use consor_scene::{SceneError, TextFault};
 use serde_json::{json, Value};
 use std::io::{BufRead, Write};
 
@@ -30,17 +30,22 @@ pub fn answer_lines(
             break;
         }
         if n == 1 {
-            if let Some(encoding) = consor_scene::foreign_encoding(&bytes) {
+            if let Err(fault @ TextFault::Foreign(_)) = consor_scene::utf8_text(&bytes) {
                 return Err(bad_input(anyhow::anyhow!(
-                    "<stdin>:1:1: the input is {encoding}; send UTF-8, one JSON value a line"
+                    "<stdin>:1:1: {}",
+                    fault.message("the input", "send UTF-8, one JSON value a line")
                 )));
             }
         }
         while bytes.last().is_some_and(|&b| b == b'\n' || b == b'\r') {
             bytes.pop();
         }
-        let answered = consor_scene::decode_text(std::mem::take(&mut bytes), "")
-            .map_err(|e| line_fault(n, &e))
+        let answered = consor_scene::utf8_text(&bytes)
+            .map_err(|fault| {
+                let (_, column) = fault.position();
+                let message = fault.message("the line", "send UTF-8");
+                format!("line {n}, column {column}: {message}")
+            })
             .and_then(|text| match text.trim().is_empty() {
                 true => Ok(None),
                 false => answer(&text, n).map(Some),
