@@ -48,7 +48,7 @@ pub fn answer_lines(
             })
             .and_then(|text| match text.trim().is_empty() {
                 true => Ok(None),
-                false => answer(&text, n).map(Some),
+                false => answer(text, n).map(Some),
             });
         let value = match answered {
             Ok(None) => continue,
