@@ -39,7 +39,7 @@ pub enum DatasetError {
     Schema(#[from] SchemaError),
     /// A dataset file is not UTF-8 text (see [`consor_scene::decode_text`]).
     #[error(transparent)]
-    Text(#[from] consor_scene::SceneError),
+    Text(consor_scene::SceneError),
     /// A dataset file is malformed.
     #[error("{path}:{line}:{column}: {message}")]
     Parse {

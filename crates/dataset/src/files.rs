@@ -293,7 +293,8 @@ pub fn detect_format(path: &Path, text: &str) -> FileFormat {
 /// Reads a dataset file in either format (see [`detect_format`]).
 pub fn load_examples(path: &Path) -> Result<Vec<Example>, DatasetError> {
     let bytes = std::fs::read(path).map_err(|e| DatasetError::io(path, e))?;
-    let text = consor_scene::decode_text(bytes, &path.display().to_string())?;
+    let text = consor_scene::decode_text(bytes, &path.display().to_string())
+        .map_err(DatasetError::Text)?;
     parse_examples(
         &text,
         &path.display().to_string(),
