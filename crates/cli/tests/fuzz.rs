@@ -12,13 +12,13 @@
 //! `scripts/fuzz` runs 10,000 of each and prints the counts.
 
 use consor_dataset::{load_examples, write_examples, FileFormat};
-use consor_scene::{decode_text, parse_named_scene, parse_scene};
+use consor_scene::{decode_text, parse_named_scene, parse_scene, SceneError};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 use std::process::Output;
 
 mod common;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 /// A valid scene in the published format.
 const PUBLISHED: &str =
@@ -263,30 +263,6 @@ fn check_exit(what: &str, out: &Output, accepted: bool) -> Result<(), TestCaseEr
     Ok(())
 }
 
-/// Counts of one kind's cases, for the summary.
-struct Counts {
-    accepted: AtomicUsize,
-    rejected: AtomicUsize,
-}
-
-impl Counts {
-    const fn new() -> Counts {
-        Counts {
-            accepted: AtomicUsize::new(0),
-            rejected: AtomicUsize::new(0),
-        }
-    }
-
-    fn count(&self, accepted: bool) {
-        let c = if accepted {
-            &self.accepted
-        } else {
-            &self.rejected
-        };
-        c.fetch_add(1, Ordering::Relaxed);
-    }
-}
-
 /// The number of cases of each kind.
 fn cases() -> u32 {
     std::env::var("CONSOR_FUZZ_CASES")
@@ -295,14 +271,9 @@ fn cases() -> u32 {
         .unwrap_or(100)
 }
 
-/// Runs `check` on `cases()` seeded mutants of `input`, and prints the counts.
-fn fuzz(
-    kind: &str,
-    seed: u8,
-    input: &str,
-    counts: &Counts,
-    check: impl Fn(&[u8]) -> Result<(), TestCaseError>,
-) {
+/// Runs `check` on `cases()` seeded mutants of `input` (it says whether the library
+/// accepted the mutant), and prints how many were accepted and rejected.
+fn fuzz(kind: &str, seed: u8, input: &str, check: impl Fn(&[u8]) -> Result<bool, TestCaseError>) {
     let (tokens, strings) = (tokens(), strings());
     let config = Config {
         cases: cases(),
@@ -312,13 +283,16 @@ fn fuzz(
     let rng = TestRng::from_seed(RngAlgorithm::ChaCha, &[seed; 32]);
     let mut runner = TestRunner::new_with_rng(config, rng);
     let started = std::time::Instant::now();
+    let (accepted, rejected) = (Cell::new(0usize), Cell::new(0usize));
     let result = runner.run(&prop::collection::vec(mutation(), 1..5), |ms| {
-        check(&apply(input.as_bytes(), &ms, &tokens, &strings))
+        let counter = match check(&apply(input.as_bytes(), &ms, &tokens, &strings))? {
+            true => &accepted,
+            false => &rejected,
+        };
+        counter.set(counter.get() + 1);
+        Ok(())
     });
-    let (a, r) = (
-        counts.accepted.load(Ordering::Relaxed),
-        counts.rejected.load(Ordering::Relaxed),
-    );
+    let (a, r) = (accepted.get(), rejected.get());
     eprintln!(
         "fuzz {kind}: {} cases (shrinking included) in {:.1} s: {a} accepted and round-tripped, {r} rejected with exit 2 and a bounded message",
         a + r,
@@ -329,6 +303,30 @@ fn fuzz(
     }
 }
 
+/// Reads a scene mutant with the library's `parse`: accepted, it must round-trip
+/// (written, read back equal, written again the same); refused, its message must be
+/// bounded. Returns whether it was accepted.
+fn check_scene<S: serde::Serialize + PartialEq + std::fmt::Debug>(
+    bytes: &[u8],
+    what: &str,
+    parse: fn(&str, &str) -> Result<S, SceneError>,
+) -> Result<bool, TestCaseError> {
+    match decode_text(bytes.to_vec(), "mutant.json").and_then(|t| parse(&t, "mutant.json")) {
+        Ok(scene) => {
+            let json = serde_json::to_string(&scene).unwrap();
+            let back = parse(&json, "written")
+                .map_err(|e| TestCaseError::fail(format!("written scene refused: {e}: {json}")))?;
+            prop_assert_eq!(&back, &scene);
+            prop_assert_eq!(serde_json::to_string(&back).unwrap(), json);
+            Ok(true)
+        }
+        Err(e) => {
+            check_message(what, &e.to_string())?;
+            Ok(false)
+        }
+    }
+}
+
 /// Published scenes: the library (`parse_scene`) and `consor sed MUTANT GOOD` agree.
 #[test]
 fn published_scene_mutants_are_accepted_and_round_trip_or_rejected_with_exit_2() {
@@ -336,26 +334,12 @@ fn published_scene_mutants_are_accepted_and_round_trip_or_rejected_with_exit_2()
     let good = dir.path().join("good.json");
     std::fs::write(&good, PUBLISHED).unwrap();
     let file = dir.path().join("mutant.json");
-    static COUNTS: Counts = Counts::new();
-    fuzz("published scenes", 1, PUBLISHED, &COUNTS, |bytes| {
-        let parsed =
-            decode_text(bytes.to_vec(), "mutant.json").and_then(|t| parse_scene(&t, "mutant.json"));
-        let accepted = parsed.is_ok();
-        match &parsed {
-            Ok(scene) => {
-                let json = serde_json::to_string(scene).unwrap();
-                let back = parse_scene(&json, "written").map_err(|e| {
-                    TestCaseError::fail(format!("written scene refused: {e}: {json}"))
-                })?;
-                prop_assert_eq!(&back, scene);
-                prop_assert_eq!(serde_json::to_string(&back).unwrap(), json);
-            }
-            Err(e) => check_message("parse_scene", &e.to_string())?,
-        }
-        COUNTS.count(accepted);
+    fuzz("published scenes", 1, PUBLISHED, |bytes| {
+        let accepted = check_scene(bytes, "parse_scene", parse_scene)?;
         std::fs::write(&file, bytes).unwrap();
         let args = ["sed", file.to_str().unwrap(), good.to_str().unwrap()];
-        check_exit("consor sed", &consor(&args, b""), accepted)
+        check_exit("consor sed", &consor(&args, b""), accepted)?;
+        Ok(accepted)
     });
 }
 
@@ -367,23 +351,9 @@ fn named_scene_mutants_are_accepted_and_round_trip_or_rejected_with_exit_2() {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("mutant.json");
     let svg = dir.path().join("mutant.svg");
-    let batch = std::sync::Mutex::new(Vec::<u8>::new());
-    static COUNTS: Counts = Counts::new();
-    fuzz("scenes of a home", 2, NAMED, &COUNTS, |bytes| {
-        let parsed = decode_text(bytes.to_vec(), "mutant.json")
-            .and_then(|t| parse_named_scene(&t, "mutant.json"));
-        let accepted = parsed.is_ok();
-        match &parsed {
-            Ok(scene) => {
-                let json = serde_json::to_string(scene).unwrap();
-                let back = parse_named_scene(&json, "written").map_err(|e| {
-                    TestCaseError::fail(format!("written scene refused: {e}: {json}"))
-                })?;
-                prop_assert_eq!(&back, scene);
-            }
-            Err(e) => check_message("parse_named_scene", &e.to_string())?,
-        }
-        COUNTS.count(accepted);
+    let batch = std::cell::RefCell::new(Vec::<u8>::new());
+    fuzz("scenes of a home", 2, NAMED, |bytes| {
+        let accepted = check_scene(bytes, "parse_named_scene", parse_named_scene)?;
         std::fs::write(&file, bytes).unwrap();
         let args = [
             "draw",
@@ -397,10 +367,10 @@ fn named_scene_mutants_are_accepted_and_round_trip_or_rejected_with_exit_2() {
             .map(|&b| if b == b'\n' { b' ' } else { b })
             .collect();
         line.push(b'\n');
-        batch.lock().unwrap().extend(line);
-        Ok(())
+        batch.borrow_mut().extend(line);
+        Ok(accepted)
     });
-    let batch = batch.into_inner().unwrap();
+    let batch = batch.into_inner();
     let lines = batch
         .split(|&b| b == b'\n')
         .filter(|l| !String::from_utf8_lossy(l).trim().is_empty())
@@ -446,19 +416,15 @@ fn dataset_mutants_are_accepted_and_round_trip_or_rejected_with_exit_2() {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("mutant.jsonl");
     let written = dir.path().join("written.jsonl");
-    static COUNTS: Counts = Counts::new();
-    fuzz("dataset lines", 3, DATASET, &COUNTS, |bytes| {
+    fuzz("dataset lines", 3, DATASET, |bytes| {
         std::fs::write(&file, bytes).unwrap();
-        let loaded = load_examples(&file);
-        let accepted = loaded.is_ok();
-        COUNTS.count(accepted);
-        match loaded {
+        match load_examples(&file) {
             Ok(examples) => {
                 write_examples(&written, &examples, FileFormat::Consor).unwrap();
                 let back = load_examples(&written)
                     .map_err(|e| TestCaseError::fail(format!("written file refused: {e}")))?;
                 prop_assert_eq!(back, examples);
-                Ok(())
+                Ok(true)
             }
             Err(e) => {
                 check_message("load_examples", &e.to_string())?;
@@ -469,7 +435,8 @@ fn dataset_mutants_are_accepted_and_round_trip_or_rejected_with_exit_2() {
                     "--method",
                     "oracle",
                 ];
-                check_exit("consor eval", &consor(&args, b""), false)
+                check_exit("consor eval", &consor(&args, b""), false)?;
+                Ok(false)
             }
         }
     });

@@ -23,34 +23,26 @@ struct Case {
     fragment: String,
 }
 
-fn file(name: &'static str, args: &'static [&'static str], bytes: &[u8], fragment: &str) -> Case {
+fn case(name: &'static str, args: &'static [&'static str], input: Input, fragment: &str) -> Case {
     Case {
         name,
         args,
-        input: Input::File(bytes.to_vec()),
+        input,
         code: 2,
         fragment: fragment.to_string(),
     }
+}
+
+fn file(name: &'static str, args: &'static [&'static str], bytes: &[u8], fragment: &str) -> Case {
+    case(name, args, Input::File(bytes.to_vec()), fragment)
 }
 
 fn stdin(name: &'static str, args: &'static [&'static str], bytes: &[u8], fragment: &str) -> Case {
-    Case {
-        name,
-        args,
-        input: Input::Stdin(bytes.to_vec()),
-        code: 2,
-        fragment: fragment.to_string(),
-    }
+    case(name, args, Input::Stdin(bytes.to_vec()), fragment)
 }
 
 fn usage(name: &'static str, args: &'static [&'static str], fragment: &str) -> Case {
-    Case {
-        name,
-        args,
-        input: Input::Nothing,
-        code: 2,
-        fragment: fragment.to_string(),
-    }
+    case(name, args, Input::Nothing, fragment)
 }
 
 const ARRANGE: &[&str] = &["arrange", "@"];

@@ -44,14 +44,14 @@ fn thousands(n: usize) -> String {
     out
 }
 
-/// Appends the first `limit` characters of `text` to `out`, hidden characters (and
-/// `quote` and `\`) escaped; returns whether `text` was cut.
-fn escaped(out: &mut String, text: &str, limit: usize, quote: Option<char>) -> bool {
+/// Appends the first `limit` characters of `text` to `out`, hidden characters but
+/// those `kept` (and `quote` and `\`) escaped; returns whether `text` was cut.
+fn escaped(out: &mut String, text: &str, limit: usize, quote: Option<char>, kept: &[char]) -> bool {
     for (i, c) in text.chars().enumerate() {
         if i == limit {
             return true;
         }
-        if hidden(c) {
+        if hidden(c) && !kept.contains(&c) {
             let _ = write!(out, "\\u{{{:x}}}", c as u32);
         } else if Some(c) == quote || (quote.is_some() && c == '\\') {
             out.push('\\');
@@ -68,7 +68,7 @@ fn escaped(out: &mut String, text: &str, limit: usize, quote: Option<char>) -> b
 /// `'aaaa…' (1,048,576 bytes)`.
 pub fn user_text(text: &str, quote: char) -> String {
     let mut out = String::from(quote);
-    let cut = escaped(&mut out, text, SHOWN, Some(quote));
+    let cut = escaped(&mut out, text, SHOWN, Some(quote), &[]);
     if cut {
         out.push('…');
     }
@@ -83,7 +83,7 @@ pub fn user_text(text: &str, quote: char) -> String {
 /// hidden characters escaped, and more than 400 characters cut, with the full length.
 pub fn user_message(message: &str) -> String {
     let mut out = String::new();
-    if escaped(&mut out, message, MESSAGE, None) {
+    if escaped(&mut out, message, MESSAGE, None, &[]) {
         let _ = write!(out, "… ({} bytes in all)", thousands(message.len()));
     }
     out
@@ -94,13 +94,7 @@ pub fn user_message(message: &str) -> String {
 /// that reached a message unrendered (a file name, an operating system's error).
 pub fn terminal_safe(message: &str) -> String {
     let mut out = String::with_capacity(message.len());
-    for c in message.chars() {
-        if hidden(c) && c != '\n' && c != '\t' {
-            let _ = write!(out, "\\u{{{:x}}}", c as u32);
-        } else {
-            out.push(c);
-        }
-    }
+    escaped(&mut out, message, usize::MAX, None, &['\n', '\t']);
     out
 }
 

@@ -41,23 +41,28 @@ pub fn utf8_text(bytes: &[u8]) -> Result<&str, TextFault> {
     if let Some(encoding) = foreign_encoding(bytes) {
         return Err(TextFault::Foreign(encoding));
     }
-    let bytes = bytes.strip_prefix(&[0xEF, 0xBB, 0xBF]).unwrap_or(bytes);
-    std::str::from_utf8(bytes).map_err(|e| {
-        let valid = &bytes[..e.valid_up_to()];
-        let line = valid.iter().filter(|&&b| b == b'\n').count() + 1;
-        let line_start = valid.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
-        // Valid up to here, so this is the column in characters.
-        let column = String::from_utf8_lossy(&valid[line_start..])
-            .chars()
-            .count()
-            + 1;
-        TextFault::Invalid {
-            line,
-            column,
-            byte: bytes[valid.len()],
-            offset: valid.len(),
-        }
-    })
+    let bytes = bytes.strip_prefix(UTF8_BOM).unwrap_or(bytes);
+    std::str::from_utf8(bytes).map_err(|e| invalid_at(bytes, e.valid_up_to()))
+}
+
+const UTF8_BOM: &[u8] = &[0xEF, 0xBB, 0xBF];
+
+/// The fault of `bytes`, valid UTF-8 up to `valid_up_to`.
+fn invalid_at(bytes: &[u8], valid_up_to: usize) -> TextFault {
+    let valid = &bytes[..valid_up_to];
+    let line = valid.iter().filter(|&&b| b == b'\n').count() + 1;
+    let line_start = valid.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+    // Valid up to here, so this is the column in characters.
+    let column = String::from_utf8_lossy(&valid[line_start..])
+        .chars()
+        .count()
+        + 1;
+    TextFault::Invalid {
+        line,
+        column,
+        byte: bytes[valid_up_to],
+        offset: valid_up_to,
+    }
 }
 
 impl TextFault {
@@ -81,12 +86,20 @@ impl TextFault {
 }
 
 /// The text of `bytes` read from `source` (a file name or `<stdin>`).
-pub fn decode_text(bytes: Vec<u8>, source: &str) -> Result<String, SceneError> {
-    let fault = match utf8_text(&bytes) {
-        Ok(text) if text.len() == bytes.len() => {
-            return Ok(String::from_utf8(bytes).expect("checked as UTF-8"))
+pub fn decode_text(mut bytes: Vec<u8>, source: &str) -> Result<String, SceneError> {
+    // Validated once, in place: the bytes become the String.
+    let text = match foreign_encoding(&bytes) {
+        Some(encoding) => Err(TextFault::Foreign(encoding)),
+        None => {
+            if bytes.starts_with(UTF8_BOM) {
+                bytes.drain(..UTF8_BOM.len());
+            }
+            String::from_utf8(bytes)
+                .map_err(|e| invalid_at(e.as_bytes(), e.utf8_error().valid_up_to()))
         }
-        Ok(text) => return Ok(text.to_string()),
+    };
+    let fault = match text {
+        Ok(text) => return Ok(text),
         Err(fault) => fault,
     };
     let (line, column) = fault.position();

@@ -29,18 +29,17 @@ pub fn answer_lines(
         if read == 0 {
             break;
         }
-        if n == 1 {
-            if let Err(fault @ TextFault::Foreign(_)) = consor_scene::utf8_text(&bytes) {
-                return Err(bad_input(anyhow::anyhow!(
-                    "<stdin>:1:1: {}",
-                    fault.message("the input", "send UTF-8, one JSON value a line")
-                )));
-            }
-        }
         while bytes.last().is_some_and(|&b| b == b'\n' || b == b'\r') {
             bytes.pop();
         }
-        let answered = consor_scene::utf8_text(&bytes)
+        let text = consor_scene::utf8_text(&bytes);
+        if let (1, Err(fault @ TextFault::Foreign(_))) = (n, text) {
+            return Err(bad_input(anyhow::anyhow!(
+                "<stdin>:1:1: {}",
+                fault.message("the input", "send UTF-8, one JSON value a line")
+            )));
+        }
+        let answered = text
             .map_err(|fault| {
                 let (_, column) = fault.position();
                 let message = fault.message("the line", "send UTF-8");
