@@ -717,14 +717,15 @@ fn sequential_placement_at_the_size_limit_needs_at_most_max_rounds_passes() {
             assert_eq!(arranged.placed.len(), table_objects);
             assert!(arranged.scene.table().is_empty());
             let rounds = arranged.rounds;
-            // ⌈n / ⌈n / 24⌉⌉ rounds when no margin ever suffices: 24 here.
-            let worst = table_objects.div_ceil(table_objects.div_ceil(consor_model::MAX_ROUNDS));
+            // The documented bound, 24 rounds (README "Large scenes"); when no margin
+            // ever suffices each round takes ⌈n / 24⌉ = 21 objects, so 494 and 496 objects
+            // need ⌈n / 21⌉ = 24 rounds (23 rounds hold only 483).
             assert!(
-                rounds <= consor_model::MAX_ROUNDS,
+                rounds <= 24,
                 "{table_objects} objects, margin {margin}: {rounds} rounds"
             );
             if margin.is_infinite() {
-                assert_eq!(rounds, worst, "{table_objects} objects");
+                assert_eq!(rounds, 24, "{table_objects} objects");
             }
         }
     }
