@@ -73,13 +73,14 @@ impl ReceptacleAffinity {
         let categories: Vec<String> = raw.votes.keys().cloned().collect();
         // Shipped with the anchor embeddings (tools/convert-minilm's embed-anchors), so
         // that a start does not embed 137 names; computed when that file is stale.
-        let embeddings = match consor_knowledge::open::shipped_embeddings(&categories) {
-            Some(e) => e,
-            None => {
-                let refs: Vec<&str> = categories.iter().map(String::as_str).collect();
-                vocabulary.embed(&refs)?
-            }
-        };
+        let embeddings =
+            match consor_knowledge::open::shipped_embeddings(vocabulary.model(), &categories) {
+                Some(e) => e,
+                None => {
+                    let refs: Vec<&str> = categories.iter().map(String::as_str).collect();
+                    vocabulary.embed(&refs)?
+                }
+            };
         let shares = raw
             .votes
             .values()

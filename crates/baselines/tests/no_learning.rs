@@ -100,11 +100,12 @@ fn the_housekeep_categories_ship_with_their_embeddings() {
     use consor_baselines::receptacle_affinity::housekeep_categories;
     let categories = housekeep_categories().unwrap();
     assert_eq!(categories.len(), 137);
-    let shipped = consor_knowledge::open::shipped_embeddings(&categories).expect(
-        "data/anchor-embeddings.safetensors lacks the Housekeep categories: rerun \
-         tools/convert-minilm's embed-anchors",
-    );
     let vocabulary = Vocabulary::new().unwrap();
+    let shipped = consor_knowledge::open::shipped_embeddings(vocabulary.model(), &categories)
+        .expect(
+            "the shipped anchor embeddings lack the Housekeep categories: rerun \
+             tools/convert-minilm's embed-anchors",
+        );
     let refs: Vec<&str> = categories.iter().map(String::as_str).collect();
     let fresh = vocabulary.embed(&refs).unwrap();
     for ((c, a), b) in categories.iter().zip(&shipped).zip(&fresh) {

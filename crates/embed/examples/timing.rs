@@ -1,30 +1,54 @@
-//! Times one-name embeddings and their growth with length
-//! (`cargo run --release -p consor-embed --example timing`).
-use consor_embed::Embedder;
+//! Times one-name embeddings of each model and their growth with length, and a batch
+//! of a scene's names (`cargo run --release -p consor-embed --example timing`).
+use consor_embed::{Embedder, EmbeddingModel};
 use std::time::Instant;
+
+fn p50(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
 fn main() {
-    let t = Instant::now();
-    let e = Embedder::load().unwrap();
-    println!("load {:?}", t.elapsed());
-    let mut times = Vec::new();
-    for i in 0..300 {
-        let name = format!("blue travel mug {i}");
+    for model in EmbeddingModel::ALL {
         let t = Instant::now();
-        e.embed(&[&name]).unwrap();
-        times.push(t.elapsed().as_secs_f64() * 1e3);
-    }
-    times.sort_by(f64::total_cmp);
-    println!("one name p50 {:.2} ms", times[150]);
-    for words in [1usize, 3, 10, 30] {
-        let mut t2 = Vec::new();
-        for i in 0..100 {
-            let name: Vec<String> = (0..words).map(|w| format!("w{}x{i}", w)).collect();
-            let name = name.join(" ");
-            let t = Instant::now();
-            e.embed(&[&name]).unwrap();
-            t2.push(t.elapsed().as_secs_f64() * 1e3);
+        let e = match Embedder::load(model) {
+            Ok(e) => e,
+            Err(err) => {
+                println!("{model}: {err}");
+                continue;
+            }
+        };
+        println!("{model}: load {:?}", t.elapsed());
+        let times = (0..100)
+            .map(|i| {
+                let name = format!("blue travel mug {i}");
+                let t = Instant::now();
+                e.embed(&[&name]).unwrap();
+                t.elapsed().as_secs_f64() * 1e3
+            })
+            .collect();
+        println!("  one name p50 {:.2} ms", p50(times));
+        for words in [1usize, 3, 10, 30] {
+            let times = (0..30)
+                .map(|i| {
+                    let name: Vec<String> = (0..words).map(|w| format!("w{w}x{i}")).collect();
+                    let name = name.join(" ");
+                    let t = Instant::now();
+                    e.embed(&[&name]).unwrap();
+                    t.elapsed().as_secs_f64() * 1e3
+                })
+                .collect();
+            println!("  {words} words p50 {:.2} ms", p50(times));
         }
-        t2.sort_by(f64::total_cmp);
-        println!("{words} words p50 {:.2} ms", t2[50]);
+        let scene: Vec<String> = (0..20)
+            .map(|i| format!("kitchen thing number {i}"))
+            .collect();
+        let refs: Vec<&str> = scene.iter().map(String::as_str).collect();
+        let t = Instant::now();
+        e.embed(&refs).unwrap();
+        println!(
+            "  20 names at once {:.1} ms",
+            t.elapsed().as_secs_f64() * 1e3
+        );
     }
 }

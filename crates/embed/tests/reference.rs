@@ -1,10 +1,12 @@
-//! The shipped f16 model against the original f32 model run by sentence-transformers.
+//! Both models against the originals run by sentence-transformers (f32), from the
+//! fixtures that `tools/minilm_reference.py` and `tools/mpnet_reference.py` wrote.
+//! The MPNet tests need its files in consor's cache (`scripts/fetch-mpnet`, which
+//! `scripts/test` runs first).
 
-use consor_embed::{cosine, CachedEmbedder, Embedder, DIM};
+use consor_embed::{cosine, CachedEmbedder, Embedder, EmbeddingModel};
 use serde_json::Value;
 
-fn reference() -> Vec<(String, Vec<f32>)> {
-    let text = include_str!("fixtures/minilm-reference.json");
+fn reference(text: &str) -> Vec<(String, Vec<f32>)> {
     let v: Value = serde_json::from_str(text).unwrap();
     v["phrases"]
         .as_array()
@@ -22,36 +24,67 @@ fn reference() -> Vec<(String, Vec<f32>)> {
         .collect()
 }
 
-#[test]
-fn every_phrase_matches_the_original_model() {
-    let reference = reference();
+fn model(m: EmbeddingModel) -> &'static Embedder {
+    match consor_embed::shared_model(m) {
+        Ok(e) => e,
+        Err(e) => panic!("{m}: {e}"),
+    }
+}
+
+fn matches_the_original(m: EmbeddingModel, fixture: &str) {
+    let reference = reference(fixture);
     assert!(reference.len() >= 20);
-    let embedder = Embedder::shared().unwrap();
+    let embedder = model(m);
     let texts: Vec<&str> = reference.iter().map(|(t, _)| t.as_str()).collect();
-    // One batch (padded to the longest phrase) and one phrase at a time must agree.
+    // One batch and one phrase at a time must agree, and both with the original.
     let batch = embedder.embed(&texts).unwrap();
     for ((text, want), got) in reference.iter().zip(&batch) {
-        assert_eq!(got.len(), DIM);
+        assert_eq!(got.len(), m.dim());
+        assert_eq!(want.len(), m.dim());
         let c = cosine(want, got);
-        assert!(c >= 0.999, "{text:?}: cosine {c} to the original model");
+        assert!(c >= 0.999, "{m} {text:?}: cosine {c} to the original model");
         let alone = &embedder.embed(&[text]).unwrap()[0];
+        let c = cosine(want, alone);
+        assert!(
+            c >= 0.999,
+            "{m} {text:?} alone: cosine {c} to the original model"
+        );
         let c = cosine(alone, got);
-        assert!(c >= 0.9999, "{text:?}: alone vs in a batch, cosine {c}");
+        assert!(c >= 0.9999, "{m} {text:?}: alone vs in a batch, cosine {c}");
         let norm: f32 = got.iter().map(|x| x * x).sum::<f32>().sqrt();
-        assert!((norm - 1.0).abs() < 1e-4, "{text:?}: norm {norm}");
+        assert!((norm - 1.0).abs() < 1e-4, "{m} {text:?}: norm {norm}");
     }
 }
 
 #[test]
+fn every_phrase_matches_the_original_minilm() {
+    matches_the_original(
+        EmbeddingModel::MiniLm,
+        include_str!("fixtures/minilm-reference.json"),
+    );
+}
+
+#[test]
+fn every_phrase_matches_the_original_mpnet() {
+    matches_the_original(
+        EmbeddingModel::MpNet,
+        include_str!("fixtures/mpnet-reference.json"),
+    );
+}
+
+#[test]
 fn related_names_are_closer_than_unrelated_ones() {
-    let e = Embedder::shared().unwrap();
-    let v = e.embed(&["coffee mug", "tea cup", "lawn mower"]).unwrap();
-    assert!(cosine(&v[0], &v[1]) > cosine(&v[0], &v[2]) + 0.2);
+    for m in EmbeddingModel::ALL {
+        let v = model(m)
+            .embed(&["coffee mug", "tea cup", "lawn mower"])
+            .unwrap();
+        assert!(cosine(&v[0], &v[1]) > cosine(&v[0], &v[2]) + 0.2, "{m}");
+    }
 }
 
 #[test]
 fn the_cache_embeds_each_text_once_and_keeps_order() {
-    let cached = CachedEmbedder::new().unwrap();
+    let cached = CachedEmbedder::over(model(EmbeddingModel::MiniLm), 100);
     let a = cached.embed(&["pantry", "blue bin", "pantry"]).unwrap();
     assert_eq!(cached.len(), 2);
     assert_eq!(a[0], a[2]);
@@ -63,8 +96,9 @@ fn the_cache_embeds_each_text_once_and_keeps_order() {
 
 #[test]
 fn the_cache_stays_within_its_capacity_and_still_answers() {
-    let plain = CachedEmbedder::new().unwrap();
-    let small = CachedEmbedder::with_capacity(2).unwrap();
+    let minilm = model(EmbeddingModel::MiniLm);
+    let plain = CachedEmbedder::over(minilm, 100);
+    let small = CachedEmbedder::over(minilm, 2);
     let texts = ["fork", "spoon", "knife", "fork", "ladle"];
     let got = small.embed(&texts).unwrap();
     assert_eq!(got.len(), texts.len());
@@ -72,9 +106,92 @@ fn the_cache_stays_within_its_capacity_and_still_answers() {
     // Every answer is the text's own embedding, evicted or not.
     let want = plain.embed(&texts).unwrap();
     for (g, w) in got.iter().zip(&want) {
-        assert!(consor_embed::cosine(g, w) > 0.9999);
+        assert!(cosine(g, w) > 0.9999);
     }
     let again = small.embed(&["spoon", "fork"]).unwrap();
-    assert!(consor_embed::cosine(&again[0], &want[1]) > 0.9999);
+    assert!(cosine(&again[0], &want[1]) > 0.9999);
     assert!(small.len() <= 2);
+}
+
+/// A copy of the MPNet files in a cache of its own, with `change` applied to the
+/// weights, loaded in a child process (the cache folder is read once per process).
+fn load_altered(change: &str) -> String {
+    let dir = tempfile::tempdir().unwrap();
+    let from = consor_embed::mpnet_dir().unwrap();
+    let to = dir.path().join("all-mpnet-base-v2");
+    std::fs::create_dir_all(&to).unwrap();
+    for (name, ..) in consor_embed::MPNET_FILES {
+        std::fs::copy(from.join(name), to.join(name)).unwrap();
+    }
+    let weights = to.join(consor_embed::MPNET_FILES[0].0);
+    let mut bytes = std::fs::read(&weights).unwrap();
+    match change {
+        "truncate" => bytes.truncate(bytes.len() / 2),
+        "flip" => {
+            let i = bytes.len() - 1000;
+            bytes[i] ^= 0x40;
+        }
+        _ => unreachable!(),
+    }
+    std::fs::write(&weights, bytes).unwrap();
+    let out = std::process::Command::new(std::env::current_exe().unwrap())
+        .args([
+            "--exact",
+            "child_loads_mpnet",
+            "--nocapture",
+            "--include-ignored",
+        ])
+        .env("CONSOR_CACHE", dir.path())
+        .output()
+        .unwrap();
+    String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr)
+}
+
+/// Run by [`load_altered`] in a child process: prints what loading MPNet gives.
+#[test]
+#[ignore = "run as a child of altered_weights_are_refused_with_path_and_hash"]
+fn child_loads_mpnet() {
+    match Embedder::load(EmbeddingModel::MpNet) {
+        Ok(_) => println!("LOADED"),
+        Err(e) => println!("REFUSED: {e}"),
+    }
+}
+
+#[test]
+fn altered_weights_are_refused_with_path_and_hash() {
+    let expected = consor_embed::MPNET_FILES[0].2;
+    for change in ["truncate", "flip"] {
+        let out = load_altered(change);
+        assert!(out.contains("REFUSED: "), "{change}: {out}");
+        assert!(
+            out.contains("model.f16.safetensors is refused"),
+            "{change}: {out}"
+        );
+        assert!(
+            out.contains(&format!("expected sha256 {expected}")),
+            "{change}: {out}"
+        );
+        assert!(!out.contains("panicked"), "{change}: {out}");
+    }
+}
+
+#[test]
+fn a_missing_cache_says_how_to_fetch() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = std::process::Command::new(std::env::current_exe().unwrap())
+        .args([
+            "--exact",
+            "child_loads_mpnet",
+            "--nocapture",
+            "--include-ignored",
+        ])
+        .env("CONSOR_CACHE", dir.path())
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.contains("REFUSED: all-mpnet-base-v2 is not on this machine"),
+        "{out}"
+    );
+    assert!(out.contains("run scripts/fetch-mpnet"), "{out}");
 }

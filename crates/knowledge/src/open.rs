@@ -12,12 +12,31 @@
 //!   known objects ([`RETAIL_THRESHOLD`], [`AFFORDANCE_THRESHOLD`]) it is unknown.
 
 use crate::{Knowledge, KnowledgeError, Lexicon, ObjectId};
-use consor_embed::{cosine, CachedEmbedder};
+use consor_embed::{cosine, CachedEmbedder, EmbeddingModel};
 use std::sync::{Arc, OnceLock};
 
-/// Embeddings of [`anchor_texts`], made by `tools/convert-minilm`'s `embed-anchors`
-/// so that a process need not embed 200 names before describing its first one.
-const ANCHOR_EMBEDDINGS: &[u8] = include_bytes!("../../../data/anchor-embeddings.safetensors");
+/// Embeddings of [`anchor_texts`] and the Housekeep categories by each model, made by
+/// `tools/convert-minilm`'s `embed-anchors`, so that a process need not embed 350
+/// names before describing its first one.
+const ANCHOR_EMBEDDINGS_MINILM: &[u8] =
+    include_bytes!("../../../data/anchor-embeddings.safetensors");
+const ANCHOR_EMBEDDINGS_MPNET: &[u8] =
+    include_bytes!("../../../data/anchor-embeddings-mpnet.safetensors");
+
+/// The shipped file of anchor embeddings made by `model`, as its path in the repository
+/// and its bytes.
+pub fn anchor_embeddings_file(model: EmbeddingModel) -> (&'static str, &'static [u8]) {
+    match model {
+        EmbeddingModel::MiniLm => (
+            "data/anchor-embeddings.safetensors",
+            ANCHOR_EMBEDDINGS_MINILM,
+        ),
+        EmbeddingModel::MpNet => (
+            "data/anchor-embeddings-mpnet.safetensors",
+            ANCHOR_EMBEDDINGS_MPNET,
+        ),
+    }
+}
 
 /// The texts whose embeddings every description compares with: the known objects'
 /// display names (in [`Knowledge::objects`] order), then the name of each retail node
@@ -50,21 +69,17 @@ fn retail_nodes(knowledge: &Knowledge) -> Vec<Vec<String>> {
     nodes
 }
 
-/// The shipped anchor embeddings, if the file holds exactly `texts` (else they are
-/// computed at run time; a test keeps the file current).
-pub fn shipped_anchor_embeddings(texts: &[String]) -> Option<Vec<Arc<[f32]>>> {
-    shipped_embeddings(texts)
-}
-
-/// The shipped embeddings of `texts` (`data/anchor-embeddings.safetensors`: the anchor
-/// texts and the Housekeep categories), if the file holds every one of them.
-pub fn shipped_embeddings(texts: &[String]) -> Option<Vec<Arc<[f32]>>> {
-    let (_, meta) = safetensors::SafeTensors::read_metadata(ANCHOR_EMBEDDINGS).ok()?;
+/// The shipped embeddings of `texts` by `model` ([`anchor_embeddings_file`]: the
+/// anchor texts and the Housekeep categories), if the file holds every one of them
+/// (else they are computed at run time; a test keeps the files current).
+pub fn shipped_embeddings(model: EmbeddingModel, texts: &[String]) -> Option<Vec<Arc<[f32]>>> {
+    let bytes = anchor_embeddings_file(model).1;
+    let (_, meta) = safetensors::SafeTensors::read_metadata(bytes).ok()?;
     let listed: Vec<String> = serde_json::from_str(meta.metadata().as_ref()?.get("texts")?).ok()?;
-    let file = safetensors::SafeTensors::deserialize(ANCHOR_EMBEDDINGS).ok()?;
+    let file = safetensors::SafeTensors::deserialize(bytes).ok()?;
     let view = file.tensor("embeddings").ok()?;
-    if view.dtype() != safetensors::Dtype::F32 || view.shape() != [listed.len(), consor_embed::DIM]
-    {
+    let dim = model.dim();
+    if view.dtype() != safetensors::Dtype::F32 || view.shape() != [listed.len(), dim] {
         return None;
     }
     let row: std::collections::HashMap<&str, usize> = listed
@@ -77,7 +92,7 @@ pub fn shipped_embeddings(texts: &[String]) -> Option<Vec<Arc<[f32]>>> {
         .iter()
         .map(|t| {
             let i = *row.get(t.as_str())?;
-            let bytes = &data[i * consor_embed::DIM * 4..(i + 1) * consor_embed::DIM * 4];
+            let bytes = &data[i * dim * 4..(i + 1) * dim * 4];
             let v: Vec<f32> = bytes
                 .chunks_exact(4)
                 .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
@@ -231,6 +246,11 @@ impl Vocabulary {
         })
     }
 
+    /// The embedding model behind every similarity.
+    pub fn model(&self) -> EmbeddingModel {
+        self.embedder.embedder().model()
+    }
+
     /// The known-object knowledge.
     pub fn knowledge(&self) -> &'static Knowledge {
         self.knowledge
@@ -274,7 +294,7 @@ impl Vocabulary {
             .collect();
         let retail_nodes = retail_nodes(k);
         let texts = anchor_texts(k);
-        let vectors = match shipped_anchor_embeddings(&texts) {
+        let vectors = match shipped_embeddings(self.model(), &texts) {
             Some(v) => v,
             None => {
                 let refs: Vec<&str> = texts.iter().map(String::as_str).collect();

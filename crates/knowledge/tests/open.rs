@@ -101,11 +101,14 @@ fn retail_nodes() -> Vec<Vec<String>> {
 
 #[test]
 fn the_shipped_anchor_embeddings_are_current() {
-    use consor_knowledge::open::{anchor_texts, shipped_anchor_embeddings};
+    use consor_knowledge::open::{anchor_texts, shipped_embeddings};
     let texts = anchor_texts(vocab().knowledge());
-    let shipped = shipped_anchor_embeddings(&texts).expect(
-        "data/anchor-embeddings.safetensors is stale: rerun tools/convert-minilm's embed-anchors",
-    );
+    let shipped = shipped_embeddings(vocab().model(), &texts).unwrap_or_else(|| {
+        panic!(
+            "the shipped anchor embeddings of {} are stale: rerun tools/convert-minilm's embed-anchors",
+            vocab().model()
+        )
+    });
     let refs: Vec<&str> = texts.iter().map(String::as_str).collect();
     let fresh = vocab().embed(&refs).unwrap();
     for ((t, a), b) in texts.iter().zip(&shipped).zip(&fresh) {
