@@ -7,6 +7,7 @@ fn main() {
     for (file, cfg) in [
         ("consor.ckpt", "shipped_model"),
         ("consor-open.ckpt", "shipped_open_model"),
+        ("consor-open-mpnet.ckpt", "shipped_open_mpnet_model"),
     ] {
         let path = dir.join(file);
         println!("cargo::rerun-if-changed={}", path.display());

@@ -126,3 +126,13 @@ impl Observer for Progress {
         self.finish();
     }
 }
+
+/// Says in one line on stderr why names are embedded with all-MiniLM-L6-v2 rather than
+/// all-mpnet-base-v2, when the process fell back (no weights, refused weights).
+pub fn note_embedding() {
+    if let Ok(selected) = consor_knowledge::open::selected_embedding() {
+        if let Some(why) = &selected.fallback {
+            eprintln!("note: {}", consor_knowledge::terminal_safe(why));
+        }
+    }
+}

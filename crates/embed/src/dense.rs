@@ -95,6 +95,11 @@ impl Dense {
         Tensor::from_vec(output, out_dims, &Device::Cpu)
     }
 
+    /// Multiply-adds per input row.
+    pub fn multiply_adds(&self) -> usize {
+        self.inputs * self.outputs
+    }
+
     /// The weight in f32.
     fn widened(&self) -> Vec<f32> {
         use half::slice::HalfFloatSliceExt;

@@ -275,6 +275,20 @@ impl Encoder {
         Tensor::from_vec(values, (1, heads, len, len), device)
     }
 
+    /// Floating-point operations of one pass over a text of `tokens` tokens: the dense
+    /// layers' products and the attention's two, 2 per multiply-add.
+    pub fn pass_flops(&self, tokens: usize) -> f64 {
+        let t = tokens as f64;
+        let per_layer: f64 = self.layers.first().map_or(0.0, |l| {
+            [&l.qkv, &l.output, &l.intermediate, &l.feed_forward]
+                .iter()
+                .map(|d| d.multiply_adds() as f64)
+                .sum()
+        });
+        let attention = 2.0 * t * t * self.config.hidden_size as f64;
+        2.0 * self.layers.len() as f64 * (t * per_layer + attention)
+    }
+
     /// Width of the token vectors.
     pub fn hidden_size(&self) -> usize {
         self.config.hidden_size

@@ -294,6 +294,20 @@ impl Embedder {
         self.model.dim()
     }
 
+    /// Floating-point operations of embedding one text of `tokens` tokens (the
+    /// Transformer's products; 2 per multiply-add).
+    pub fn pass_flops(&self, tokens: usize) -> f64 {
+        self.encoder.pass_flops(tokens)
+    }
+
+    /// How many tokens `text` takes (its special tokens included, after truncation).
+    pub fn token_count(&self, text: &str) -> Result<usize, EmbedError> {
+        self.tokenizer
+            .encode(text, true)
+            .map(|e| e.get_ids().len())
+            .map_err(|e| EmbedError::Tokenize(e.to_string()))
+    }
+
     /// Unit-length embeddings of the texts, one row of [`Embedder::dim`] values each,
     /// in order. Texts of one token count run as one batch, so nothing is padded.
     pub fn embed(&self, texts: &[&str]) -> Result<Vec<Vec<f32>>, EmbedError> {

@@ -26,6 +26,8 @@ pub struct HouseholdEvaluation {
     pub method: &'static str,
     /// Where the scenarios came from.
     pub data: String,
+    /// The sentence embedding behind the name similarities (its published name).
+    pub embedding: &'static str,
     /// Accuracy overall, per tag and on unseen categories.
     pub scores: HouseholdScores,
     /// Calibration of the placements' probabilities (methods that give them).
@@ -98,7 +100,10 @@ pub fn evaluate_household(
         _ => None,
     };
     let open_model = match method {
-        MethodName::ConsorOpen => Some(consor_service::placer::load_open_model(model)?),
+        MethodName::ConsorOpen => Some(consor_service::placer::load_open_model(
+            model,
+            vocabulary.model(),
+        )?),
         _ => None,
     };
     let mut placed = Vec::with_capacity(scenarios.len());
@@ -141,6 +146,7 @@ pub fn evaluate_household(
     Ok(HouseholdEvaluation {
         method: method.name(),
         data: source.to_string(),
+        embedding: vocabulary.model().name(),
         scores,
         calibration,
     })

@@ -199,8 +199,11 @@ pub fn evaluate_named(
             )?)
         }
         MethodName::ConsorOpen => {
-            let model = consor_service::placer::load_open_model(setup.model.map(Path::new))?;
             let vocabulary = consor_knowledge::open::Vocabulary::new()?;
+            let model = consor_service::placer::load_open_model(
+                setup.model.map(Path::new),
+                vocabulary.model(),
+            )?;
             let affinity =
                 consor_baselines::receptacle_affinity::ReceptacleAffinity::builtin(&vocabulary)?;
             let encoder = consor_model::open::encoding::OpenEncoder {

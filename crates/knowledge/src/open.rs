@@ -12,7 +12,10 @@
 //!   known objects ([`RETAIL_THRESHOLD`], [`AFFORDANCE_THRESHOLD`]) it is unknown.
 
 use crate::{Knowledge, KnowledgeError, Lexicon, ObjectId};
-use consor_embed::{cosine, CachedEmbedder, EmbeddingModel};
+pub use consor_embed::{
+    choose as choose_embedding, mpnet_dir, selected as selected_embedding, EmbeddingModel, Selected,
+};
+use consor_embed::{cosine, CachedEmbedder};
 use std::sync::{Arc, OnceLock};
 
 /// Embeddings of [`anchor_texts`] and the Housekeep categories by each model, made by
@@ -233,11 +236,22 @@ impl std::fmt::Debug for Vocabulary {
 }
 
 impl Vocabulary {
-    /// The shipped knowledge, WordNet and embedding model.
+    /// The shipped knowledge, WordNet and the process's embedding model
+    /// ([`selected_embedding`]).
     pub fn new() -> Result<Vocabulary, KnowledgeError> {
+        Vocabulary::over(CachedEmbedder::new().map_err(embed_error)?)
+    }
+
+    /// The same with a given embedding model, whatever the process's choice.
+    pub fn with_embedding(model: EmbeddingModel) -> Result<Vocabulary, KnowledgeError> {
+        let embedder = consor_embed::shared_model(model).map_err(embed_error)?;
+        Vocabulary::over(CachedEmbedder::over(embedder, consor_embed::CACHE_CAPACITY))
+    }
+
+    fn over(embedder: CachedEmbedder) -> Result<Vocabulary, KnowledgeError> {
         Ok(Vocabulary {
             knowledge: Knowledge::builtin(),
-            embedder: CachedEmbedder::new().map_err(embed_error)?,
+            embedder,
             anchors: OnceLock::new(),
             described: std::sync::Mutex::new(lru::LruCache::new(
                 std::num::NonZeroUsize::new(consor_embed::CACHE_CAPACITY)
@@ -780,6 +794,12 @@ pub fn evaluate_inference(
 /// Speed of [`Vocabulary::describe`] on this machine.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NameBench {
+    /// The embedding timed.
+    pub embedding: EmbeddingModel,
+    /// Floating-point operations of one pass over a new name, at the median token count.
+    pub name_flops: f64,
+    /// Tokens of that name (special tokens included).
+    pub name_tokens: usize,
     /// Loading the embedding model, WordNet and the known objects' embeddings, ms.
     pub load_ms: f64,
     /// Median time to describe a name never seen before (embedding included), ms.
@@ -792,10 +812,9 @@ pub struct NameBench {
     pub new_names: usize,
 }
 
-/// Times [`Vocabulary::describe`]: `new_names` names never seen before, one at a time,
-/// and a known name 1,000 times.
-pub fn bench_names(new_names: usize) -> Result<NameBench, KnowledgeError> {
-    use std::time::Instant;
+/// The names [`bench_names`] times, in order: never seen before, three words each
+/// ("blue mug 1").
+pub fn bench_name_texts(new_names: usize) -> Vec<String> {
     const HEADS: [&str; 10] = [
         "mug", "socks", "coffee", "stapler", "towel", "charger", "spatula", "notebook", "shampoo",
         "hammer",
@@ -803,22 +822,44 @@ pub fn bench_names(new_names: usize) -> Result<NameBench, KnowledgeError> {
     const MODIFIERS: [&str; 10] = [
         "blue", "old", "spare", "travel", "small", "striped", "kids'", "organic", "wooden", "red",
     ];
+    (0..new_names)
+        .map(|i| {
+            format!(
+                "{} {} {}",
+                MODIFIERS[i % 10],
+                HEADS[(i / 10) % 10],
+                i / 100 + 1
+            )
+        })
+        .collect()
+}
+
+/// Times [`Vocabulary::describe`] with `embedding`: `new_names` names never seen before
+/// ([`bench_name_texts`]), one at a time, and a known name 1,000 times.
+pub fn bench_names(
+    embedding: EmbeddingModel,
+    new_names: usize,
+) -> Result<NameBench, KnowledgeError> {
+    use std::time::Instant;
     let start = Instant::now();
-    let vocabulary = Vocabulary::new()?;
+    let vocabulary = Vocabulary::with_embedding(embedding)?;
     vocabulary.describe(&["Bowl"])?;
     let load_ms = start.elapsed().as_secs_f64() * 1e3;
+    let names = bench_name_texts(new_names);
     let mut times = Vec::with_capacity(new_names);
-    for i in 0..new_names {
-        let name = format!(
-            "{} {} {}",
-            MODIFIERS[i % 10],
-            HEADS[(i / 10) % 10],
-            i / 100 + 1
-        );
+    for name in &names {
         let t = Instant::now();
-        vocabulary.describe(&[&name])?;
+        vocabulary.describe(&[name])?;
         times.push(t.elapsed().as_secs_f64() * 1e3);
     }
+    let embedder = vocabulary.embedder.embedder();
+    let mut tokens = names
+        .iter()
+        .map(|n| embedder.token_count(n))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(embed_error)?;
+    tokens.sort_unstable();
+    let name_tokens = tokens.get(tokens.len() / 2).copied().unwrap_or(0);
     times.sort_by(f64::total_cmp);
     let pct = |v: &[f64], p: f64| v[((v.len() - 1) as f64 * p).round() as usize];
     let mut known = Vec::with_capacity(1000);
@@ -829,6 +870,9 @@ pub fn bench_names(new_names: usize) -> Result<NameBench, KnowledgeError> {
     }
     known.sort_by(f64::total_cmp);
     Ok(NameBench {
+        embedding,
+        name_flops: embedder.pass_flops(name_tokens),
+        name_tokens,
         load_ms,
         new_name_p50_ms: pct(&times, 0.5),
         new_name_p99_ms: pct(&times, 0.99),

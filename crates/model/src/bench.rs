@@ -139,6 +139,12 @@ pub fn forward_flops(
     input + config.n_layers as f64 * per_layer + head + placement
 }
 
+/// GFLOP/s of 1024³ f32 matrix multiplies on every core at once, the machine's rate
+/// that `consor bench` measures.
+pub fn matmul_rate() -> f64 {
+    matmul_gflops(&crate::cpu_device(), rayon::current_num_threads())
+}
+
 /// GFLOP/s of 1024³ f32 matrix multiplies on `threads` threads at once (each its own
 /// product, as the training shards run).
 fn matmul_gflops(device: &Device, threads: usize) -> f64 {

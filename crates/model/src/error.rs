@@ -78,6 +78,18 @@ pub enum ModelError {
         /// What is wrong.
         reason: String,
     },
+    /// An open model meets names embedded by another embedding than it was trained on.
+    #[error("the open-vocabulary model reads {model_dim}-dimensional name embeddings ({trained_on}), but names are embedded here with {embedding} ({dim}); use the checkpoint trained on {embedding}, or choose the embedding it was trained on")]
+    EmbeddingMismatch {
+        /// The width the network reads.
+        model_dim: usize,
+        /// The embedding of that width, in words.
+        trained_on: String,
+        /// The embedding in use.
+        embedding: String,
+        /// Its width.
+        dim: usize,
+    },
     /// The configuration cannot work.
     #[error("invalid model configuration: {0}")]
     Config(#[from] ConfigError),

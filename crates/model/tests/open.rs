@@ -51,6 +51,7 @@ fn open_model_learns_beats_chance_and_resumes() {
             n_layers: 1,
             d_pair: 32,
             dropout: 0.0,
+            embedding_dim: encoder().vocabulary.model().dim(),
         },
     };
     let first = train_open(&encoder(), &config, dir.path(), false, &mut |_| {}).unwrap();

@@ -110,6 +110,11 @@ pub struct Health {
     pub status: String,
     /// Which model places scenes.
     pub model: String,
+    /// The sentence embedding of every name: `all-mpnet-base-v2` or `all-MiniLM-L6-v2`.
+    pub embedding: String,
+    /// Why the server is not on all-mpnet-base-v2, when it fell back to MiniLM.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub embedding_fallback: Option<String>,
     /// Whether placements carry probabilities (so `ask_below` works).
     pub probabilities: bool,
     /// Scene limits.
@@ -397,6 +402,10 @@ pub async fn health(State(state): State<AppState>) -> Json<Health> {
     Json(Health {
         status: "ok".to_string(),
         model: state.placer.method().to_string(),
+        embedding: state.placer.vocabulary().model().name().to_string(),
+        embedding_fallback: consor_knowledge::open::selected_embedding()
+            .ok()
+            .and_then(|s| s.fallback.clone()),
         probabilities: state.placer.gives_probabilities(),
         limits: state.placer.limits(),
         max_body_bytes: state.config.max_body_bytes,

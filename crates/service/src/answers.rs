@@ -36,6 +36,7 @@ pub fn description_json(v: &Vocabulary, d: &Description) -> Value {
     let labels = k.affordance_labels();
     json!({
         "name": d.name,
+        "embedding": v.model().name(),
         "known": d.provenance == Provenance::Known,
         "known_object": d.known.map(|id| k.name(id)),
         "synset": d.sense.as_ref().map(|s| json!({

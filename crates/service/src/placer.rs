@@ -4,7 +4,7 @@
 use crate::explain::{self, Evidence};
 use crate::{shipped, ServiceError};
 use consor_baselines::receptacle_affinity::ReceptacleAffinity;
-use consor_knowledge::open::Vocabulary;
+use consor_knowledge::open::{EmbeddingModel, Vocabulary};
 use consor_knowledge::Knowledge;
 use consor_model::config::PlacementRule;
 use consor_model::open::encoding::OpenEncoder;
@@ -66,17 +66,29 @@ pub fn load_benchmark_model(path: Option<&Path>) -> Result<Model, ServiceError> 
     )
 }
 
-/// Loads an open-vocabulary checkpoint at `path`, or the shipped one when `None`.
-pub fn load_open_model(path: Option<&Path>) -> Result<OpenModel, ServiceError> {
-    load_or_shipped(
+/// Loads an open-vocabulary checkpoint at `path`, or when `None` the shipped one
+/// trained on `embedding`; either way refused unless it reads that embedding.
+pub fn load_open_model(
+    path: Option<&Path>,
+    embedding: EmbeddingModel,
+) -> Result<OpenModel, ServiceError> {
+    let (shipped, file) = match embedding {
+        EmbeddingModel::MiniLm => (shipped::OPEN, "models/consor-open.ckpt"),
+        EmbeddingModel::MpNet => (shipped::OPEN_MPNET, "models/consor-open-mpnet.ckpt"),
+    };
+    let model = load_or_shipped(
         path,
-        shipped::OPEN,
+        shipped,
         "shipped open-vocabulary checkpoint",
-        "this build has no shipped open-vocabulary checkpoint (models/consor-open.ckpt); \
-         pass a checkpoint file as the model or train one with `consor train-open`",
+        &format!(
+            "this build has no shipped open-vocabulary checkpoint for {embedding} ({file}); \
+             pass a checkpoint file as the model or train one with `consor train-open`"
+        ),
         OpenModel::load,
         OpenModel::from_bytes,
-    )
+    )?;
+    model.check_embedding(embedding)?;
+    Ok(model)
 }
 
 /// A checkpoint file (a bad one is the caller's fault) or the shipped bytes (`name`
@@ -275,14 +287,17 @@ impl Placer {
         let vocabulary = Vocabulary::new()?;
         let (engine, name) = match choice {
             ModelChoice::Open(path) => {
-                let model = load_open_model(path.as_deref())?;
+                let model = load_open_model(path.as_deref(), vocabulary.model())?;
                 let affinity = ReceptacleAffinity::builtin(&vocabulary)?;
                 let which = path
                     .as_deref()
                     .map_or_else(|| "shipped".to_string(), |p| p.display().to_string());
                 (
                     Engine::Open { model, affinity },
-                    format!("consor-open (open-vocabulary model, {which} checkpoint)"),
+                    format!(
+                        "consor-open (open-vocabulary model, {which} checkpoint, {} embedding)",
+                        vocabulary.model()
+                    ),
                 )
             }
             ModelChoice::Benchmark(path) => {

@@ -46,6 +46,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     if args.jsonl {
         let placer =
             Placer::load(&choice, args.sequential, Limits::default()).map_err(service_failure)?;
+        crate::progress::note_embedding();
         return run_jsonl(&placer, args.ask_below);
     }
     let path = args
@@ -61,6 +62,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     }
     let placer =
         Placer::load(&choice, args.sequential, Limits::default()).map_err(service_failure)?;
+    crate::progress::note_embedding();
     let arranged = placer
         .arrange(&initial, args.ask_below)
         .map_err(|e| match e.is_input() {

@@ -63,41 +63,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
         return bench_scene(path, args.place_scenes, args.json);
     }
     if args.names {
-        let r = consor_knowledge::open::bench_names(200).map_err(|e| Failure::Other(e.into()))?;
-        if args.json {
-            println!(
-                "{}",
-                serde_json::json!({
-                    "load_ms": r.load_ms,
-                    "new_name_p50_ms": r.new_name_p50_ms,
-                    "new_name_p99_ms": r.new_name_p99_ms,
-                    "known_name_p50_us": r.known_name_p50_us,
-                    "new_names": r.new_names,
-                })
-            );
-        } else {
-            println!(
-                "knowledge of any name ({} new names, one at a time):",
-                r.new_names
-            );
-            println!(
-                "  load (model, WordNet, known objects)  {:8.1} ms",
-                r.load_ms
-            );
-            println!(
-                "  new name p50                          {:8.2} ms   (goal ≤ 5 ms)",
-                r.new_name_p50_ms
-            );
-            println!(
-                "  new name p99                          {:8.2} ms",
-                r.new_name_p99_ms
-            );
-            println!(
-                "  known name p50                        {:8.1} µs   (goal ≤ 10 µs)",
-                r.known_name_p50_us
-            );
-        }
-        return Ok(());
+        return bench_names(args.json);
     }
     let knowledge = Knowledge::builtin();
     let data = DatasetConfig {
@@ -209,8 +175,8 @@ fn bench_scene(path: &std::path::Path, repeats: usize, json: bool) -> Result<(),
     let source = super::source_name(path);
     let scene = consor_scene::parse_named_scene(&super::read_input(path)?, &source)
         .map_err(crate::bad_input)?;
-    let model = super::models::load_open_model(None)?;
     let vocabulary = consor_knowledge::open::Vocabulary::new()?;
+    let model = super::models::load_open_model(None, vocabulary.model())?;
     let affinity = consor_baselines::receptacle_affinity::ReceptacleAffinity::builtin(&vocabulary)?;
     let encoder = consor_model::open::encoding::OpenEncoder {
         vocabulary: &vocabulary,
@@ -242,4 +208,128 @@ fn bench_scene(path: &std::path::Path, repeats: usize, json: bool) -> Result<(),
         r.encode_p50_ms
     );
     Ok(())
+}
+
+/// `consor bench --names`: each embedding's speed on new and known names, beside the
+/// FLOP-bound limit at this machine's matmul rate and beside sentence-transformers on
+/// the same names (when `CONSOR_BENCH_PYTHON`, default `python3`, has it).
+fn bench_names(json: bool) -> Result<(), Failure> {
+    use consor_knowledge::open::EmbeddingModel;
+    const NAMES: usize = 200;
+    let rate = consor_model::bench::matmul_rate();
+    let mut rows = Vec::new();
+    for model in EmbeddingModel::ALL {
+        let r = match consor_knowledge::open::bench_names(model, NAMES) {
+            Ok(r) => r,
+            Err(e) => {
+                eprintln!("{model}: not timed: {e}");
+                continue;
+            }
+        };
+        let limit_ms = r.name_flops / (rate * 1e9) * 1e3;
+        let torch = torch_names(model, NAMES);
+        rows.push(serde_json::json!({
+            "embedding": model.name(),
+            "load_ms": r.load_ms,
+            "new_name_p50_ms": r.new_name_p50_ms,
+            "new_name_p99_ms": r.new_name_p99_ms,
+            "known_name_p50_us": r.known_name_p50_us,
+            "new_names": r.new_names,
+            "name_tokens": r.name_tokens,
+            "name_mflop": r.name_flops / 1e6,
+            "flop_bound_ms": limit_ms,
+            "sentence_transformers": torch.as_ref().ok(),
+            "sentence_transformers_missing": torch.as_ref().err(),
+        }));
+        if json {
+            continue;
+        }
+        println!(
+            "{model}, {} new names one at a time ({} tokens, {:.0} MFLOP a pass):",
+            r.new_names,
+            r.name_tokens,
+            r.name_flops / 1e6
+        );
+        println!(
+            "  load (model, WordNet, known objects)  {:8.1} ms",
+            r.load_ms
+        );
+        let goal = match model {
+            EmbeddingModel::MpNet => "goal ≤ 30 ms",
+            EmbeddingModel::MiniLm => "goal ≤ 5 ms",
+        };
+        println!(
+            "  new name p50                          {:8.2} ms   ({goal}; FLOP-bound {limit_ms:.2} ms at {rate:.0} GFLOP/s)",
+            r.new_name_p50_ms
+        );
+        println!(
+            "  new name p99                          {:8.2} ms",
+            r.new_name_p99_ms
+        );
+        println!(
+            "  known name p50                        {:8.1} µs   (goal ≤ 10 µs)",
+            r.known_name_p50_us
+        );
+        match &torch {
+            Ok(t) => {
+                let p50 = t["p50_ms"].as_f64().unwrap_or(f64::NAN);
+                println!(
+                    "  sentence-transformers p50             {p50:8.2} ms   (torch {}, {} threads; consor takes {:.2}× its time)",
+                    t["torch"].as_str().unwrap_or("?"),
+                    t["threads"],
+                    r.new_name_p50_ms / p50
+                );
+            }
+            Err(why) => println!("  sentence-transformers                 not timed: {why}"),
+        }
+    }
+    if json {
+        println!(
+            "{}",
+            serde_json::json!({"matmul_gflops": rate, "embeddings": rows})
+        );
+    }
+    Ok(())
+}
+
+/// sentence-transformers' p50/p99 on the bench's names with `model`'s own files
+/// (`scripts/bench_torch_names.py`), or why it was not timed.
+fn torch_names(
+    model: consor_knowledge::open::EmbeddingModel,
+    names: usize,
+) -> Result<serde_json::Value, String> {
+    use consor_knowledge::open::EmbeddingModel;
+    use std::io::Write;
+    let dir = match model {
+        EmbeddingModel::MiniLm => std::path::PathBuf::from("models/minilm"),
+        EmbeddingModel::MpNet => consor_knowledge::open::mpnet_dir().ok_or("no cache folder")?,
+    };
+    let python = std::env::var("CONSOR_BENCH_PYTHON").unwrap_or_else(|_| "python3".into());
+    let script = std::path::Path::new("scripts/bench_torch_names.py");
+    if !script.exists() {
+        return Err("scripts/bench_torch_names.py is not here (run from the repository)".into());
+    }
+    let mut child = std::process::Command::new(&python)
+        .arg(script)
+        .arg(&dir)
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .map_err(|e| format!("{python}: {e}"))?;
+    let texts = consor_knowledge::open::bench_name_texts(names);
+    if let Some(mut stdin) = child.stdin.take() {
+        stdin
+            .write_all(serde_json::to_string(&texts).unwrap_or_default().as_bytes())
+            .map_err(|e| e.to_string())?;
+    }
+    let out = child.wait_with_output().map_err(|e| e.to_string())?;
+    if !out.status.success() {
+        let err = String::from_utf8_lossy(&out.stderr);
+        let last = err.lines().last().unwrap_or("failed").to_string();
+        return Err(format!(
+            "{python} scripts/bench_torch_names.py: {last} (set CONSOR_BENCH_PYTHON to a python with sentence-transformers)"
+        ));
+    }
+    serde_json::from_slice(&out.stdout).map_err(|e| e.to_string())
 }

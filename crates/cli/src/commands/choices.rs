@@ -3,8 +3,28 @@
 
 use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
 use consor_experiments::methods::MethodName;
+use consor_knowledge::open::EmbeddingModel;
 use consor_model::config::{LossKind, PlacementRule, Preset};
 use consor_model::encoding::TokenOrder;
+
+/// `--embedding`.
+pub const EMBEDDINGS: &[(EmbeddingModel, &str, &str)] = &[
+    (
+        EmbeddingModel::MpNet,
+        "mpnet",
+        "all-mpnet-base-v2 (768 dimensions; fetched once by scripts/fetch-mpnet)",
+    ),
+    (
+        EmbeddingModel::MiniLm,
+        "minilm",
+        "all-MiniLM-L6-v2 (384 dimensions; compiled in)",
+    ),
+];
+
+/// `--embedding`.
+pub fn embeddings() -> impl TypedValueParser<Value = EmbeddingModel> {
+    parser(EMBEDDINGS)
+}
 
 /// `--preset`.
 pub const PRESETS: &[(Preset, &str, &str)] = &[

@@ -8,6 +8,7 @@ use crate::{experiment_failure, Failure};
 use consor_eval::household;
 use consor_experiments::household::{evaluate_household, read_household};
 use consor_experiments::methods::{evaluate_with_bound, MethodName, Setup};
+use consor_knowledge::open::{choose_embedding, EmbeddingModel};
 use consor_model::encoding::TokenOrder;
 use std::path::{Path, PathBuf};
 
@@ -36,6 +37,11 @@ pub struct Args {
     /// margin between its best and second-best container reaches this (fewer rounds).
     #[arg(long)]
     confident_margin: Option<f32>,
+    /// The sentence embedding behind every name similarity: `mpnet` (all-mpnet-base-v2,
+    /// fetched by scripts/fetch-mpnet) or `minilm` (all-MiniLM-L6-v2, compiled in);
+    /// default: mpnet when present, else minilm.
+    #[arg(long, value_parser = super::choices::embeddings())]
+    embedding: Option<EmbeddingModel>,
     /// Evaluate only the first N examples (e.g. to bound an LLM run's cost).
     #[arg(long)]
     limit: Option<usize>,
@@ -48,6 +54,7 @@ pub struct Args {
 
 /// Runs the command.
 pub fn run(args: Args) -> Result<(), Failure> {
+    choose_embedding(args.embedding);
     if let Some(mut scenarios) = read_household(&args.data).map_err(experiment_failure)? {
         if let Some(n) = args.limit {
             scenarios.truncate(n);
@@ -109,8 +116,9 @@ fn print_household(args: &Args, scenarios: &[household::Scenario]) -> Result<(),
         return Ok(());
     }
     println!(
-        "{} on {source}: {} scenarios, {} objects to put away\n",
+        "{} ({}) on {source}: {} scenarios, {} objects to put away\n",
         args.method.name(),
+        result.embedding,
         scores.overall.scenes,
         scores.overall.objects
     );

@@ -21,6 +21,7 @@ pub struct Args {
 /// Runs the command.
 pub fn run(args: Args) -> Result<(), Failure> {
     let vocabulary = Vocabulary::new().map_err(|e| Failure::Other(e.into()))?;
+    crate::progress::note_embedding();
     let described = answers::describe(&vocabulary, &args.names).map_err(service_failure)?;
     if args.json {
         let v: Vec<Value> = described
@@ -30,6 +31,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
+    println!("(names embedded with {})\n", vocabulary.model());
     for (i, d) in described.iter().enumerate() {
         if i > 0 {
             println!();

@@ -28,7 +28,11 @@ pub fn model_name(path: Option<&Path>) -> String {
     )
 }
 
-/// Loads an open-vocabulary checkpoint at `path`, or the shipped one when `None`.
-pub fn load_open_model(path: Option<&Path>) -> Result<OpenModel, Failure> {
-    consor_service::placer::load_open_model(path).map_err(service_failure)
+/// Loads an open-vocabulary checkpoint at `path`, or the shipped one for `embedding`
+/// when `None`.
+pub fn load_open_model(
+    path: Option<&Path>,
+    embedding: consor_knowledge::open::EmbeddingModel,
+) -> Result<OpenModel, Failure> {
+    consor_service::placer::load_open_model(path, embedding).map_err(service_failure)
 }

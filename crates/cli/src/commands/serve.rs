@@ -53,6 +53,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     };
     let choice = ModelChoice::parse(&args.model).map_err(service_failure)?;
     let placer = Placer::load(&choice, true, limits).map_err(service_failure)?;
+    crate::progress::note_embedding();
     placer.warm_up().map_err(service_failure)?;
     let state = AppState::new(placer, config).map_err(bad_input)?;
     let runtime = tokio::runtime::Runtime::new()?;

@@ -4,7 +4,7 @@
 use crate::progress;
 use crate::{bad_input, Failure};
 use consor_baselines::receptacle_affinity::ReceptacleAffinity;
-use consor_knowledge::open::Vocabulary;
+use consor_knowledge::open::{choose_embedding, EmbeddingModel, Vocabulary};
 use consor_model::open::encoding::OpenEncoder;
 use consor_model::open::train::{train_open_ensemble, OpenTrainConfig, OpenTrainEvent};
 use consor_model::ModelError;
@@ -14,7 +14,8 @@ use std::path::PathBuf;
 #[derive(clap::Args)]
 pub struct Args {
     /// Run folder: one folder per member (checkpoints, optimizer state, log) and the
-    /// ensemble's best.ckpt; copy that to models/consor-open.ckpt to ship it.
+    /// ensemble's best.ckpt; copy that to models/consor-open.ckpt (MiniLM) or
+    /// models/consor-open-mpnet.ckpt (MPNet) to ship it.
     #[arg(long)]
     out: PathBuf,
     /// Continue the run in --out from its last finished epoch.
@@ -36,6 +37,11 @@ pub struct Args {
     /// their probabilities are averaged). The shipped model has 2.
     #[arg(long, default_value_t = 2)]
     members: usize,
+    /// The name embedding the network reads: `mpnet` or `minilm` (default: mpnet when
+    /// present, else minilm); the shipped checkpoints are models/consor-open-mpnet.ckpt
+    /// and models/consor-open.ckpt.
+    #[arg(long, value_parser = super::choices::embeddings())]
+    embedding: Option<EmbeddingModel>,
     /// Seed of the scenes, initialisation and batch order.
     #[arg(long, default_value_t = OpenTrainConfig::default().seed)]
     seed: u64,
@@ -43,15 +49,19 @@ pub struct Args {
 
 /// Runs the command.
 pub fn run(args: Args) -> Result<(), Failure> {
+    choose_embedding(args.embedding);
+    let vocabulary = Vocabulary::new()?;
     let config = OpenTrainConfig {
         seed: args.seed,
         scenes: args.scenes,
         val_scenes: args.val_scenes,
         epochs: args.epochs,
         patience: args.patience,
+        net: OpenTrainConfig::default()
+            .net
+            .with_embedding_dim(vocabulary.model().dim()),
         ..OpenTrainConfig::default()
     };
-    let vocabulary = Vocabulary::new()?;
     let affinity = ReceptacleAffinity::builtin(&vocabulary)?;
     let encoder = OpenEncoder {
         vocabulary: &vocabulary,

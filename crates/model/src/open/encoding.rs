@@ -2,7 +2,7 @@
 //! ML framework.
 //!
 //! Tokens: every placed object (receptacle by receptacle), every table object, then
-//! every receptacle, each `[MiniLM embedding of its name ; role one-hot]`. Token pairs
+//! every receptacle, each `[embedding of its name ; role one-hot]`. Token pairs
 //! carry [`RELATION_DIM`] relations and each (table object, receptacle) pair
 //! [`PAIR_DIM`] features, all computable for any names and none a threshold of the
 //! benchmark generator. Nothing here reads a goal: answers travel beside the input
@@ -14,10 +14,9 @@ use consor_knowledge::open::Vocabulary;
 use consor_knowledge::KnowledgeError;
 use consor_scene::NamedScene;
 
-/// Width of the embedding part of a token.
-pub const EMBEDDING_DIM: usize = 384;
-/// Token width: embedding and role (placed object, table object, receptacle).
-pub const TOKEN_DIM: usize = EMBEDDING_DIM + 3;
+/// Roles of a token, one-hot after its embedding: placed object, table object,
+/// receptacle. A token is `embedding + ROLES` wide.
+pub const ROLES: usize = 3;
 /// The similarities of two objects the model reads. WordNet Wu–Palmer and the
 /// retail and affordance similarities of inferred labels are left out: exact in
 /// synthetic scenes made from WordNet and the benchmark's labels, noisy for the names
@@ -50,7 +49,9 @@ pub const PAIR_DIM: usize = PER_SIMILARITY * MODEL_SIMILARITIES.len() + 6;
 pub struct OpenEncoded {
     /// Number of tokens.
     pub len: usize,
-    /// `len × TOKEN_DIM` token features.
+    /// Width of a token: the embedding's width + [`ROLES`].
+    pub token_dim: usize,
+    /// `len × token_dim` token features.
     pub features: Vec<f32>,
     /// `len × len × RELATION_DIM` pair relations.
     pub relations: Vec<f32>,
@@ -153,9 +154,11 @@ impl OpenEncoder<'_> {
             })
             .collect();
 
-        let mut features = vec![0f32; n * TOKEN_DIM];
+        let dim = self.vocabulary.model().dim();
+        let token_dim = dim + ROLES;
+        let mut features = vec![0f32; n * token_dim];
         for i in 0..n {
-            let row = &mut features[i * TOKEN_DIM..(i + 1) * TOKEN_DIM];
+            let row = &mut features[i * token_dim..(i + 1) * token_dim];
             let (vector, role): (&[f32], usize) = if i < n_placed {
                 (&vectors[i], 0)
             } else if i < n_objects {
@@ -163,8 +166,8 @@ impl OpenEncoder<'_> {
             } else {
                 (&receptacle_vectors[i - n_objects], 2)
             };
-            row[..EMBEDDING_DIM].copy_from_slice(&vector[..EMBEDDING_DIM]);
-            row[EMBEDDING_DIM + role] = 1.0;
+            row[..dim].copy_from_slice(&vector[..dim]);
+            row[dim + role] = 1.0;
         }
         let receptacle_of = |i: usize| (i < n_placed).then(|| placed[i].0);
         let mut relations = vec![0f32; n * n * RELATION_DIM];
@@ -285,6 +288,7 @@ impl OpenEncoder<'_> {
         }
         Ok(OpenEncoded {
             len: n,
+            token_dim,
             features,
             relations,
             table_tokens: (n_placed..n_objects).collect(),

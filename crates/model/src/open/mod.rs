@@ -24,6 +24,8 @@ use network::{collate, OpenNet, OpenNetConfig};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+use consor_knowledge::open::EmbeddingModel;
+
 const MAGIC: &[u8; 8] = b"CONSOROV";
 /// Open-model checkpoint format written and read by this consor (2: several members).
 pub const OPEN_CHECKPOINT_FORMAT: u32 = 2;
@@ -167,12 +169,36 @@ impl OpenModel {
             .collect()
     }
 
-    /// Encodes and places one named scene.
+    /// The embedding the network was trained on (by its width), if consor has it.
+    pub fn embedding(&self) -> Option<EmbeddingModel> {
+        EmbeddingModel::ALL
+            .into_iter()
+            .find(|m| m.dim() == self.config.embedding_dim)
+    }
+
+    /// Refuses an embedding other than the one the network reads.
+    pub fn check_embedding(&self, embedding: EmbeddingModel) -> Result<(), ModelError> {
+        if embedding.dim() == self.config.embedding_dim {
+            return Ok(());
+        }
+        Err(ModelError::EmbeddingMismatch {
+            model_dim: self.config.embedding_dim,
+            trained_on: self
+                .embedding()
+                .map_or_else(|| "an embedding consor lacks".into(), |m| m.name().into()),
+            embedding: embedding.name().into(),
+            dim: embedding.dim(),
+        })
+    }
+
+    /// Encodes and places one named scene (refused when the encoder's embedding is not
+    /// the network's).
     pub fn place_scene(
         &self,
         encoder: &OpenEncoder<'_>,
         scene: &consor_scene::NamedScene,
     ) -> Result<Vec<OpenPlacement>, ModelError> {
+        self.check_embedding(encoder.vocabulary.model())?;
         let encoded = encoder.encode(scene, None)?;
         Ok(self.place(&[&encoded]).pop().unwrap_or_default())
     }
@@ -218,7 +244,14 @@ impl OpenModel {
         let corrupt = |reason: &str| ModelError::corrupt(name, reason);
         let (version, header, weights) =
             crate::model::read_frame(bytes, MAGIC, &[1, OPEN_CHECKPOINT_FORMAT], name)?;
-        let header: OpenHeader = serde_json::from_slice(header)
+        let mut header: serde_json::Value = serde_json::from_slice(header)
+            .map_err(|e| corrupt(&format!("unreadable header: {e}")))?;
+        // Checkpoints from before the embedding was a setting read MiniLM's 384.
+        if let Some(net) = header.get_mut("net").and_then(|n| n.as_object_mut()) {
+            net.entry("embedding_dim")
+                .or_insert_with(|| serde_json::json!(EmbeddingModel::MiniLm.dim()));
+        }
+        let header: OpenHeader = serde_json::from_value(header)
             .map_err(|e| corrupt(&format!("unreadable header: {e}")))?;
         header.net.validate().map_err(|e| corrupt(&e.to_string()))?;
         if !(header.temperature.is_finite() && header.temperature > 0.0) {

@@ -3,7 +3,7 @@
 //! receptacle) pair from their contextual embeddings and the pair features; a softmax
 //! over a scene's receptacles gives each placement's probability.
 
-use super::encoding::{OpenEncoded, PAIR_DIM, RELATION_DIM, TOKEN_DIM};
+use super::encoding::{OpenEncoded, PAIR_DIM, RELATION_DIM, ROLES};
 use crate::network::{relational_stack, RelationalLayer};
 use burn::nn::{Linear, LinearConfig};
 use burn::prelude::*;
@@ -30,6 +30,10 @@ pub struct OpenNetConfig {
     /// Dropout in training.
     #[config(default = 0.1)]
     pub dropout: f64,
+    /// Width of the name embeddings the network reads: 384 (all-MiniLM-L6-v2) or 768
+    /// (all-mpnet-base-v2). Checkpoints written before it was a setting are MiniLM's.
+    #[config(default = 384)]
+    pub embedding_dim: usize,
 }
 
 impl Default for OpenNetConfig {
@@ -48,8 +52,8 @@ impl OpenNetConfig {
                 n_heads: self.n_heads,
             });
         }
-        if self.d_ff == 0 || self.d_pair == 0 {
-            return Err(ConfigError::NotPositive("d_ff and d_pair"));
+        if self.d_ff == 0 || self.d_pair == 0 || self.embedding_dim == 0 {
+            return Err(ConfigError::NotPositive("d_ff, d_pair and embedding_dim"));
         }
         if !(0.0..1.0).contains(&self.dropout) {
             return Err(ConfigError::Dropout(self.dropout));
@@ -70,7 +74,7 @@ pub struct OpenNet {
 /// A padded batch of encoded scenes.
 #[derive(Debug, Clone)]
 pub struct OpenBatch {
-    /// `[B, N, TOKEN_DIM]`.
+    /// `[B, N, embedding + ROLES]`.
     pub features: Tensor<3>,
     /// `[B, N]`, true at padding.
     pub pad: Tensor<2, Bool>,
@@ -90,7 +94,7 @@ pub struct OpenBatch {
     pub answers: Option<Tensor<3>>,
 }
 
-/// Pads and stacks scenes.
+/// Pads and stacks scenes, all encoded with one embedding.
 pub fn collate(scenes: &[&OpenEncoded], device: &Device) -> OpenBatch {
     let b = scenes.len();
     let n = scenes.iter().map(|s| s.len).max().unwrap_or(1).max(1);
@@ -106,7 +110,8 @@ pub fn collate(scenes: &[&OpenEncoded], device: &Device) -> OpenBatch {
         .max()
         .unwrap_or(1)
         .max(1);
-    let (f, r, p) = (TOKEN_DIM, RELATION_DIM, PAIR_DIM);
+    let f = scenes.first().map_or(ROLES, |s| s.token_dim);
+    let (r, p) = (RELATION_DIM, PAIR_DIM);
     let mut features = vec![0f32; b * n * f];
     let mut pad = vec![true; b * n];
     let mut relations = vec![0f32; b * n * n * r];
@@ -167,7 +172,7 @@ impl OpenNet {
         let linear = |i, o| LinearConfig::new(i, o).init(device);
         let widths = (config.d_model, config.d_ff, config.n_heads, config.dropout);
         OpenNet {
-            input: linear(TOKEN_DIM, config.d_model),
+            input: linear(config.embedding_dim + ROLES, config.d_model),
             layers: RelationalLayer::stack(config.n_layers, widths, RELATION_DIM, device),
             pair_hidden: linear(config.d_model + PAIR_DIM, config.d_pair),
             pair_out: linear(config.d_pair, 1),

@@ -286,6 +286,15 @@ pub fn train_open(
     progress: &mut dyn FnMut(OpenTrainEvent),
 ) -> Result<OpenTrainSummary, ModelError> {
     config.net.validate()?;
+    let embedding = encoder.vocabulary.model();
+    if embedding.dim() != config.net.embedding_dim {
+        return Err(ModelError::EmbeddingMismatch {
+            model_dim: config.net.embedding_dim,
+            trained_on: "the network's setting".into(),
+            embedding: embedding.name().into(),
+            dim: embedding.dim(),
+        });
+    }
     if config.scenes == 0 || config.val_scenes == 0 || config.batch_size == 0 {
         return Err(crate::ConfigError::NotPositive(
             "the training and validation scenes and the batch size",
