@@ -9,7 +9,7 @@
 //!   objects (embedding cosine blended with Wu–Palmer similarity of the senses) and,
 //!   for the retail category, a zero-shot match of the name against the retail
 //!   category names. Each label has a confidence; below the threshold chosen on held-out
-//!   known objects ([`RETAIL_THRESHOLD`], [`AFFORDANCE_THRESHOLD`]) it is unknown.
+//!   known objects ([`Thresholds`], one pair per embedding) it is unknown.
 
 use crate::{Knowledge, KnowledgeError, Lexicon, ObjectId};
 pub use consor_embed::{
@@ -136,14 +136,35 @@ impl Default for InferenceSettings {
 /// Retail levels inferred below the root (department, aisle, shelf).
 const RETAIL_LEVELS: usize = 3;
 
-/// A retail level is reported only at this confidence or above. Chosen by
-/// leave-one-group-out over the known objects ([`evaluate_inference`]): the lowest
-/// threshold (in steps of 0.05) at which the kept departments are [`RETAIL_TARGET`] right.
-pub const RETAIL_THRESHOLD: f64 = 0.55;
-/// An affordance is reported only at this confidence or above; chosen as
-/// [`RETAIL_THRESHOLD`] was, for [`AFFORDANCE_TARGET`], on the 38 known objects with
-/// affordance labels.
-pub const AFFORDANCE_THRESHOLD: f64 = 0.8;
+/// The confidences at or above which inferred labels are reported, per embedding.
+/// Chosen by leave-one-group-out over the known objects ([`evaluate_inference`]): the
+/// lowest threshold (in steps of 0.05) at which the kept departments are
+/// [`RETAIL_TARGET`] right, and the kept affordances of the 38 known objects with
+/// affordance labels [`AFFORDANCE_TARGET`] right.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Thresholds {
+    /// A retail level is reported at this confidence or above.
+    pub retail: f64,
+    /// An affordance is reported at this confidence or above.
+    pub affordance: f64,
+}
+
+impl Thresholds {
+    /// The thresholds chosen for `embedding` (all-MiniLM-L6-v2: 0.55 and 0.80;
+    /// all-mpnet-base-v2: 0.55 and 0.85).
+    pub fn of(embedding: EmbeddingModel) -> Thresholds {
+        match embedding {
+            EmbeddingModel::MiniLm => Thresholds {
+                retail: 0.55,
+                affordance: 0.8,
+            },
+            EmbeddingModel::MpNet => Thresholds {
+                retail: 0.55,
+                affordance: 0.85,
+            },
+        }
+    }
+}
 
 /// Where a label comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -199,7 +220,7 @@ pub struct Description {
     /// The three most similar known objects by embedding cosine, best first.
     pub nearest: Vec<(ObjectId, f32)>,
     /// Retail category path below the root `Object` (known: the first path): `best` is
-    /// the whole inferred path, `value` its levels at [`RETAIL_THRESHOLD`] or above,
+    /// the whole inferred path, `value` its levels at [`Thresholds::retail`] or above,
     /// `confidence` that of the department (first level).
     pub retail: Label<Vec<String>>,
     /// Confidence of each level of `retail.best`, department first (they multiply down).
@@ -394,6 +415,7 @@ impl Vocabulary {
         settings: &InferenceSettings,
     ) -> Description {
         let k = self.knowledge;
+        let thresholds = Thresholds::of(self.model());
         let known = k.lookup(name).ok().filter(|id| !exclude.contains(id));
         let sense = self.sense_of(name, known, household);
         let ids: Vec<ObjectId> = (0..k.objects().len() as u16)
@@ -496,7 +518,7 @@ impl Vocabulary {
                 let best = p >= 0.5;
                 let confidence = if best { p } else { 1.0 - p };
                 Label {
-                    value: (confidence >= AFFORDANCE_THRESHOLD).then_some(best),
+                    value: (confidence >= thresholds.affordance).then_some(best),
                     best,
                     confidence,
                 }
@@ -526,6 +548,7 @@ impl Vocabulary {
         settings: &InferenceSettings,
     ) -> (Label<Vec<String>>, Vec<f64>) {
         let k = self.knowledge;
+        let thresholds = Thresholds::of(self.model());
         // Retail nodes that some object still in play has, so a held-out object's own
         // unique category names are not matched.
         let usable = |node: &[String]| {
@@ -603,7 +626,7 @@ impl Vocabulary {
         }
         let kept = levels
             .iter()
-            .take_while(|&&c| c >= RETAIL_THRESHOLD)
+            .take_while(|&&c| c >= thresholds.retail)
             .count();
         let label = Label {
             value: (kept > 0).then(|| path[..kept].to_vec()),
@@ -645,7 +668,7 @@ pub struct InferenceReport {
     pub retail_objects: usize,
     /// Share whose best department (first retail level) is one of theirs.
     pub department_accuracy: f64,
-    /// Share of objects whose department is reported at [`RETAIL_THRESHOLD`].
+    /// Share of objects whose department is reported at [`Thresholds::retail`].
     pub department_coverage: f64,
     /// Accuracy of the reported departments.
     pub department_kept_accuracy: f64,
@@ -659,7 +682,7 @@ pub struct InferenceReport {
     pub affordance_labels: usize,
     /// Share of affordances whose best value is right.
     pub affordance_accuracy: f64,
-    /// Share reported at [`AFFORDANCE_THRESHOLD`].
+    /// Share reported at [`Thresholds::affordance`].
     pub affordance_coverage: f64,
     /// Accuracy of the reported affordances.
     pub affordance_kept_accuracy: f64,
@@ -669,9 +692,9 @@ pub struct InferenceReport {
     pub chosen_affordance_threshold: f64,
 }
 
-/// Kept accuracy aimed at when choosing [`RETAIL_THRESHOLD`].
+/// Kept accuracy aimed at when choosing [`Thresholds::retail`].
 pub const RETAIL_TARGET: f64 = 0.8;
-/// Kept accuracy aimed at when choosing [`AFFORDANCE_THRESHOLD`] (six binary labels
+/// Kept accuracy aimed at when choosing [`Thresholds::affordance`] (six binary labels
 /// with a 70 % majority baseline ask for more).
 pub const AFFORDANCE_TARGET: f64 = 0.9;
 
@@ -764,7 +787,7 @@ pub fn evaluate_inference(
     };
     let choose = |pairs: &[(f64, bool)], target: f64| {
         (10..=19)
-            .map(|i| i as f64 * 0.05)
+            .map(|i| f64::from(i) / 20.0)
             .find(|&t| {
                 let (coverage, acc) = kept(pairs, t);
                 coverage > 0.0 && acc >= target
@@ -772,8 +795,9 @@ pub fn evaluate_inference(
             .unwrap_or(1.0)
     };
     let dept_pairs: Vec<(f64, bool)> = dept.iter().map(|(c, r, _)| (*c, *r)).collect();
-    let (department_coverage, department_kept_accuracy) = kept(&dept_pairs, RETAIL_THRESHOLD);
-    let (affordance_coverage, affordance_kept_accuracy) = kept(&aff, AFFORDANCE_THRESHOLD);
+    let thresholds = Thresholds::of(vocabulary.model());
+    let (department_coverage, department_kept_accuracy) = kept(&dept_pairs, thresholds.retail);
+    let (affordance_coverage, affordance_kept_accuracy) = kept(&aff, thresholds.affordance);
     Ok(InferenceReport {
         retail_objects: dept.len(),
         department_accuracy: share(dept.iter().filter(|x| x.1).count(), dept.len()),

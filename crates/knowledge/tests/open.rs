@@ -1,8 +1,8 @@
 //! Knowledge for any name.
 
 use consor_knowledge::open::{
-    evaluate_inference, InferenceSettings, Provenance, Vocabulary, AFFORDANCE_TARGET,
-    AFFORDANCE_THRESHOLD, RETAIL_TARGET, RETAIL_THRESHOLD,
+    evaluate_inference, EmbeddingModel, InferenceSettings, Provenance, Thresholds, Vocabulary,
+    AFFORDANCE_TARGET, RETAIL_TARGET,
 };
 use std::sync::OnceLock;
 
@@ -13,13 +13,20 @@ fn vocab() -> &'static Vocabulary {
 
 #[test]
 fn inferred_labels_recover_held_out_known_objects() {
-    let r = evaluate_inference(vocab(), &InferenceSettings::default()).unwrap();
-    eprintln!("{r:#?}");
+    for model in EmbeddingModel::ALL {
+        labels_recover_held_out_known_objects(&Vocabulary::with_embedding(model).unwrap());
+    }
+}
+
+fn labels_recover_held_out_known_objects(vocabulary: &Vocabulary) {
+    let r = evaluate_inference(vocabulary, &InferenceSettings::default()).unwrap();
+    eprintln!("{}: {r:#?}", vocabulary.model());
     assert_eq!(r.retail_objects, 67);
     assert_eq!(r.affordance_labels, 38 * 6);
     // The thresholds in the code are the ones this evaluation chooses.
-    assert_eq!(r.chosen_retail_threshold, RETAIL_THRESHOLD);
-    assert_eq!(r.chosen_affordance_threshold, AFFORDANCE_THRESHOLD);
+    let thresholds = Thresholds::of(vocabulary.model());
+    assert_eq!(r.chosen_retail_threshold, thresholds.retail);
+    assert_eq!(r.chosen_affordance_threshold, thresholds.affordance);
     assert!(
         r.department_kept_accuracy >= RETAIL_TARGET && r.department_coverage > 0.3,
         "{r:?}"
@@ -78,7 +85,8 @@ fn free_text_names_get_a_sense_neighbours_and_labels() {
         assert_eq!(x.affordances.len(), 6);
         for a in &x.affordances {
             assert!((0.5..=1.0).contains(&a.confidence));
-            assert_eq!(a.value.is_some(), a.confidence >= AFFORDANCE_THRESHOLD);
+            let threshold = Thresholds::of(vocab().model()).affordance;
+            assert_eq!(a.value.is_some(), a.confidence >= threshold);
         }
     }
 }
