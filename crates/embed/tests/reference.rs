@@ -38,10 +38,12 @@ fn matches_the_original(m: EmbeddingModel, fixture: &str) {
     let texts: Vec<&str> = reference.iter().map(|(t, _)| t.as_str()).collect();
     // One batch and one phrase at a time must agree, and both with the original.
     let batch = embedder.embed(&texts).unwrap();
+    let mut lowest = f32::INFINITY;
     for ((text, want), got) in reference.iter().zip(&batch) {
         assert_eq!(got.len(), m.dim());
         assert_eq!(want.len(), m.dim());
         let c = cosine(want, got);
+        lowest = lowest.min(c);
         assert!(c >= 0.999, "{m} {text:?}: cosine {c} to the original model");
         let alone = &embedder.embed(&[text]).unwrap()[0];
         let c = cosine(want, alone);
@@ -54,6 +56,7 @@ fn matches_the_original(m: EmbeddingModel, fixture: &str) {
         let norm: f32 = got.iter().map(|x| x * x).sum::<f32>().sqrt();
         assert!((norm - 1.0).abs() < 1e-4, "{m} {text:?}: norm {norm}");
     }
+    eprintln!("{m}: lowest cosine to the original {lowest:.6} over {} phrases", texts.len());
 }
 
 #[test]

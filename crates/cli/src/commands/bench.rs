@@ -183,16 +183,25 @@ fn bench_scene(path: &std::path::Path, repeats: usize, json: bool) -> Result<(),
         affinity: &affinity,
     };
     let r = consor_model::open::bench_scene(&model, &encoder, &scene, repeats)?;
+    let cold = from_process_start(path)?;
     if json {
-        println!("{}", serde_json::to_string(&r)?);
+        let mut v = serde_json::to_value(r)?;
+        v["embedding"] = vocabulary.model().name().into();
+        v["process_p50_ms"] = cold.into();
+        println!("{v}");
         return Ok(());
     }
     println!(
         "placing {source} ({} objects, {} on the table, {} receptacles) with the shipped \
-         open-vocabulary model:",
+         open-vocabulary model on {}:",
         r.objects,
         scene.table().len(),
-        r.receptacles
+        r.receptacles,
+        vocabulary.model()
+    );
+    println!(
+        "  from process start (names new)  {cold:8.1} ms   (a fresh `consor arrange`, \
+         median of {COLD_RUNS}; goal ≤ 500 ms for 15 objects)"
     );
     println!("  first placement (names new)     {:8.2} ms", r.first_ms);
     println!(
@@ -208,6 +217,33 @@ fn bench_scene(path: &std::path::Path, repeats: usize, json: bool) -> Result<(),
         r.encode_p50_ms
     );
     Ok(())
+}
+
+/// Fresh `consor arrange` processes timed by [`from_process_start`].
+const COLD_RUNS: usize = 5;
+
+/// The median wall time of a fresh `consor arrange SCENE` (this binary, the process's
+/// embedding), from its start to its exit: what a person who runs it waits.
+fn from_process_start(path: &std::path::Path) -> Result<f64, Failure> {
+    let exe = std::env::current_exe()?;
+    let mut times = Vec::with_capacity(COLD_RUNS);
+    for _ in 0..COLD_RUNS {
+        let t = std::time::Instant::now();
+        let out = std::process::Command::new(&exe)
+            .arg("arrange")
+            .arg(path)
+            .output()?;
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+        if !out.status.success() {
+            return Err(Failure::Other(anyhow::anyhow!(
+                "consor arrange {}: {}",
+                path.display(),
+                String::from_utf8_lossy(&out.stderr).trim()
+            )));
+        }
+    }
+    times.sort_by(f64::total_cmp);
+    Ok(times[COLD_RUNS / 2])
 }
 
 /// `consor bench --names`: each embedding's speed on new and known names, beside the
