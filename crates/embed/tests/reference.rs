@@ -56,7 +56,10 @@ fn matches_the_original(m: EmbeddingModel, fixture: &str) {
         let norm: f32 = got.iter().map(|x| x * x).sum::<f32>().sqrt();
         assert!((norm - 1.0).abs() < 1e-4, "{m} {text:?}: norm {norm}");
     }
-    eprintln!("{m}: lowest cosine to the original {lowest:.6} over {} phrases", texts.len());
+    eprintln!(
+        "{m}: lowest cosine to the original {lowest:.6} over {} phrases",
+        texts.len()
+    );
 }
 
 #[test]
