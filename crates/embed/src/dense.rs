@@ -15,10 +15,11 @@ use half::f16;
 use rayon::prelude::*;
 use std::borrow::Cow;
 
-/// Inputs with at most this many rows take the thin kernel. Chosen with
-/// `cargo run --release -p consor-embed --example timing`: below it the kernel beats
-/// widening the weight and calling GEMM.
-pub const THIN_ROWS: usize = 32;
+/// Inputs with at most this many rows take the thin kernel. Measured on a 3072 × 768
+/// weight on the 2-core development machine (medians of 15; thin kernel against
+/// widening + candle's GEMM): 32 rows 2.4 against 3.8 ms, 96 rows 12.1 against 20.0,
+/// 160 rows 23.4 against 19.7, 256 rows 26.9 against 28.8, 512 rows 58.1 against 38.0.
+pub const THIN_ROWS: usize = 128;
 
 /// Weight rows widened and dotted together.
 const BLOCK: usize = 4;
@@ -312,3 +313,4 @@ mod tests {
         }
     }
 }
+
