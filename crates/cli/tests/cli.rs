@@ -1054,6 +1054,43 @@ fn knowledge_describes_known_and_unknown_names_in_order() {
     assert_eq!(o.status.code(), Some(2));
 }
 
+#[test]
+fn knowledge_takes_any_number_of_names_from_the_command_line_or_stdin() {
+    // 250 names: past the server's cap of 200 a request, which the command line batches.
+    let names: Vec<String> = (1..=250).map(|i| format!("spare widget {i}")).collect();
+    let mut args = vec!["knowledge", "--json"];
+    args.extend(names.iter().map(String::as_str));
+    let o = consor(&args, None);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let got: Vec<&str> = v
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(got, names);
+    // The same from stdin, one a line, CRLF and blank lines taken.
+    let text = names.join("\r\n") + "\n\n";
+    let o = consor(&["knowledge", "--json", "-"], Some(&text));
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let got: Vec<&str> = v
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(got, names);
+    let o = consor(&["knowledge", "-"], Some("\n  \n"));
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("stdin holds no names"),
+        "{}",
+        stderr(&o)
+    );
+}
+
 // ------------------------------------------------------------------ consor serve
 
 #[test]

@@ -10,7 +10,8 @@ use serde_json::Value;
 /// Arguments of `consor knowledge`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Object names, any text ("Folgers instant coffee", "dark purple socks").
+    /// Object names, any text ("Folgers instant coffee", "dark purple socks"), as many as
+    /// wanted; `-` alone reads them from stdin, one name per line (blank lines skipped).
     #[arg(required = true)]
     names: Vec<String>,
     /// Print one JSON array, an entry per name in order.
@@ -22,7 +23,17 @@ pub struct Args {
 pub fn run(args: Args) -> Result<(), Failure> {
     let vocabulary = Vocabulary::new().map_err(|e| Failure::Other(e.into()))?;
     crate::progress::note_embedding();
-    let described = answers::describe(&vocabulary, &args.names).map_err(service_failure)?;
+    let names = if args.names == ["-"] {
+        read_names()?
+    } else {
+        args.names
+    };
+    // The server's cap on one request is a batch here: any number of names, embedded
+    // a batch at a time.
+    let mut described = Vec::with_capacity(names.len());
+    for batch in names.chunks(answers::MAX_NAMES) {
+        described.extend(answers::describe(&vocabulary, batch).map_err(service_failure)?);
+    }
     if args.json {
         let v: Vec<Value> = described
             .iter()
@@ -39,6 +50,23 @@ pub fn run(args: Args) -> Result<(), Failure> {
         print_text(&vocabulary, d);
     }
     Ok(())
+}
+
+/// The names on stdin, one a line (UTF-8, a byte-order mark skipped, CRLF taken),
+/// blank lines skipped.
+fn read_names() -> Result<Vec<String>, Failure> {
+    let text = super::read_input(std::path::Path::new("-"))?;
+    let names: Vec<String> = text
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(str::to_string)
+        .collect();
+    if names.is_empty() {
+        return Err(crate::bad_input(anyhow::anyhow!(
+            "stdin holds no names (one name per line)"
+        )));
+    }
+    Ok(names)
 }
 
 fn print_text(v: &Vocabulary, d: &Description) {
