@@ -101,7 +101,7 @@ fn open_model_learns_beats_chance_and_resumes() {
 #[test]
 fn probabilities_are_distributions_and_survive_a_checkpoint() {
     let device = consor_model::cpu_device();
-    let config = OpenNetConfig::default();
+    let config = OpenNetConfig::default().with_embedding_dim(encoder().vocabulary.model().dim());
     let model = OpenModel::new(
         config.clone(),
         OpenNet::new(&config, &device),
@@ -198,7 +198,7 @@ fn encoding_holds_no_answers_and_follows_the_table_order() {
 #[test]
 fn an_ensemble_averages_its_members_and_survives_a_checkpoint() {
     let device = consor_model::cpu_device();
-    let config = OpenNetConfig::default();
+    let config = OpenNetConfig::default().with_embedding_dim(encoder().vocabulary.model().dim());
     let member = |seed: u64| {
         device.seed(seed);
         OpenModel::new(
