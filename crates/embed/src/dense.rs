@@ -162,7 +162,11 @@ unsafe fn kernel_avx2(weight: &[f16], x: &[f32], k: usize, rows: usize, out: &mu
     use std::arch::x86_64::*;
     const B: usize = 4;
     let count = weight.len() / k;
-    if k % 8 != 0 || count % B != 0 || x.len() < rows * k || out.len() < count * rows {
+    if !k.is_multiple_of(8)
+        || !count.is_multiple_of(B)
+        || x.len() < rows * k
+        || out.len() < count * rows
+    {
         kernel_portable(weight, x, k, rows, out);
         return;
     }
