@@ -239,6 +239,7 @@ async fn knowledge_schemas_health_metrics_openapi_and_page() {
     assert_eq!(v[0]["known"], false);
     assert_eq!(v[0]["synset"]["name"], "instant_coffee.n.01");
     assert_eq!(v[1]["known"], true);
+    let knowledge_embedding = v[0]["embedding"].clone();
     let (status, text) = request(
         server.addr,
         "POST",
@@ -252,6 +253,30 @@ async fn knowledge_schemas_health_metrics_openapi_and_page() {
     let (status, text) = request(server.addr, "GET", "/v1/health", "").await;
     assert_eq!(status, 200);
     assert!(text.contains("\"status\":\"ok\""));
+    // The embedding in use is named, and it is the one the knowledge entries name.
+    let health: Value = serde_json::from_str(&text).unwrap();
+    let embedding = health["embedding"].as_str().unwrap().to_string();
+    assert!(
+        ["all-mpnet-base-v2", "all-MiniLM-L6-v2"].contains(&embedding.as_str()),
+        "{health}"
+    );
+    assert!(
+        health["model"].as_str().unwrap().contains(&embedding),
+        "{health}"
+    );
+    let (_, text) = request(
+        server.addr,
+        "POST",
+        "/v1/knowledge",
+        r#"{"names": ["mug"]}"#,
+    )
+    .await;
+    let entries: Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(
+        entries[0]["embedding"].as_str(),
+        Some(embedding.as_str()),
+        "{entries}"
+    );
     let (status, text) = request(server.addr, "POST", "/v1/draw", KITCHEN).await;
     assert_eq!(status, 200);
     assert!(text.starts_with("<svg") && text.contains("pantry"));
