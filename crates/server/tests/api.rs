@@ -264,19 +264,7 @@ async fn knowledge_schemas_health_metrics_openapi_and_page() {
         health["model"].as_str().unwrap().contains(&embedding),
         "{health}"
     );
-    let (_, text) = request(
-        server.addr,
-        "POST",
-        "/v1/knowledge",
-        r#"{"names": ["mug"]}"#,
-    )
-    .await;
-    let entries: Value = serde_json::from_str(&text).unwrap();
-    assert_eq!(
-        entries[0]["embedding"].as_str(),
-        Some(embedding.as_str()),
-        "{entries}"
-    );
+    assert_eq!(knowledge_embedding.as_str(), Some(embedding.as_str()));
     let (status, text) = request(server.addr, "POST", "/v1/draw", KITCHEN).await;
     assert_eq!(status, 200);
     assert!(text.starts_with("<svg") && text.contains("pantry"));
