@@ -1309,3 +1309,33 @@ fn positions_are_one_based_at_the_start_of_a_line() {
     );
     assert!(e.contains("<stdin>:2:1: "), "{e}");
 }
+
+#[test]
+fn without_the_mpnet_weights_consor_says_so_in_one_line_and_places_with_minilm() {
+    let empty = tempfile::tempdir().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_consor"))
+        .args(["arrange", "--json"])
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/free-text-kitchen.json"))
+        .env("CONSOR_CACHE", empty.path())
+        .env_remove("CONSOR_EMBEDDING")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let err = stderr(&o);
+    let notes: Vec<&str> = err.lines().filter(|l| l.starts_with("note: ")).collect();
+    assert_eq!(notes.len(), 1, "{err}");
+    assert!(
+        notes[0].contains("all-mpnet-base-v2 is not on this machine")
+            && notes[0].contains("run scripts/fetch-mpnet")
+            && notes[0].contains("placing with all-MiniLM-L6-v2"),
+        "{err}"
+    );
+    let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert!(
+        v["method"]
+            .as_str()
+            .unwrap()
+            .contains("all-MiniLM-L6-v2 embedding"),
+        "{v}"
+    );
+}
