@@ -1,5 +1,5 @@
 //! Both models against the originals run by sentence-transformers (f32), from the
-//! fixtures that `tools/minilm_reference.py` and `tools/mpnet_reference.py` wrote.
+//! fixtures that `tools/embedding_reference.py` wrote.
 //! The MPNet tests need its files in consor's cache (`scripts/fetch-mpnet`, which
 //! `scripts/test` runs first).
 
