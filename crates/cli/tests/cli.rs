@@ -1060,28 +1060,22 @@ fn knowledge_takes_any_number_of_names_from_the_command_line_or_stdin() {
     let names: Vec<String> = (1..=250).map(|i| format!("spare widget {i}")).collect();
     let mut args = vec!["knowledge", "--json"];
     args.extend(names.iter().map(String::as_str));
-    let o = consor(&args, None);
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
-    let got: Vec<&str> = v
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|e| e["name"].as_str().unwrap())
-        .collect();
-    assert_eq!(got, names);
+    let names_answered = |o: &Output| -> Vec<String> {
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(o));
+        let v: Value = serde_json::from_str(&stdout(o)).unwrap();
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|e| e["name"].as_str().unwrap().to_string())
+            .collect()
+    };
+    assert_eq!(names_answered(&consor(&args, None)), names);
     // The same from stdin, one a line, CRLF and blank lines taken.
     let text = names.join("\r\n") + "\n\n";
-    let o = consor(&["knowledge", "--json", "-"], Some(&text));
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
-    let got: Vec<&str> = v
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|e| e["name"].as_str().unwrap())
-        .collect();
-    assert_eq!(got, names);
+    assert_eq!(
+        names_answered(&consor(&["knowledge", "--json", "-"], Some(&text))),
+        names
+    );
     let o = consor(&["knowledge", "-"], Some("\n  \n"));
     assert_eq!(o.status.code(), Some(2));
     assert!(

@@ -13,7 +13,7 @@
 
 use crate::dense::Dense;
 use crate::EmbedError;
-use candle_core::{DType, Device, Tensor, D};
+use candle_core::{Device, Tensor, D};
 use half::f16;
 use std::borrow::Cow;
 use std::collections::HashMap;
@@ -195,11 +195,10 @@ impl Encoder {
     }
 
     /// Token vectors of the last layer, `(n, len, hidden)`, for the word vectors
-    /// `(n, len, hidden)` of `n` texts padded on the right (`mask` 1 where real).
+    /// `(n, len, hidden)` of `n` texts of `len` tokens each (no padding).
     pub fn forward(
         &self,
         words: Tensor,
-        mask: &[u32],
         n: usize,
         len: usize,
         device: &Device,
@@ -211,22 +210,16 @@ impl Encoder {
                 self.max_tokens()
             )));
         }
-        // Real tokens come first in each row, so their positions are consecutive; the
-        // padding's positions do not matter (masked as keys, left out of the pooling).
         let positions = self.positions.narrow(0, self.first_position, len)?;
         let mut hidden = self
             .embedding_norm
             .forward(&words.broadcast_add(&positions)?)?;
         let heads = c.num_attention_heads;
         let head_dim = c.hidden_size / heads;
-        let padding: Vec<f32> = mask
-            .iter()
-            .map(|&m| if m == 0 { f32::MIN } else { 0.0 })
-            .collect();
-        let mut bias = Tensor::from_vec(padding, (n, 1, 1, len), device)?;
-        if let Some(relative) = &self.relative_bias {
-            bias = bias.broadcast_add(&self.position_bias(relative, len, device)?)?;
-        }
+        let bias = match &self.relative_bias {
+            Some(relative) => Some(self.position_bias(relative, len, device)?),
+            None => None,
+        };
         let scale = 1.0 / (head_dim as f64).sqrt();
         for layer in &self.layers {
             let qkv = layer
@@ -237,7 +230,10 @@ impl Encoder {
             let q = qkv.get(0)?.contiguous()?;
             let k = qkv.get(1)?.contiguous()?;
             let v = qkv.get(2)?.contiguous()?;
-            let scores = (q.matmul(&k.t()?)? * scale)?.broadcast_add(&bias)?;
+            let mut scores = (q.matmul(&k.t()?)? * scale)?;
+            if let Some(bias) = &bias {
+                scores = scores.broadcast_add(bias)?;
+            }
             let probs = candle_nn::ops::softmax_last_dim(&scores)?;
             let context = probs
                 .matmul(&v)?
@@ -348,13 +344,10 @@ fn relative_bucket(query_minus_key: i64, buckets: usize) -> usize {
     bucket
 }
 
-/// Last-layer token vectors mean-pooled under the mask and L2-normalised, as
-/// sentence-transformers does for both models.
-pub(crate) fn mean_pool(hidden: &Tensor, mask: &Tensor) -> candle_core::Result<Tensor> {
-    let mask = mask.to_dtype(DType::F32)?.unsqueeze(2)?;
-    let summed = hidden.broadcast_mul(&mask)?.sum(1)?;
-    let counts = mask.sum(1)?;
-    let mean = summed.broadcast_div(&counts)?;
+/// Last-layer token vectors `(n, len, hidden)` mean-pooled and L2-normalised, as
+/// sentence-transformers does for both models (no padding to leave out).
+pub(crate) fn mean_pool(hidden: &Tensor) -> candle_core::Result<Tensor> {
+    let mean = hidden.mean(1)?;
     let norm = mean
         .sqr()?
         .sum_keepdim(D::Minus1)?

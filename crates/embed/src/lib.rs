@@ -17,7 +17,7 @@
 //! ([`Selected::fallback`]), which the command line prints in one line.
 //!
 //! An embedding is what sentence-transformers computes for these models: the token
-//! vectors of the last layer, mean-pooled under the attention mask, then L2-normalised.
+//! vectors of the last layer, mean-pooled, then L2-normalised.
 //! Texts are embedded in batches of equal token counts (no padding), truncated at the
 //! model's `max_seq_length` (256 for MiniLM, 384 for MPNet).
 //!
@@ -36,7 +36,7 @@ use encoder::{Architecture, Encoder, EncoderConfig};
 use std::collections::HashMap;
 use std::path::PathBuf;
 use std::sync::{Mutex, OnceLock};
-use tokenizers::{PaddingStrategy, Tokenizer, TruncationParams};
+use tokenizers::{Tokenizer, TruncationParams};
 
 const MINILM_WEIGHTS: &[u8] = include_bytes!("../../../models/minilm/model.f16.safetensors");
 const MINILM_TOKENIZER: &[u8] = include_bytes!("../../../models/minilm/tokenizer.json");
@@ -259,11 +259,8 @@ impl Embedder {
         }
         let mut tokenizer =
             Tokenizer::from_bytes(tokenizer).map_err(|e| EmbedError::Load(e.to_string()))?;
-        // Padding as the file says (its pad id), but never more than a batch needs;
-        // batches are formed of texts of one length anyway.
-        let mut padding = tokenizer.get_padding().cloned().unwrap_or_default();
-        padding.strategy = PaddingStrategy::BatchLongest;
-        tokenizer.with_padding(Some(padding));
+        // No padding (MPNet's file pads to 128): batches are of texts of one length.
+        tokenizer.with_padding(None);
         tokenizer
             .with_truncation(Some(TruncationParams {
                 max_length: model.max_tokens().min(encoder.max_tokens()),
@@ -320,14 +317,13 @@ impl Embedder {
             .map_err(|e| EmbedError::Tokenize(e.to_string()))?;
         let mut by_length: std::collections::BTreeMap<usize, Vec<usize>> = Default::default();
         for (i, e) in encodings.iter().enumerate() {
-            let real = e.get_attention_mask().iter().filter(|&&m| m != 0).count();
-            by_length.entry(real).or_default().push(i);
+            by_length.entry(e.get_ids().len()).or_default().push(i);
         }
         let mut out = vec![Vec::new(); texts.len()];
         for (len, members) in by_length {
             let mut ids = Vec::with_capacity(members.len() * len);
             for &i in &members {
-                ids.extend_from_slice(&encodings[i].get_ids()[..len]);
+                ids.extend_from_slice(encodings[i].get_ids());
             }
             for (i, v) in members.iter().zip(self.run(&ids, members.len(), len)?) {
                 out[*i] = v;
@@ -340,10 +336,8 @@ impl Embedder {
     fn run(&self, ids: &[u32], n: usize, len: usize) -> Result<Vec<Vec<f32>>, EmbedError> {
         let dim = self.words.dim;
         let words = Tensor::from_vec(self.words.gather(ids)?, (n, len, dim), &self.device)?;
-        let mask = vec![1u32; n * len];
-        let hidden = self.encoder.forward(words, &mask, n, len, &self.device)?;
-        let mask = Tensor::from_vec(mask, (n, len), &self.device)?;
-        Ok(encoder::mean_pool(&hidden, &mask)?.to_vec2::<f32>()?)
+        let hidden = self.encoder.forward(words, n, len, &self.device)?;
+        Ok(encoder::mean_pool(&hidden)?.to_vec2::<f32>()?)
     }
 }
 

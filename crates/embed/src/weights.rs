@@ -103,14 +103,7 @@ fn map_checked(path: &Path, expected: &'static str) -> Result<&'static [u8], Emb
             .map_copy_read_only(&file)
     }
     .map_err(read)?;
-    let found = sha256_hex(&map);
-    if found != expected {
-        return Err(EmbedError::Corrupt {
-            path: path.to_path_buf(),
-            found: format!("sha256 {found}"),
-            expected,
-        });
-    }
+    check_hash(path, &map, expected)?;
     let map: &'static memmap2::Mmap = Box::leak(Box::new(map));
     Ok(&map[..])
 }
@@ -121,7 +114,13 @@ fn read_checked(path: &Path, expected: &'static str) -> Result<Vec<u8>, EmbedErr
         path: path.to_path_buf(),
         source,
     })?;
-    let found = sha256_hex(&bytes);
+    check_hash(path, &bytes, expected)?;
+    Ok(bytes)
+}
+
+/// Refuses `bytes` (the contents of `path`) unless their sha256 is `expected`.
+fn check_hash(path: &Path, bytes: &[u8], expected: &'static str) -> Result<(), EmbedError> {
+    let found = sha256_hex(bytes);
     if found != expected {
         return Err(EmbedError::Corrupt {
             path: path.to_path_buf(),
@@ -129,13 +128,10 @@ fn read_checked(path: &Path, expected: &'static str) -> Result<Vec<u8>, EmbedErr
             expected,
         });
     }
-    Ok(bytes)
+    Ok(())
 }
 
 /// The lowercase hex sha256 of `bytes`.
 pub fn sha256_hex(bytes: &[u8]) -> String {
-    Sha256::digest(bytes)
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect()
+    format!("{:x}", Sha256::digest(bytes))
 }

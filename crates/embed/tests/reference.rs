@@ -140,6 +140,12 @@ fn load_altered(change: &str) -> String {
         _ => unreachable!(),
     }
     std::fs::write(&weights, bytes).unwrap();
+    load_in_child(dir.path())
+}
+
+/// What [`child_loads_mpnet`] prints (stdout, then stderr), run in a child process
+/// with `cache` as consor's cache (the cache folder is read once per process).
+fn load_in_child(cache: &std::path::Path) -> String {
     let out = std::process::Command::new(std::env::current_exe().unwrap())
         .args([
             "--exact",
@@ -147,7 +153,7 @@ fn load_altered(change: &str) -> String {
             "--nocapture",
             "--include-ignored",
         ])
-        .env("CONSOR_CACHE", dir.path())
+        .env("CONSOR_CACHE", cache)
         .output()
         .unwrap();
     String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr)
@@ -184,17 +190,7 @@ fn altered_weights_are_refused_with_path_and_hash() {
 #[test]
 fn a_missing_cache_says_how_to_fetch() {
     let dir = tempfile::tempdir().unwrap();
-    let out = std::process::Command::new(std::env::current_exe().unwrap())
-        .args([
-            "--exact",
-            "child_loads_mpnet",
-            "--nocapture",
-            "--include-ignored",
-        ])
-        .env("CONSOR_CACHE", dir.path())
-        .output()
-        .unwrap();
-    let out = String::from_utf8_lossy(&out.stdout);
+    let out = load_in_child(dir.path());
     assert!(
         out.contains("REFUSED: all-mpnet-base-v2 is not on this machine"),
         "{out}"
