@@ -1333,3 +1333,32 @@ fn without_the_mpnet_weights_consor_says_so_in_one_line_and_places_with_minilm()
         "{v}"
     );
 }
+
+#[test]
+fn a_checkpoint_of_the_other_embedding_is_refused_with_exit_2() {
+    // The MiniLM checkpoint (384-wide) with names embedded by MiniLM is taken; with the
+    // embedding forced to MPNet (768) it must be refused, naming both widths.
+    let kitchen =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/free-text-kitchen.json");
+    let minilm = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/consor-open.ckpt");
+    let run = |embedding: &str| {
+        Command::new(env!("CARGO_BIN_EXE_consor"))
+            .arg("arrange")
+            .arg("--model")
+            .arg(&minilm)
+            .arg(&kitchen)
+            .env("CONSOR_EMBEDDING", embedding)
+            .output()
+            .unwrap()
+    };
+    let o = run("minilm");
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let o = run("mpnet");
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(
+        err.contains("reads 384-dimensional") && err.contains("all-mpnet-base-v2 (768)"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+}

@@ -87,7 +87,10 @@ pub fn load_open_model(
         OpenModel::load,
         OpenModel::from_bytes,
     )?;
-    model.check_embedding(embedding)?;
+    // A checkpoint of the other embedding is the caller's choice of model: refused as input.
+    model
+        .check_embedding(embedding)
+        .map_err(ServiceError::BadModel)?;
     Ok(model)
 }
 
