@@ -36,6 +36,9 @@ enum Command {
     /// Train the open-vocabulary model (the default of `arrange`) on broad-vocabulary
     /// synthetic scenes.
     TrainOpen(commands::train_open::Args),
+    /// Fit the evidence placement's weights on household scenario files, each feature
+    /// measured by cross-validation on every file.
+    FitEvidence(commands::fit_evidence::Args),
     /// Fit a baseline (Abdo-CF) on a generated dataset's training split.
     TrainBaseline(commands::train_baseline::Args),
     /// Evaluate a method on a dataset file: M_SR, M_NSED, the uniform-prior consistency
@@ -124,6 +127,7 @@ fn main() -> ExitCode {
         Command::Dataset(a) => commands::dataset::run(a),
         Command::Train(a) => commands::train::run(*a),
         Command::TrainOpen(a) => commands::train_open::run(a),
+        Command::FitEvidence(a) => commands::fit_evidence::run(a),
         Command::TrainBaseline(a) => commands::train_baseline::run(a),
         Command::Eval(a) => commands::eval::run(*a),
         Command::Compare(a) => commands::compare::run(*a),

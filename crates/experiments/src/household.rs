@@ -84,7 +84,11 @@ pub fn evaluate_household(
 ) -> Result<HouseholdEvaluation, ExperimentError> {
     if !matches!(
         method,
-        MethodName::Nearest | MethodName::Context | MethodName::Affinity | MethodName::ConsorOpen
+        MethodName::Nearest
+            | MethodName::Context
+            | MethodName::Affinity
+            | MethodName::ConsorOpen
+            | MethodName::ConsorEvidence
     ) {
         return Err(UsageError::BenchmarkOnly {
             method: method.name(),
@@ -94,7 +98,7 @@ pub fn evaluate_household(
     }
     let vocabulary = Vocabulary::new()?;
     let affinity = match method {
-        MethodName::Affinity | MethodName::ConsorOpen => {
+        MethodName::Affinity | MethodName::ConsorOpen | MethodName::ConsorEvidence => {
             Some(ReceptacleAffinity::builtin(&vocabulary)?)
         }
         _ => None,
@@ -106,11 +110,31 @@ pub fn evaluate_household(
         )?),
         _ => None,
     };
+    let weights = match method {
+        MethodName::ConsorEvidence => Some(consor_evidence::Weights::shipped(vocabulary.model())?),
+        _ => None,
+    };
     let mut placed = Vec::with_capacity(scenarios.len());
     let mut confidences = Vec::new();
     for (done, s) in scenarios.iter().enumerate() {
-        let targets = match (&affinity, &open_model) {
-            (Some(affinity), Some(open_model)) => {
+        let targets = match (&affinity, &open_model, &weights) {
+            (Some(affinity), None, Some(weights)) => {
+                let placer = consor_evidence::EvidencePlacer {
+                    vocabulary: &vocabulary,
+                    affinity,
+                    weights,
+                };
+                let features = placer.features(&s.scene, true)?;
+                let choices = consor_evidence::choices(placer.weights, &features);
+                confidences.push(
+                    choices
+                        .iter()
+                        .map(|c| (c.receptacle, c.probability))
+                        .collect::<Vec<_>>(),
+                );
+                choices.into_iter().map(|c| c.receptacle).collect()
+            }
+            (Some(affinity), Some(open_model), _) => {
                 let encoder = OpenEncoder {
                     vocabulary: &vocabulary,
                     affinity,
@@ -124,7 +148,7 @@ pub fn evaluate_household(
                 );
                 choices.into_iter().map(|c| c.receptacle).collect()
             }
-            (Some(affinity), None) => {
+            (Some(affinity), None, None) => {
                 affinity_placement(&vocabulary, affinity, &s.scene, PLACED_WEIGHT, true)?
             }
             _ if method == MethodName::Context => {

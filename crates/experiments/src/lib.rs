@@ -14,6 +14,7 @@
 #![warn(missing_docs)]
 
 pub mod compare;
+pub mod evidence;
 pub mod household;
 pub mod methods;
 pub mod report;
@@ -96,6 +97,9 @@ pub enum ExperimentError {
     /// Names could not be looked up (the open vocabulary, receptacle affinity).
     #[error(transparent)]
     Knowledge(#[from] consor_knowledge::KnowledgeError),
+    /// The evidence placement failed or its weights are unusable.
+    #[error(transparent)]
+    Evidence(#[from] consor_evidence::EvidenceError),
     /// The generator's prior could not be estimated.
     #[error("the generator's prior: {0}")]
     Prior(consor_dataset::DatasetError),

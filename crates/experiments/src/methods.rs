@@ -42,11 +42,15 @@ pub enum MethodName {
     /// scenarios, with a probability per placement, or benchmark examples given by
     /// their objects' names.
     ConsorOpen,
+    /// Household scenarios: the examples-first placement (`consor-evidence`, the
+    /// default of `consor arrange`): the placed objects' evidence times a prior from
+    /// receptacle names and crowd votes (own categories left out), with probabilities.
+    ConsorEvidence,
 }
 
 impl MethodName {
     /// Every method, in the order `--help` lists them.
-    pub const ALL: [MethodName; 10] = [
+    pub const ALL: [MethodName; 11] = [
         MethodName::Consor,
         MethodName::AbdoCf,
         MethodName::AbdoCfContext,
@@ -57,6 +61,7 @@ impl MethodName {
         MethodName::Context,
         MethodName::Affinity,
         MethodName::ConsorOpen,
+        MethodName::ConsorEvidence,
     ];
 
     /// Name in tables, JSON and on the command line.
@@ -72,6 +77,7 @@ impl MethodName {
             MethodName::Context => "context",
             MethodName::Affinity => "affinity",
             MethodName::ConsorOpen => "consor-open",
+            MethodName::ConsorEvidence => "consor-evidence",
         }
     }
 
@@ -88,6 +94,7 @@ impl MethodName {
             MethodName::Context => "Household scenarios: per scene the similarity under which the placed objects are most coherent, then the nearest placed object under it (no learning)",
             MethodName::Affinity => "Household scenarios: receptacle-name affinity from the Housekeep crowd votes (the object's own category left out) plus the nearest placed object",
             MethodName::ConsorOpen => "The open-vocabulary model (a checkpoint; the shipped one by default): household scenarios, with a probability per placement, or benchmark examples given by their objects' names",
+            MethodName::ConsorEvidence => "Household scenarios: the examples-first placement (the default of consor arrange): the placed objects' evidence times a prior from receptacle names and crowd votes (own categories left out)",
         }
     }
 }
@@ -216,12 +223,13 @@ pub fn evaluate_named(
             };
             Ok(evaluate_method(knowledge, &method, examples)?)
         }
-        MethodName::Nearest | MethodName::Context | MethodName::Affinity => {
-            Err(UsageError::HouseholdOnly {
-                method: name.name(),
-            }
-            .into())
+        MethodName::Nearest
+        | MethodName::Context
+        | MethodName::Affinity
+        | MethodName::ConsorEvidence => Err(UsageError::HouseholdOnly {
+            method: name.name(),
         }
+        .into()),
         MethodName::Llm => {
             let (eval, summary) = evaluate_llm(setup, examples, observer)?;
             observer.note(&format!(

@@ -3,10 +3,11 @@
 //! (`consor serve`) parse their input, call this crate and print or send its typed
 //! answers.
 //!
-//! - [`placer`]: a scene arranged by the model chosen by name (`consor-open`, the
-//!   default, or `consor-benchmark`, or a checkpoint file), each placement with its
-//!   probability, its runner-up, the placed objects behind it and its principle, and
-//!   questions for the placements under a probability a caller names;
+//! - [`placer`]: a scene arranged by the method chosen by name (`consor-evidence`, the
+//!   default, `consor-open`, `consor-benchmark`, or a checkpoint file), each placement
+//!   with its probability, its runner-up, the placed objects behind it and its
+//!   principle, each receptacle's rule, and questions for the placements under a
+//!   probability a caller names;
 //! - [`explain`]: how the `because`, `principle` and question of a placement are made;
 //! - [`answers`]: what consor knows about names, and schema goals of known objects.
 
@@ -41,6 +42,9 @@ pub enum ServiceError {
     /// Knowledge of names failed (embedding model, shipped data).
     #[error(transparent)]
     Knowledge(#[from] consor_knowledge::KnowledgeError),
+    /// The evidence placement failed (its shipped weights, naming).
+    #[error(transparent)]
+    Evidence(#[from] consor_evidence::EvidenceError),
 }
 
 impl ServiceError {

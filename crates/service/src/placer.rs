@@ -18,6 +18,10 @@ use utoipa::ToSchema;
 /// Which model places scenes.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ModelChoice {
+    /// The examples-first placement (`consor-evidence`, the default): any names and
+    /// receptacles, probabilities; the placed objects decide whenever they
+    /// discriminate, names and crowd votes are a prior (see `consor_evidence`).
+    Evidence,
     /// The open-vocabulary model (`consor-open`): any names and receptacles,
     /// probabilities; the shipped checkpoint or a file.
     Open(Option<PathBuf>),
@@ -27,10 +31,11 @@ pub enum ModelChoice {
 }
 
 impl ModelChoice {
-    /// `consor-open`, `consor-benchmark` or a checkpoint file of either kind (told apart
-    /// by its magic bytes).
+    /// `consor-evidence`, `consor-open`, `consor-benchmark` or a checkpoint file of
+    /// either network (told apart by its magic bytes).
     pub fn parse(model: &str) -> Result<ModelChoice, ServiceError> {
         match model {
+            "consor-evidence" => Ok(ModelChoice::Evidence),
             "consor-open" => Ok(ModelChoice::Open(None)),
             "consor-benchmark" => Ok(ModelChoice::Benchmark(None)),
             path => {
@@ -42,7 +47,8 @@ impl ModelChoice {
                 });
                 match read {
                     Err(e) => Err(ServiceError::Unprocessable(format!(
-                        "model {}: {e} (give consor-open, consor-benchmark or a checkpoint file)",
+                        "model {}: {e} (give consor-evidence, consor-open, consor-benchmark or a \
+                         checkpoint file)",
                         path.display()
                     ))),
                     Ok(_) if &magic == b"CONSOROV" => Ok(ModelChoice::Open(Some(path))),
@@ -243,6 +249,11 @@ pub struct Arrangement {
     pub placements: Vec<Placement>,
     /// Objects left on the table with a question, in table order.
     pub ask: Vec<Question>,
+    /// What each receptacle holds, inferred from its placed objects by contrast with
+    /// the other receptacles ("dark-coloured things", "kinds of spice (WordNet)"),
+    /// keyed as `container` is; receptacles with nothing placed in them are left out.
+    #[schema(value_type = std::collections::HashMap<String, String>)]
+    pub rules: serde_json::Map<String, serde_json::Value>,
     /// Which model placed the scene.
     pub method: String,
 }
@@ -250,6 +261,10 @@ pub struct Arrangement {
 // One per process: the variants' sizes do not matter.
 #[allow(clippy::large_enum_variant)]
 enum Engine {
+    Evidence {
+        affinity: ReceptacleAffinity,
+        weights: consor_evidence::Weights,
+    },
     Open {
         model: OpenModel,
         affinity: ReceptacleAffinity,
@@ -272,6 +287,14 @@ impl std::fmt::Debug for Placer {
     }
 }
 
+/// A scene as placed: the scene, each table object's raw placement, the rules if the
+/// method inferred them.
+type Placed = (
+    NamedScene,
+    Vec<Raw>,
+    Option<Vec<Option<consor_evidence::Rule>>>,
+);
+
 /// One raw placement before explanation: receptacle, score, runner-up.
 struct Raw {
     receptacle: usize,
@@ -289,6 +312,18 @@ impl Placer {
     ) -> Result<Placer, ServiceError> {
         let vocabulary = Vocabulary::new()?;
         let (engine, name) = match choice {
+            ModelChoice::Evidence => {
+                let weights = consor_evidence::Weights::shipped(vocabulary.model())?;
+                let affinity = ReceptacleAffinity::builtin(&vocabulary)?;
+                (
+                    Engine::Evidence { affinity, weights },
+                    format!(
+                        "consor-evidence (the placed objects' evidence first, receptacle names \
+                         and crowd votes as a prior; {} embedding)",
+                        vocabulary.model()
+                    ),
+                )
+            }
             ModelChoice::Open(path) => {
                 let model = load_open_model(path.as_deref(), vocabulary.model())?;
                 let affinity = ReceptacleAffinity::builtin(&vocabulary)?;
@@ -333,7 +368,7 @@ impl Placer {
     /// WordNet, the known objects' anchors and the first network pass (≈ 0.4 s).
     pub fn warm_up(&self) -> Result<(), ServiceError> {
         let text = match self.engine {
-            Engine::Open { .. } => {
+            Engine::Open { .. } | Engine::Evidence { .. } => {
                 r#"{"scene": {"shelf": ["cup"], "drawer": ["fork"], "table": ["plate"]}}"#
             }
             Engine::Benchmark(_) => {
@@ -353,7 +388,7 @@ impl Placer {
     /// Whether placements carry probabilities (the open model), so that questions can
     /// be asked below one.
     pub fn gives_probabilities(&self) -> bool {
-        matches!(self.engine, Engine::Open { .. })
+        matches!(self.engine, Engine::Open { .. } | Engine::Evidence { .. })
     }
 
     /// The knowledge of names the placer uses.
@@ -398,12 +433,16 @@ impl Placer {
                 ));
             }
         }
-        let (scene, raw) = self.place(initial)?;
+        let (scene, raw, rules) = self.place(initial)?;
         let probabilities = self.gives_probabilities();
         let evidence = Evidence::new(&self.vocabulary, &scene)?;
         let key = |r: usize| match scene.key_style() {
             KeyStyle::Numbered => ContainerKey::Id(r + 1),
             KeyStyle::Named => ContainerKey::Name(scene.receptacles()[r].name.clone()),
+        };
+        let rules = match rules {
+            Some(r) => r,
+            None => consor_evidence::rules::rules(&self.vocabulary, &scene)?,
         };
         let mut placements = Vec::new();
         let mut ask = Vec::new();
@@ -425,7 +464,12 @@ impl Placer {
                 }
             }
             let because = evidence.because(t, p.receptacle);
-            let principle = explain::principle(&self.vocabulary, &evidence, t, &because)?;
+            let principle = match rules[p.receptacle].as_ref().and_then(|r| r.attribute) {
+                Some((d, v)) if consor_evidence::attributes::value(object, d) == Some(v) => {
+                    format!("the container's rule: {}", d.describe(v))
+                }
+                _ => explain::principle(&self.vocabulary, &evidence, t, &because)?,
+            };
             let (probability, similarity) = if probabilities {
                 (Some(p.score), None)
             } else {
@@ -451,18 +495,50 @@ impl Placer {
         let arranged = scene
             .place_some_table_objects(&targets)
             .map_err(|e| ServiceError::Unprocessable(e.to_string()))?;
+        let rules = rules
+            .iter()
+            .enumerate()
+            .filter_map(|(r, rule)| {
+                let rule = rule.as_ref()?;
+                let name = match key(r) {
+                    ContainerKey::Id(i) => i.to_string(),
+                    ContainerKey::Name(n) => n,
+                };
+                Some((name, serde_json::Value::String(rule.description.clone())))
+            })
+            .collect();
         Ok(Arrangement {
             scene: arranged,
             placements,
             ask,
+            rules,
             method: self.name.clone(),
         })
     }
 
-    /// The scene as placed (benchmark scenes come back with canonical names) and each
-    /// table object's receptacle, score and runner-up.
-    fn place(&self, initial: &NamedScene) -> Result<(NamedScene, Vec<Raw>), ServiceError> {
+    /// The scene as placed (benchmark scenes come back with canonical names), each
+    /// table object's receptacle, score and runner-up, and the receptacles' rules when
+    /// the method inferred them.
+    fn place(&self, initial: &NamedScene) -> Result<Placed, ServiceError> {
         match &self.engine {
+            Engine::Evidence { affinity, weights } => {
+                let placer = consor_evidence::EvidencePlacer {
+                    vocabulary: &self.vocabulary,
+                    affinity,
+                    weights,
+                };
+                let placed = placer.place(initial)?;
+                let raw = placed
+                    .choices
+                    .iter()
+                    .map(|c| Raw {
+                        receptacle: c.receptacle,
+                        score: c.probability,
+                        runner_up: c.runner_up,
+                    })
+                    .collect();
+                Ok((initial.clone(), raw, Some(placed.rules)))
+            }
             Engine::Open { model, affinity } => {
                 let encoder = OpenEncoder {
                     vocabulary: &self.vocabulary,
@@ -477,7 +553,7 @@ impl Placer {
                         runner_up: c.runner_up,
                     })
                     .collect();
-                Ok((initial.clone(), raw))
+                Ok((initial.clone(), raw, None))
             }
             Engine::Benchmark(model) => {
                 let knowledge = Knowledge::builtin();
@@ -509,7 +585,7 @@ impl Placer {
                     })
                     .collect();
                 // Named as the benchmark names its objects, as `arrange` always wrote them.
-                Ok((NamedScene::from_known(&scene, knowledge), raw))
+                Ok((NamedScene::from_known(&scene, knowledge), raw, None))
             }
         }
     }

@@ -1,8 +1,10 @@
 //! `consor arrange`: put every table object of a partially arranged scene away.
 //!
 //! `--model` picks the method (see `consor_service::ModelChoice`), and the output says
-//! which placed the scene: `consor-open` (the default, any names, probabilities),
-//! `consor-benchmark` (the 67 ConSOR objects, similarities) or a checkpoint file.
+//! which placed the scene: `consor-evidence` (the default, any names, probabilities),
+//! `consor-open` (the open-vocabulary network), `consor-benchmark` (the 67 ConSOR
+//! objects, similarities) or a checkpoint file. Each receptacle's inferred rule is
+//! shown beside the placements (`"rules"` in `--json`).
 
 use super::jsonl::{answer_lines, line_fault};
 use super::models::service_failure;
@@ -19,9 +21,10 @@ pub struct Args {
     /// The scene (JSON: published keys "1".."k" or named receptacles; `-` for stdin).
     #[arg(required_unless_present = "jsonl")]
     scene: Option<PathBuf>,
-    /// `consor-open` (default: any names), `consor-benchmark` (the 67 ConSOR objects),
-    /// or a checkpoint file of either kind.
-    #[arg(long, default_value = "consor-open")]
+    /// `consor-evidence` (default: any names, the placed objects' evidence first),
+    /// `consor-open` (the open-vocabulary network), `consor-benchmark` (the 67 ConSOR
+    /// objects), or a checkpoint file of either network.
+    #[arg(long, default_value = "consor-evidence")]
     model: String,
     /// consor-benchmark: place one object at a time, most confident first, re-encoding
     /// after each (true, the default) or all at once as the paper does (false).
@@ -138,6 +141,24 @@ fn text(initial: &NamedScene, arranged: &Arrangement) -> String {
         );
     }
     let _ = writeln!(s, "\n  + newly placed\n");
+    if !arranged.rules.is_empty() {
+        let _ = writeln!(s, "  what each container holds, read off its objects:\n");
+        for (r, rec) in initial.receptacles().iter().enumerate() {
+            let key = match initial.key_style() {
+                consor_scene::KeyStyle::Numbered => (r + 1).to_string(),
+                consor_scene::KeyStyle::Named => rec.name.clone(),
+            };
+            if let Some(rule) = arranged.rules.get(&key).and_then(|v| v.as_str()) {
+                let _ = writeln!(
+                    s,
+                    "  {:<width$}  {rule}",
+                    format!("{}:", label(r)),
+                    width = width + 1
+                );
+            }
+        }
+        let _ = writeln!(s);
+    }
     let owidth = placed
         .iter()
         .map(|p| p.object.chars().count())

@@ -8,6 +8,7 @@ pub mod compare;
 pub mod dataset;
 pub mod draw;
 pub mod eval;
+pub mod fit_evidence;
 pub mod jsonl;
 pub mod knowledge;
 pub mod methods;

@@ -13,9 +13,10 @@ pub struct Args {
     /// Address to listen on (port 0 picks a free port; the address is printed).
     #[arg(long, default_value = "127.0.0.1:8080")]
     addr: String,
-    /// `consor-open` (default: any names), `consor-benchmark` (the 67 ConSOR objects),
-    /// or a checkpoint file of either kind.
-    #[arg(long, default_value = "consor-open")]
+    /// `consor-evidence` (default: any names, the placed objects' evidence first),
+    /// `consor-open` (the open-vocabulary network), `consor-benchmark` (the 67 ConSOR
+    /// objects), or a checkpoint file of either network.
+    #[arg(long, default_value = "consor-evidence")]
     model: String,
     /// Most objects per scene (placed and on the table).
     #[arg(long, default_value_t = Limits::default().max_objects)]

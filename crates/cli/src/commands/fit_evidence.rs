@@ -1,0 +1,169 @@
+//! `consor fit-evidence`: fit the evidence placement's weights on development scenes,
+//! with every feature measured by cross-validation on every file
+//! (`consor_experiments::evidence`).
+
+use crate::progress::{note_embedding, Progress};
+use crate::{bad_input, experiment_failure, Failure};
+use consor_baselines::receptacle_affinity::ReceptacleAffinity;
+use consor_evidence::{Weights, FEATURES};
+use consor_experiments::evidence::{self, FileScores, Variant};
+use consor_experiments::household::read_household;
+use consor_knowledge::open::{choose_embedding, EmbeddingModel, Vocabulary};
+use std::path::PathBuf;
+
+/// Arguments of `consor fit-evidence`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Household scenario files to fit on (give each with its own --data).
+    #[arg(long, required = true)]
+    data: Vec<PathBuf>,
+    /// Where the fitted weights are written (atomically), e.g.
+    /// data/evidence-weights-mpnet.json to ship them.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Also measure every feature by leaving it out (cross-validated).
+    #[arg(long)]
+    ablation: bool,
+    /// The sentence embedding: `mpnet` or `minilm` (default: mpnet when present).
+    #[arg(long, value_parser = super::choices::embeddings())]
+    embedding: Option<EmbeddingModel>,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs the command.
+pub fn run(args: Args) -> Result<(), Failure> {
+    choose_embedding(args.embedding);
+    note_embedding();
+    let vocabulary = Vocabulary::new()?;
+    let affinity = ReceptacleAffinity::builtin(&vocabulary)?;
+    let mut files = Vec::new();
+    for path in &args.data {
+        let scenarios = read_household(path)
+            .map_err(experiment_failure)?
+            .ok_or_else(|| {
+                bad_input(anyhow::anyhow!(
+                    "{} holds no household scenarios (JSON Lines records with an \"answer\")",
+                    path.display()
+                ))
+            })?;
+        let name = path.file_name().map_or_else(
+            || path.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
+        files.push((name, scenarios));
+    }
+    let prepared = evidence::prepare(&vocabulary, &affinity, files, &Progress::new("scenes"))
+        .map_err(experiment_failure)?;
+    let all = [true; consor_evidence::N_FEATURES];
+    let cross = evidence::cross_validate(&prepared, &all).map_err(experiment_failure)?;
+    let transfer = evidence::leave_one_file_out(&prepared, &all).map_err(experiment_failure)?;
+    let ablation = if args.ablation {
+        evidence::ablation(&prepared, &Progress::new("variants")).map_err(experiment_failure)?
+    } else {
+        Vec::new()
+    };
+    let fitted = evidence::fit_all(&prepared, &all);
+    let weights = Weights {
+        features: FEATURES.iter().map(|s| s.to_string()).collect(),
+        weights: fitted
+            .weights
+            .iter()
+            .map(|w| (w * 1e4).round() / 1e4)
+            .collect(),
+        embedding: vocabulary.model().name().to_string(),
+        fitted_on: prepared.iter().map(|f| f.name.clone()).collect(),
+        command: format!(
+            "consor fit-evidence --embedding {} {}",
+            vocabulary.model().key(),
+            args.data
+                .iter()
+                .map(|p| format!("--data {}", p.display()))
+                .collect::<Vec<_>>()
+                .join(" ")
+        ),
+    };
+    if let Some(out) = &args.out {
+        let text = serde_json::to_string_pretty(&weights)? + "\n";
+        consor_dataset::write_atomic(out, text.as_bytes())?;
+    }
+    if args.json {
+        let v = serde_json::json!({
+            "weights": weights,
+            "cross_validated": cross,
+            "leave_one_file_out": transfer,
+            "ablation": ablation,
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    println!(
+        "weights fitted on every scene ({} Newton steps):",
+        fitted.steps
+    );
+    for (f, w) in FEATURES.iter().zip(&weights.weights) {
+        println!("  {w:>9.3}  {f}");
+    }
+    println!(
+        "\ncross-validated ({} folds of every file):",
+        evidence::FOLDS
+    );
+    print_scores(&cross);
+    println!("\nfitted on the other files only:");
+    print_scores(&transfer);
+    if !ablation.is_empty() {
+        print_ablation(&ablation);
+    }
+    if let Some(out) = &args.out {
+        println!("\nwrote {}", out.display());
+    }
+    Ok(())
+}
+
+fn print_scores(files: &[FileScores]) {
+    println!(
+        "  {:<28} {:>7} {:>7} {:>6} {:>9}",
+        "file", "macro", "micro", "ECE", ">0.8 right"
+    );
+    for f in files {
+        println!(
+            "  {:<28} {:>6.1}% {:>6.1}% {:>6.3} {:>5.1}% of {}",
+            f.file,
+            100.0 * f.scores.overall.macro_accuracy,
+            100.0 * f.scores.overall.micro_accuracy,
+            f.calibration.expected_calibration_error,
+            100.0 * f.calibration.kept_accuracy,
+            f.calibration.kept
+        );
+        for (tag, a) in &f.scores.per_tag {
+            println!(
+                "      {:<24} {:>6.1}% {:>6.1}%  ({} scenes)",
+                tag,
+                100.0 * a.macro_accuracy,
+                100.0 * a.micro_accuracy,
+                a.scenes
+            );
+        }
+    }
+}
+
+fn print_ablation(variants: &[Variant]) {
+    println!("\nablation, cross-validated macro accuracy:");
+    print!("  {:<72}", "variant");
+    for f in &variants[0].files {
+        print!(" {:>14}", truncate(&f.file, 14));
+    }
+    println!();
+    for v in variants {
+        print!("  {:<72}", truncate(&v.name, 72));
+        for f in &v.files {
+            print!(" {:>13.1}%", 100.0 * f.scores.overall.macro_accuracy);
+        }
+        println!();
+    }
+}
+
+fn truncate(s: &str, n: usize) -> String {
+    s.chars().take(n).collect()
+}

@@ -1,0 +1,168 @@
+//! Maximum-likelihood weights for the conditional logit over receptacles.
+//!
+//! Each case is one table object: its feature vector against every receptacle and
+//! which receptacles are right (Housekeep accepts several). The objective is the mean,
+//! over groups (one per development file, so that 400 Housekeep episodes do not drown
+//! 64 household scenes), of the mean log-probability of a right receptacle, minus a
+//! small ridge. Damped Newton steps with backtracking: with ten weights the Hessian
+//! is tiny. Written here because no crate fits a conditional logit whose answer may be
+//! a set of alternatives.
+
+use crate::{softmax, Features, N_FEATURES};
+use nalgebra::{DMatrix, DVector, SMatrix, SVector};
+
+type Vector = SVector<f64, N_FEATURES>;
+type Matrix = SMatrix<f64, N_FEATURES, N_FEATURES>;
+
+/// One table object to learn from.
+#[derive(Debug, Clone)]
+pub struct Case {
+    /// Features against each receptacle.
+    pub features: Vec<Features>,
+    /// Whether each receptacle is right.
+    pub right: Vec<bool>,
+}
+
+/// Ridge on the weights (per unit of mean log-likelihood).
+pub const RIDGE: f64 = 1e-4;
+
+/// The objective, its gradient and Hessian at `w`.
+fn evaluate(groups: &[Vec<Case>], w: &[f64], ridge: f64) -> (f64, Vector, Matrix) {
+    let mut value = 0.0;
+    let mut grad = Vector::zeros();
+    let mut hess = Matrix::zeros();
+    let used: Vec<&Vec<Case>> = groups.iter().filter(|g| !g.is_empty()).collect();
+    for group in &used {
+        let scale = 1.0 / (group.len() as f64 * used.len() as f64);
+        for case in group.iter() {
+            let scores: Vec<f64> = case
+                .features
+                .iter()
+                .map(|f| f.iter().zip(w).map(|(x, w)| x * w).sum())
+                .collect();
+            let p = softmax(&scores);
+            let mass: f64 = p
+                .iter()
+                .zip(&case.right)
+                .filter(|(_, r)| **r)
+                .map(|(p, _)| p)
+                .sum();
+            if mass <= 0.0 {
+                continue;
+            }
+            value += scale * mass.max(1e-300).ln();
+            // E_p[f], E_{p|A}[f] and the second moments.
+            let mut mean_all = Vector::zeros();
+            let mut mean_right = Vector::zeros();
+            let mut second_all = Matrix::zeros();
+            let mut second_right = Matrix::zeros();
+            for ((f, pr), right) in case.features.iter().zip(&p).zip(&case.right) {
+                let x = Vector::from_row_slice(f);
+                let outer = x * x.transpose();
+                mean_all += *pr * x;
+                second_all += *pr * &outer;
+                if *right {
+                    let q = pr / mass;
+                    mean_right += q * x;
+                    second_right += q * outer;
+                }
+            }
+            grad += scale * (mean_right - mean_all);
+            let cov_right = second_right - mean_right * mean_right.transpose();
+            let cov_all = second_all - mean_all * mean_all.transpose();
+            hess += scale * (cov_right - cov_all);
+        }
+    }
+    let wv = Vector::from_row_slice(w);
+    value -= ridge * wv.norm_squared();
+    grad -= 2.0 * ridge * wv;
+    hess -= 2.0 * ridge * Matrix::identity();
+    (value, grad, hess)
+}
+
+/// Fitted weights and the objective they reach.
+#[derive(Debug, Clone)]
+pub struct Fitted {
+    /// One weight a feature.
+    pub weights: Vec<f64>,
+    /// Mean log-likelihood of a right receptacle (ridge included).
+    pub objective: f64,
+    /// Newton steps taken.
+    pub steps: usize,
+}
+
+/// Fits the weights on groups of cases, starting from zero. `mask[i] == false` holds
+/// feature `i` at zero (how a feature is measured by leaving it out).
+pub fn fit(groups: &[Vec<Case>], mask: &[bool; N_FEATURES]) -> Fitted {
+    let mut w = vec![0.0; N_FEATURES];
+    let (mut value, _, _) = evaluate(groups, &w, RIDGE);
+    let mut steps = 0;
+    for _ in 0..100 {
+        let (_, grad, hess) = evaluate(groups, &w, RIDGE);
+        let free: Vec<usize> = (0..N_FEATURES).filter(|&i| mask[i]).collect();
+        let g = DVector::from_iterator(free.len(), free.iter().map(|&i| grad[i]));
+        let h = DMatrix::from_fn(free.len(), free.len(), |a, b| hess[(free[a], free[b])]);
+        // Newton direction on −H (positive definite near a maximum); gradient otherwise.
+        let direction = (-h)
+            .cholesky()
+            .map(|c| c.solve(&g))
+            .unwrap_or_else(|| g.clone());
+        let mut step = 1.0;
+        let mut improved = false;
+        while step > 1e-6 {
+            let mut trial = w.clone();
+            for (k, &i) in free.iter().enumerate() {
+                trial[i] += step * direction[k];
+            }
+            let (v, _, _) = evaluate(groups, &trial, RIDGE);
+            if v > value {
+                improved = v - value > 1e-10;
+                w = trial;
+                value = v;
+                break;
+            }
+            step *= 0.5;
+        }
+        steps += 1;
+        if !improved || g.norm() < 1e-8 {
+            break;
+        }
+    }
+    Fitted {
+        weights: w,
+        objective: value,
+        steps,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Cases where feature 1 decides: the fit must weigh it positively and place right.
+    #[test]
+    fn the_fit_finds_the_feature_that_separates_right_from_wrong() {
+        let mut cases = Vec::new();
+        for i in 0..50 {
+            let good = 0.5 + 0.01 * f64::from(i % 7);
+            let bad = 0.45 - 0.01 * f64::from(i % 5);
+            let mut a = [0.0; N_FEATURES];
+            let mut b = [0.0; N_FEATURES];
+            a[1] = good;
+            b[1] = bad;
+            // Feature 6 is noise, the same for both.
+            a[6] = 0.3;
+            b[6] = 0.3;
+            let (features, right) = if i % 2 == 0 {
+                (vec![a, b], vec![true, false])
+            } else {
+                (vec![b, a], vec![false, true])
+            };
+            cases.push(Case { features, right });
+        }
+        let fitted = fit(&[cases], &[true; N_FEATURES]);
+        assert!(fitted.weights[1] > 10.0, "{:?}", fitted.weights);
+        assert!(fitted.weights[6].abs() < 1e-6, "{:?}", fitted.weights);
+        assert!(fitted.objective > (0.9f64).ln(), "{}", fitted.objective);
+    }
+}

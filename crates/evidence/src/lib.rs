@@ -1,0 +1,336 @@
+//! Examples-first placement: where a table object goes is decided by the objects
+//! already in each receptacle whenever they discriminate; receptacle names, the
+//! Housekeep crowd votes and shared words are a prior that counts as far as the
+//! examples leave the choice open.
+//!
+//! For table object `o` and receptacle `r`,
+//! `P(r | o, scene) ∝ exp(w · f(o, r))`: a conditional logit over the scene's
+//! receptacles whose features ([`FEATURES`]) are the example evidence (the most
+//! similar placed object, the two most similar, the receptacle's contrast with the
+//! others, shared words, the receptacle's attribute rule) and the prior (the name's
+//! cosine and the crowd votes, each separately for receptacles with and without
+//! examples, so that an empty receptacle wins only when its name fits clearly
+//! better). The weights are fitted by maximum likelihood on the development scenes
+//! ([`fit`]) and shipped in `data/evidence-weights.json`; their likelihood fit is
+//! also what makes the probabilities calibrated.
+//!
+//! The method sees only the scene: names of receptacles and objects, and which
+//! objects are where. No rule, answer or goal is among its inputs.
+
+pub mod attributes;
+pub mod fit;
+pub mod rules;
+
+use consor_baselines::receptacle_affinity::ReceptacleAffinity;
+use consor_knowledge::open::Vocabulary;
+use consor_knowledge::KnowledgeError;
+use consor_scene::{KeyStyle, NamedScene};
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::sync::Arc;
+
+pub use rules::Rule;
+
+/// Errors of the evidence placement.
+#[derive(Debug, thiserror::Error)]
+pub enum EvidenceError {
+    /// Naming or embedding failed.
+    #[error(transparent)]
+    Knowledge(#[from] KnowledgeError),
+    /// A weights file that does not fit this build's features.
+    #[error("evidence weights {source_name}: {problem}")]
+    BadWeights {
+        /// Where the weights came from.
+        source_name: String,
+        /// What is wrong with them.
+        problem: String,
+    },
+}
+
+/// The features of one (table object, receptacle) pair, in this order.
+pub const FEATURES: [&str; 10] = [
+    "holds examples",
+    "most similar example (cosine)",
+    "two most similar examples (mean cosine)",
+    "contrast with the other receptacles (centred centroid cosine)",
+    "shared words with an example (Jaccard)",
+    "the receptacle's attribute rule (+1 fits, -1 contradicts)",
+    "receptacle name cosine, receptacle with examples",
+    "receptacle name cosine, empty receptacle",
+    "crowd votes, receptacle with examples",
+    "crowd votes, empty receptacle",
+];
+
+/// Number of features.
+pub const N_FEATURES: usize = FEATURES.len();
+
+/// One feature vector.
+pub type Features = [f64; N_FEATURES];
+
+/// Fitted weights, with where they came from.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Weights {
+    /// Feature names, in [`FEATURES`] order.
+    pub features: Vec<String>,
+    /// One weight a feature.
+    pub weights: Vec<f64>,
+    /// The embedding the features were computed with.
+    pub embedding: String,
+    /// The development files they were fitted on.
+    pub fitted_on: Vec<String>,
+    /// The command that fitted them.
+    pub command: String,
+}
+
+const SHIPPED_MPNET: &str = include_str!("../../../data/evidence-weights-mpnet.json");
+const SHIPPED_MINILM: &str = include_str!("../../../data/evidence-weights-minilm.json");
+
+impl Weights {
+    /// Reads weights, refusing ones whose features are not this build's.
+    pub fn from_json(text: &str, source_name: &str) -> Result<Weights, EvidenceError> {
+        let bad = |problem: String| EvidenceError::BadWeights {
+            source_name: source_name.to_string(),
+            problem,
+        };
+        let w: Weights = serde_json::from_str(text).map_err(|e| bad(e.to_string()))?;
+        if w.features != FEATURES || w.weights.len() != N_FEATURES {
+            return Err(bad(format!(
+                "they are for the features {:?}, this build computes {:?}",
+                w.features, FEATURES
+            )));
+        }
+        if w.weights.iter().any(|x| !x.is_finite()) {
+            return Err(bad("a weight is not a finite number".into()));
+        }
+        Ok(w)
+    }
+
+    /// The shipped weights for an embedding.
+    pub fn shipped(
+        embedding: consor_knowledge::open::EmbeddingModel,
+    ) -> Result<Weights, EvidenceError> {
+        use consor_knowledge::open::EmbeddingModel;
+        let (text, name) = match embedding {
+            EmbeddingModel::MpNet => (SHIPPED_MPNET, "data/evidence-weights-mpnet.json"),
+            EmbeddingModel::MiniLm => (SHIPPED_MINILM, "data/evidence-weights-minilm.json"),
+        };
+        Weights::from_json(text, name)
+    }
+
+    fn score(&self, f: &Features) -> f64 {
+        self.weights.iter().zip(f).map(|(w, x)| w * x).sum()
+    }
+}
+
+/// The features of every table object of a scene against every receptacle.
+#[derive(Debug, Clone)]
+pub struct SceneFeatures {
+    /// `objects[t][r]`: table object `t` against receptacle `r`.
+    pub objects: Vec<Vec<Features>>,
+    /// Each receptacle's rule (`None` when empty).
+    pub rules: Vec<Option<Rule>>,
+}
+
+/// Where one table object goes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Choice {
+    /// Index of the chosen receptacle.
+    pub receptacle: usize,
+    /// Its probability.
+    pub probability: f64,
+    /// The next most likely receptacle and its probability.
+    pub runner_up: Option<(usize, f64)>,
+}
+
+/// A scene placed: each table object's choice and each receptacle's rule.
+#[derive(Debug, Clone)]
+pub struct Placement {
+    /// In table order.
+    pub choices: Vec<Choice>,
+    /// Per receptacle (`None` when empty).
+    pub rules: Vec<Option<Rule>>,
+}
+
+/// The evidence placement with its knowledge and weights.
+pub struct EvidencePlacer<'a> {
+    /// Names' embeddings and descriptions.
+    pub vocabulary: &'a Vocabulary,
+    /// The Housekeep crowd votes.
+    pub affinity: &'a ReceptacleAffinity,
+    /// The fitted weights.
+    pub weights: &'a Weights,
+}
+
+/// Softmax of scores (max-shifted).
+pub fn softmax(scores: &[f64]) -> Vec<f64> {
+    let top = scores.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let e: Vec<f64> = scores.iter().map(|s| (s - top).exp()).collect();
+    let total: f64 = e.iter().sum();
+    e.into_iter().map(|x| x / total).collect()
+}
+
+fn cosine(a: &[f32], b: &[f32]) -> f64 {
+    f64::from(consor_embed::cosine(a, b))
+}
+
+/// Cosine of two vectors that need not be unit length (0 when either is zero).
+fn cosine_any(a: &[f64], b: &[f64]) -> f64 {
+    let dot: f64 = a.iter().zip(b).map(|(x, y)| x * y).sum();
+    let na: f64 = a.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let nb: f64 = b.iter().map(|x| x * x).sum::<f64>().sqrt();
+    if na < 1e-9 || nb < 1e-9 {
+        0.0
+    } else {
+        dot / (na * nb)
+    }
+}
+
+fn content_words(name: &str) -> Vec<String> {
+    let mut w: Vec<String> = attributes::words(name)
+        .into_iter()
+        .filter(|w| w.chars().count() >= 3 && !w.chars().all(|c| c.is_ascii_digit()))
+        .collect();
+    w.sort();
+    w.dedup();
+    w
+}
+
+fn jaccard(a: &[String], b: &[String]) -> f64 {
+    let shared = a.iter().filter(|w| b.contains(w)).count();
+    let union = a.len() + b.len() - shared;
+    if union == 0 {
+        0.0
+    } else {
+        shared as f64 / union as f64
+    }
+}
+
+impl EvidencePlacer<'_> {
+    /// The features of a scene. `leave_own_category_out`: crowd votes of a category
+    /// named like the object do not count (how an evaluation on Housekeep's own
+    /// categories stays honest).
+    pub fn features(
+        &self,
+        scene: &NamedScene,
+        leave_own_category_out: bool,
+    ) -> Result<SceneFeatures, EvidenceError> {
+        let receptacles = scene.receptacles();
+        let named = scene.key_style() == KeyStyle::Named;
+        let mut names: Vec<&str> = scene.objects().iter().map(String::as_str).collect();
+        if named {
+            names.extend(receptacles.iter().map(|r| r.name.as_str()));
+        }
+        let by_name: HashMap<&str, Arc<[f32]>> = self.vocabulary.embed_by_name(&names)?;
+        let vector = |n: &str| &by_name[n][..];
+        let dim = by_name.values().next().map_or(0, |v| v.len());
+        // Centroids, and the mean of every placed object, for the contrast feature.
+        let mut all = vec![0.0f64; dim];
+        let mut placed = 0usize;
+        let centroids: Vec<Vec<f64>> = receptacles
+            .iter()
+            .map(|r| {
+                let mut c = vec![0.0f64; dim];
+                for o in &r.objects {
+                    for (x, v) in c.iter_mut().zip(vector(o)) {
+                        *x += f64::from(*v);
+                    }
+                }
+                for (a, x) in all.iter_mut().zip(&c) {
+                    *a += x;
+                }
+                placed += r.objects.len();
+                let n = r.objects.len().max(1) as f64;
+                c.iter_mut().for_each(|x| *x /= n);
+                c
+            })
+            .collect();
+        all.iter_mut().for_each(|x| *x /= placed.max(1) as f64);
+        let occupied = receptacles.iter().filter(|r| !r.objects.is_empty()).count();
+        let centred: Vec<Vec<f64>> = centroids
+            .iter()
+            .map(|c| c.iter().zip(&all).map(|(x, m)| x - m).collect())
+            .collect();
+        let rules = rules::rules(self.vocabulary, scene)?;
+        let example_words: Vec<Vec<Vec<String>>> = receptacles
+            .iter()
+            .map(|r| r.objects.iter().map(|o| content_words(o)).collect())
+            .collect();
+        let mut objects = Vec::with_capacity(scene.table().len());
+        for object in scene.table() {
+            let v = vector(object);
+            let vc: Vec<f64> = v.iter().zip(&all).map(|(x, m)| f64::from(*x) - m).collect();
+            let words = content_words(object);
+            let exclude = leave_own_category_out.then_some(object.as_str());
+            let mut row = Vec::with_capacity(receptacles.len());
+            for (i, r) in receptacles.iter().enumerate() {
+                let mut f = [0.0; N_FEATURES];
+                let name = if named {
+                    cosine(v, vector(&r.name))
+                } else {
+                    0.0
+                };
+                let votes = self.affinity.affinity(v, &r.name, exclude).unwrap_or(0.0);
+                if r.objects.is_empty() {
+                    f[7] = name;
+                    f[9] = votes;
+                } else {
+                    let mut sims: Vec<f64> =
+                        r.objects.iter().map(|o| cosine(v, vector(o))).collect();
+                    sims.sort_by(|a, b| b.total_cmp(a));
+                    f[0] = 1.0;
+                    f[1] = sims[0];
+                    f[2] = sims.iter().take(2).sum::<f64>() / sims.len().min(2) as f64;
+                    f[3] = if occupied > 1 {
+                        cosine_any(&vc, &centred[i])
+                    } else {
+                        0.0
+                    };
+                    f[4] = example_words[i]
+                        .iter()
+                        .map(|e| jaccard(&words, e))
+                        .fold(0.0, f64::max);
+                    if let Some((d, value)) = rules[i].as_ref().and_then(|x| x.attribute) {
+                        f[5] = match attributes::value(object, d) {
+                            Some(x) if x == value => 1.0,
+                            Some(_) => -1.0,
+                            None => 0.0,
+                        };
+                    }
+                    f[6] = name;
+                    f[8] = votes;
+                }
+                row.push(f);
+            }
+            objects.push(row);
+        }
+        Ok(SceneFeatures { objects, rules })
+    }
+
+    /// Places every table object (each independently of the others' choices).
+    pub fn place(&self, scene: &NamedScene) -> Result<Placement, EvidenceError> {
+        let features = self.features(scene, false)?;
+        Ok(Placement {
+            choices: choices(self.weights, &features),
+            rules: features.rules,
+        })
+    }
+}
+
+/// The most probable receptacle of each table object under `weights`.
+pub fn choices(weights: &Weights, features: &SceneFeatures) -> Vec<Choice> {
+    features
+        .objects
+        .iter()
+        .map(|row| {
+            let scores: Vec<f64> = row.iter().map(|f| weights.score(f)).collect();
+            let p = softmax(&scores);
+            let mut order: Vec<usize> = (0..p.len()).collect();
+            order.sort_by(|a, b| p[*b].total_cmp(&p[*a]).then(a.cmp(b)));
+            Choice {
+                receptacle: order[0],
+                probability: p[order[0]],
+                runner_up: order.get(1).map(|&r| (r, p[r])),
+            }
+        })
+        .collect()
+}
