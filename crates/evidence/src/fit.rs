@@ -135,6 +135,85 @@ pub fn fit(groups: &[Vec<Case>], mask: &[bool; N_FEATURES]) -> Fitted {
     }
 }
 
+/// One placement for recalibration: its probability, whether it was right, and the
+/// number of places in its scene.
+#[derive(Debug, Clone, Copy)]
+pub struct Outcome {
+    /// The probability given.
+    pub probability: f64,
+    /// Whether the placement was right.
+    pub right: bool,
+    /// Distinct places in the scene.
+    pub places: usize,
+    /// Whether the chosen receptacle held nothing.
+    pub empty: bool,
+}
+
+/// Fits [`crate::Calibration`] by logistic regression of rightness on the log-odds and
+/// the log of the number of places and emptiness, each group weighing the same
+/// (Newton, 5 × 5).
+pub fn fit_calibration(groups: &[Vec<Outcome>]) -> crate::Calibration {
+    let used: Vec<&Vec<Outcome>> = groups.iter().filter(|g| !g.is_empty()).collect();
+    let row = |o: &Outcome| {
+        let p = o.probability.clamp(1e-9, 1.0 - 1e-9);
+        let z = (p / (1.0 - p)).ln();
+        let places = (o.places.max(1) as f64).ln();
+        nalgebra::Vector5::new(z, 1.0, places, f64::from(u8::from(o.empty)), z * places)
+    };
+    let objective = |w: &nalgebra::Vector5<f64>| -> f64 {
+        let mut v = 0.0;
+        for g in &used {
+            let scale = 1.0 / (g.len() as f64 * used.len() as f64);
+            for o in g.iter() {
+                let z = w.dot(&row(o));
+                // log σ(±z) = −softplus(∓z), computed stably.
+                let t = if o.right { -z } else { z };
+                v -= scale * (t.max(0.0) + (-t.abs()).exp().ln_1p());
+            }
+        }
+        v - RIDGE * (w - nalgebra::Vector5::new(1.0, 0.0, 0.0, 0.0, 0.0)).norm_squared()
+    };
+    let mut w = nalgebra::Vector5::new(1.0, 0.0, 0.0, 0.0, 0.0);
+    let mut value = objective(&w);
+    for _ in 0..100 {
+        let mut grad = nalgebra::Vector5::zeros();
+        let mut hess = nalgebra::Matrix5::zeros();
+        for g in &used {
+            let scale = 1.0 / (g.len() as f64 * used.len() as f64);
+            for o in g.iter() {
+                let x = row(o);
+                let q = 1.0 / (1.0 + (-w.dot(&x)).exp());
+                grad += scale * (f64::from(u8::from(o.right)) - q) * x;
+                hess -= scale * q * (1.0 - q) * x * x.transpose();
+            }
+        }
+        let direction = (-hess).cholesky().map_or(grad, |c| c.solve(&grad));
+        let mut step = 1.0;
+        let mut improved = false;
+        while step > 1e-6 {
+            let trial = w + step * direction;
+            let v = objective(&trial);
+            if v > value {
+                improved = v - value > 1e-12;
+                w = trial;
+                value = v;
+                break;
+            }
+            step *= 0.5;
+        }
+        if !improved {
+            break;
+        }
+    }
+    crate::Calibration {
+        slope: w[0],
+        offset: w[1],
+        per_log_places: w[2],
+        if_empty: w[3],
+        slope_per_log_places: w[4],
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -150,9 +229,9 @@ mod tests {
             let mut b = [0.0; N_FEATURES];
             a[1] = good;
             b[1] = bad;
-            // Feature 6 is noise, the same for both.
-            a[6] = 0.3;
-            b[6] = 0.3;
+            // Feature 5 is noise, the same for both.
+            a[5] = 0.3;
+            b[5] = 0.3;
             let (features, right) = if i % 2 == 0 {
                 (vec![a, b], vec![true, false])
             } else {
@@ -162,7 +241,24 @@ mod tests {
         }
         let fitted = fit(&[cases], &[true; N_FEATURES]);
         assert!(fitted.weights[1] > 10.0, "{:?}", fitted.weights);
-        assert!(fitted.weights[6].abs() < 1e-6, "{:?}", fitted.weights);
+        assert!(fitted.weights[5].abs() < 1e-6, "{:?}", fitted.weights);
         assert!(fitted.objective > (0.9f64).ln(), "{}", fitted.objective);
+    }
+
+    /// Placements said to be 90 % sure that are right half the time: the recalibrated
+    /// probability must come down to about a half.
+    #[test]
+    fn overconfident_placements_are_brought_down() {
+        let outcomes: Vec<Outcome> = (0..400)
+            .map(|i| Outcome {
+                probability: if i % 3 == 0 { 0.9 } else { 0.6 },
+                right: i % 2 == 0,
+                places: 10,
+                empty: false,
+            })
+            .collect();
+        let c = fit_calibration(&[outcomes]);
+        let p = c.apply(0.9, 10, false);
+        assert!((p - 0.5).abs() < 0.05, "{p} {c:?}");
     }
 }

@@ -48,18 +48,27 @@ pub enum EvidenceError {
 }
 
 /// The features of one (table object, receptacle) pair, in this order.
-pub const FEATURES: [&str; 10] = [
+pub const FEATURES: [&str; 8] = [
     "holds examples",
-    "most similar example (cosine)",
     "two most similar examples (mean cosine)",
     "contrast with the other receptacles (centred centroid cosine)",
-    "shared words with an example (Jaccard)",
     "the receptacle's attribute rule (+1 fits, -1 contradicts)",
     "receptacle name cosine, receptacle with examples",
     "receptacle name cosine, empty receptacle",
     "crowd votes, receptacle with examples",
     "crowd votes, empty receptacle",
 ];
+
+const HOLDS: usize = 0;
+/// Index of the two most similar examples' mean cosine.
+pub const TOP_TWO: usize = 1;
+const CONTRAST: usize = 2;
+const RULE: usize = 3;
+const NAME_HELD: usize = 4;
+/// Index of the name cosine of an empty receptacle.
+pub const NAME_EMPTY: usize = 5;
+const VOTES_HELD: usize = 6;
+const VOTES_EMPTY: usize = 7;
 
 /// Number of features.
 pub const N_FEATURES: usize = FEATURES.len();
@@ -80,6 +89,57 @@ pub struct Weights {
     pub fitted_on: Vec<String>,
     /// The command that fitted them.
     pub command: String,
+    /// How a placement's probability is recalibrated.
+    #[serde(default)]
+    pub calibration: Calibration,
+}
+
+/// A placement's probability recalibrated: `σ((slope + slope_per_log_places ·
+/// ln(places)) · logit(p) + offset + per_log_places · ln(places) + if_empty · [the
+/// receptacle holds nothing])`, with
+/// `places` the scene's number of distinct places (a house of 60 receptacles is not as
+/// sure as a closet of three; a placement on names alone not as sure as one on
+/// examples). Fitted on out-of-fold placements ([`fit::fit_calibration`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Calibration {
+    /// Multiplies the log-odds.
+    pub slope: f64,
+    /// Added to the log-odds.
+    pub offset: f64,
+    /// Times the log of the number of places, added to the log-odds.
+    pub per_log_places: f64,
+    /// Added to the log-odds when the chosen receptacle holds nothing yet.
+    pub if_empty: f64,
+    /// Added to the slope per unit of the log of the number of places.
+    #[serde(default)]
+    pub slope_per_log_places: f64,
+}
+
+impl Default for Calibration {
+    /// No change.
+    fn default() -> Self {
+        Calibration {
+            slope: 1.0,
+            offset: 0.0,
+            per_log_places: 0.0,
+            if_empty: 0.0,
+            slope_per_log_places: 0.0,
+        }
+    }
+}
+
+impl Calibration {
+    /// The recalibrated probability of `p` in a scene of `places` places, for a
+    /// receptacle that holds nothing yet when `empty`.
+    pub fn apply(&self, p: f64, places: usize, empty: bool) -> f64 {
+        let p = p.clamp(1e-9, 1.0 - 1e-9);
+        let log_places = (places.max(1) as f64).ln();
+        let z = (self.slope + self.slope_per_log_places * log_places) * (p / (1.0 - p)).ln()
+            + self.offset
+            + self.per_log_places * log_places
+            + if empty { self.if_empty } else { 0.0 };
+        1.0 / (1.0 + (-z).exp())
+    }
 }
 
 const SHIPPED_MPNET: &str = include_str!("../../../data/evidence-weights-mpnet.json");
@@ -129,6 +189,10 @@ pub struct SceneFeatures {
     pub objects: Vec<Vec<Features>>,
     /// Each receptacle's rule (`None` when empty).
     pub rules: Vec<Option<Rule>>,
+    /// Each receptacle's place: receptacles named as the same kind in the same room
+    /// ("kitchen 0 counter 1", "kitchen 0 counter 2") share one, every other receptacle
+    /// has its own. A placement's probability is its place's.
+    pub places: Vec<usize>,
 }
 
 /// Where one table object goes.
@@ -185,26 +249,6 @@ fn cosine_any(a: &[f64], b: &[f64]) -> f64 {
     }
 }
 
-fn content_words(name: &str) -> Vec<String> {
-    let mut w: Vec<String> = attributes::words(name)
-        .into_iter()
-        .filter(|w| w.chars().count() >= 3 && !w.chars().all(|c| c.is_ascii_digit()))
-        .collect();
-    w.sort();
-    w.dedup();
-    w
-}
-
-fn jaccard(a: &[String], b: &[String]) -> f64 {
-    let shared = a.iter().filter(|w| b.contains(w)).count();
-    let union = a.len() + b.len() - shared;
-    if union == 0 {
-        0.0
-    } else {
-        shared as f64 / union as f64
-    }
-}
-
 impl EvidencePlacer<'_> {
     /// The features of a scene. `leave_own_category_out`: crowd votes of a category
     /// named like the object do not count (how an evaluation on Housekeep's own
@@ -251,15 +295,10 @@ impl EvidencePlacer<'_> {
             .map(|c| c.iter().zip(&all).map(|(x, m)| x - m).collect())
             .collect();
         let rules = rules::rules(self.vocabulary, scene)?;
-        let example_words: Vec<Vec<Vec<String>>> = receptacles
-            .iter()
-            .map(|r| r.objects.iter().map(|o| content_words(o)).collect())
-            .collect();
         let mut objects = Vec::with_capacity(scene.table().len());
         for object in scene.table() {
             let v = vector(object);
             let vc: Vec<f64> = v.iter().zip(&all).map(|(x, m)| f64::from(*x) - m).collect();
-            let words = content_words(object);
             let exclude = leave_own_category_out.then_some(object.as_str());
             let mut row = Vec::with_capacity(receptacles.len());
             for (i, r) in receptacles.iter().enumerate() {
@@ -271,39 +310,53 @@ impl EvidencePlacer<'_> {
                 };
                 let votes = self.affinity.affinity(v, &r.name, exclude).unwrap_or(0.0);
                 if r.objects.is_empty() {
-                    f[7] = name;
-                    f[9] = votes;
+                    f[NAME_EMPTY] = name;
+                    f[VOTES_EMPTY] = votes;
                 } else {
                     let mut sims: Vec<f64> =
                         r.objects.iter().map(|o| cosine(v, vector(o))).collect();
                     sims.sort_by(|a, b| b.total_cmp(a));
-                    f[0] = 1.0;
-                    f[1] = sims[0];
-                    f[2] = sims.iter().take(2).sum::<f64>() / sims.len().min(2) as f64;
-                    f[3] = if occupied > 1 {
+                    f[HOLDS] = 1.0;
+                    f[TOP_TWO] = sims.iter().take(2).sum::<f64>() / sims.len().min(2) as f64;
+                    f[CONTRAST] = if occupied > 1 {
                         cosine_any(&vc, &centred[i])
                     } else {
                         0.0
                     };
-                    f[4] = example_words[i]
-                        .iter()
-                        .map(|e| jaccard(&words, e))
-                        .fold(0.0, f64::max);
                     if let Some((d, value)) = rules[i].as_ref().and_then(|x| x.attribute) {
-                        f[5] = match attributes::value(object, d) {
+                        f[RULE] = match attributes::value(object, d) {
                             Some(x) if x == value => 1.0,
                             Some(_) => -1.0,
                             None => 0.0,
                         };
                     }
-                    f[6] = name;
-                    f[8] = votes;
+                    f[NAME_HELD] = name;
+                    f[VOTES_HELD] = votes;
                 }
                 row.push(f);
             }
             objects.push(row);
         }
-        Ok(SceneFeatures { objects, rules })
+        let mut kinds: Vec<(Option<String>, String)> = Vec::new();
+        let places = receptacles
+            .iter()
+            .enumerate()
+            .map(|(i, r)| match self.affinity.parse_receptacle(&r.name) {
+                Some(kind) => {
+                    let at = kinds.iter().position(|k| *k == kind).unwrap_or_else(|| {
+                        kinds.push(kind);
+                        kinds.len() - 1
+                    });
+                    receptacles.len() + at
+                }
+                None => i,
+            })
+            .collect();
+        Ok(SceneFeatures {
+            objects,
+            rules,
+            places,
+        })
     }
 
     /// Places every table object (each independently of the others' choices).
@@ -316,20 +369,65 @@ impl EvidencePlacer<'_> {
     }
 }
 
-/// The most probable receptacle of each table object under `weights`.
+/// Each table object's most probable place under `weights`, and in it the most probable
+/// receptacle; the runner-up is the best receptacle of the next place. Probabilities
+/// are recalibrated by the weights' [`Calibration`] (the runner-up's scaled with the
+/// rest).
 pub fn choices(weights: &Weights, features: &SceneFeatures) -> Vec<Choice> {
+    let places = place_count(features);
+    raw_choices(weights, features)
+        .into_iter()
+        .map(|c| {
+            let empty = features.objects[0][c.receptacle][HOLDS] == 0.0;
+            let p = weights.calibration.apply(c.probability, places, empty);
+            let rest = if c.probability < 1.0 {
+                (1.0 - p) / (1.0 - c.probability)
+            } else {
+                0.0
+            };
+            Choice {
+                receptacle: c.receptacle,
+                probability: p,
+                runner_up: c.runner_up.map(|(r, q)| (r, (q * rest).min(1.0 - p))),
+            }
+        })
+        .collect()
+}
+
+/// The scene's number of distinct places.
+pub fn place_count(features: &SceneFeatures) -> usize {
+    let mut p = features.places.clone();
+    p.sort_unstable();
+    p.dedup();
+    p.len()
+}
+
+/// [`choices`] before recalibration.
+pub fn raw_choices(weights: &Weights, features: &SceneFeatures) -> Vec<Choice> {
     features
         .objects
         .iter()
         .map(|row| {
             let scores: Vec<f64> = row.iter().map(|f| weights.score(f)).collect();
             let p = softmax(&scores);
-            let mut order: Vec<usize> = (0..p.len()).collect();
-            order.sort_by(|a, b| p[*b].total_cmp(&p[*a]).then(a.cmp(b)));
+            // Per place: its probability and its most probable receptacle.
+            let mut places: Vec<(usize, f64, usize)> = Vec::new();
+            for (r, (&place, &pr)) in features.places.iter().zip(&p).enumerate() {
+                match places.iter_mut().find(|x| x.0 == place) {
+                    Some(x) => {
+                        x.1 += pr;
+                        if pr > p[x.2] {
+                            x.2 = r;
+                        }
+                    }
+                    None => places.push((place, pr, r)),
+                }
+            }
+            places.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.2.cmp(&b.2)));
             Choice {
-                receptacle: order[0],
-                probability: p[order[0]],
-                runner_up: order.get(1).map(|&r| (r, p[r])),
+                receptacle: places[0].2,
+                probability: places[0].1.min(1.0),
+                runner_up: places.get(1).map(|x| (x.2, x.1)),
             }
         })
         .collect()

@@ -11,8 +11,8 @@
 use crate::{ExperimentError, Observer};
 use consor_baselines::receptacle_affinity::ReceptacleAffinity;
 use consor_eval::household::{self, Calibration, HouseholdScores, Scenario};
-use consor_evidence::fit::{self, Case};
-use consor_evidence::{EvidencePlacer, SceneFeatures, Weights, FEATURES, N_FEATURES};
+use consor_evidence::fit::{self, Case, Outcome};
+use consor_evidence::{Choice, EvidencePlacer, SceneFeatures, Weights, FEATURES, N_FEATURES};
 use consor_knowledge::open::Vocabulary;
 use serde::Serialize;
 
@@ -37,7 +37,8 @@ pub fn prepare(
     files: Vec<(String, Vec<Scenario>)>,
     observer: &dyn Observer,
 ) -> Result<Vec<DevFile>, ExperimentError> {
-    let placeholder = Weights::shipped(vocabulary.model())?;
+    // Features do not depend on the weights.
+    let placeholder = as_weights(vec![0.0; N_FEATURES]);
     let placer = EvidencePlacer {
         vocabulary,
         affinity,
@@ -93,6 +94,7 @@ fn as_weights(w: Vec<f64>) -> Weights {
         embedding: String::new(),
         fitted_on: Vec::new(),
         command: String::new(),
+        calibration: consor_evidence::Calibration::default(),
     }
 }
 
@@ -107,22 +109,18 @@ pub struct FileScores {
     pub calibration: Calibration,
 }
 
-fn score_file(
-    file: &DevFile,
-    weights_of_scene: impl Fn(usize) -> Weights,
-) -> Result<FileScores, ExperimentError> {
-    let mut placed = Vec::new();
-    let mut probabilities = Vec::new();
-    for (i, f) in file.features.iter().enumerate() {
-        let choices = consor_evidence::choices(&weights_of_scene(i), f);
-        placed.push(choices.iter().map(|c| c.receptacle).collect::<Vec<_>>());
-        probabilities.push(
-            choices
-                .iter()
-                .map(|c| (c.receptacle, c.probability))
-                .collect::<Vec<_>>(),
-        );
-    }
+/// Each scene's placements (raw: before recalibration), per file.
+type Placed = Vec<Vec<Vec<Choice>>>;
+
+fn score_choices(file: &DevFile, choices: &[Vec<Choice>]) -> Result<FileScores, ExperimentError> {
+    let placed: Vec<Vec<usize>> = choices
+        .iter()
+        .map(|c| c.iter().map(|c| c.receptacle).collect())
+        .collect();
+    let probabilities: Vec<Vec<(usize, f64)>> = choices
+        .iter()
+        .map(|c| c.iter().map(|c| (c.receptacle, c.probability)).collect())
+        .collect();
     Ok(FileScores {
         file: file.name.clone(),
         scores: household::score(&file.scenarios, &placed)?,
@@ -134,25 +132,109 @@ fn score_file(
     })
 }
 
-/// Cross-validated scores of the features `mask` keeps, per file.
-pub fn cross_validate(
-    files: &[DevFile],
-    mask: &[bool; N_FEATURES],
-) -> Result<Vec<FileScores>, ExperimentError> {
+/// Every scene placed by weights fitted without its fold (raw probabilities).
+fn out_of_fold(files: &[DevFile], mask: &[bool; N_FEATURES]) -> Placed {
     let fold_weights: Vec<Weights> = (0..FOLDS)
         .map(|k| {
-            let groups: Vec<Vec<Case>> =
-                files.iter().map(|f| cases(f, |i| i % FOLDS != k)).collect();
+            let groups: Vec<Vec<Case>> = files
+                .iter()
+                .map(|f| cases(f, |i| i % FOLDS != k))
+                .collect();
             as_weights(fit::fit(&groups, mask).weights)
         })
         .collect();
     files
         .iter()
-        .map(|f| score_file(f, |i| fold_weights[i % FOLDS].clone()))
+        .map(|f| {
+            f.features
+                .iter()
+                .enumerate()
+                .map(|(i, x)| consor_evidence::raw_choices(&fold_weights[i % FOLDS], x))
+                .collect()
+        })
         .collect()
 }
 
-/// Scores of each file placed with weights fitted on the other files only.
+/// The outcomes of the placements of the scenes `keep` takes, one group per file.
+fn outcomes(files: &[DevFile], placed: &Placed, keep: impl Fn(usize) -> bool) -> Vec<Vec<Outcome>> {
+    files
+        .iter()
+        .zip(placed)
+        .map(|(f, scenes)| {
+            let mut out = Vec::new();
+            for (i, ((s, x), choices)) in f.scenarios.iter().zip(&f.features).zip(scenes).enumerate() {
+                if !keep(i) {
+                    continue;
+                }
+                let places = consor_evidence::place_count(x);
+                for (c, answer) in choices.iter().zip(&s.answers) {
+                    let chosen = &s.scene.receptacles()[c.receptacle];
+                    out.push(Outcome {
+                        probability: c.probability,
+                        right: answer.contains(&chosen.name),
+                        places,
+                        empty: chosen.objects.is_empty(),
+                    });
+                }
+            }
+            out
+        })
+        .collect()
+}
+
+/// The recalibration fitted on every out-of-fold placement, and the placements with
+/// each fold recalibrated by a fit on the other folds' placements only.
+fn recalibrate(files: &[DevFile], raw: &Placed) -> (consor_evidence::Calibration, Placed) {
+    let per_fold: Vec<consor_evidence::Calibration> = (0..FOLDS)
+        .map(|k| fit::fit_calibration(&outcomes(files, raw, |i| i % FOLDS != k)))
+        .collect();
+    let placed = files
+        .iter()
+        .zip(raw)
+        .map(|(f, scenes)| {
+            scenes
+                .iter()
+                .enumerate()
+                .map(|(i, choices)| {
+                    let places = consor_evidence::place_count(&f.features[i]);
+                    let scene = &f.scenarios[i].scene;
+                    choices
+                        .iter()
+                        .map(|c| Choice {
+                            probability: per_fold[i % FOLDS].apply(
+                                c.probability,
+                                places,
+                                scene.receptacles()[c.receptacle].objects.is_empty(),
+                            ),
+                            ..c.clone()
+                        })
+                        .collect()
+                })
+                .collect()
+        })
+        .collect();
+    (fit::fit_calibration(&outcomes(files, raw, |_| true)), placed)
+}
+
+/// Cross-validated scores of the features `mask` keeps, per file (weights and
+/// recalibration both fitted without the scene's fold), and the recalibration fitted
+/// on every out-of-fold placement (the one to ship).
+pub fn cross_validate(
+    files: &[DevFile],
+    mask: &[bool; N_FEATURES],
+) -> Result<(Vec<FileScores>, consor_evidence::Calibration), ExperimentError> {
+    let raw = out_of_fold(files, mask);
+    let (calibration, placed) = recalibrate(files, &raw);
+    let scores = files
+        .iter()
+        .zip(&placed)
+        .map(|(f, p)| score_choices(f, p))
+        .collect::<Result<_, _>>()?;
+    Ok((scores, calibration))
+}
+
+/// Scores of each file placed with weights fitted on the other files only (raw
+/// probabilities: no recalibration was fitted without the held file).
 pub fn leave_one_file_out(
     files: &[DevFile],
     mask: &[bool; N_FEATURES],
@@ -166,7 +248,12 @@ pub fn leave_one_file_out(
                 .map(|(_, f)| cases(f, |_| true))
                 .collect();
             let w = as_weights(fit::fit(&groups, mask).weights);
-            score_file(&files[held], |_| w.clone())
+            let placed: Vec<Vec<Choice>> = files[held]
+                .features
+                .iter()
+                .map(|x| consor_evidence::raw_choices(&w, x))
+                .collect();
+            score_choices(&files[held], &placed)
         })
         .collect()
 }
@@ -196,10 +283,10 @@ pub fn ablation(
     let mut masks: Vec<(String, [bool; N_FEATURES])> =
         vec![("all features".into(), [true; N_FEATURES])];
     let mut nearest = [false; N_FEATURES];
-    nearest[1] = true;
-    nearest[7] = true;
+    nearest[consor_evidence::TOP_TWO] = true;
+    nearest[consor_evidence::NAME_EMPTY] = true;
     masks.push((
-        "most similar example only (names for empty receptacles)".into(),
+        "two most similar examples only (names for empty receptacles)".into(),
         nearest,
     ));
     for (i, f) in FEATURES.iter().enumerate() {
@@ -211,7 +298,7 @@ pub fn ablation(
     for (k, (name, mask)) in masks.into_iter().enumerate() {
         variants.push(Variant {
             name,
-            files: cross_validate(files, &mask)?,
+            files: cross_validate(files, &mask)?.0,
         });
         observer.progress(k + 1, total);
     }

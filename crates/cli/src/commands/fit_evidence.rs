@@ -57,7 +57,8 @@ pub fn run(args: Args) -> Result<(), Failure> {
     let prepared = evidence::prepare(&vocabulary, &affinity, files, &Progress::new("scenes"))
         .map_err(experiment_failure)?;
     let all = [true; consor_evidence::N_FEATURES];
-    let cross = evidence::cross_validate(&prepared, &all).map_err(experiment_failure)?;
+    let (cross, calibration) =
+        evidence::cross_validate(&prepared, &all).map_err(experiment_failure)?;
     let transfer = evidence::leave_one_file_out(&prepared, &all).map_err(experiment_failure)?;
     let ablation = if args.ablation {
         evidence::ablation(&prepared, &Progress::new("variants")).map_err(experiment_failure)?
@@ -83,6 +84,13 @@ pub fn run(args: Args) -> Result<(), Failure> {
                 .collect::<Vec<_>>()
                 .join(" ")
         ),
+        calibration: consor_evidence::Calibration {
+            slope: round(calibration.slope),
+            offset: round(calibration.offset),
+            per_log_places: round(calibration.per_log_places),
+            if_empty: round(calibration.if_empty),
+            slope_per_log_places: round(calibration.slope_per_log_places),
+        },
     };
     if let Some(out) = &args.out {
         let text = serde_json::to_string_pretty(&weights)? + "\n";
@@ -105,12 +113,18 @@ pub fn run(args: Args) -> Result<(), Failure> {
     for (f, w) in FEATURES.iter().zip(&weights.weights) {
         println!("  {w:>9.3}  {f}");
     }
+    let c = &weights.calibration;
+    println!(
+        "  recalibration: slope {:.3} + {:.3} per log place, offset {:.3}, per log place {:.3}, \
+         if empty {:.3}",
+        c.slope, c.slope_per_log_places, c.offset, c.per_log_places, c.if_empty
+    );
     println!(
         "\ncross-validated ({} folds of every file):",
         evidence::FOLDS
     );
     print_scores(&cross);
-    println!("\nfitted on the other files only:");
+    println!("\nfitted on the other files only (probabilities not recalibrated):");
     print_scores(&transfer);
     if !ablation.is_empty() {
         print_ablation(&ablation);
@@ -162,6 +176,11 @@ fn print_ablation(variants: &[Variant]) {
         }
         println!();
     }
+}
+
+/// Four decimals, so that the shipped file reads well.
+fn round(x: f64) -> f64 {
+    (x * 1e4).round() / 1e4
 }
 
 fn truncate(s: &str, n: usize) -> String {
