@@ -842,7 +842,15 @@ fn arrange_places_free_text_into_named_receptacles() {
         .collect();
     assert_eq!(keys, ["pantry", "top drawer", "fridge shelf", "table"]);
     assert_eq!(v["scene"]["table"], serde_json::json!([]));
-    assert!(v["method"].as_str().unwrap().contains("consor-open"));
+    assert!(v["method"].as_str().unwrap().starts_with("consor-evidence"));
+    // A rule for every receptacle that holds something, keyed by its name.
+    let rules = v["rules"].as_object().unwrap();
+    let ruled: Vec<&str> = rules.keys().map(String::as_str).collect();
+    assert_eq!(ruled, ["pantry", "top drawer", "fridge shelf"]);
+    assert!(
+        rules.values().all(|r| !r.as_str().unwrap().is_empty()),
+        "{rules:?}"
+    );
     let placements = v["placements"].as_array().unwrap();
     for p in placements {
         let prob = p["probability"].as_f64().unwrap();
@@ -872,10 +880,14 @@ fn arrange_places_free_text_into_named_receptacles() {
     let o = consor(&["arrange", "-"], Some(KITCHEN));
     let out = stdout(&o);
     assert!(
-        out.contains("consor-open") && out.contains("+mozzarella") && out.contains("probability"),
+        out.contains("consor-evidence")
+            && out.contains("+mozzarella")
+            && out.contains("probability"),
         "{out}"
     );
     assert!(out.contains("pantry:"), "{out}");
+    assert!(out.contains("what each container holds"), "{out}");
+    assert!(out.contains(rules["pantry"].as_str().unwrap()), "{out}");
 }
 
 #[test]
@@ -940,8 +952,13 @@ fn arrange_jsonl_answers_every_line() {
         lines[2]
     );
     // Published keys keep numbers as receptacle ids.
-    assert!(lines[3]["method"].as_str().unwrap().contains("consor-open"));
+    assert!(lines[3]["method"]
+        .as_str()
+        .unwrap()
+        .starts_with("consor-evidence"));
     assert!(lines[3]["placements"][0]["container"].is_u64());
+    let rules: Vec<&String> = lines[3]["rules"].as_object().unwrap().keys().collect();
+    assert_eq!(rules, ["1", "2"]);
     assert!(stderr(&o).contains("2 of the input lines were bad"));
     // All good: exit 0.
     let o = consor(
@@ -1104,7 +1121,7 @@ fn serve_prints_its_address_answers_and_stops_on_sigterm() {
         line.starts_with("consor serve: listening on http://127.0.0.1:"),
         "{line}"
     );
-    assert!(line.contains("consor-open"), "{line}");
+    assert!(line.contains("consor-evidence"), "{line}");
     let addr = line
         .split("http://")
         .nth(1)

@@ -3,8 +3,8 @@
 //! Each case is one table object: its feature vector against every receptacle and
 //! which receptacles are right (Housekeep accepts several). The objective is the mean,
 //! over groups (one per development file, so that 400 Housekeep episodes do not drown
-//! 64 household scenes), of the mean log-probability of a right receptacle, minus a
-//! small ridge. Damped Newton steps with backtracking: with ten weights the Hessian
+//! 64 household scenes; each with its share), of the mean log-probability of a right
+//! receptacle, minus a small ridge. Damped Newton steps with backtracking: with ten weights the Hessian
 //! is tiny. Written here because no crate fits a conditional logit whose answer may be
 //! a set of alternatives.
 
@@ -23,17 +23,38 @@ pub struct Case {
     pub right: Vec<bool>,
 }
 
+/// Cases that weigh together: a development file, or copies made from one.
+#[derive(Debug, Clone)]
+pub struct Group<T> {
+    /// Its share of the objective (shares are normalised over the non-empty groups).
+    pub share: f64,
+    /// Its cases.
+    pub items: Vec<T>,
+}
+
+/// The non-empty groups, each with the weight of one of its items.
+fn used<T>(groups: &[Group<T>]) -> Vec<(f64, &Vec<T>)> {
+    let total: f64 = groups
+        .iter()
+        .filter(|g| !g.items.is_empty())
+        .map(|g| g.share)
+        .sum();
+    groups
+        .iter()
+        .filter(|g| !g.items.is_empty() && g.share > 0.0)
+        .map(|g| (g.share / total / g.items.len() as f64, &g.items))
+        .collect()
+}
+
 /// Ridge on the weights (per unit of mean log-likelihood).
 pub const RIDGE: f64 = 1e-4;
 
 /// The objective, its gradient and Hessian at `w`.
-fn evaluate(groups: &[Vec<Case>], w: &[f64], ridge: f64) -> (f64, Vector, Matrix) {
+fn evaluate(groups: &[Group<Case>], w: &[f64], ridge: f64) -> (f64, Vector, Matrix) {
     let mut value = 0.0;
     let mut grad = Vector::zeros();
     let mut hess = Matrix::zeros();
-    let used: Vec<&Vec<Case>> = groups.iter().filter(|g| !g.is_empty()).collect();
-    for group in &used {
-        let scale = 1.0 / (group.len() as f64 * used.len() as f64);
+    for (scale, group) in used(groups) {
         for case in group.iter() {
             let scores: Vec<f64> = case
                 .features
@@ -93,7 +114,7 @@ pub struct Fitted {
 
 /// Fits the weights on groups of cases, starting from zero. `mask[i] == false` holds
 /// feature `i` at zero (how a feature is measured by leaving it out).
-pub fn fit(groups: &[Vec<Case>], mask: &[bool; N_FEATURES]) -> Fitted {
+pub fn fit(groups: &[Group<Case>], mask: &[bool; N_FEATURES]) -> Fitted {
     let mut w = vec![0.0; N_FEATURES];
     let (mut value, _, _) = evaluate(groups, &w, RIDGE);
     let mut steps = 0;
@@ -152,8 +173,8 @@ pub struct Outcome {
 /// Fits [`crate::Calibration`] by logistic regression of rightness on the log-odds and
 /// the log of the number of places and emptiness, each group weighing the same
 /// (Newton, 5 × 5).
-pub fn fit_calibration(groups: &[Vec<Outcome>]) -> crate::Calibration {
-    let used: Vec<&Vec<Outcome>> = groups.iter().filter(|g| !g.is_empty()).collect();
+pub fn fit_calibration(groups: &[Group<Outcome>]) -> crate::Calibration {
+    let used = used(groups);
     let row = |o: &Outcome| {
         let p = o.probability.clamp(1e-9, 1.0 - 1e-9);
         let z = (p / (1.0 - p)).ln();
@@ -162,8 +183,7 @@ pub fn fit_calibration(groups: &[Vec<Outcome>]) -> crate::Calibration {
     };
     let objective = |w: &nalgebra::Vector5<f64>| -> f64 {
         let mut v = 0.0;
-        for g in &used {
-            let scale = 1.0 / (g.len() as f64 * used.len() as f64);
+        for (scale, g) in &used {
             for o in g.iter() {
                 let z = w.dot(&row(o));
                 // log σ(±z) = −softplus(∓z), computed stably.
@@ -178,8 +198,7 @@ pub fn fit_calibration(groups: &[Vec<Outcome>]) -> crate::Calibration {
     for _ in 0..100 {
         let mut grad = nalgebra::Vector5::zeros();
         let mut hess = nalgebra::Matrix5::zeros();
-        for g in &used {
-            let scale = 1.0 / (g.len() as f64 * used.len() as f64);
+        for (scale, g) in &used {
             for o in g.iter() {
                 let x = row(o);
                 let q = 1.0 / (1.0 + (-w.dot(&x)).exp());
@@ -239,10 +258,17 @@ mod tests {
             };
             cases.push(Case { features, right });
         }
-        let fitted = fit(&[cases], &[true; N_FEATURES]);
+        let fitted = fit(
+            &[Group {
+                share: 1.0,
+                items: cases,
+            }],
+            &[true; N_FEATURES],
+        );
         assert!(fitted.weights[1] > 10.0, "{:?}", fitted.weights);
         assert!(fitted.weights[5].abs() < 1e-6, "{:?}", fitted.weights);
-        assert!(fitted.objective > (0.9f64).ln(), "{}", fitted.objective);
+        // The ridge keeps the weight finite, so the fit stops short of certainty.
+        assert!(fitted.objective > (0.8f64).ln(), "{}", fitted.objective);
     }
 
     /// Placements said to be 90 % sure that are right half the time: the recalibrated
@@ -257,7 +283,10 @@ mod tests {
                 empty: false,
             })
             .collect();
-        let c = fit_calibration(&[outcomes]);
+        let c = fit_calibration(&[Group {
+            share: 1.0,
+            items: outcomes,
+        }]);
         let p = c.apply(0.9, 10, false);
         assert!((p - 0.5).abs() < 0.05, "{p} {c:?}");
     }

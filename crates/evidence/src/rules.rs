@@ -7,7 +7,9 @@
 //! one value, no two receptacles share a value, and at least half of all placed
 //! objects state one. Otherwise a receptacle's rule is its kind of thing: the most
 //! specific WordNet hypernym its objects share and no other receptacle's objects all
-//! fall under, else a word they all share, else "things like …".
+//! fall under, else a word they all share, else the retail section (known or
+//! inferred) they share and no other receptacle's objects all fall in, else "things
+//! like …".
 
 use crate::attributes::{self, Dimension};
 use consor_knowledge::open::Vocabulary;
@@ -145,6 +147,22 @@ fn kind_rules(
         .flat_map(|r| r.objects.iter().map(String::as_str))
         .collect();
     let described = vocabulary.describe(&names)?;
+    let mut retail = described.iter().map(|d| &d.retail.best);
+    // Each receptacle's retail path prefix shared by all its objects.
+    let shelves: Vec<Vec<String>> = scene
+        .receptacles()
+        .iter()
+        .map(|r| {
+            let paths: Vec<&Vec<String>> = r.objects.iter().filter_map(|_| retail.next()).collect();
+            let Some(first) = paths.first() else {
+                return Vec::new();
+            };
+            let depth = (0..first.len())
+                .take_while(|&k| paths[1..].iter().all(|p| p.get(k) == first.get(k)))
+                .count();
+            first[..depth].to_vec()
+        })
+        .collect();
     let mut paths = described
         .iter()
         .map(|d| d.sense.as_ref().map(|s| &s.hypernym_path));
@@ -193,6 +211,19 @@ fn kind_rules(
                     return Some(Rule {
                         attribute: None,
                         description: format!("things that say \u{201c}{w}\u{201d}"),
+                    });
+                }
+                let shelf = &shelves[i];
+                let distinct = !shelf.is_empty()
+                    && shelves.iter().enumerate().all(|(j, other)| {
+                        j == i
+                            || scene.receptacles()[j].objects.is_empty()
+                            || !other.starts_with(shelf)
+                    });
+                if distinct {
+                    return Some(Rule {
+                        attribute: None,
+                        description: format!("the shop section {} (inferred)", shelf.join(" > ")),
                     });
                 }
             }

@@ -4,20 +4,31 @@
 //! Protocol: the scenes of every file are dealt into [`FOLDS`] folds by their position
 //! in the file (scene `i` into fold `i mod 5`); each fold is placed with weights fitted
 //! on the other four folds of all the files together, so every figure is on scenes
-//! the weights did not see. The shipped weights are then fitted on every scene. A
-//! second check fits on two files and places the third ([`leave_one_file_out`]): the
+//! the weights did not see. Household files also give copies of their scenes with one
+//! receptacle emptied (in the fold of the scene they were made from), since no
+//! development home has an empty receptacle and real ones do. Every group (file or
+//! copies) weighs the same in the fit. The recalibration is fitted on out-of-fold
+//! placements, again fold by fold. The shipped weights are then fitted on every scene.
+//! A second check fits on the other files and places one ([`leave_one_file_out`]): the
 //! transfer to a kind of home the weights never saw.
 
 use crate::{ExperimentError, Observer};
 use consor_baselines::receptacle_affinity::ReceptacleAffinity;
 use consor_eval::household::{self, Calibration, HouseholdScores, Scenario};
-use consor_evidence::fit::{self, Case, Outcome};
+use consor_evidence::fit::{self, Case, Group, Outcome};
 use consor_evidence::{Choice, EvidencePlacer, SceneFeatures, Weights, FEATURES, N_FEATURES};
 use consor_knowledge::open::Vocabulary;
 use serde::Serialize;
 
 /// Folds of the cross-validation.
 pub const FOLDS: usize = 5;
+
+/// The share of the fit given to copies with a receptacle emptied, beside 1 for each
+/// file: none, they are measured only. Fitted with a share (cross-validated macro on
+/// household-dev / household-written / Housekeep val), they lowered Housekeep by
+/// more than a point: share 0 → 91.7 / 85.6 / 53.9 %, 0.2 → 91.8 / 86.7 / 47.9 %,
+/// half of their file's → 91.8 / 86.2 / 50.2 %.
+const COPIES_SHARE: f64 = 0.0;
 
 /// A development file with its scenes' features.
 pub struct DevFile {
@@ -27,6 +38,47 @@ pub struct DevFile {
     pub scenarios: Vec<Scenario>,
     /// Their features, in order.
     pub features: Vec<SceneFeatures>,
+    /// For each scenario, the position of the scene it was made from in its file (its
+    /// own position unless emptied from another): what decides its fold.
+    pub origins: Vec<usize>,
+    /// Which of the given files it is or was made from.
+    pub source: usize,
+    /// Whether it is copies made from that file rather than the file itself.
+    pub copies: bool,
+}
+
+/// Copies of household scenes with one receptacle emptied, one per receptacle that
+/// holds something (`None` when the file has an empty receptacle already or accepts
+/// several receptacles per object, as Housekeep does): none of the development
+/// homes has an empty shelf, real ones do. The table and the answers stay the same,
+/// so the emptied receptacle's objects must go in by its name or by elimination.
+fn emptied(scenarios: &[Scenario]) -> Option<(Vec<Scenario>, Vec<usize>)> {
+    let household = scenarios.iter().all(|s| {
+        s.scene.receptacles().iter().all(|r| !r.objects.is_empty())
+            && s.answers.iter().all(|a| a.len() == 1)
+    });
+    if !household {
+        return None;
+    }
+    let mut out = Vec::new();
+    let mut origins = Vec::new();
+    for (i, s) in scenarios.iter().enumerate() {
+        for r in 0..s.scene.receptacles().len() {
+            let mut receptacles = s.scene.receptacles().to_vec();
+            receptacles[r].objects.clear();
+            let Ok(scene) = consor_scene::NamedScene::new(receptacles, s.scene.table().to_vec())
+            else {
+                continue;
+            };
+            out.push(Scenario {
+                id: format!("{} ({} emptied)", s.id, s.scene.receptacles()[r].name),
+                scene,
+                ..s.clone()
+            });
+            origins.push(i);
+        }
+    }
+    Some((out, origins))
 }
 
 /// Computes the features of every scene of each file (own Housekeep categories' votes
@@ -44,10 +96,25 @@ pub fn prepare(
         affinity,
         weights: &placeholder,
     };
-    let total: usize = files.iter().map(|f| f.1.len()).sum();
+    let mut sets = Vec::new();
+    for (source, (name, scenarios)) in files.into_iter().enumerate() {
+        let copies = emptied(&scenarios);
+        let origins = (0..scenarios.len()).collect();
+        sets.push((name.clone(), scenarios, origins, source, false));
+        if let Some((copies, origins)) = copies {
+            sets.push((
+                format!("{name}, a receptacle emptied"),
+                copies,
+                origins,
+                source,
+                true,
+            ));
+        }
+    }
+    let total: usize = sets.iter().map(|f| f.1.len()).sum();
     let mut done = 0;
     let mut out = Vec::new();
-    for (name, scenarios) in files {
+    for (name, scenarios, origins, source, copies) in sets {
         let mut features = Vec::with_capacity(scenarios.len());
         for s in &scenarios {
             features.push(placer.features(&s.scene, true)?);
@@ -58,6 +125,9 @@ pub fn prepare(
             name,
             scenarios,
             features,
+            origins,
+            source,
+            copies,
         });
     }
     observer.progress_done();
@@ -68,7 +138,7 @@ pub fn prepare(
 fn cases(file: &DevFile, keep: impl Fn(usize) -> bool) -> Vec<Case> {
     let mut out = Vec::new();
     for (i, (s, f)) in file.scenarios.iter().zip(&file.features).enumerate() {
-        if !keep(i) {
+        if !keep(file.origins[i]) {
             continue;
         }
         for (row, answer) in f.objects.iter().zip(&s.answers) {
@@ -136,10 +206,7 @@ fn score_choices(file: &DevFile, choices: &[Vec<Choice>]) -> Result<FileScores, 
 fn out_of_fold(files: &[DevFile], mask: &[bool; N_FEATURES]) -> Placed {
     let fold_weights: Vec<Weights> = (0..FOLDS)
         .map(|k| {
-            let groups: Vec<Vec<Case>> = files
-                .iter()
-                .map(|f| cases(f, |i| i % FOLDS != k))
-                .collect();
+            let groups = grouped(files, |f| cases(f, |i| i % FOLDS != k));
             as_weights(fit::fit(&groups, mask).weights)
         })
         .collect();
@@ -149,21 +216,27 @@ fn out_of_fold(files: &[DevFile], mask: &[bool; N_FEATURES]) -> Placed {
             f.features
                 .iter()
                 .enumerate()
-                .map(|(i, x)| consor_evidence::raw_choices(&fold_weights[i % FOLDS], x))
+                .map(|(i, x)| consor_evidence::raw_choices(&fold_weights[f.origins[i] % FOLDS], x))
                 .collect()
         })
         .collect()
 }
 
 /// The outcomes of the placements of the scenes `keep` takes, one group per file.
-fn outcomes(files: &[DevFile], placed: &Placed, keep: impl Fn(usize) -> bool) -> Vec<Vec<Outcome>> {
-    files
+fn outcomes(
+    files: &[DevFile],
+    placed: &Placed,
+    keep: impl Fn(usize) -> bool,
+) -> Vec<Group<Outcome>> {
+    let items: Vec<Vec<Outcome>> = files
         .iter()
         .zip(placed)
         .map(|(f, scenes)| {
             let mut out = Vec::new();
-            for (i, ((s, x), choices)) in f.scenarios.iter().zip(&f.features).zip(scenes).enumerate() {
-                if !keep(i) {
+            for (i, ((s, x), choices)) in
+                f.scenarios.iter().zip(&f.features).zip(scenes).enumerate()
+            {
+                if !keep(f.origins[i]) {
                     continue;
                 }
                 let places = consor_evidence::place_count(x);
@@ -179,7 +252,12 @@ fn outcomes(files: &[DevFile], placed: &Placed, keep: impl Fn(usize) -> bool) ->
             }
             out
         })
-        .collect()
+        .collect();
+    let mut groups = grouped(files, |_| Vec::new());
+    for (g, items) in groups.iter_mut().zip(items) {
+        g.items = items;
+    }
+    groups
 }
 
 /// The recalibration fitted on every out-of-fold placement, and the placements with
@@ -201,7 +279,7 @@ fn recalibrate(files: &[DevFile], raw: &Placed) -> (consor_evidence::Calibration
                     choices
                         .iter()
                         .map(|c| Choice {
-                            probability: per_fold[i % FOLDS].apply(
+                            probability: per_fold[f.origins[i] % FOLDS].apply(
                                 c.probability,
                                 places,
                                 scene.receptacles()[c.receptacle].objects.is_empty(),
@@ -213,7 +291,10 @@ fn recalibrate(files: &[DevFile], raw: &Placed) -> (consor_evidence::Calibration
                 .collect()
         })
         .collect();
-    (fit::fit_calibration(&outcomes(files, raw, |_| true)), placed)
+    (
+        fit::fit_calibration(&outcomes(files, raw, |_| true)),
+        placed,
+    )
 }
 
 /// Cross-validated scores of the features `mask` keeps, per file (weights and
@@ -233,20 +314,22 @@ pub fn cross_validate(
     Ok((scores, calibration))
 }
 
-/// Scores of each file placed with weights fitted on the other files only (raw
-/// probabilities: no recalibration was fitted without the held file).
+/// Scores of each file placed with weights fitted on the other files only (and not on
+/// scenes made from it; raw probabilities: no recalibration was fitted without the
+/// held file).
 pub fn leave_one_file_out(
     files: &[DevFile],
     mask: &[bool; N_FEATURES],
 ) -> Result<Vec<FileScores>, ExperimentError> {
     (0..files.len())
         .map(|held| {
-            let groups: Vec<Vec<Case>> = files
-                .iter()
-                .enumerate()
-                .filter(|(j, _)| *j != held)
-                .map(|(_, f)| cases(f, |_| true))
-                .collect();
+            let groups = grouped(files, |f| {
+                if f.source == files[held].source {
+                    Vec::new()
+                } else {
+                    cases(f, |_| true)
+                }
+            });
             let w = as_weights(fit::fit(&groups, mask).weights);
             let placed: Vec<Vec<Choice>> = files[held]
                 .features
@@ -260,8 +343,18 @@ pub fn leave_one_file_out(
 
 /// Weights fitted on every scene of every file.
 pub fn fit_all(files: &[DevFile], mask: &[bool; N_FEATURES]) -> fit::Fitted {
-    let groups: Vec<Vec<Case>> = files.iter().map(|f| cases(f, |_| true)).collect();
-    fit::fit(&groups, mask)
+    fit::fit(&grouped(files, |f| cases(f, |_| true)), mask)
+}
+
+/// One group per file, each given file and the copies made from it sharing one share.
+fn grouped<T>(files: &[DevFile], items: impl Fn(&DevFile) -> Vec<T>) -> Vec<Group<T>> {
+    files
+        .iter()
+        .map(|f| Group {
+            share: if f.copies { COPIES_SHARE } else { 1.0 },
+            items: items(f),
+        })
+        .collect()
 }
 
 /// One line of the ablation: a feature left out, or none.

@@ -1,0 +1,176 @@
+//! The evidence placement on scenes written for these tests (never used to choose a
+//! setting): receptacle names that point the wrong way, empty receptacles, a shared
+//! word that should not decide, and each receptacle's rule.
+
+use consor_baselines::receptacle_affinity::ReceptacleAffinity;
+use consor_evidence::{EvidencePlacer, Weights};
+use consor_knowledge::open::Vocabulary;
+use consor_scene::parse_named_scene;
+use std::sync::OnceLock;
+
+fn vocabulary() -> &'static Vocabulary {
+    static V: OnceLock<Vocabulary> = OnceLock::new();
+    V.get_or_init(|| Vocabulary::new().unwrap())
+}
+
+fn affinity() -> &'static ReceptacleAffinity {
+    static A: OnceLock<ReceptacleAffinity> = OnceLock::new();
+    A.get_or_init(|| ReceptacleAffinity::builtin(vocabulary()).unwrap())
+}
+
+/// Where each table object goes (receptacle names), with its probability.
+fn place(text: &str) -> Vec<(String, String, f64)> {
+    let scene = parse_named_scene(text, "test").unwrap();
+    let weights = Weights::shipped(vocabulary().model()).unwrap();
+    let placer = EvidencePlacer {
+        vocabulary: vocabulary(),
+        affinity: affinity(),
+        weights: &weights,
+    };
+    let placed = placer.place(&scene).unwrap();
+    scene
+        .table()
+        .iter()
+        .zip(&placed.choices)
+        .map(|(o, c)| {
+            assert!((0.0..=1.0).contains(&c.probability), "{c:?}");
+            if let Some((_, q)) = c.runner_up {
+                assert!(q <= c.probability + 1e-12, "{c:?}");
+            }
+            (
+                o.clone(),
+                scene.receptacles()[c.receptacle].name.clone(),
+                c.probability,
+            )
+        })
+        .collect()
+}
+
+fn to<'a>(placed: &'a [(String, String, f64)], object: &str) -> &'a str {
+    &placed.iter().find(|p| p.0 == object).unwrap().1
+}
+
+#[test]
+fn the_examples_outvote_a_receptacle_name_that_points_the_wrong_way() {
+    // The "white" basket holds the dark clothes.
+    let placed = place(
+        r#"{"scene": {
+            "white laundry basket": ["black jeans", "navy hoodie", "charcoal sweatpants"],
+            "dark laundry basket": ["white t-shirt", "cream blouse", "ivory pillowcase"],
+            "table": ["white sock", "black sock", "white towel", "navy polo shirt"]}}"#,
+    );
+    assert_eq!(
+        to(&placed, "white sock"),
+        "dark laundry basket",
+        "{placed:?}"
+    );
+    assert_eq!(
+        to(&placed, "white towel"),
+        "dark laundry basket",
+        "{placed:?}"
+    );
+    assert_eq!(
+        to(&placed, "black sock"),
+        "white laundry basket",
+        "{placed:?}"
+    );
+    assert_eq!(
+        to(&placed, "navy polo shirt"),
+        "white laundry basket",
+        "{placed:?}"
+    );
+}
+
+#[test]
+fn a_shared_word_does_not_carry_a_shirt_to_the_pens() {
+    let placed = place(
+        r#"{"scene": {
+            "closet": ["red t-shirt", "jeans", "wool sweater"],
+            "desk drawer": ["blue marker pen", "pencil", "stapler"],
+            "table": ["blue shirt", "red pen"]}}"#,
+    );
+    assert_eq!(to(&placed, "blue shirt"), "closet", "{placed:?}");
+    assert_eq!(to(&placed, "red pen"), "desk drawer", "{placed:?}");
+}
+
+#[test]
+fn an_empty_receptacle_does_not_take_what_is_like_the_examples() {
+    let placed = place(
+        r#"{"scene": {
+            "bookshelf": ["paperback novel", "cookbook", "atlas"],
+            "kitchen drawer": ["fork", "soup spoon", "whisk"],
+            "sofa": [],
+            "table": ["hardcover biography", "butter knife"]}}"#,
+    );
+    // Objects like the examples go with them, not to the empty sofa.
+    assert_eq!(
+        to(&placed, "hardcover biography"),
+        "bookshelf",
+        "{placed:?}"
+    );
+    assert_eq!(to(&placed, "butter knife"), "kitchen drawer", "{placed:?}");
+}
+
+#[test]
+fn in_an_empty_home_the_names_and_crowd_votes_decide() {
+    let placed = place(
+        r#"{"scene": {
+            "kitchen 0 fridge 0": [], "bedroom 0 bed 0": [], "bathroom 0 sink 0": [],
+            "table": ["milk carton", "pillow", "toothbrush"]}}"#,
+    );
+    assert_eq!(
+        to(&placed, "milk carton"),
+        "kitchen 0 fridge 0",
+        "{placed:?}"
+    );
+    assert_eq!(to(&placed, "pillow"), "bedroom 0 bed 0", "{placed:?}");
+    assert_eq!(to(&placed, "toothbrush"), "bathroom 0 sink 0", "{placed:?}");
+}
+
+#[test]
+fn a_colour_rule_is_read_off_the_examples_and_followed_whatever_the_object() {
+    let scene = r#"{"scene": {
+            "bin 1": ["red toy car", "red crayon", "red building block"],
+            "bin 2": ["blue toy car", "blue crayon", "blue rubber ball"],
+            "table": ["red rubber ball", "blue building block"]}}"#;
+    let placed = place(scene);
+    assert_eq!(to(&placed, "red rubber ball"), "bin 1", "{placed:?}");
+    assert_eq!(to(&placed, "blue building block"), "bin 2", "{placed:?}");
+    let rules =
+        consor_evidence::rules::rules(vocabulary(), &parse_named_scene(scene, "t").unwrap())
+            .unwrap();
+    let said: Vec<String> = rules.into_iter().map(|r| r.unwrap().description).collect();
+    assert_eq!(said, ["red things", "blue things"]);
+}
+
+#[test]
+fn housekeep_receptacles_of_one_kind_in_one_room_share_their_probability() {
+    // Two counters of the same kitchen are one place to the crowd: a placement on one
+    // is as sure as the pair.
+    let placed = place(
+        r#"{"scene": {
+            "kitchen 0 counter 1": [], "kitchen 0 counter 2": [],
+            "bedroom 0 bed 0": [], "bathroom 0 sink 0": [],
+            "table": ["toaster"]}}"#,
+    );
+    assert!(
+        to(&placed, "toaster").starts_with("kitchen 0 counter"),
+        "{placed:?}"
+    );
+}
+
+#[test]
+fn weights_for_other_features_are_refused_with_what_they_are_for() {
+    let e = Weights::from_json(
+        r#"{"features": ["x"], "weights": [1.0], "embedding": "e", "fitted_on": [], "command": ""}"#,
+        "w.json",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.starts_with("evidence weights w.json: they are for the features [\"x\"]"),
+        "{e}"
+    );
+    let e = Weights::from_json("{", "w.json").unwrap_err().to_string();
+    assert!(e.starts_with("evidence weights w.json: "), "{e}");
+}
