@@ -1,7 +1,7 @@
 // consor's page: build a scene, send it to /v1/arrange, show what came back.
 "use strict";
 
-const state = { bins: [], table: [], placed: new Map() }; // bins: [{name, items: [{name, placed?}]}]
+const state = { bins: [], table: [], placed: new Map(), rules: {} }; // bins: [{name, items: [{name, placed?}]}]; rules: bin → what it holds
 const $ = (id) => document.getElementById(id);
 let dragged = null; // {from: binName|"" , index}
 
@@ -24,6 +24,7 @@ function move(from, index, to) {
   const [item] = listOf(from).splice(index, 1);
   delete item.placed;
   listOf(to).push(item);
+  state.rules = {};
   render();
 }
 
@@ -69,6 +70,7 @@ function render() {
       render();
     } }, "×");
     box.append(el("h3", {}, el("span", {}, b.name), remove));
+    if (state.rules[b.name]) box.append(el("p", { class: "rule", title: "what consor read off the objects in " + b.name }, "holds " + state.rules[b.name]));
     const ul = el("ul", { class: "items" });
     b.items.forEach((item, i) => ul.append(itemView(item, b.name, i)));
     box.append(ul);
@@ -120,6 +122,7 @@ async function putAway() {
   $("status").textContent = "Putting away…";
   try {
     const answer = await (await post("/v1/arrange", body)).json();
+    state.rules = answer.rules || {};
     for (const p of answer.placements) {
       const i = state.table.findIndex((t) => t.name === p.object);
       if (i < 0) continue;

@@ -48,6 +48,13 @@ async fn arrange_answers_placements_with_reasons() {
         coffee["principle"],
         "things that say \u{201c}coffee\u{201d}"
     );
+    // A rule per receptacle that holds something, in the scene's order.
+    let rules: Vec<&String> = v["rules"].as_object().unwrap().keys().collect();
+    assert_eq!(rules, ["pantry", "top drawer"]);
+    assert!(
+        v["method"].as_str().unwrap().starts_with("consor-evidence"),
+        "{v}"
+    );
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

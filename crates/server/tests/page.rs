@@ -180,6 +180,18 @@ async fn a_person_puts_things_away_on_the_page() {
         assert!(title.contains(p["principle"].as_str().unwrap()), "{title}");
     }
     assert_eq!(shown["ground coffee"].0, "pantry");
+    // Each bin shows the rule the API read off its objects.
+    for (bin, rule) in answer["rules"].as_object().unwrap() {
+        let shown = c
+            .find(Locator::Css(&format!(".bin[data-bin=\"{bin}\"] .rule")))
+            .await
+            .unwrap()
+            .text()
+            .await
+            .unwrap();
+        assert_eq!(shown, format!("holds {}", rule.as_str().unwrap()));
+    }
+    assert_eq!(answer["rules"].as_object().unwrap().len(), 2, "{answer}");
     let table = c.find_all(Locator::Css("#table .item")).await.unwrap();
     assert!(table.is_empty(), "the table is cleared");
     let status = c

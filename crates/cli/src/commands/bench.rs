@@ -26,7 +26,8 @@ pub struct Args {
     /// names (MiniLM embedding, WordNet sense, inferred labels).
     #[arg(long, conflicts_with = "scene")]
     names: bool,
-    /// Measure placing a free-text scene with the shipped open-vocabulary model instead
+    /// Measure arranging a free-text scene with the default method (placements,
+    /// explanations and rules) instead
     /// (the first time, then with its names cached), e.g. examples/free-text-kitchen.json.
     #[arg(long)]
     scene: Option<std::path::PathBuf>,
@@ -175,46 +176,61 @@ fn bench_scene(path: &std::path::Path, repeats: usize, json: bool) -> Result<(),
     let source = super::source_name(path);
     let scene = consor_scene::parse_named_scene(&super::read_input(path)?, &source)
         .map_err(crate::bad_input)?;
-    let vocabulary = consor_knowledge::open::Vocabulary::new()?;
-    let model = super::models::load_open_model(None, vocabulary.model())?;
-    let affinity = consor_baselines::receptacle_affinity::ReceptacleAffinity::builtin(&vocabulary)?;
-    let encoder = consor_model::open::encoding::OpenEncoder {
-        vocabulary: &vocabulary,
-        affinity: &affinity,
+    // The default of `consor arrange` and `consor serve`, whole: placements, their
+    // explanations and the receptacles' rules.
+    let placer = consor_service::Placer::load(
+        &consor_service::ModelChoice::Evidence,
+        true,
+        consor_service::Limits::default(),
+    )
+    .map_err(super::models::service_failure)?;
+    let time = || -> Result<f64, Failure> {
+        let t = std::time::Instant::now();
+        placer
+            .arrange(&scene, None)
+            .map_err(super::models::service_failure)?;
+        Ok(t.elapsed().as_secs_f64() * 1e3)
     };
-    let r = consor_model::open::bench_scene(&model, &encoder, &scene, repeats)?;
+    let first_ms = time()?;
+    let mut times = (0..repeats.max(1))
+        .map(|_| time())
+        .collect::<Result<Vec<_>, _>>()?;
+    times.sort_by(f64::total_cmp);
+    let pct = |q: f64| times[((times.len() - 1) as f64 * q).round() as usize];
+    let (p50_ms, p99_ms) = (pct(0.5), pct(0.99));
     let cold = from_process_start(path)?;
+    let embedding = placer.vocabulary().model();
     if json {
-        let mut v = serde_json::to_value(r)?;
-        v["embedding"] = vocabulary.model().name().into();
-        v["process_p50_ms"] = cold.into();
+        let v = serde_json::json!({
+            "method": placer.method(),
+            "embedding": embedding.name(),
+            "objects": scene.objects().len(),
+            "receptacles": scene.receptacles().len(),
+            "first_ms": first_ms,
+            "p50_ms": p50_ms,
+            "p99_ms": p99_ms,
+            "repeats": times.len(),
+            "process_p50_ms": cold,
+        });
         println!("{v}");
         return Ok(());
     }
     println!(
-        "placing {source} ({} objects, {} on the table, {} receptacles) with the shipped \
-         open-vocabulary model on {}:",
-        r.objects,
+        "arranging {source} ({} objects, {} on the table, {} receptacles) with {}:",
+        scene.objects().len(),
         scene.table().len(),
-        r.receptacles,
-        vocabulary.model()
+        scene.receptacles().len(),
+        placer.method()
     );
     println!(
         "  from process start (names new)  {cold:8.1} ms   (a fresh `consor arrange`, \
          median of {COLD_RUNS}; goal ≤ 500 ms for 15 objects)"
     );
-    println!("  first placement (names new)     {:8.2} ms", r.first_ms);
+    println!("  first arrangement (names new)   {first_ms:8.2} ms");
+    println!("  arrangement p50 (names cached)  {p50_ms:8.2} ms");
     println!(
-        "  placement p50 (names cached)    {:8.2} ms   (goal ≤ 20 ms)",
-        r.p50_ms
-    );
-    println!(
-        "  placement p99 (names cached)    {:8.2} ms   ({} placements)",
-        r.p99_ms, r.repeats
-    );
-    println!(
-        "  of which encoding p50           {:8.2} ms",
-        r.encode_p50_ms
+        "  arrangement p99 (names cached)  {p99_ms:8.2} ms   (goal ≤ 20 ms; {} arrangements)",
+        times.len()
     );
     Ok(())
 }

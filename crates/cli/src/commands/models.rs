@@ -27,12 +27,3 @@ pub fn model_name(path: Option<&Path>) -> String {
         |p| p.display().to_string(),
     )
 }
-
-/// Loads an open-vocabulary checkpoint at `path`, or the shipped one for `embedding`
-/// when `None`.
-pub fn load_open_model(
-    path: Option<&Path>,
-    embedding: consor_knowledge::open::EmbeddingModel,
-) -> Result<OpenModel, Failure> {
-    consor_service::placer::load_open_model(path, embedding).map_err(service_failure)
-}
