@@ -48,7 +48,7 @@ pub enum EvidenceError {
 }
 
 /// The features of one (table object, receptacle) pair, in this order.
-pub const FEATURES: [&str; 10] = [
+pub const FEATURES: [&str; 8] = [
     "holds examples",
     "two most similar examples (mean cosine)",
     "contrast with the other receptacles (centred centroid cosine)",
@@ -57,8 +57,6 @@ pub const FEATURES: [&str; 10] = [
     "receptacle name cosine, empty receptacle",
     "crowd votes, receptacle with examples",
     "crowd votes, empty receptacle",
-    "empty receptacle, times the share of receptacles that hold examples",
-    "receptacle name cosine, empty receptacle, times that share",
 ];
 
 const HOLDS: usize = 0;
@@ -71,8 +69,6 @@ const NAME_HELD: usize = 4;
 pub const NAME_EMPTY: usize = 5;
 const VOTES_HELD: usize = 6;
 const VOTES_EMPTY: usize = 7;
-const EMPTY_IN_FULL: usize = 8;
-const NAME_EMPTY_IN_FULL: usize = 9;
 
 /// Number of features.
 pub const N_FEATURES: usize = FEATURES.len();
@@ -316,9 +312,6 @@ impl EvidencePlacer<'_> {
                 if r.objects.is_empty() {
                     f[NAME_EMPTY] = name;
                     f[VOTES_EMPTY] = votes;
-                    let full = occupied as f64 / receptacles.len() as f64;
-                    f[EMPTY_IN_FULL] = full;
-                    f[NAME_EMPTY_IN_FULL] = name * full;
                 } else {
                     let mut sims: Vec<f64> =
                         r.objects.iter().map(|o| cosine(v, vector(o))).collect();

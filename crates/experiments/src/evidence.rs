@@ -351,7 +351,7 @@ fn grouped<T>(files: &[DevFile], items: impl Fn(&DevFile) -> Vec<T>) -> Vec<Grou
     files
         .iter()
         .map(|f| Group {
-            share: if f.copies { std::env::var("COPIES_SHARE").ok().and_then(|x| x.parse().ok()).unwrap_or(COPIES_SHARE) } else { 1.0 },
+            share: if f.copies { COPIES_SHARE } else { 1.0 },
             items: items(f),
         })
         .collect()

@@ -2,7 +2,6 @@
 //! (`consor_service::placer` holds the shipped bytes).
 
 use crate::Failure;
-use consor_model::open::OpenModel;
 use consor_model::Model;
 use std::path::Path;
 
