@@ -1,18 +1,20 @@
 //! Examples-first placement: where a table object goes is decided by the objects
-//! already in each receptacle whenever they discriminate; receptacle names, the
-//! Housekeep crowd votes and shared words are a prior that counts as far as the
-//! examples leave the choice open.
+//! already in each receptacle whenever they discriminate; receptacle names and the
+//! Housekeep crowd votes are a prior that counts as far as the examples leave the
+//! choice open.
 //!
 //! For table object `o` and receptacle `r`,
 //! `P(r | o, scene) ∝ exp(w · f(o, r))`: a conditional logit over the scene's
-//! receptacles whose features ([`FEATURES`]) are the example evidence (the most
-//! similar placed object, the two most similar, the receptacle's contrast with the
-//! others, shared words, the receptacle's attribute rule) and the prior (the name's
-//! cosine and the crowd votes, each separately for receptacles with and without
-//! examples, so that an empty receptacle wins only when its name fits clearly
-//! better). The weights are fitted by maximum likelihood on the development scenes
-//! ([`fit`]) and shipped in `data/evidence-weights.json`; their likelihood fit is
-//! also what makes the probabilities calibrated.
+//! receptacles whose features ([`FEATURES`]) are the example evidence (the two most
+//! similar placed objects, the receptacle's contrast with the others, the receptacle's
+//! attribute rule) and the prior (the name's cosine and the crowd votes, each
+//! separately for receptacles with and without examples, so that an empty receptacle
+//! wins only when its name fits clearly better). Receptacles of one kind in one room
+//! are one place ([`SceneFeatures::places`]). The weights are fitted by maximum
+//! likelihood on the development scenes ([`fit`]) and shipped in
+//! `data/evidence-weights-mpnet.json` and `data/evidence-weights-minilm.json`, with a
+//! recalibration of each placement's probability ([`Calibration`]) fitted on
+//! out-of-fold placements.
 //!
 //! The method sees only the scene: names of receptacles and objects, and which
 //! objects are where. No rule, answer or goal is among its inputs.

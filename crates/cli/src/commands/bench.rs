@@ -32,7 +32,7 @@ pub struct Args {
     #[arg(long)]
     scene: Option<std::path::PathBuf>,
     /// Load-test `consor serve` instead: starts it on a free loopback port (a child
-    /// process, shipped open model), runs good clients alone and then beside hostile
+    /// process, the default method), runs good clients alone and then beside hostile
     /// ones, and reports throughput, latency percentiles and the server's memory.
     #[arg(long, conflicts_with_all = ["scene", "names"])]
     serve: bool,
