@@ -134,10 +134,10 @@ impl ReceptacleAffinity {
         Some((room, kind))
     }
 
-    /// Affinity of an object (its embedding) to a receptacle name; `None` when the name
-    /// is not Housekeep-style. Categories named `exclude` do not vote (leave-one-out).
-    pub fn affinity(&self, object: &[f32], receptacle: &str, exclude: Option<&str>) -> Option<f64> {
-        let (room, kind) = self.parse_receptacle(receptacle)?;
+    /// The annotated categories that vote for an object (its embedding), with their
+    /// softmax weights summing to 1; categories named `exclude` do not vote
+    /// (leave-one-out). Computed once per object, used for every receptacle.
+    pub fn voters(&self, object: &[f32], exclude: Option<&str>) -> Voters {
         let mut near: Vec<(usize, f32)> = self
             .embeddings
             .iter()
@@ -153,6 +153,18 @@ impl ReceptacleAffinity {
             .map(|(_, c)| f64::from(((c - top) / TEMPERATURE).exp()))
             .collect();
         let total: f64 = weights.iter().sum();
+        Voters(
+            near.iter()
+                .zip(weights)
+                .map(|((i, _), w)| (*i, w / total))
+                .collect(),
+        )
+    }
+
+    /// The voters' affinity to a receptacle name; `None` when the name is not
+    /// Housekeep-style.
+    pub fn affinity_of(&self, voters: &Voters, receptacle: &str) -> Option<f64> {
+        let (room, kind) = self.parse_receptacle(receptacle)?;
         let share = |i: usize| -> f64 {
             match &room {
                 Some(r) => self.shares[i]
@@ -166,15 +178,20 @@ impl ReceptacleAffinity {
                     .fold(0.0, f64::max),
             }
         };
-        Some(
-            near.iter()
-                .zip(&weights)
-                .map(|((i, _), w)| w * share(*i))
-                .sum::<f64>()
-                / total,
-        )
+        Some(voters.0.iter().map(|(i, w)| w * share(*i)).sum())
+    }
+
+    /// Affinity of an object (its embedding) to a receptacle name; `None` when the name
+    /// is not Housekeep-style. Categories named `exclude` do not vote (leave-one-out).
+    pub fn affinity(&self, object: &[f32], receptacle: &str, exclude: Option<&str>) -> Option<f64> {
+        self.parse_receptacle(receptacle)?;
+        self.affinity_of(&self.voters(object, exclude), receptacle)
     }
 }
+
+/// The annotated categories voting for one object, with their weights.
+#[derive(Debug, Clone)]
+pub struct Voters(Vec<(usize, f64)>);
 
 /// Places every table object of `scene` by its affinity to each receptacle's name, plus
 /// [`NAME_WEIGHT`] × its cosine to that name, plus `placed_weight` × its cosine to the

@@ -302,6 +302,7 @@ impl EvidencePlacer<'_> {
             let v = vector(object);
             let vc: Vec<f64> = v.iter().zip(&all).map(|(x, m)| f64::from(*x) - m).collect();
             let exclude = leave_own_category_out.then_some(object.as_str());
+            let voters = self.affinity.voters(v, exclude);
             let mut row = Vec::with_capacity(receptacles.len());
             for (i, r) in receptacles.iter().enumerate() {
                 let mut f = [0.0; N_FEATURES];
@@ -310,7 +311,7 @@ impl EvidencePlacer<'_> {
                 } else {
                     0.0
                 };
-                let votes = self.affinity.affinity(v, &r.name, exclude).unwrap_or(0.0);
+                let votes = self.affinity.affinity_of(&voters, &r.name).unwrap_or(0.0);
                 if r.objects.is_empty() {
                     f[NAME_EMPTY] = name;
                     f[VOTES_EMPTY] = votes;
