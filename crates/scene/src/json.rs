@@ -123,7 +123,7 @@ struct RawScene {
     #[serde(default, deserialize_with = "crate::map::optional")]
     objects: Option<Vec<ObjectName>>,
     scene: ContainerMap,
-    /// `consor arrange --json` adds its placements, questions and method; reading its output back
+    /// `consor arrange --json` adds its placements, questions, rules and method; reading its output back
     /// ignores them.
     #[allow(dead_code)]
     placements: Option<serde::de::IgnoredAny>,
@@ -131,6 +131,8 @@ struct RawScene {
     method: Option<serde::de::IgnoredAny>,
     #[allow(dead_code)]
     ask: Option<serde::de::IgnoredAny>,
+    #[allow(dead_code)]
+    rules: Option<serde::de::IgnoredAny>,
 }
 
 crate::deserialize_via_map!(Scene);

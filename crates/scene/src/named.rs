@@ -419,7 +419,7 @@ struct RawNamedScene {
     #[serde(default, deserialize_with = "crate::map::optional")]
     objects: Option<Vec<ObjectText>>,
     scene: ReceptacleMap,
-    /// `consor arrange --json` adds its placements, questions and method; reading its output back
+    /// `consor arrange --json` adds its placements, questions, rules and method; reading its output back
     /// ignores them.
     #[allow(dead_code)]
     placements: Option<de::IgnoredAny>,
@@ -427,6 +427,8 @@ struct RawNamedScene {
     method: Option<de::IgnoredAny>,
     #[allow(dead_code)]
     ask: Option<de::IgnoredAny>,
+    #[allow(dead_code)]
+    rules: Option<de::IgnoredAny>,
 }
 
 crate::deserialize_via_map!(NamedScene);

@@ -14,10 +14,10 @@ pub struct Running {
     pub done: tokio::task::JoinHandle<std::io::Result<()>>,
 }
 
-/// Starts the shipped open model behind `config`.
+/// Starts the default method (consor-evidence) behind `config`.
 pub async fn start(config: ServerConfig) -> Running {
     let placer = tokio::task::spawn_blocking(move || {
-        Placer::load(&ModelChoice::Open(None), true, Limits::default()).expect("shipped model")
+        Placer::load(&ModelChoice::Evidence, true, Limits::default()).expect("the default method")
     })
     .await
     .unwrap();
