@@ -81,7 +81,7 @@ fn evaluate(groups: &[Group<Case>], w: &[f64], ridge: f64) -> (f64, Vector, Matr
                 let x = Vector::from_row_slice(f);
                 let outer = x * x.transpose();
                 mean_all += *pr * x;
-                second_all += *pr * &outer;
+                second_all += *pr * outer;
                 if *right {
                     let q = pr / mass;
                     mean_right += q * x;

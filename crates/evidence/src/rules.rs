@@ -17,8 +17,9 @@ use consor_knowledge::KnowledgeError;
 use consor_scene::NamedScene;
 use serde::Serialize;
 
-/// WordNet synsets too general to describe what a receptacle holds.
-const TOO_GENERAL: &[&str] = &[
+/// WordNet synsets too general to describe what a receptacle holds or what objects
+/// have in common.
+pub const TOO_GENERAL: &[&str] = &[
     "entity.n.01",
     "physical_entity.n.01",
     "abstraction.n.06",
@@ -38,6 +39,7 @@ const TOO_GENERAL: &[&str] = &[
     "commodity.n.01",
     "solid.n.01",
     "device.n.01",
+    "implement.n.01",
     "container.n.01",
     "equipment.n.01",
     "article.n.02",
@@ -110,7 +112,7 @@ fn content_words(name: &str) -> Vec<String> {
 }
 
 /// The lemma of a synset name: `coffee_mug.n.01` → `coffee mug`.
-fn lemma(synset: &str) -> String {
+pub fn lemma(synset: &str) -> String {
     synset.split('.').next().unwrap_or(synset).replace('_', " ")
 }
 

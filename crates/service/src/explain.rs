@@ -12,6 +12,7 @@
 //! - a question: the object with the placed objects of its two most likely receptacles.
 
 use crate::ServiceError;
+use consor_evidence::rules::{lemma, TOO_GENERAL};
 use consor_knowledge::open::Vocabulary;
 use consor_scene::{KeyStyle, NamedScene};
 use std::sync::Arc;
@@ -20,38 +21,6 @@ use std::sync::Arc;
 pub const BECAUSE_MARGIN: f32 = 0.05;
 /// At most this many placed objects are named.
 pub const BECAUSE_MAX: usize = 3;
-
-/// WordNet synsets too general to be a household's principle.
-const TOO_GENERAL: &[&str] = &[
-    "entity.n.01",
-    "physical_entity.n.01",
-    "abstraction.n.06",
-    "object.n.01",
-    "whole.n.02",
-    "artifact.n.01",
-    "instrumentality.n.03",
-    "matter.n.03",
-    "substance.n.01",
-    "substance.n.07",
-    "thing.n.12",
-    "causal_agent.n.01",
-    "living_thing.n.01",
-    "organism.n.01",
-    "part.n.02",
-    "relation.n.01",
-    "commodity.n.01",
-    "solid.n.01",
-    "device.n.01",
-    "implement.n.01",
-    "container.n.01",
-    "equipment.n.01",
-    "article.n.02",
-    "covering.n.02",
-    "structure.n.01",
-    "material.n.01",
-    "psychological_feature.n.01",
-    "group.n.01",
-];
 
 /// Words that say nothing about an object.
 const STOP_WORDS: &[&str] = &["the", "and", "with", "for", "of", "a", "an", "set", "box"];
@@ -117,11 +86,6 @@ fn words(name: &str) -> Vec<String> {
         .filter(|w| w.chars().count() >= 3 && !w.chars().all(|c| c.is_ascii_digit()))
         .filter(|w| !STOP_WORDS.contains(&w.as_str()))
         .collect()
-}
-
-/// The lemma of a synset name: `coffee_mug.n.01` → `coffee mug`.
-fn lemma(synset: &str) -> String {
-    synset.split('.').next().unwrap_or(synset).replace('_', " ")
 }
 
 /// What table object `t` has in common with `because`, in words.
