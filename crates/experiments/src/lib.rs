@@ -162,7 +162,7 @@ pub enum UsageError {
         method: &'static str,
     },
     /// A benchmark method was given household scenarios.
-    #[error("{source_name} holds household scenarios: --method consor-open, nearest, context or affinity (not {method})")]
+    #[error("{source_name} holds household scenarios: --method consor-evidence (the default), consor-open, nearest, context or affinity (not {method})")]
     BenchmarkOnly {
         /// The method's name.
         method: &'static str,

@@ -20,8 +20,10 @@ pub struct Args {
     #[arg(long)]
     data: PathBuf,
     /// The method to evaluate.
-    #[arg(long, value_parser = super::choices::methods(), default_value = "consor")]
-    method: MethodName,
+    /// Default: consor on benchmark files, consor-evidence (the default of `consor
+    /// arrange`) on household scenarios.
+    #[arg(long, value_parser = super::choices::methods())]
+    method: Option<MethodName>,
     /// consor: checkpoint (default: the shipped one); abdo-cf: the fitted model file;
     /// llm: the model name sent to the endpoint.
     #[arg(long)]
@@ -74,12 +76,13 @@ pub fn run(args: Args) -> Result<(), Failure> {
         llm: &llm,
         data: &args.data,
     };
-    let result = evaluate_with_bound(args.method, &setup, &examples, &Progress::new("llm"))
+    let method = args.method.unwrap_or(MethodName::Consor);
+    let result = evaluate_with_bound(method, &setup, &examples, &Progress::new("llm"))
         .map_err(experiment_failure)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&result)?);
     } else {
-        let what = match args.method {
+        let what = match method {
             MethodName::Consor => format!(
                 "consor ({}, {} token order)",
                 model_name(args.model.as_deref().map(Path::new)),
@@ -102,8 +105,9 @@ pub fn run(args: Args) -> Result<(), Failure> {
 /// `consor eval` on household scenarios: macro and micro accuracy, per tag.
 fn print_household(args: &Args, scenarios: &[household::Scenario]) -> Result<(), Failure> {
     let source = args.data.display().to_string();
+    let method = args.method.unwrap_or(MethodName::ConsorEvidence);
     let result = evaluate_household(
-        args.method,
+        method,
         args.model.as_deref().map(Path::new),
         scenarios,
         &source,
@@ -117,7 +121,7 @@ fn print_household(args: &Args, scenarios: &[household::Scenario]) -> Result<(),
     }
     println!(
         "{} ({}) on {source}: {} scenarios, {} objects to put away\n",
-        args.method.name(),
+        method.name(),
         result.embedding,
         scores.overall.scenes,
         scores.overall.objects
