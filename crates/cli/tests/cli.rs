@@ -1379,3 +1379,21 @@ fn a_checkpoint_of_the_other_embedding_is_refused_with_exit_2() {
     );
     assert!(!err.contains("panicked"), "{err}");
 }
+
+#[test]
+fn eval_on_household_scenarios_defaults_to_the_shipped_default() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("homes.jsonl");
+    // Hand-made: each table object has one obvious home among the placed objects.
+    std::fs::write(
+        &file,
+        r#"{"id": "k1", "tags": ["category"], "scene": {"scene": {"pantry": ["rice", "Folgers instant coffee"], "top drawer": ["fork", "soup spoon"], "table": ["ground coffee", "teaspoon"]}}, "answer": {"ground coffee": "pantry", "teaspoon": "top drawer"}}
+"#,
+    )
+    .unwrap();
+    let o = consor(&["eval", "--data", file.to_str().unwrap()], None);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(out.starts_with("consor-evidence ("), "{out}");
+    assert!(out.contains("100.0 %"), "{out}");
+}
