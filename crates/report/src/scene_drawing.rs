@@ -17,6 +17,8 @@ pub enum Mark {
     Correct,
     /// Placed by the method where the goal does not have it.
     Wrong,
+    /// Placed by the method, no goal known (an arrangement of a home).
+    Placed,
 }
 
 /// A scene ready to draw.
@@ -55,6 +57,24 @@ impl SceneDrawing {
             labels,
             table: scene.table().iter().map(plain).collect(),
         }
+    }
+
+    /// An arrangement of `initial` (`consor arrange --json`): the objects it placed in
+    /// blue, those already there plain.
+    pub fn arranged(initial: &NamedScene, arranged: &NamedScene, title: &str) -> Self {
+        let mut drawing = SceneDrawing::of_named(arranged, title);
+        for (objects, before) in drawing.containers.iter_mut().zip(initial.receptacles()) {
+            let mut already: Vec<&String> = before.objects.iter().collect();
+            for (name, mark) in objects.iter_mut() {
+                match already.iter().position(|o| *o == name) {
+                    Some(i) => {
+                        already.swap_remove(i);
+                    }
+                    None => *mark = Mark::Placed,
+                }
+            }
+        }
+        drawing
     }
 
     /// A scene with every object plain.
@@ -148,6 +168,7 @@ fn style(mark: Mark) -> RGBColor {
         Mark::Plain => RGBColor(30, 30, 30),
         Mark::Correct => RGBColor(0, 140, 40),
         Mark::Wrong => RGBColor(200, 0, 0),
+        Mark::Placed => RGBColor(20, 90, 200),
     }
 }
 

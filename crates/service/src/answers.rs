@@ -18,7 +18,7 @@ pub fn describe(
     names: &[String],
 ) -> Result<Vec<Description>, ServiceError> {
     if names.len() > MAX_NAMES {
-        return Err(ServiceError::Unprocessable(format!(
+        return Err(ServiceError::Limit(format!(
             "{} names asked about; at most {MAX_NAMES} at once",
             names.len()
         )));
@@ -28,6 +28,19 @@ pub fn describe(
     }
     let names: Vec<&str> = names.iter().map(|n| n.trim()).collect();
     Ok(vocabulary.describe(&names)?)
+}
+
+/// Checks and describes any number of names, in order, [`MAX_NAMES`] a batch: for
+/// callers without a request cap (the CLI, Python).
+pub fn describe_all(
+    vocabulary: &Vocabulary,
+    names: &[String],
+) -> Result<Vec<Description>, ServiceError> {
+    let mut described = Vec::with_capacity(names.len());
+    for batch in names.chunks(MAX_NAMES) {
+        described.extend(describe(vocabulary, batch)?);
+    }
+    Ok(described)
 }
 
 /// The JSON entry of one description (the `consor knowledge --json` shape).
@@ -80,7 +93,7 @@ pub fn schema_goals(
     objects: &[ObjectId],
 ) -> Result<SchemaGoals, ServiceError> {
     if objects.len() > MAX_NAMES {
-        return Err(ServiceError::Unprocessable(format!(
+        return Err(ServiceError::Limit(format!(
             "{} objects given; at most {MAX_NAMES} at once",
             objects.len()
         )));

@@ -33,6 +33,14 @@ pub enum ServiceError {
     /// fault, HTTP 422 and exit 2.
     #[error("{0}")]
     Unprocessable(String),
+    /// The input passes a limit (objects or receptacles of a scene, names of one
+    /// request): the caller's fault, HTTP 422 and exit 2.
+    #[error("{0}")]
+    Limit(String),
+    /// The scene cannot be placed as given (nothing on the table; not a scene the
+    /// chosen model takes): the caller's fault, HTTP 422 and exit 2.
+    #[error("{0}")]
+    Scene(String),
     /// A model file named by the caller cannot be read (exit 2).
     #[error(transparent)]
     BadModel(consor_model::ModelError),
@@ -52,7 +60,10 @@ impl ServiceError {
     pub fn is_input(&self) -> bool {
         matches!(
             self,
-            ServiceError::Unprocessable(_) | ServiceError::BadModel(_)
+            ServiceError::Unprocessable(_)
+                | ServiceError::Limit(_)
+                | ServiceError::Scene(_)
+                | ServiceError::BadModel(_)
         )
     }
 }

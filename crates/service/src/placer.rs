@@ -143,13 +143,13 @@ impl Limits {
     pub fn check(&self, scene: &NamedScene) -> Result<(), ServiceError> {
         let (n, k) = (scene.objects().len(), scene.receptacles().len());
         if n > self.max_objects {
-            return Err(ServiceError::Unprocessable(format!(
+            return Err(ServiceError::Limit(format!(
                 "the scene holds {n} objects; at most {} are taken",
                 self.max_objects
             )));
         }
         if k > self.max_receptacles {
-            return Err(ServiceError::Unprocessable(format!(
+            return Err(ServiceError::Limit(format!(
                 "the scene has {k} receptacles; at most {} are taken",
                 self.max_receptacles
             )));
@@ -415,7 +415,7 @@ impl Placer {
     ) -> Result<Arrangement, ServiceError> {
         self.limits.check(initial)?;
         if initial.table().is_empty() {
-            return Err(ServiceError::Unprocessable(
+            return Err(ServiceError::Scene(
                 "nothing is on the table, so there is nothing to put away".into(),
             ));
         }
@@ -562,7 +562,7 @@ impl Placer {
                     KeyStyle::Named => None,
                 };
                 let scene = known.ok_or_else(|| {
-                    ServiceError::Unprocessable(
+                    ServiceError::Scene(
                         "the ConSOR-benchmark model places only scenes of the 67 ConSOR \
                          objects with receptacles keyed \"1\"..\"k\"; use consor-open for any \
                          other scene"

@@ -20,8 +20,9 @@ pub struct Args {
     /// The goal scene: colour the placements of a prediction by correctness.
     #[arg(long)]
     goal: Option<PathBuf>,
-    /// The scene the prediction started from (its objects are not marked); without it
-    /// every object counts as placed.
+    /// The scene the prediction started from (its objects are not marked; the others
+    /// are coloured: by correctness with `--goal`, blue without); without it, with
+    /// `--goal`, every object counts as placed.
     #[arg(long)]
     initial: Option<PathBuf>,
     /// Caption (default: the file name).
@@ -44,11 +45,23 @@ pub fn run(args: Args) -> Result<(), Failure> {
         None => {
             let text = read_input(&args.scene)?;
             let scene = parse_named_scene(&text, &source_name(&args.scene)).map_err(bad_input)?;
-            match scene.to_known(knowledge) {
-                Some(known) if scene.key_style() == KeyStyle::Numbered => {
+            match (&args.initial, scene.to_known(knowledge)) {
+                (Some(path), _) => {
+                    let initial = parse_named_scene(&read_input(path)?, &source_name(path))
+                        .map_err(bad_input)?;
+                    if initial.receptacles().len() != scene.receptacles().len() {
+                        return Err(bad_input(anyhow::anyhow!(
+                            "{} and {} have different numbers of receptacles",
+                            source_name(&args.scene),
+                            source_name(path)
+                        )));
+                    }
+                    SceneDrawing::arranged(&initial, &scene, &title)
+                }
+                (None, Some(known)) if scene.key_style() == KeyStyle::Numbered => {
                     SceneDrawing::of(knowledge, &known, &title)
                 }
-                _ => SceneDrawing::of_named(&scene, &title),
+                (None, _) => SceneDrawing::of_named(&scene, &title),
             }
         }
         Some(g) => {

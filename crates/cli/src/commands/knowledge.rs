@@ -28,12 +28,8 @@ pub fn run(args: Args) -> Result<(), Failure> {
     } else {
         args.names
     };
-    // The server's cap on one request is a batch here: any number of names, embedded
-    // a batch at a time.
-    let mut described = Vec::with_capacity(names.len());
-    for batch in names.chunks(answers::MAX_NAMES) {
-        described.extend(answers::describe(&vocabulary, batch).map_err(service_failure)?);
-    }
+    // The server's cap on one request is a batch here: any number of names.
+    let described = answers::describe_all(&vocabulary, &names).map_err(service_failure)?;
     if args.json {
         let v: Vec<Value> = described
             .iter()

@@ -1,0 +1,303 @@
+//! `consor._native`, the compiled half of the `consor` Python package: thin over
+//! `consor-service`, as the CLI and the server are. It converts Python values to the
+//! service's types and back (pythonize, through serde), releases the GIL while
+//! placing, and raises the service's errors as `consor.ConsorError` and its
+//! subclasses with the CLI's messages. `python/consor/__init__.pyi` documents the
+//! Python API; `tests/test_consor.py` tests the built wheel.
+
+use consor_knowledge::Knowledge;
+use consor_scene::{parse_named_scene, parse_scene, NamedScene, Scene};
+use consor_service::{answers, Limits, ModelChoice, Placer, ServiceError};
+use pyo3::create_exception;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyString;
+use serde::de::DeserializeOwned;
+use std::sync::{Arc, Mutex, OnceLock};
+
+create_exception!(
+    consor,
+    ConsorError,
+    PyValueError,
+    "Every error consor raises: a ValueError whose message is the CLI's."
+);
+create_exception!(
+    consor,
+    SceneError,
+    ConsorError,
+    "A scene that cannot be read or placed. `line` and `column` (1-based) locate the \
+     fault when the scene was JSON text; they are None for a dict or a fault of the \
+     whole scene."
+);
+create_exception!(
+    consor,
+    LimitError,
+    ConsorError,
+    "An input past one of consor's limits (objects or receptacles of a scene, names \
+     asked about at once)."
+);
+
+/// What text scenes are called in messages, as the CLI names a file ("<string>:1:5: …").
+const SOURCE: &str = "<string>";
+
+/// The service's error as the Python exception of its kind.
+fn service_error(e: ServiceError) -> PyErr {
+    match e {
+        ServiceError::Limit(message) => LimitError::new_err(message),
+        ServiceError::Scene(message) => SceneError::new_err(message),
+        e => ConsorError::new_err(e.to_string()),
+    }
+}
+
+/// A `SceneError` with the position of the fault in the text, if any.
+fn scene_error(py: Python<'_>, message: String, at: Option<(usize, usize)>) -> PyErr {
+    let err = SceneError::new_err(message);
+    if let Some((line, column)) = at {
+        let value = err.value(py);
+        if let Err(e) = value
+            .setattr("line", line)
+            .and_then(|()| value.setattr("column", column))
+        {
+            return e;
+        }
+    }
+    err
+}
+
+/// A scene read from JSON text (`parse`) or from Python values (a dict) by the same
+/// serde code, so that both give the CLI's messages.
+fn read<T: DeserializeOwned>(
+    scene: &Bound<'_, PyAny>,
+    parse: fn(&str, &str) -> Result<T, consor_scene::SceneError>,
+) -> PyResult<T> {
+    let py = scene.py();
+    if let Ok(text) = scene.cast::<PyString>() {
+        let text: String = text.extract()?;
+        return parse(&text, SOURCE).map_err(|e| {
+            let at = match &e {
+                consor_scene::SceneError::Json { line, column, .. } => Some((*line, *column)),
+                _ => None,
+            };
+            scene_error(py, e.to_string(), at)
+        });
+    }
+    pythonize::depythonize(scene).map_err(|e| scene_error(py, e.to_string(), None))
+}
+
+/// A serde value as Python values (dicts, lists, str, int, float, None).
+fn to_python<'py>(py: Python<'py>, value: &impl serde::Serialize) -> PyResult<Bound<'py, PyAny>> {
+    pythonize::pythonize(py, value).map_err(|e| ConsorError::new_err(e.to_string()))
+}
+
+/// A model loaded once, shared by every thread that places with it.
+///
+/// ``model`` is ``"consor-evidence"`` (the default: any names, the placed objects'
+/// evidence first), ``"consor-open"`` (the open-vocabulary network),
+/// ``"consor-benchmark"`` (the 67 ConSOR objects, similarities) or the path of a
+/// checkpoint file of either network. ``sequential`` applies to consor-benchmark:
+/// place one object at a time, most confident first (True) or all at once as the
+/// paper does (False). The GIL is released while loading and placing.
+///
+/// Raises ConsorError when the model cannot be loaded.
+#[pyclass(frozen, name = "Placer", module = "consor")]
+struct PyPlacer {
+    placer: Arc<Placer>,
+}
+
+#[pymethods]
+impl PyPlacer {
+    #[new]
+    #[pyo3(signature = (model = "consor-evidence", *, sequential = true))]
+    fn new(py: Python<'_>, model: &str, sequential: bool) -> PyResult<Self> {
+        let choice = ModelChoice::parse(model).map_err(service_error)?;
+        let placer = py
+            .detach(|| Placer::load(&choice, sequential, Limits::default()))
+            .map_err(service_error)?;
+        Ok(PyPlacer {
+            placer: Arc::new(placer),
+        })
+    }
+
+    /// Puts every table object of ``scene`` away.
+    ///
+    /// Returns the ``consor arrange --json`` object: the arranged scene (``objects``,
+    /// ``scene``), ``placements`` (``object``, ``container``, ``probability``,
+    /// ``runner_up``, ``because``, ``principle``), ``ask``, ``rules`` and ``method``.
+    /// With ``ask_below``, objects whose probability is under it stay on the table and
+    /// are asked about in ``ask`` instead.
+    ///
+    /// Raises SceneError for a scene that cannot be read or placed, LimitError past
+    /// 500 objects or 128 receptacles, ConsorError for a bad ``ask_below``.
+    #[pyo3(signature = (scene, *, ask_below = None))]
+    fn arrange<'py>(
+        &self,
+        scene: &Bound<'py, PyAny>,
+        ask_below: Option<f64>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        arrange_with(&self.placer, scene, ask_below)
+    }
+
+    /// What consor knows or infers about each name: the ``consor knowledge --json``
+    /// entries, in order (any number of names).
+    ///
+    /// Raises ConsorError for an empty or over-long name.
+    fn knowledge<'py>(&self, py: Python<'py>, names: Vec<String>) -> PyResult<Bound<'py, PyAny>> {
+        knowledge_with(py, &self.placer, names)
+    }
+
+    /// Which model places scenes, in words (the ``method`` of every arrangement).
+    #[getter]
+    fn method(&self) -> &str {
+        self.placer.method()
+    }
+
+    fn __repr__(&self) -> String {
+        format!("consor.Placer({:?})", self.placer.method())
+    }
+
+    /// Seconds of each of `repeats` calls of the Rust `Placer::arrange` on `scene`
+    /// (read once), GIL released: the baseline of `scripts/bench-python`.
+    fn _rust_arrange_seconds(
+        &self,
+        py: Python<'_>,
+        scene: &Bound<'_, PyAny>,
+        repeats: usize,
+    ) -> PyResult<Vec<f64>> {
+        let scene: NamedScene = read(scene, parse_named_scene)?;
+        py.detach(|| {
+            (0..repeats)
+                .map(|_| {
+                    let start = std::time::Instant::now();
+                    std::hint::black_box(self.placer.arrange(&scene, None)?);
+                    Ok(start.elapsed().as_secs_f64())
+                })
+                .collect::<Result<Vec<f64>, ServiceError>>()
+        })
+        .map_err(service_error)
+    }
+}
+
+fn arrange_with<'py>(
+    placer: &Placer,
+    scene: &Bound<'py, PyAny>,
+    ask_below: Option<f64>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let py = scene.py();
+    let scene: NamedScene = read(scene, parse_named_scene)?;
+    let arranged = py
+        .detach(|| placer.arrange(&scene, ask_below))
+        .map_err(service_error)?;
+    to_python(py, &arranged)
+}
+
+fn knowledge_with<'py>(
+    py: Python<'py>,
+    placer: &Placer,
+    names: Vec<String>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let entries = py
+        .detach(|| {
+            let vocabulary = placer.vocabulary();
+            answers::describe_all(vocabulary, &names).map(|described| {
+                described
+                    .iter()
+                    .map(|d| answers::description_json(vocabulary, d))
+                    .collect::<Vec<_>>()
+            })
+        })
+        .map_err(service_error)?;
+    to_python(py, &entries)
+}
+
+/// The placer of the module functions: the default method, loaded on first use.
+fn default_placer(py: Python<'_>) -> PyResult<Arc<Placer>> {
+    static LOADED: OnceLock<Arc<Placer>> = OnceLock::new();
+    static LOADING: Mutex<()> = Mutex::new(());
+    if let Some(placer) = LOADED.get() {
+        return Ok(placer.clone());
+    }
+    py.detach(|| {
+        // One thread loads; the others wait for it rather than load again.
+        let _loading = LOADING
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
+        if let Some(placer) = LOADED.get() {
+            return Ok(placer.clone());
+        }
+        let placer = Arc::new(Placer::load(
+            &ModelChoice::Evidence,
+            true,
+            Limits::default(),
+        )?);
+        Ok(LOADED.get_or_init(|| placer).clone())
+    })
+    .map_err(service_error)
+}
+
+/// ``Placer().arrange(scene, ask_below=...)`` with a default Placer (consor-evidence)
+/// made on first use and shared by every later call.
+#[pyfunction]
+#[pyo3(signature = (scene, *, ask_below = None))]
+fn arrange<'py>(scene: &Bound<'py, PyAny>, ask_below: Option<f64>) -> PyResult<Bound<'py, PyAny>> {
+    let placer = default_placer(scene.py())?;
+    arrange_with(&placer, scene, ask_below)
+}
+
+/// ``Placer().knowledge(names)`` with the default Placer.
+#[pyfunction]
+fn knowledge(py: Python<'_>, names: Vec<String>) -> PyResult<Bound<'_, PyAny>> {
+    let placer = default_placer(py)?;
+    knowledge_with(py, &placer, names)
+}
+
+/// The goal of a multiset of ConSOR objects under each schema: the ``consor schemas
+/// --json`` object (``class``, ``utility``, ``affordance``, ``ooe``: lists of
+/// containers' object names, or None where the schema rejects the multiset;
+/// ``aliased``).
+///
+/// Raises ConsorError for a name that is not one of the 67 ConSOR objects, LimitError
+/// past 200 objects.
+#[pyfunction]
+fn schemas(py: Python<'_>, objects: Vec<String>) -> PyResult<Bound<'_, PyAny>> {
+    let knowledge = Knowledge::builtin();
+    let goals = py
+        .detach(|| {
+            let objects = answers::resolve(knowledge, &objects)?;
+            answers::schema_goals(knowledge, &objects)
+        })
+        .map_err(service_error)?;
+    to_python(py, &answers::schema_goals_json(knowledge, &goals))
+}
+
+/// The scene edit distance between two published-style scenes (``consor sed``):
+/// the fewest object moves that turn ``a`` into ``b``, the containers matched in the
+/// best order; None (infinite) when the scenes have different numbers of containers or
+/// different object multisets.
+///
+/// Raises SceneError for a scene that cannot be read.
+#[pyfunction]
+fn scene_edit_distance(a: &Bound<'_, PyAny>, b: &Bound<'_, PyAny>) -> PyResult<Option<usize>> {
+    let py = a.py();
+    let a: Scene = read(a, parse_scene)?;
+    let b: Scene = read(b, parse_scene)?;
+    Ok(py.detach(|| consor_scene::scene_edit_distance(&a, &b)))
+}
+
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    let scene_error = py.get_type::<SceneError>();
+    // No position unless an instance has one.
+    scene_error.setattr("line", py.None())?;
+    scene_error.setattr("column", py.None())?;
+    m.add("ConsorError", py.get_type::<ConsorError>())?;
+    m.add("SceneError", scene_error)?;
+    m.add("LimitError", py.get_type::<LimitError>())?;
+    m.add_class::<PyPlacer>()?;
+    m.add_function(wrap_pyfunction!(arrange, m)?)?;
+    m.add_function(wrap_pyfunction!(knowledge, m)?)?;
+    m.add_function(wrap_pyfunction!(schemas, m)?)?;
+    m.add_function(wrap_pyfunction!(scene_edit_distance, m)?)?;
+    Ok(())
+}
