@@ -102,6 +102,10 @@ impl std::fmt::Display for EmbeddingModel {
 /// What can go wrong while loading or running an embedding model.
 #[derive(Debug, thiserror::Error)]
 pub enum EmbedError {
+    /// The caller's deadline ([`within_deadline`]) passed while new texts were being
+    /// embedded; what was embedded before it is cached.
+    #[error("the time for this request ran out while embedding new names")]
+    DeadlinePassed,
     /// The weights or configuration could not be loaded.
     #[error("cannot load the embedding model: {0}")]
     Load(String),
@@ -332,8 +336,24 @@ impl Embedder {
         Ok(out)
     }
 
-    /// Embeddings of `n` texts of `len` tokens each (`ids` row after row).
+    /// Embeddings of `n` texts of `len` tokens each (`ids` row after row), at most
+    /// [`DEADLINE_BATCH`] texts a pass, the deadline checked before each.
     fn run(&self, ids: &[u32], n: usize, len: usize) -> Result<Vec<Vec<f32>>, EmbedError> {
+        let mut out = Vec::with_capacity(n);
+        for chunk in ids.chunks(DEADLINE_BATCH * len) {
+            if DEADLINE
+                .get()
+                .is_some_and(|d| std::time::Instant::now() >= d)
+            {
+                return Err(EmbedError::DeadlinePassed);
+            }
+            out.extend(self.run_batch(chunk, chunk.len() / len, len)?);
+        }
+        Ok(out)
+    }
+
+    /// Embeddings of `n` texts of `len` tokens each (`ids` row after row).
+    fn run_batch(&self, ids: &[u32], n: usize, len: usize) -> Result<Vec<Vec<f32>>, EmbedError> {
         let dim = self.words.dim;
         let words = Tensor::from_vec(self.words.gather(ids)?, (n, len, dim), &self.device)?;
         let hidden = self.encoder.forward(words, n, len, &self.device)?;
@@ -523,6 +543,34 @@ impl CachedEmbedder {
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
+}
+
+/// Most texts of one length embedded in one pass when a deadline may stop the work
+/// between passes (a scene's new names are rarely more).
+pub const DEADLINE_BATCH: usize = 32;
+
+thread_local! {
+    /// When embedding on this thread must stop ([`within_deadline`]).
+    static DEADLINE: std::cell::Cell<Option<std::time::Instant>> =
+        const { std::cell::Cell::new(None) };
+}
+
+/// Runs `f` with every embedding on this thread meanwhile stopped at `deadline`: a
+/// pass that would start after it fails with [`EmbedError::DeadlinePassed`], so a
+/// request that has timed out stops costing CPU within one pass of
+/// [`DEADLINE_BATCH`] texts.
+//
+// The deadline is scoped to the thread, not passed down: it applies to the embedding
+// deep inside knowledge and placement calls that have no other reason to carry it.
+pub fn within_deadline<T>(deadline: std::time::Instant, f: impl FnOnce() -> T) -> T {
+    struct Restore(Option<std::time::Instant>);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            DEADLINE.set(self.0);
+        }
+    }
+    let _restore = Restore(DEADLINE.replace(Some(deadline)));
+    f()
 }
 
 /// Cosine similarity of two unit vectors (their dot product).

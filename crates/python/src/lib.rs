@@ -6,7 +6,8 @@
 //! Python API; `tests/test_consor.py` tests the built wheel.
 
 use consor_knowledge::Knowledge;
-use consor_scene::{parse_named_scene, parse_scene, NamedScene, Scene};
+use consor_scene::named::limit_or_json;
+use consor_scene::{within_limits, NamedScene, Scene, SceneError as SceneFault};
 use consor_service::{answers, Limits, ModelChoice, Placer, ServiceError};
 use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
@@ -25,7 +26,7 @@ create_exception!(
     consor,
     SceneError,
     ConsorError,
-    "A scene that cannot be read or placed. `line` and `column` (1-based) locate the \
+    "A scene that cannot be read or placed. ``line`` and ``column`` (1-based) locate the \
      fault when the scene was JSON text; they are None for a dict or a fault of the \
      whole scene."
 );
@@ -64,24 +65,28 @@ fn scene_error(py: Python<'_>, message: String, at: Option<(usize, usize)>) -> P
     err
 }
 
-/// A scene read from JSON text (`parse`) or from Python values (a dict) by the same
-/// serde code, so that both give the CLI's messages.
-fn read<T: DeserializeOwned>(
-    scene: &Bound<'_, PyAny>,
-    parse: fn(&str, &str) -> Result<T, consor_scene::SceneError>,
-) -> PyResult<T> {
+/// A scene read from JSON text or from Python values (a dict) by the same serde code,
+/// so that both give the CLI's messages (a dict's without a position); a named scene
+/// stops being read where it passes one of `limits` (a `LimitError`).
+fn read<T: DeserializeOwned>(scene: &Bound<'_, PyAny>, limits: Limits) -> PyResult<T> {
     let py = scene.py();
+    let fault = |e: SceneFault| match e {
+        e @ SceneFault::Limit { .. } => LimitError::new_err(e.to_string()),
+        e => scene_error(py, e.to_string(), e.position()),
+    };
     if let Ok(text) = scene.cast::<PyString>() {
         let text: String = text.extract()?;
-        return parse(&text, SOURCE).map_err(|e| {
-            let at = match &e {
-                consor_scene::SceneError::Json { line, column, .. } => Some((*line, *column)),
-                _ => None,
-            };
-            scene_error(py, e.to_string(), at)
-        });
+        let (read, passed) = within_limits(limits.reading(), || serde_json::from_str(&text));
+        return read.map_err(|e| fault(limit_or_json(SceneFault::from_json(SOURCE, &e), passed)));
     }
-    pythonize::depythonize(scene).map_err(|e| scene_error(py, e.to_string(), None))
+    // Through a JSON value, so that a bad value gets the message the CLI gives it.
+    let value: serde_json::Value =
+        pythonize::depythonize(scene).map_err(|e| scene_error(py, e.to_string(), None))?;
+    let (read, passed) = within_limits(limits.reading(), || serde_json::from_value(value));
+    read.map_err(|e| match passed {
+        true => LimitError::new_err(consor_scene::json_message(&e)),
+        false => scene_error(py, consor_scene::json_message(&e), None),
+    })
 }
 
 /// A serde value as Python values (dicts, lists, str, int, float, None).
@@ -163,7 +168,7 @@ impl PyPlacer {
         scene: &Bound<'_, PyAny>,
         repeats: usize,
     ) -> PyResult<Vec<f64>> {
-        let scene: NamedScene = read(scene, parse_named_scene)?;
+        let scene: NamedScene = read(scene, self.placer.limits())?;
         py.detach(|| {
             (0..repeats)
                 .map(|_| {
@@ -183,7 +188,7 @@ fn arrange_with<'py>(
     ask_below: Option<f64>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let py = scene.py();
-    let scene: NamedScene = read(scene, parse_named_scene)?;
+    let scene: NamedScene = read(scene, placer.limits())?;
     let arranged = py
         .detach(|| placer.arrange(&scene, ask_below))
         .map_err(service_error)?;
@@ -278,8 +283,8 @@ fn schemas(py: Python<'_>, objects: Vec<String>) -> PyResult<Bound<'_, PyAny>> {
 #[pyfunction]
 fn scene_edit_distance(a: &Bound<'_, PyAny>, b: &Bound<'_, PyAny>) -> PyResult<Option<usize>> {
     let py = a.py();
-    let a: Scene = read(a, parse_scene)?;
-    let b: Scene = read(b, parse_scene)?;
+    let a: Scene = read(a, Limits::default())?;
+    let b: Scene = read(b, Limits::default())?;
     Ok(py.detach(|| consor_scene::scene_edit_distance(&a, &b)))
 }
 

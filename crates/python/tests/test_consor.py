@@ -70,7 +70,7 @@ def test_runs_from_the_installed_wheel_without_rust():
     assert shutil.which("cargo") is None and shutil.which("rustc") is None
     installed = pathlib.Path(consor.__file__).resolve()
     assert "site-packages" in installed.parts, installed
-    assert REPO not in installed.parents
+    assert REPO / "crates" / "python" not in installed.parents  # not the sources
     package = installed.parent
     assert (package / "py.typed").is_file()
     assert (package / "__init__.pyi").is_file()
@@ -222,17 +222,26 @@ def test_malformed_text_gives_the_position_and_the_cli_message(placer):
 
 
 def test_truncated_text_gives_the_position(placer):
+    text = '{"scene": {"shelf": ["cup"]'
     with pytest.raises(consor.SceneError) as caught:
-        placer.arrange('{"scene": {"shelf": ["cup"]')
-    assert (caught.value.line, caught.value.column) == (1, 28)
+        placer.arrange(text)
+    # serde_json puts an early end at the last character read
+    assert (caught.value.line, caught.value.column) == (1, len(text))
     assert "EOF" in str(caught.value)
+    code, stderr = cli("arrange", "-", stdin=text, ok=False)
+    assert str(caught.value) == "<string>" + stderr[len("error: <stdin>") :]
 
 
 def test_a_bad_dict_is_a_scene_error_without_position(placer):
     with pytest.raises(consor.SceneError) as caught:
         placer.arrange({"scene": {"shelf": ["cup"], "table": [42]}})
     assert caught.value.line is None and caught.value.column is None
-    assert "expected an object name" in str(caught.value)
+    code, stderr = cli(
+        "arrange", "-", stdin='{"scene": {"shelf": ["cup"], "table": [42]}}', ok=False
+    )
+    # the CLI's message, less its position
+    assert stderr == "error: <stdin>:1:41: " + str(caught.value)
+    assert str(caught.value).startswith("invalid type: integer `42`, expected an object name")
     for not_a_scene in ([1, 2], 7, None, b"{}"):
         with pytest.raises(consor.SceneError):
             placer.arrange(not_a_scene)

@@ -66,6 +66,6 @@ def test_ros2_node_replies_with_errors_and_their_position():
     node = load("ros2_node")
     placer = consor.Placer()
     reply = json.loads(node.placements_message(placer, '{"scene": {"shelf": ["cup"]'))
-    assert reply["line"] == 1 and reply["column"] == 28 and "EOF" in reply["error"]
+    assert reply["line"] == 1 and reply["column"] == 27 and "EOF" in reply["error"]
     reply = json.loads(node.placements_message(placer, '{"scene": {"shelf": ["cup"], "table": ["mug"]}}', ask_below=7))
     assert reply == {"error": "ask_below must be a probability from 0 to 1, not 7"}

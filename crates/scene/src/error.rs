@@ -51,9 +51,40 @@ pub enum SceneError {
         /// What is wrong.
         message: String,
     },
+    /// The scene passed one of the [`crate::named::ReadLimits`] it was read under,
+    /// refused where it passed it.
+    #[error("{source_name}:{line}:{column}: {message}")]
+    Limit {
+        /// File name or `<stdin>`.
+        source_name: String,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// Which limit, and by how much.
+        message: String,
+    },
 }
 
 impl SceneError {
+    /// Where in the text the fault is, `(line, column)`, when it was read from text.
+    pub fn position(&self) -> Option<(usize, usize)> {
+        match self {
+            SceneError::Json { line, column, .. } | SceneError::Limit { line, column, .. } => {
+                Some((*line, *column))
+            }
+            _ => None,
+        }
+    }
+
+    /// What is wrong, without the source and position.
+    pub fn message(&self) -> String {
+        match self {
+            SceneError::Json { message, .. } | SceneError::Limit { message, .. } => message.clone(),
+            e => e.to_string(),
+        }
+    }
+
     /// Wraps a serde_json error with the name of what was read.
     pub fn from_json(source_name: &str, e: &serde_json::Error) -> SceneError {
         SceneError::Json {

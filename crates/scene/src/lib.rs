@@ -20,7 +20,10 @@ mod text;
 
 pub use error::{json_message, SceneError};
 pub use json::{parse_scene, ObjectName};
-pub use named::{parse_named_scene, KeyStyle, NamedScene, Receptacle};
+pub use named::{
+    parse_named_scene, parse_named_scene_within, within_limits, KeyStyle, NamedScene, ReadLimits,
+    Receptacle,
+};
 pub use schema::{Partition, Schema};
 pub use sed::scene_edit_distance;
 pub use text::{decode_text, foreign_encoding, utf8_text, TextFault};

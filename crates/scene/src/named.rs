@@ -22,13 +22,72 @@ use consor_knowledge::{Knowledge, ObjectId};
 use serde::de::{self, Deserializer, MapAccess, Visitor};
 use serde::ser::{SerializeMap, Serializer};
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
+use std::cell::Cell;
+use std::collections::{BTreeMap, HashSet};
 use std::fmt;
 
 /// Longest receptacle name accepted, in characters.
 pub const MAX_RECEPTACLE_NAME: usize = 100;
 /// Longest object name accepted, in characters.
 pub const MAX_OBJECT_NAME: usize = 200;
+
+/// The most objects and receptacles a scene read under [`within_limits`] (or by
+/// [`parse_named_scene_within`]) may hold: reading stops where one is passed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ReadLimits {
+    /// Objects in the receptacles and on the table together.
+    pub max_objects: usize,
+    /// Receptacles besides the table.
+    pub max_receptacles: usize,
+}
+
+thread_local! {
+    /// The limits scenes are read under on this thread, if any.
+    static LIMITS: Cell<Option<ReadLimits>> = const { Cell::new(None) };
+    /// Whether a scene read under them passed one.
+    static PASSED: Cell<bool> = const { Cell::new(false) };
+    /// Objects read so far in the scene being read.
+    static OBJECTS: Cell<usize> = const { Cell::new(0) };
+}
+
+/// Runs `read` with every [`NamedScene`] deserialized on this thread meanwhile (from any
+/// serde format, inside any type that holds one) read under `limits`: refused as soon
+/// as it holds one receptacle or object too many. Returns what `read` returned and
+/// whether a scene was refused for a limit.
+//
+// serde's `Deserialize` takes no arguments, and a `DeserializeSeed` would have to be
+// threaded through every type a scene is read inside (the server's requests flatten
+// it), so the limits are scoped to the thread for the call instead.
+pub fn within_limits<T>(limits: ReadLimits, read: impl FnOnce() -> T) -> (T, bool) {
+    struct Restore(Option<ReadLimits>, bool);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            LIMITS.set(self.0);
+            PASSED.set(self.1);
+        }
+    }
+    let restore = Restore(LIMITS.replace(Some(limits)), PASSED.replace(false));
+    let out = read();
+    let passed = PASSED.get();
+    drop(restore);
+    (out, passed)
+}
+
+/// Counts `n` more objects of the scene being read against the limits, if any.
+fn count_objects<E: de::Error>(n: usize) -> Result<(), E> {
+    let total = OBJECTS.get() + n;
+    OBJECTS.set(total);
+    match LIMITS.get() {
+        Some(l) if total > l.max_objects => {
+            PASSED.set(true);
+            Err(E::custom(format!(
+                "the scene holds more than {0} objects; at most {0} are taken",
+                l.max_objects
+            )))
+        }
+        _ => Ok(()),
+    }
+}
 
 /// A receptacle and what it holds.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
@@ -79,16 +138,15 @@ impl NamedScene {
         if receptacles.is_empty() {
             return Err(SceneError::NoContainers);
         }
-        let mut seen: Vec<&str> = Vec::new();
+        let mut seen: HashSet<&str> = HashSet::with_capacity(receptacles.len());
         for r in &receptacles {
             check_receptacle_name(&r.name).map_err(SceneError::Invalid)?;
-            if seen.contains(&r.name.as_str()) {
+            if !seen.insert(&r.name) {
                 return Err(SceneError::Invalid(format!(
                     "receptacle {} appears twice",
                     shown(&r.name)
                 )));
             }
-            seen.push(&r.name);
         }
         let placed: Vec<&String> = receptacles
             .iter()
@@ -308,6 +366,30 @@ fn counts<'a>(it: impl Iterator<Item = &'a String>) -> BTreeMap<&'a str, usize> 
     m
 }
 
+/// A receptacle's or the table's objects, counted against the limits as they are read.
+struct ObjectList(Vec<ObjectText>);
+
+impl<'de> Deserialize<'de> for ObjectList {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = ObjectList;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a list of object names")
+            }
+            fn visit_seq<A: de::SeqAccess<'de>>(self, mut seq: A) -> Result<ObjectList, A::Error> {
+                let mut objects = Vec::new();
+                while let Some(o) = seq.next_element::<ObjectText>()? {
+                    count_objects(1)?;
+                    objects.push(o);
+                }
+                Ok(ObjectList(objects))
+            }
+        }
+        d.deserialize_seq(V)
+    }
+}
+
 /// An object name, checked and trimmed as it is read (so errors carry its position).
 struct ObjectText(String);
 
@@ -346,24 +428,34 @@ impl<'de> FromJsonMap<'de> for ReceptacleMap {
 
     fn from_map<A: MapAccess<'de>>(mut map: A) -> Result<ReceptacleMap, A::Error> {
         let mut entries: Vec<(String, Vec<String>)> = Vec::new();
+        let mut names: HashSet<String> = HashSet::new();
         let mut table: Option<Vec<String>> = None;
+        let max_receptacles = LIMITS.get().map(|l| l.max_receptacles);
+        OBJECTS.set(0);
         while let Some(key) = map.next_key::<std::borrow::Cow<'de, str>>()? {
             if key == "table" {
                 if table.is_some() {
                     return Err(de::Error::custom("\"table\" appears twice"));
                 }
-                table = Some(texts(map.next_value()?));
+                table = Some(texts(map.next_value::<ObjectList>()?.0));
                 continue;
             }
             let name = key.trim();
             check_receptacle_name(name).map_err(de::Error::custom)?;
-            if entries.iter().any(|(n, _)| n == name) {
+            if !names.insert(name.to_string()) {
                 return Err(de::Error::custom(format!(
                     "receptacle {} appears twice (names are compared after trimming spaces)",
                     shown(name)
                 )));
             }
-            entries.push((name.to_string(), texts(map.next_value()?)));
+            if max_receptacles.is_some_and(|max| entries.len() == max) {
+                PASSED.set(true);
+                return Err(de::Error::custom(format!(
+                    "the scene has more than {0} receptacles; at most {0} are taken",
+                    entries.len()
+                )));
+            }
+            entries.push((name.to_string(), texts(map.next_value::<ObjectList>()?.0)));
         }
         if entries.is_empty() {
             return Err(de::Error::custom(
@@ -445,7 +537,17 @@ impl<'de> FromJsonMap<'de> for NamedScene {
             style,
         } = raw.scene;
         let objects = match raw.objects {
-            Some(o) => texts(o),
+            Some(o) => {
+                if let Some(l) = LIMITS.get().filter(|l| o.len() > l.max_objects) {
+                    PASSED.set(true);
+                    return Err(de::Error::custom(format!(
+                        "the scene's objects list holds {} objects; at most {} are taken",
+                        o.len(),
+                        l.max_objects
+                    )));
+                }
+                texts(o)
+            }
             None => receptacles
                 .iter()
                 .flat_map(|r| r.objects.iter())
@@ -481,4 +583,33 @@ impl Serialize for NamedScene {
 /// `<stdin>`) goes into the error, with the line and column.
 pub fn parse_named_scene(text: &str, source_name: &str) -> Result<NamedScene, SceneError> {
     serde_json::from_str(text).map_err(|e| SceneError::from_json(source_name, &e))
+}
+
+/// [`parse_named_scene`] under `limits`: a scene with one receptacle or object too many
+/// is refused where it passes the limit ([`SceneError::Limit`]), without reading on.
+pub fn parse_named_scene_within(
+    text: &str,
+    source_name: &str,
+    limits: ReadLimits,
+) -> Result<NamedScene, SceneError> {
+    let (read, passed) = within_limits(limits, || serde_json::from_str(text));
+    read.map_err(|e| limit_or_json(SceneError::from_json(source_name, &e), passed))
+}
+
+/// A read error as [`SceneError::Limit`] when a limit was passed.
+pub fn limit_or_json(e: SceneError, passed: bool) -> SceneError {
+    match e {
+        SceneError::Json {
+            source_name,
+            line,
+            column,
+            message,
+        } if passed => SceneError::Limit {
+            source_name,
+            line,
+            column,
+            message,
+        },
+        e => e,
+    }
 }

@@ -102,3 +102,129 @@ fn bad_names_and_receptacles_are_refused_with_their_position() {
     let e = parse(r#"{"objects": ["cup"], "scene": {"bin": ["mug"]}}"#).unwrap_err();
     assert!(e.contains("objects list"), "{e}");
 }
+
+// ------------------------------------------------------- limits, read as they pass
+
+const LIMITS: consor_scene::ReadLimits = consor_scene::ReadLimits {
+    max_objects: 500,
+    max_receptacles: 128,
+};
+
+fn within(text: &str) -> consor_scene::SceneError {
+    consor_scene::parse_named_scene_within(text, "big.json", LIMITS).unwrap_err()
+}
+
+#[test]
+fn many_empty_receptacles_are_refused_at_the_first_one_too_many() {
+    let receptacles: Vec<String> = (0..100_000).map(|i| format!("\"r{i}\": []")).collect();
+    let text = format!(
+        "{{\"scene\": {{{}, \"table\": [\"cup\"]}}}}",
+        receptacles.join(", ")
+    );
+    let e = within(&text);
+    let consor_scene::SceneError::Limit {
+        line,
+        column,
+        message,
+        ..
+    } = &e
+    else {
+        panic!("{e:?}");
+    };
+    assert_eq!(
+        message,
+        "the scene has more than 128 receptacles; at most 128 are taken"
+    );
+    // at the 129th receptacle's key, not at the end of the 1.3 MB
+    let through_129th_key = format!("{{\"scene\": {{{}, \"r128\"", receptacles[..128].join(", "));
+    assert_eq!((*line, *column), (1, through_129th_key.len()), "{e}");
+    // without limits the same scene reads (no check is quadratic: see scripts/bench-inputs)
+    assert_eq!(parse(&text).unwrap().receptacles().len(), 100_000);
+}
+
+#[test]
+fn many_objects_are_refused_at_the_first_one_too_many() {
+    let names = vec!["\"a\""; 100_000].join(",");
+    let text = format!("{{\"scene\": {{\"shelf\": [\"cup\"], \"table\": [{names}]}}}}");
+    let e = within(&text);
+    let consor_scene::SceneError::Limit {
+        column, message, ..
+    } = &e
+    else {
+        panic!("{e:?}");
+    };
+    assert_eq!(
+        message,
+        "the scene holds more than 500 objects; at most 500 are taken"
+    );
+    // just past the 501st object, the table's 500th
+    let prefix = "{\"scene\": {\"shelf\": [\"cup\"], \"table\": [";
+    assert_eq!(*column, prefix.len() + 500 * "\"a\",".len(), "{e}");
+    // the objects list is held to the same limit
+    let listed = format!("{{\"objects\": [{names}], \"scene\": {{\"shelf\": [\"cup\"]}}}}");
+    assert!(matches!(
+        within(&listed),
+        consor_scene::SceneError::Limit { .. }
+    ));
+}
+
+#[test]
+fn at_the_limits_a_scene_reads() {
+    let receptacles: Vec<String> = (0..128).map(|i| format!("\"r{i}\": [\"o{i}\"]")).collect();
+    let table = vec!["\"t\""; 500 - 128].join(",");
+    let text = format!(
+        "{{\"scene\": {{{}, \"table\": [{table}]}}}}",
+        receptacles.join(", ")
+    );
+    let scene = consor_scene::parse_named_scene_within(&text, "edge.json", LIMITS).unwrap();
+    assert_eq!(
+        (scene.receptacles().len(), scene.objects().len()),
+        (128, 500)
+    );
+}
+
+#[test]
+fn other_hostile_shapes_are_refused_as_they_are_met() {
+    // a receptacle repeated: refused at its second appearance
+    let dupes = vec!["\"shelf\": []"; 50_000].join(", ");
+    let e = within(&format!("{{\"scene\": {{{dupes}}}}}"));
+    assert!(
+        e.to_string().contains("receptacle \"shelf\" appears twice"),
+        "{e}"
+    );
+    // at the second key
+    let second = "{\"scene\": {\"shelf\": [], \"shelf\"";
+    assert_eq!(e.position(), Some((1, second.len())), "{e}");
+    // deep nesting: where a name belongs, at the first bracket; in a key consor
+    // ignores, skipped without recursion to where the text ends
+    let deep = format!("{{\"scene\": {{\"shelf\": {}}}}}", "[".repeat(500_000));
+    let e = within(&deep);
+    assert!(
+        e.to_string()
+            .contains("invalid type: sequence, expected an object name"),
+        "{e}"
+    );
+    // at once: within the first two brackets, not after reading the megabyte
+    let (line, column) = e.position().unwrap();
+    assert!(
+        line == 1 && column <= "{\"scene\": {\"shelf\": [[".len(),
+        "{e}"
+    );
+    let deep = format!("{{\"placements\": {}}}", "[".repeat(500_000));
+    let e = within(&deep);
+    assert!(e.to_string().ends_with(":1:500016: expected value"), "{e}");
+    // one name of a megabyte
+    let long = format!(
+        "{{\"scene\": {{\"shelf\": [\"{}\"]}}}}",
+        "a".repeat(1 << 20)
+    );
+    let e = within(&long);
+    assert!(
+        e.to_string().contains("characters long; at most 200"),
+        "{e}"
+    );
+    assert!(
+        e.to_string().len() < 300,
+        "the message quotes the name bounded: {e}"
+    );
+}

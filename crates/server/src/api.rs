@@ -228,7 +228,7 @@ async fn read_body(state: &AppState, request: Request) -> Result<axum::body::Byt
 /// Parses JSON: malformed is 400 (with line and column), valid but unusable 422.
 /// A body that is not UTF-8 is 400, at its first bad byte; a UTF-8 byte-order mark is
 /// skipped.
-fn parse<T: serde::de::DeserializeOwned>(body: &[u8]) -> Result<T, ApiError> {
+fn parse<T: serde::de::DeserializeOwned>(body: &[u8], limits: Limits) -> Result<T, ApiError> {
     let text = consor_scene::utf8_text(body).map_err(|fault| {
         let (line, column) = fault.position();
         ApiError {
@@ -238,7 +238,9 @@ fn parse<T: serde::de::DeserializeOwned>(body: &[u8]) -> Result<T, ApiError> {
             status: StatusCode::BAD_REQUEST,
         }
     })?;
-    serde_json::from_str(text).map_err(|e| {
+    // A scene inside the request stops being read where it passes a limit (422).
+    let (read, _) = consor_scene::within_limits(limits.reading(), || serde_json::from_str(text));
+    read.map_err(|e| {
         let message = consor_scene::json_message(&e);
         match e.classify() {
             serde_json::error::Category::Syntax | serde_json::error::Category::Eof => ApiError {
@@ -261,7 +263,7 @@ async fn read_json<T: serde::de::DeserializeOwned>(
     state: &AppState,
     request: Request,
 ) -> Result<T, ApiError> {
-    parse(&read_body(state, request).await?)
+    parse(&read_body(state, request).await?, state.placer.limits())
 }
 
 /// A JSON route's answer.

@@ -139,6 +139,14 @@ impl Default for Limits {
 }
 
 impl Limits {
+    /// The same limits for reading a scene, which stops where one is passed.
+    pub fn reading(&self) -> consor_scene::ReadLimits {
+        consor_scene::ReadLimits {
+            max_objects: self.max_objects,
+            max_receptacles: self.max_receptacles,
+        }
+    }
+
     /// Refuses a scene over the limits, naming which.
     pub fn check(&self, scene: &NamedScene) -> Result<(), ServiceError> {
         let (n, k) = (scene.objects().len(), scene.receptacles().len());

@@ -10,7 +10,7 @@ use super::jsonl::{answer_lines, line_fault};
 use super::models::service_failure;
 use super::{read_input, source_name};
 use crate::{bad_input, Failure};
-use consor_scene::{parse_named_scene, NamedScene};
+use consor_scene::{parse_named_scene_within, NamedScene};
 use consor_service::explain::receptacle_label;
 use consor_service::{Arrangement, Limits, ModelChoice, Placer};
 use std::path::PathBuf;
@@ -57,14 +57,15 @@ pub fn run(args: Args) -> Result<(), Failure> {
         .as_deref()
         .expect("clap requires a scene without --jsonl");
     let source = source_name(path);
-    let initial = parse_named_scene(&read_input(path)?, &source).map_err(bad_input)?;
+    let limits = Limits::default();
+    let initial = parse_named_scene_within(&read_input(path)?, &source, limits.reading())
+        .map_err(bad_input)?;
     if initial.table().is_empty() {
         return Err(bad_input(anyhow::anyhow!(
             "{source}: nothing is on the table, so there is nothing to put away"
         )));
     }
-    let placer =
-        Placer::load(&choice, args.sequential, Limits::default()).map_err(service_failure)?;
+    let placer = Placer::load(&choice, args.sequential, limits).map_err(service_failure)?;
     crate::progress::note_embedding();
     let arranged = placer
         .arrange(&initial, args.ask_below)
@@ -85,7 +86,8 @@ pub fn run(args: Args) -> Result<(), Failure> {
 
 fn run_jsonl(placer: &Placer, ask_below: Option<f64>) -> Result<(), Failure> {
     answer_lines(|line, n| {
-        let initial = parse_named_scene(line, "").map_err(|e| line_fault(n, &e))?;
+        let initial = parse_named_scene_within(line, "", placer.limits().reading())
+            .map_err(|e| line_fault(n, &e))?;
         let arranged = placer
             .arrange(&initial, ask_below)
             .map_err(|e| format!("line {n}: {e}"))?;

@@ -71,13 +71,8 @@ pub fn answer_lines(
 /// A line's fault in a batch answer: `line N, column C: …` for a fault at a position
 /// (a line holds one JSON value, so its own line number is always 1), else `line N: …`.
 pub fn line_fault(n: usize, e: &SceneError) -> String {
-    match e {
-        SceneError::Json {
-            line: 1,
-            column,
-            message,
-            ..
-        } => format!("line {n}, column {column}: {message}"),
-        e => format!("line {n}: {e}"),
+    match e.position() {
+        Some((1, column)) => format!("line {n}, column {column}: {}", e.message()),
+        _ => format!("line {n}: {e}"),
     }
 }
