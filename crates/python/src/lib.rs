@@ -1,6 +1,6 @@
 //! `consor._native`, the compiled half of the `consor` Python package: thin over
 //! `consor-service`, as the CLI and the server are. It converts Python values to the
-//! service's types and back (pythonize, through serde), releases the GIL while
+//! service's types and back (through serde: pythonize), releases the GIL while
 //! placing, and raises the service's errors as `consor.ConsorError` and its
 //! subclasses with the CLI's messages. `python/consor/__init__.pyi` documents the
 //! Python API; `tests/test_consor.py` tests the built wheel.
@@ -79,7 +79,8 @@ fn read<T: DeserializeOwned>(scene: &Bound<'_, PyAny>, limits: Limits) -> PyResu
         let (read, passed) = within_limits(limits.reading(), || serde_json::from_str(&text));
         return read.map_err(|e| fault(limit_or_json(SceneFault::from_json(SOURCE, &e), passed)));
     }
-    // Through a JSON value, so that a bad value gets the message the CLI gives it.
+    // Through a JSON value, so that a bad value gets the message the CLI gives it
+    // (json.dumps and serde_json on its text measured no faster: scripts/bench-python).
     let value: serde_json::Value =
         pythonize::depythonize(scene).map_err(|e| scene_error(py, e.to_string(), None))?;
     let (read, passed) = within_limits(limits.reading(), || serde_json::from_value(value));
@@ -89,7 +90,9 @@ fn read<T: DeserializeOwned>(scene: &Bound<'_, PyAny>, limits: Limits) -> PyResu
     })
 }
 
-/// A serde value as Python values (dicts, lists, str, int, float, None).
+/// A serde value as Python values (dicts, lists, str, int, float, None), built value
+/// by value (pythonize): measured faster than JSON text and `json.loads`
+/// (scripts/bench-python).
 fn to_python<'py>(py: Python<'py>, value: &impl serde::Serialize) -> PyResult<Bound<'py, PyAny>> {
     pythonize::pythonize(py, value).map_err(|e| ConsorError::new_err(e.to_string()))
 }

@@ -279,8 +279,16 @@ where
     R: serde::de::DeserializeOwned + Send + 'static,
     T: Send + 'static,
 {
+    // The request's time runs from here: once it has run out (the client got 408),
+    // embedding new names stops within one pass.
+    let deadline = std::time::Instant::now() + state.config.request_timeout;
     let request: R = read_json(state, request).await?;
-    Ok(Json(work(state, move || f(request)).await?))
+    Ok(Json(
+        work(state, move || {
+            consor_embed::within_deadline(deadline, || f(request))
+        })
+        .await?,
+    ))
 }
 
 /// Runs CPU work on the blocking pool, one permit per scene placed at once.

@@ -98,6 +98,18 @@ impl Hostile {
     }
 }
 
+/// The server's CPU time (from `/proc/PID/stat`), seconds.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Cpu {
+    /// Per good request in the quiet phase.
+    pub per_good_request_s: f64,
+    /// Per hostile attempt beside the good clients: the phase's CPU less what its good
+    /// requests cost at the quiet rate, over all hostile attempts.
+    pub per_hostile_request_s: f64,
+    /// In the phase with hostile clients, all told.
+    pub under_attack_s: f64,
+}
+
 /// The server's resident memory, MiB (from `/proc/PID/status`).
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct Memory {
@@ -122,6 +134,8 @@ pub struct LoadReport {
     pub hostile: Vec<Hostile>,
     /// The server's memory (absent without a process id).
     pub memory: Option<Memory>,
+    /// The server's CPU time (absent without a process id or hostile clients).
+    pub cpu: Option<Cpu>,
     /// Whether `/v1/health` still answered 200 at the end.
     pub healthy_after: bool,
     /// Objects per scene.
@@ -447,6 +461,17 @@ fn hostile(
             let names: Vec<String> = (0..10_000).map(|i| format!("object {i}")).collect();
             serde_json::json!({"scene": {"shelf": ["cup"], "table": names}}).to_string()
         };
+        // 1 MiB of empty receptacles, and the scene's table.
+        let receptacles: String = {
+            let mut body = String::from("{\"scene\": {");
+            let mut i = 0;
+            while body.len() < (1 << 20) - 40 {
+                body.push_str(&format!("\"r{i}\": [], "));
+                i += 1;
+            }
+            body.push_str("\"table\": [\"cup\"]}}");
+            body
+        };
         while !stop.load(Ordering::Relaxed) {
             let post = |len: usize| {
                 format!("POST /v1/arrange HTTP/1.1\r\nhost: {addr}\r\ncontent-type: application/json\r\ncontent-length: {len}\r\nconnection: close\r\n\r\n")
@@ -461,6 +486,39 @@ fn hostile(
                         addr,
                         post(huge.len()),
                         huge.clone().into_bytes(),
+                        64 << 10,
+                        Duration::ZERO,
+                    )
+                    .await
+                }
+                "1 MiB of empty receptacles" => {
+                    raw_attempt(
+                        addr,
+                        post(receptacles.len()),
+                        receptacles.clone().into_bytes(),
+                        64 << 10,
+                        Duration::ZERO,
+                    )
+                    .await
+                }
+                "500 new 200-character names" => {
+                    // At the object limit, every name new to the server: the embedding
+                    // cost, cut at the request timeout.
+                    let name = |i: usize| {
+                        let mut n = format!("attempt {} object {i}", report.attempts);
+                        while n.len() < 190 {
+                            n.push_str(" with a long description");
+                        }
+                        n
+                    };
+                    let shelf: Vec<String> = (0..250).map(name).collect();
+                    let table: Vec<String> = (250..500).map(name).collect();
+                    let body =
+                        serde_json::json!({"scene": {"shelf": shelf, "table": table}}).to_string();
+                    raw_attempt(
+                        addr,
+                        post(body.len()),
+                        body.into_bytes(),
                         64 << 10,
                         Duration::ZERO,
                     )
@@ -494,6 +552,17 @@ fn rss_mib(pid: u32) -> Option<f64> {
     let line = status.lines().find(|l| l.starts_with("VmRSS:"))?;
     let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
     Some(kb / 1024.0)
+}
+
+/// The CPU time process `pid` has used, user and system (`utime` and `stime` of
+/// `/proc/PID/stat`, in clock ticks of 1/100 s, Linux's USER_HZ).
+fn cpu_seconds(pid: u32) -> Option<f64> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // Fields after the command name, which is in parentheses and may hold spaces.
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
 }
 
 /// Runs the benchmark against the server at `addr` (loopback only); `pid`, when
@@ -536,13 +605,17 @@ pub async fn run(
     };
     phase(addr, bodies.clone(), &warm, Arc::new(AtomicUsize::new(0))).await;
     let after_warm_up = pid.and_then(rss_mib);
+    let cpu_before_quiet = pid.and_then(cpu_seconds);
     let quiet = phase(addr, bodies.clone(), config, done.clone()).await;
     let after_quiet = pid.and_then(rss_mib);
+    let cpu_after_quiet = pid.and_then(cpu_seconds);
     let (under_attack, hostiles) = if config.hostile {
         let stop = Arc::new(AtomicBool::new(false));
         let kinds = [
             "10 MB body",
             "10,000-object scene",
+            "1 MiB of empty receptacles",
+            "500 new 200-character names",
             "truncated JSON",
             "one byte a second",
         ];
@@ -562,6 +635,26 @@ pub async fn run(
     } else {
         (None, Vec::new())
     };
+    // Hostile work still running after its 408 would count here, in the phase's CPU.
+    let cpu_after_attack = pid.and_then(cpu_seconds);
+    let cpu = match (
+        cpu_before_quiet,
+        cpu_after_quiet,
+        cpu_after_attack,
+        &under_attack,
+    ) {
+        (Some(a), Some(b), Some(c), Some(attack)) => {
+            let per_good = (b - a) / quiet.requests.max(1) as f64;
+            let attempts: usize = hostiles.iter().map(|h| h.attempts).sum();
+            Some(Cpu {
+                per_good_request_s: per_good,
+                per_hostile_request_s: ((c - b) - per_good * attack.requests as f64).max(0.0)
+                    / attempts.max(1) as f64,
+                under_attack_s: c - b,
+            })
+        }
+        _ => None,
+    };
     let healthy_after = match Connection::open(addr).await {
         Ok(mut c) => matches!(c.send("GET", "/v1/health", "").await, Ok((200, _))),
         Err(_) => false,
@@ -578,6 +671,7 @@ pub async fn run(
         under_attack,
         hostile: hostiles,
         memory,
+        cpu,
         healthy_after,
         objects_per_scene: 10,
     })

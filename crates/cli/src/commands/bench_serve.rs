@@ -138,7 +138,7 @@ fn print_report(r: &LoadReport, config: &LoadConfig, stop_ms: f64, exit: Option<
                 .map(|(s, n)| format!("{n}× {s}"))
                 .collect();
             println!(
-                "    {:<22} {:>4} attempts: {}{} cut — {}",
+                "    {:<28} {:>4} attempts: {}{} cut — {}",
                 h.kind,
                 h.attempts,
                 if answered.is_empty() {
@@ -154,6 +154,14 @@ fn print_report(r: &LoadReport, config: &LoadConfig, stop_ms: f64, exit: Option<
                 }
             );
         }
+    }
+    if let Some(c) = &r.cpu {
+        println!(
+            "\n  server CPU: {:.2} ms per good request (quiet); beside hostile clients {:.1} s in all, {:.3} s per hostile attempt beyond the good requests' share",
+            c.per_good_request_s * 1e3,
+            c.under_attack_s,
+            c.per_hostile_request_s
+        );
     }
     if let Some(m) = &r.memory {
         println!(
