@@ -131,8 +131,8 @@ fn corpus() -> Vec<Case> {
         file("number_for_a_list", ARRANGE, br#"{"scene": {"pantry": 3, "table": ["y"]}}"#, "invalid type: integer `3`, expected a sequence"),
         file("object_for_a_name", ARRANGE, br#"{"scene": {"pantry": [{"a": 1}], "table": ["y"]}}"#, "invalid type: map, expected an object name"),
         // --- limits ---
-        file("too_many_objects", ARRANGE, format!(r#"{{"scene": {{"bin": [], "table": [{}]}}}}"#, many.join(", ")).as_bytes(), "501 objects"),
-        file("too_many_receptacles", ARRANGE, format!(r#"{{"scene": {{{}, "table": ["y"]}}}}"#, receptacles.join(", ")).as_bytes(), "129 receptacles"),
+        file("too_many_objects", ARRANGE, format!(r#"{{"scene": {{"bin": [], "table": [{}]}}}}"#, many.join(", ")).as_bytes(), "more than 500 objects; at most 500 are taken"),
+        file("too_many_receptacles", ARRANGE, format!(r#"{{"scene": {{{}, "table": ["y"]}}}}"#, receptacles.join(", ")).as_bytes(), "more than 128 receptacles; at most 128 are taken"),
         // --- batch lines: every line answered, exit 2 at the end ---
         stdin("arrange_jsonl_bad_line", &["arrange", "--jsonl"], format!("{good}\nnot json\n").as_bytes(), r#"{"error":"line 2, column 2: expected ident","line":2}"#),
         stdin("schemas_jsonl_bad_byte", &["schemas", "--jsonl"], b"[\"Bo\xFFwl\"]\n", r#"{"error":"line 1, column 5: invalid UTF-8 (byte 0xff at offset 4); send UTF-8","line":1}"#),

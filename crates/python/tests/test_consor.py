@@ -274,15 +274,19 @@ def test_too_many_receptacles_is_a_limit_error(placer):
     scene["scene"]["table"] = ["cup"]
     with pytest.raises(consor.LimitError) as caught:
         placer.arrange(scene)
-    assert str(caught.value) == "the scene has 129 receptacles; at most 128 are taken"
+    # refused where the 129th receptacle is read, not after reading them all
+    assert str(caught.value) == "the scene has more than 128 receptacles; at most 128 are taken"
     code, stderr = cli("arrange", "-", stdin=json.dumps(scene), ok=False)
     assert code == 2 and stderr.endswith(str(caught.value))
 
 
 def test_too_many_objects_is_a_limit_error(placer):
     scene = {"scene": {"shelf": ["cup"] * 300, "table": ["mug"] * 201}}
-    with pytest.raises(consor.LimitError, match="501 objects; at most 500"):
+    with pytest.raises(consor.LimitError, match="more than 500 objects; at most 500"):
         placer.arrange(scene)
+    with pytest.raises(consor.LimitError) as caught:
+        placer.arrange(json.dumps(scene))
+    assert caught.value.args[0].startswith("<string>:1:")
 
 
 def test_bad_ask_below_and_bad_model_are_consor_errors(placer):

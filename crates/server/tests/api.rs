@@ -192,11 +192,11 @@ async fn valid_json_consor_cannot_take_is_422() {
         ),
         (
             r#"{"scene": {"a": ["x", "x", "x"], "table": ["y", "y", "y"]}}"#,
-            "6 objects",
+            "the scene holds more than 5 objects; at most 5 are taken",
         ),
         (
             r#"{"scene": {"a": ["x"], "b": [], "c": [], "table": ["y"]}}"#,
-            "3 receptacles",
+            "the scene has more than 2 receptacles; at most 2 are taken",
         ),
         // one rule for null: refused, optional keys too
         (

@@ -296,7 +296,7 @@ async fn the_page_says_what_is_wrong() {
     put_away(&c, "#error:not([hidden])").await;
     assert_eq!(
         error.text().await.unwrap(),
-        "the scene holds 4 objects; at most 3 are taken"
+        "the scene holds more than 3 objects; at most 3 are taken"
     );
     c.close().await.unwrap();
 }
