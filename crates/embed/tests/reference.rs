@@ -197,3 +197,27 @@ fn a_missing_cache_says_how_to_fetch() {
     );
     assert!(out.contains("run scripts/fetch-mpnet"), "{out}");
 }
+
+#[test]
+fn a_passed_deadline_stops_embedding_and_a_future_one_does_not() {
+    let embedder = model(EmbeddingModel::MiniLm);
+    let names: Vec<String> = (0..40)
+        .map(|i| format!("deadline test object {i}"))
+        .collect();
+    let names: Vec<&str> = names.iter().map(String::as_str).collect();
+    let passed = std::time::Instant::now();
+    let stopped = consor_embed::within_deadline(passed, || embedder.embed(&names));
+    assert!(
+        matches!(stopped, Err(consor_embed::EmbedError::DeadlinePassed)),
+        "{stopped:?}"
+    );
+    // outside the call the thread has no deadline again
+    let later = std::time::Instant::now() + std::time::Duration::from_secs(600);
+    let within = consor_embed::within_deadline(later, || embedder.embed(&names)).unwrap();
+    assert_eq!(within.len(), 40);
+    // passes of at most DEADLINE_BATCH texts: each as the text alone gives it
+    for (name, v) in names.iter().zip(&within) {
+        let alone = &embedder.embed(&[name]).unwrap()[0];
+        assert!(cosine(v, alone) > 0.99999, "{name}");
+    }
+}

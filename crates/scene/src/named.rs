@@ -375,7 +375,8 @@ impl<'de> Deserialize<'de> for ObjectList {
         impl<'de> Visitor<'de> for V {
             type Value = ObjectList;
             fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-                f.write_str("a list of object names")
+                // what serde says for a Vec, as the messages always said
+                f.write_str("a sequence")
             }
             fn visit_seq<A: de::SeqAccess<'de>>(self, mut seq: A) -> Result<ObjectList, A::Error> {
                 let mut objects = Vec::new();

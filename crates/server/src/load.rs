@@ -27,7 +27,19 @@ pub struct LoadConfig {
     pub hostile: bool,
     /// Longest a phase may run; the benchmark stops there and says so.
     pub phase_limit: Duration,
+    /// Which hostile clients run (of [`HOSTILE_KINDS`]), one of each.
+    pub hostile_kinds: &'static [&'static str],
 }
+
+/// Every kind of hostile client: what each sends, repeated, 50 ms apart.
+pub const HOSTILE_KINDS: &[&str] = &[
+    "10 MB body",
+    "10,000-object scene",
+    "1 MiB of empty receptacles",
+    "truncated JSON",
+    "one byte a second",
+    "500 new 200-character names",
+];
 
 impl Default for LoadConfig {
     fn default() -> Self {
@@ -36,6 +48,7 @@ impl Default for LoadConfig {
             requests: 20_000,
             hostile: true,
             phase_limit: Duration::from_secs(180),
+            hostile_kinds: HOSTILE_KINDS,
         }
     }
 }
@@ -506,9 +519,10 @@ fn hostile(
                     // cost, cut at the request timeout.
                     let name = |i: usize| {
                         let mut n = format!("attempt {} object {i}", report.attempts);
-                        while n.len() < 190 {
+                        while n.len() < 200 {
                             n.push_str(" with a long description");
                         }
+                        n.truncate(200); // the longest name taken
                         n
                     };
                     let shelf: Vec<String> = (0..250).map(name).collect();
@@ -528,7 +542,7 @@ fn hostile(
                     let body = br#"{"scene": {"shelf": ["cup", "plate"], "table": ["bo"#.to_vec();
                     raw_attempt(addr, post(body.len()), body, 1024, Duration::ZERO).await
                 }
-                // Declares 200 bytes and sends one a second.
+                // "one byte a second": declares 200 bytes and sends one a second.
                 _ => {
                     let body = vec![b' '; 200];
                     raw_attempt(addr, post(body.len()), body, 1, Duration::from_secs(1)).await
@@ -611,15 +625,8 @@ pub async fn run(
     let cpu_after_quiet = pid.and_then(cpu_seconds);
     let (under_attack, hostiles) = if config.hostile {
         let stop = Arc::new(AtomicBool::new(false));
-        let kinds = [
-            "10 MB body",
-            "10,000-object scene",
-            "1 MiB of empty receptacles",
-            "500 new 200-character names",
-            "truncated JSON",
-            "one byte a second",
-        ];
-        let tasks: Vec<_> = kinds
+        let tasks: Vec<_> = config
+            .hostile_kinds
             .iter()
             .map(|k| hostile(addr, k, stop.clone()))
             .collect();

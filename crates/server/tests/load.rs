@@ -4,7 +4,7 @@
 mod common;
 
 use common::start;
-use consor_server::load::{run, scenes, LoadConfig};
+use consor_server::load::{run, scenes, LoadConfig, HOSTILE_KINDS};
 use consor_server::ServerConfig;
 use std::sync::atomic::AtomicUsize;
 use std::sync::Arc;
@@ -36,6 +36,9 @@ async fn a_small_run_counts_every_request_and_refuses_every_hostile_one() {
         requests: 300,
         hostile: true,
         phase_limit: Duration::from_secs(60),
+        // the embedding-cost client runs alone, below: on 2 cores it delays good
+        // clients past this server's 1 s timeout
+        hostile_kinds: &HOSTILE_KINDS[..5],
     };
     let report = run(server.addr, None, &config, done.clone()).await.unwrap();
     assert_eq!(report.quiet.requests, 300);
@@ -47,7 +50,7 @@ async fn a_small_run_counts_every_request_and_refuses_every_hostile_one() {
     assert_eq!(attack.requests, 300);
     assert_eq!(attack.errors, 0);
     assert_eq!(done.load(std::sync::atomic::Ordering::Relaxed), 600);
-    assert_eq!(report.hostile.len(), 4);
+    assert_eq!(report.hostile.len(), 5);
     for h in &report.hostile {
         assert!(h.attempts >= 1, "{h:?}");
         assert!(h.refused_every_time(), "{h:?}");
@@ -63,8 +66,37 @@ async fn a_small_run_counts_every_request_and_refuses_every_hostile_one() {
     };
     assert!(codes("truncated JSON").contains_key(&400));
     assert!(codes("10,000-object scene").contains_key(&422));
+    assert!(codes("1 MiB of empty receptacles").contains_key(&422));
     assert!(report.healthy_after);
     assert!(report.memory.is_none());
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn new_names_past_the_timeout_get_408_and_the_server_keeps_serving() {
+    let server = start(ServerConfig {
+        request_timeout: Duration::from_millis(1000),
+        ..ServerConfig::default()
+    })
+    .await;
+    let config = LoadConfig {
+        clients: 1,
+        requests: 50,
+        hostile: true,
+        phase_limit: Duration::from_secs(60),
+        hostile_kinds: &["500 new 200-character names"],
+    };
+    let report = run(server.addr, None, &config, Arc::new(AtomicUsize::new(0)))
+        .await
+        .unwrap();
+    let names = &report.hostile[0];
+    // 500 names new to the server cannot be embedded within the 1 s timeout
+    assert!(names.attempts >= 1);
+    assert_eq!(
+        names.answered.keys().collect::<Vec<_>>(),
+        [&408],
+        "{names:?}"
+    );
+    assert!(report.healthy_after);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
