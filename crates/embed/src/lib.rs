@@ -534,6 +534,21 @@ impl CachedEmbedder {
         Ok(found.into_iter().flatten().collect())
     }
 
+    /// Tokens the texts not cached yet would take to embed (each distinct text once):
+    /// what embedding them will cost, known before paying it.
+    pub fn uncached_tokens(&self, texts: &[&str]) -> Result<usize, EmbedError> {
+        let missing: Vec<&str> = {
+            let cache = self.cache.lock().unwrap_or_else(|p| p.into_inner());
+            let mut seen = std::collections::HashSet::new();
+            texts
+                .iter()
+                .copied()
+                .filter(|t| !cache.contains(*t) && seen.insert(*t))
+                .collect()
+        };
+        missing.iter().map(|t| self.embedder.token_count(t)).sum()
+    }
+
     /// How many distinct texts are cached.
     pub fn len(&self) -> usize {
         self.cache.lock().unwrap_or_else(|p| p.into_inner()).len()

@@ -286,6 +286,12 @@ impl Vocabulary {
         self.embedder.embedder().model()
     }
 
+    /// Tokens the names not embedded yet would take to embed: their cost, before
+    /// paying it (names already embedded cost nothing).
+    pub fn uncached_tokens(&self, names: &[&str]) -> Result<usize, KnowledgeError> {
+        self.embedder.uncached_tokens(names).map_err(embed_error)
+    }
+
     /// The known-object knowledge.
     pub fn knowledge(&self) -> &'static Knowledge {
         self.knowledge

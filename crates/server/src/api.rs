@@ -123,6 +123,8 @@ pub struct Health {
     pub max_body_bytes: usize,
     /// Longest a request may take, in milliseconds.
     pub request_timeout_ms: u64,
+    /// Most tokens of names new to the server one request may ask to embed.
+    pub max_new_tokens: usize,
     /// consor's version.
     pub version: String,
 }
@@ -337,10 +339,36 @@ enum RequestErrors {
     ))]
 pub async fn arrange(State(state): State<AppState>, request: Request) -> Answer<Arrangement> {
     let placer = state.placer.clone();
+    let max = state.config.max_new_tokens;
     answer(&state, request, move |r: ArrangeRequest| {
-        placer.arrange(&r.scene, r.ask_below)
+        let scene = &r.scene;
+        let names = scene
+            .objects()
+            .iter()
+            .chain(scene.receptacles().iter().map(|r| &r.name));
+        within_embedding_budget(&placer, names, max)?;
+        placer.arrange(scene, r.ask_below)
     })
     .await
+}
+
+/// Refuses a request whose names new to the server would take more than `max` tokens
+/// to embed, before embedding any (tokenizing is cheap; embedding 500 new names of 200
+/// characters took both cores for seconds).
+fn within_embedding_budget<'a>(
+    placer: &consor_service::Placer,
+    names: impl Iterator<Item = &'a String>,
+    max: usize,
+) -> Result<(), ServiceError> {
+    let names: Vec<&str> = names.map(|n| n.trim()).collect();
+    let tokens = placer.vocabulary().uncached_tokens(&names)?;
+    if tokens > max {
+        return Err(ServiceError::Limit(format!(
+            "the names new to this server would take {tokens} tokens to embed; at most {max} \
+             are taken in one request (send fewer new names at once)"
+        )));
+    }
+    Ok(())
 }
 
 /// What consor knows or infers about names (the `consor knowledge --json` entries).
@@ -353,7 +381,11 @@ pub async fn arrange(State(state): State<AppState>, request: Request) -> Answer<
     ))]
 pub async fn knowledge(State(state): State<AppState>, request: Request) -> Answer<Vec<Value>> {
     let placer = state.placer.clone();
+    let max = state.config.max_new_tokens;
     answer(&state, request, move |r: KnowledgeRequest| {
+        if r.names.len() <= answers::MAX_NAMES {
+            within_embedding_budget(&placer, r.names.iter(), max)?;
+        }
         let v = placer.vocabulary();
         let described = answers::describe(v, &r.names)?;
         Ok(described
@@ -419,6 +451,7 @@ pub async fn health(State(state): State<AppState>) -> Json<Health> {
         probabilities: state.placer.gives_probabilities(),
         limits: state.placer.limits(),
         max_body_bytes: state.config.max_body_bytes,
+        max_new_tokens: state.config.max_new_tokens,
         request_timeout_ms: u64::try_from(state.config.request_timeout.as_millis())
             .unwrap_or(u64::MAX),
         version: env!("CARGO_PKG_VERSION").to_string(),

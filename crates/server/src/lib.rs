@@ -42,6 +42,10 @@ pub struct ServerConfig {
     pub concurrency: usize,
     /// Scenes placed at once (CPU work); other requests wait their turn.
     pub workers: usize,
+    /// Most tokens of names new to the server that one request may ask to embed
+    /// (422 beyond, before any is embedded): what a request can cost, bounded before
+    /// it is paid.
+    pub max_new_tokens: usize,
 }
 
 impl Default for ServerConfig {
@@ -53,6 +57,7 @@ impl Default for ServerConfig {
             header_timeout: Duration::from_secs(5),
             concurrency: 256,
             workers: std::thread::available_parallelism().map_or(2, |n| n.get()),
+            max_new_tokens: 8192,
         }
     }
 }

@@ -36,9 +36,7 @@ async fn a_small_run_counts_every_request_and_refuses_every_hostile_one() {
         requests: 300,
         hostile: true,
         phase_limit: Duration::from_secs(60),
-        // the embedding-cost client runs alone, below: on 2 cores it delays good
-        // clients past this server's 1 s timeout
-        hostile_kinds: &HOSTILE_KINDS[..5],
+        hostile_kinds: HOSTILE_KINDS,
     };
     let report = run(server.addr, None, &config, done.clone()).await.unwrap();
     assert_eq!(report.quiet.requests, 300);
@@ -50,7 +48,7 @@ async fn a_small_run_counts_every_request_and_refuses_every_hostile_one() {
     assert_eq!(attack.requests, 300);
     assert_eq!(attack.errors, 0);
     assert_eq!(done.load(std::sync::atomic::Ordering::Relaxed), 600);
-    assert_eq!(report.hostile.len(), 5);
+    assert_eq!(report.hostile.len(), 6);
     for h in &report.hostile {
         assert!(h.attempts >= 1, "{h:?}");
         assert!(h.refused_every_time(), "{h:?}");
@@ -67,14 +65,18 @@ async fn a_small_run_counts_every_request_and_refuses_every_hostile_one() {
     assert!(codes("truncated JSON").contains_key(&400));
     assert!(codes("10,000-object scene").contains_key(&422));
     assert!(codes("1 MiB of empty receptacles").contains_key(&422));
+    // over the new-token budget: refused before any is embedded
+    assert!(codes("500 new 200-character names").contains_key(&422));
     assert!(report.healthy_after);
     assert!(report.memory.is_none());
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn new_names_past_the_timeout_get_408_and_the_server_keeps_serving() {
+    // without the new-token budget, the timeout and the embedding deadline bound them
     let server = start(ServerConfig {
         request_timeout: Duration::from_millis(1000),
+        max_new_tokens: usize::MAX,
         ..ServerConfig::default()
     })
     .await;

@@ -36,6 +36,10 @@ pub struct Args {
     /// Scenes placed at once (default: one per core).
     #[arg(long, default_value_t = ServerConfig::default().workers)]
     workers: usize,
+    /// Most tokens of names new to the server one request may ask to embed (422
+    /// beyond, refused before embedding any).
+    #[arg(long, default_value_t = ServerConfig::default().max_new_tokens)]
+    max_new_tokens: usize,
 }
 
 /// Runs the command until SIGINT or SIGTERM.
@@ -50,6 +54,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
         request_timeout: Duration::from_millis(args.timeout_ms),
         concurrency: args.concurrency,
         workers: args.workers,
+        max_new_tokens: args.max_new_tokens,
         ..ServerConfig::default()
     };
     let choice = ModelChoice::parse(&args.model).map_err(service_failure)?;
