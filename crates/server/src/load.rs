@@ -457,6 +457,18 @@ async fn raw_attempt(
     status
 }
 
+/// A request sent whole, 64 KiB at a time: its status, or `None` if cut.
+async fn whole(addr: SocketAddr, head: String, body: &str) -> Option<u16> {
+    raw_attempt(
+        addr,
+        head,
+        body.as_bytes().to_vec(),
+        64 << 10,
+        Duration::ZERO,
+    )
+    .await
+}
+
 /// One hostile kind, repeated until `stop`.
 fn hostile(
     addr: SocketAddr,
@@ -494,25 +506,9 @@ fn hostile(
                     let body = vec![b' '; 10 << 20];
                     raw_attempt(addr, post(body.len()), body, 64 << 10, Duration::ZERO).await
                 }
-                "10,000-object scene" => {
-                    raw_attempt(
-                        addr,
-                        post(huge.len()),
-                        huge.clone().into_bytes(),
-                        64 << 10,
-                        Duration::ZERO,
-                    )
-                    .await
-                }
+                "10,000-object scene" => whole(addr, post(huge.len()), &huge).await,
                 "1 MiB of empty receptacles" => {
-                    raw_attempt(
-                        addr,
-                        post(receptacles.len()),
-                        receptacles.clone().into_bytes(),
-                        64 << 10,
-                        Duration::ZERO,
-                    )
-                    .await
+                    whole(addr, post(receptacles.len()), &receptacles).await
                 }
                 "500 new 200-character names" => {
                     // At the object limit, every name new to the server: the embedding
@@ -529,14 +525,7 @@ fn hostile(
                     let table: Vec<String> = (250..500).map(name).collect();
                     let body =
                         serde_json::json!({"scene": {"shelf": shelf, "table": table}}).to_string();
-                    raw_attempt(
-                        addr,
-                        post(body.len()),
-                        body.into_bytes(),
-                        64 << 10,
-                        Duration::ZERO,
-                    )
-                    .await
+                    whole(addr, post(body.len()), &body).await
                 }
                 "truncated JSON" => {
                     let body = br#"{"scene": {"shelf": ["cup", "plate"], "table": ["bo"#.to_vec();
