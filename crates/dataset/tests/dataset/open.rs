@@ -70,7 +70,7 @@ fn attribute_scenes_follow_their_modifier() {
 
 #[test]
 fn housekeep_scenes_never_draw_validation_categories() {
-    let held_out: HashSet<&str> = include_str!("../../../data/housekeep-val-categories.txt")
+    let held_out: HashSet<&str> = include_str!("../../../../data/housekeep-val-categories.txt")
         .lines()
         .collect();
     assert_eq!(held_out.len(), 124);

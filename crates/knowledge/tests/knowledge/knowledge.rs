@@ -107,7 +107,7 @@ fn spec_check_values() {
 /// (`tools/nltk_wup_reference.py` wrote the fixture).
 #[test]
 fn wup_equals_nltk_for_every_pair() {
-    let text = include_str!("data/nltk_wup.json");
+    let text = include_str!("../data/nltk_wup.json");
     let v: serde_json::Value = serde_json::from_str(text).unwrap();
     let pairs = v["pairs"].as_array().unwrap();
     assert!(

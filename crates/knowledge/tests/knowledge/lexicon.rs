@@ -99,7 +99,7 @@ fn senses_prefer_physical_household_things() {
 #[test]
 fn wup_on_the_full_graph_equals_nltk_for_the_known_objects() {
     let k = Knowledge::builtin();
-    let text = include_str!("data/nltk_wup.json");
+    let text = include_str!("../data/nltk_wup.json");
     let v: serde_json::Value = serde_json::from_str(text).unwrap();
     let g = lex().graph();
     let full = |name: &str| {

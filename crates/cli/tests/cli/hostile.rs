@@ -3,9 +3,9 @@
 //! and megabyte names inside messages, nulls, broken JSON, limits, batch lines, dataset
 //! files, and usage errors. Every message must also be terminal-safe, bounded and free
 //! of panics. (The scene and dataset parsers have their own corpora, with positions, in
-//! `crates/scene/tests/malformed.rs` and `crates/dataset/tests/malformed.rs`.)
+//! `crates/scene/tests/scene/malformed.rs` and `crates/dataset/tests/dataset/malformed.rs`.)
 
-mod common;
+use crate::common;
 
 /// What a case feeds consor: a file, whose path replaces `@` in the arguments (named
 /// `input.json`, or `input.jsonl` when the argument is `@l`), or standard input.

@@ -17,7 +17,7 @@ use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 use std::process::Output;
 
-mod common;
+use crate::common;
 use std::cell::Cell;
 
 /// A valid scene in the published format.
