@@ -23,32 +23,62 @@ pub struct LoadConfig {
     pub clients: usize,
     /// Arrange requests per phase, shared among the clients.
     pub requests: usize,
-    /// Run a second phase with hostile clients beside the good ones.
-    pub hostile: bool,
     /// Longest a phase may run; the benchmark stops there and says so.
     pub phase_limit: Duration,
-    /// Which hostile clients run (of [`HOSTILE_KINDS`]), one of each.
-    pub hostile_kinds: &'static [&'static str],
+    /// The hostile clients of a second phase beside the good ones, one of each kind;
+    /// none: no second phase.
+    pub hostile: Vec<HostileKind>,
 }
 
-/// Every kind of hostile client: what each sends, repeated, 50 ms apart.
-pub const HOSTILE_KINDS: &[&str] = &[
-    "10 MB body",
-    "10,000-object scene",
-    "1 MiB of empty receptacles",
-    "truncated JSON",
-    "one byte a second",
-    "500 new 200-character names",
-];
+/// A kind of hostile client: what it sends, repeated, 50 ms apart.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum HostileKind {
+    /// A 10 MB body (past the body limit).
+    TenMegabyteBody,
+    /// A scene of 10,000 objects (past the object limit).
+    TenThousandObjects,
+    /// 1 MiB of empty receptacles (past the receptacle limit).
+    EmptyReceptacles,
+    /// JSON cut off in the middle.
+    TruncatedJson,
+    /// A body of 200 bytes sent one byte a second.
+    OneByteASecond,
+    /// 500 objects, every name new to the server and 200 characters long: the
+    /// embedding cost.
+    NewLongNames,
+}
+
+impl HostileKind {
+    /// Every kind, in the order the report lists them.
+    pub const ALL: [HostileKind; 6] = [
+        HostileKind::TenMegabyteBody,
+        HostileKind::TenThousandObjects,
+        HostileKind::EmptyReceptacles,
+        HostileKind::TruncatedJson,
+        HostileKind::OneByteASecond,
+        HostileKind::NewLongNames,
+    ];
+
+    /// What the report calls it.
+    pub fn label(self) -> &'static str {
+        match self {
+            HostileKind::TenMegabyteBody => "10 MB body",
+            HostileKind::TenThousandObjects => "10,000-object scene",
+            HostileKind::EmptyReceptacles => "1 MiB of empty receptacles",
+            HostileKind::TruncatedJson => "truncated JSON",
+            HostileKind::OneByteASecond => "one byte a second",
+            HostileKind::NewLongNames => "500 new 200-character names",
+        }
+    }
+}
 
 impl Default for LoadConfig {
     fn default() -> Self {
         LoadConfig {
             clients: 8,
             requests: 20_000,
-            hostile: true,
             phase_limit: Duration::from_secs(180),
-            hostile_kinds: HOSTILE_KINDS,
+            hostile: HostileKind::ALL.to_vec(),
         }
     }
 }
@@ -472,12 +502,12 @@ async fn whole(addr: SocketAddr, head: String, body: &str) -> Option<u16> {
 /// One hostile kind, repeated until `stop`.
 fn hostile(
     addr: SocketAddr,
-    kind: &'static str,
+    kind: HostileKind,
     stop: Arc<AtomicBool>,
 ) -> tokio::task::JoinHandle<Hostile> {
     tokio::spawn(async move {
         let mut report = Hostile {
-            kind: kind.to_string(),
+            kind: kind.label().to_string(),
             attempts: 0,
             answered: BTreeMap::new(),
             cut: 0,
@@ -502,15 +532,15 @@ fn hostile(
                 format!("POST /v1/arrange HTTP/1.1\r\nhost: {addr}\r\ncontent-type: application/json\r\ncontent-length: {len}\r\nconnection: close\r\n\r\n")
             };
             let status = match kind {
-                "10 MB body" => {
+                HostileKind::TenMegabyteBody => {
                     let body = vec![b' '; 10 << 20];
                     raw_attempt(addr, post(body.len()), body, 64 << 10, Duration::ZERO).await
                 }
-                "10,000-object scene" => whole(addr, post(huge.len()), &huge).await,
-                "1 MiB of empty receptacles" => {
+                HostileKind::TenThousandObjects => whole(addr, post(huge.len()), &huge).await,
+                HostileKind::EmptyReceptacles => {
                     whole(addr, post(receptacles.len()), &receptacles).await
                 }
-                "500 new 200-character names" => {
+                HostileKind::NewLongNames => {
                     // At the object limit, every name new to the server: the embedding
                     // cost, cut at the request timeout.
                     let name = |i: usize| {
@@ -527,12 +557,12 @@ fn hostile(
                         serde_json::json!({"scene": {"shelf": shelf, "table": table}}).to_string();
                     whole(addr, post(body.len()), &body).await
                 }
-                "truncated JSON" => {
+                HostileKind::TruncatedJson => {
                     let body = br#"{"scene": {"shelf": ["cup", "plate"], "table": ["bo"#.to_vec();
                     raw_attempt(addr, post(body.len()), body, 1024, Duration::ZERO).await
                 }
-                // "one byte a second": declares 200 bytes and sends one a second.
-                _ => {
+                // declares 200 bytes and sends one a second
+                HostileKind::OneByteASecond => {
                     let body = vec![b' '; 200];
                     raw_attempt(addr, post(body.len()), body, 1, Duration::from_secs(1)).await
                 }
@@ -612,12 +642,12 @@ pub async fn run(
     let quiet = phase(addr, bodies.clone(), config, done.clone()).await;
     let after_quiet = pid.and_then(rss_mib);
     let cpu_after_quiet = pid.and_then(cpu_seconds);
-    let (under_attack, hostiles) = if config.hostile {
+    let (under_attack, hostiles) = if !config.hostile.is_empty() {
         let stop = Arc::new(AtomicBool::new(false));
         let tasks: Vec<_> = config
-            .hostile_kinds
+            .hostile
             .iter()
-            .map(|k| hostile(addr, k, stop.clone()))
+            .map(|&k| hostile(addr, k, stop.clone()))
             .collect();
         let good = phase(addr, bodies.clone(), config, done).await;
         stop.store(true, Ordering::Relaxed);

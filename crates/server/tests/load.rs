@@ -4,7 +4,7 @@
 mod common;
 
 use common::start;
-use consor_server::load::{run, scenes, LoadConfig, HOSTILE_KINDS};
+use consor_server::load::{run, scenes, HostileKind, LoadConfig};
 use consor_server::ServerConfig;
 use std::sync::atomic::AtomicUsize;
 use std::sync::Arc;
@@ -34,9 +34,8 @@ async fn a_small_run_counts_every_request_and_refuses_every_hostile_one() {
     let config = LoadConfig {
         clients: 2,
         requests: 300,
-        hostile: true,
         phase_limit: Duration::from_secs(60),
-        hostile_kinds: HOSTILE_KINDS,
+        hostile: HostileKind::ALL.to_vec(),
     };
     let report = run(server.addr, None, &config, done.clone()).await.unwrap();
     assert_eq!(report.quiet.requests, 300);
@@ -83,9 +82,8 @@ async fn new_names_past_the_timeout_get_408_and_the_server_keeps_serving() {
     let config = LoadConfig {
         clients: 1,
         requests: 50,
-        hostile: true,
         phase_limit: Duration::from_secs(60),
-        hostile_kinds: &["500 new 200-character names"],
+        hostile: vec![HostileKind::NewLongNames],
     };
     let report = run(server.addr, None, &config, Arc::new(AtomicUsize::new(0)))
         .await

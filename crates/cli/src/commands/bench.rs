@@ -6,6 +6,7 @@ use consor_dataset::{generate, DatasetConfig, SplitName};
 use consor_knowledge::Knowledge;
 use consor_model::bench::bench;
 use consor_model::config::{Preset, TrainConfig};
+use consor_server::load::HostileKind;
 
 /// Arguments of `consor bench`.
 #[derive(clap::Args)]
@@ -54,7 +55,11 @@ pub fn run(args: Args) -> Result<(), Failure> {
             &consor_server::load::LoadConfig {
                 clients: args.clients,
                 requests: args.requests,
-                hostile: !args.quiet_only,
+                hostile: if args.quiet_only {
+                    Vec::new()
+                } else {
+                    HostileKind::ALL.to_vec()
+                },
                 ..Default::default()
             },
             args.json,

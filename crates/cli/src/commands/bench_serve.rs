@@ -39,7 +39,7 @@ pub fn run(config: &LoadConfig, json: bool) -> Result<(), Failure> {
         .and_then(|a| a.parse().ok())
         .ok_or_else(|| anyhow::anyhow!("consor serve did not print its address: {line:?}"))?;
     let done = Arc::new(AtomicUsize::new(0));
-    let phases = if config.hostile { 2 } else { 1 };
+    let phases = if config.hostile.is_empty() { 1 } else { 2 };
     let bar = if std::io::stderr().is_terminal() && !json {
         let bar = ProgressBar::new((config.requests * phases) as u64);
         bar.set_style(
