@@ -534,9 +534,11 @@ impl CachedEmbedder {
         Ok(found.into_iter().flatten().collect())
     }
 
-    /// Tokens the texts not cached yet would take to embed (each distinct text once):
-    /// what embedding them will cost, known before paying it.
-    pub fn uncached_tokens(&self, texts: &[&str]) -> Result<usize, EmbedError> {
+    /// Whether the texts not cached yet would take more than `max` tokens to embed
+    /// (each distinct text once): what embedding them will cost, known before paying
+    /// it. Texts are tokenized in order only until the count passes `max`, so a
+    /// request far over the budget is refused for a fraction of its tokenizing.
+    pub fn uncached_tokens_exceed(&self, texts: &[&str], max: usize) -> Result<bool, EmbedError> {
         let missing: Vec<&str> = {
             let cache = self.cache.lock().unwrap_or_else(|p| p.into_inner());
             let mut seen = std::collections::HashSet::new();
@@ -546,7 +548,14 @@ impl CachedEmbedder {
                 .filter(|t| !cache.contains(*t) && seen.insert(*t))
                 .collect()
         };
-        missing.iter().map(|t| self.embedder.token_count(t)).sum()
+        let mut tokens = 0;
+        for t in missing {
+            tokens += self.embedder.token_count(t)?;
+            if tokens > max {
+                return Ok(true);
+            }
+        }
+        Ok(false)
     }
 
     /// How many distinct texts are cached.

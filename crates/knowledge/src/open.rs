@@ -286,10 +286,16 @@ impl Vocabulary {
         self.embedder.embedder().model()
     }
 
-    /// Tokens the names not embedded yet would take to embed: their cost, before
-    /// paying it (names already embedded cost nothing).
-    pub fn uncached_tokens(&self, names: &[&str]) -> Result<usize, KnowledgeError> {
-        self.embedder.uncached_tokens(names).map_err(embed_error)
+    /// Whether the names not embedded yet would take more than `max` tokens to
+    /// embed: their cost, before paying it (names already embedded cost nothing).
+    pub fn uncached_tokens_exceed(
+        &self,
+        names: &[&str],
+        max: usize,
+    ) -> Result<bool, KnowledgeError> {
+        self.embedder
+            .uncached_tokens_exceed(names, max)
+            .map_err(embed_error)
     }
 
     /// The known-object knowledge.

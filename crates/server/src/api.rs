@@ -353,19 +353,18 @@ pub async fn arrange(State(state): State<AppState>, request: Request) -> Answer<
 }
 
 /// Refuses a request whose names new to the server would take more than `max` tokens
-/// to embed, before embedding any (tokenizing is cheap; embedding 500 new names of 200
-/// characters took both cores for seconds).
+/// to embed, before embedding any (embedding 500 new names of 200 characters took both
+/// cores for seconds; tokenizing all of them took 43 ms, so it stops past `max`).
 fn within_embedding_budget<'a>(
     placer: &consor_service::Placer,
     names: impl Iterator<Item = &'a String>,
     max: usize,
 ) -> Result<(), ServiceError> {
     let names: Vec<&str> = names.map(|n| n.trim()).collect();
-    let tokens = placer.vocabulary().uncached_tokens(&names)?;
-    if tokens > max {
+    if placer.vocabulary().uncached_tokens_exceed(&names, max)? {
         return Err(ServiceError::Limit(format!(
-            "the names new to this server would take {tokens} tokens to embed; at most {max} \
-             are taken in one request (send fewer new names at once)"
+            "the names new to this server would take more than {max} tokens to embed, the \
+             most taken in one request (send fewer new names at once)"
         )));
     }
     Ok(())
