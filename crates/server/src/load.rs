@@ -512,20 +512,24 @@ fn hostile(
             answered: BTreeMap::new(),
             cut: 0,
         };
-        let huge: String = {
-            let names: Vec<String> = (0..10_000).map(|i| format!("object {i}")).collect();
-            serde_json::json!({"scene": {"shelf": ["cup"], "table": names}}).to_string()
-        };
-        // 1 MiB of empty receptacles, and the scene's table.
-        let receptacles: String = {
-            let mut body = String::from("{\"scene\": {");
-            let mut i = 0;
-            while body.len() < (1 << 20) - 40 {
-                body.push_str(&format!("\"r{i}\": [], "));
-                i += 1;
+        // The one fixed body the kinds that repeat a body send, made once.
+        let fixed: String = match kind {
+            HostileKind::TenThousandObjects => {
+                let names: Vec<String> = (0..10_000).map(|i| format!("object {i}")).collect();
+                serde_json::json!({"scene": {"shelf": ["cup"], "table": names}}).to_string()
             }
-            body.push_str("\"table\": [\"cup\"]}}");
-            body
+            // 1 MiB of empty receptacles, and the scene's table.
+            HostileKind::EmptyReceptacles => {
+                let mut body = String::from("{\"scene\": {");
+                let mut i = 0;
+                while body.len() < (1 << 20) - 40 {
+                    body.push_str(&format!("\"r{i}\": [], "));
+                    i += 1;
+                }
+                body.push_str("\"table\": [\"cup\"]}}");
+                body
+            }
+            _ => String::new(),
         };
         while !stop.load(Ordering::Relaxed) {
             let post = |len: usize| {
@@ -536,9 +540,8 @@ fn hostile(
                     let body = vec![b' '; 10 << 20];
                     raw_attempt(addr, post(body.len()), body, 64 << 10, Duration::ZERO).await
                 }
-                HostileKind::TenThousandObjects => whole(addr, post(huge.len()), &huge).await,
-                HostileKind::EmptyReceptacles => {
-                    whole(addr, post(receptacles.len()), &receptacles).await
+                HostileKind::TenThousandObjects | HostileKind::EmptyReceptacles => {
+                    whole(addr, post(fixed.len()), &fixed).await
                 }
                 HostileKind::NewLongNames => {
                     // At the object limit, every name new to the server: the embedding
