@@ -36,7 +36,9 @@ use encoder::{Architecture, Encoder, EncoderConfig};
 use std::collections::HashMap;
 use std::path::PathBuf;
 use std::sync::{Mutex, OnceLock};
-use tokenizers::{Tokenizer, TruncationParams};
+use tokenizers::{
+    ModelWrapper, NormalizerWrapper, PreTokenizerWrapper, Tokenizer, TruncationParams,
+};
 
 const MINILM_WEIGHTS: &[u8] = include_bytes!("../../../models/minilm/model.f16.safetensors");
 const MINILM_TOKENIZER: &[u8] = include_bytes!("../../../models/minilm/tokenizer.json");
@@ -201,6 +203,9 @@ pub struct Embedder {
     words: WordTable,
     encoder: Encoder,
     tokenizer: Tokenizer,
+    /// Whether the tokenizer is BERT's pipeline (BERT's normalizer and pre-tokenizer,
+    /// WordPiece), for which [`Embedder::token_lower_bound`] holds.
+    bert_pieces: bool,
     device: Device,
 }
 
@@ -271,11 +276,19 @@ impl Embedder {
                 ..TruncationParams::default()
             }))
             .map_err(|e| EmbedError::Load(e.to_string()))?;
+        let bert_pieces = matches!(
+            tokenizer.get_normalizer(),
+            Some(NormalizerWrapper::BertNormalizer(_))
+        ) && matches!(
+            tokenizer.get_pre_tokenizer(),
+            Some(PreTokenizerWrapper::BertPreTokenizer(_))
+        ) && matches!(tokenizer.get_model(), ModelWrapper::WordPiece(_));
         Ok(Embedder {
             model,
             words,
             encoder,
             tokenizer,
+            bert_pieces,
             device,
         })
     }
@@ -307,6 +320,42 @@ impl Embedder {
             .encode(text, true)
             .map(|e| e.get_ids().len())
             .map_err(|e| EmbedError::Tokenize(e.to_string()))
+    }
+
+    /// At most [`Embedder::token_count`] of `text`, found without tokenizing: a scan
+    /// of its bytes, a hundred times cheaper than the tokenizer.
+    //
+    // Hand-written because no tokenizer offers a bound. BERT's pipeline splits words
+    // at whitespace and makes each punctuation mark a word of its own; every word that
+    // keeps a character through normalization is at least one token ([UNK] at worst).
+    // ASCII letters and digits survive normalization (lowercased), ASCII punctuation is
+    // BERT's punctuation, and nothing else can join two words, so the bound counts each
+    // ASCII punctuation mark and each run between ASCII whitespace and punctuation that
+    // holds an ASCII letter or digit, and at most the truncation's length. Other characters may split words further (more tokens) or
+    // vanish (accents, zero-width marks), so they count nothing.
+    pub fn token_lower_bound(&self, text: &str) -> usize {
+        if !self.bert_pieces {
+            return 0;
+        }
+        let mut words = 0;
+        let mut in_word = false;
+        for b in text.bytes() {
+            // BERT's whitespace once control characters are dropped (form feed is one)
+            if matches!(b, b' ' | b'\t' | b'\n' | b'\r') {
+                in_word = false;
+            } else if b.is_ascii_punctuation() {
+                words += 1;
+                in_word = false;
+            } else if b.is_ascii_alphanumeric() && !in_word {
+                words += 1;
+                in_word = true;
+            }
+        }
+        let max = self
+            .tokenizer
+            .get_truncation()
+            .map_or(usize::MAX, |t| t.max_length);
+        words.min(max)
     }
 
     /// Unit-length embeddings of the texts, one row of [`Embedder::dim`] values each,
@@ -536,8 +585,8 @@ impl CachedEmbedder {
 
     /// Whether the texts not cached yet would take more than `max` tokens to embed
     /// (each distinct text once): what embedding them will cost, known before paying
-    /// it. Texts are tokenized in order only until the count passes `max`, so a
-    /// request far over the budget is refused for a fraction of its tokenizing.
+    /// it. When [`Embedder::token_lower_bound`] already passes `max` nothing is
+    /// tokenized; otherwise texts are tokenized in order only until the count does.
     pub fn uncached_tokens_exceed(&self, texts: &[&str], max: usize) -> Result<bool, EmbedError> {
         let missing: Vec<&str> = {
             let cache = self.cache.lock().unwrap_or_else(|p| p.into_inner());
@@ -548,6 +597,14 @@ impl CachedEmbedder {
                 .filter(|t| !cache.contains(*t) && seen.insert(*t))
                 .collect()
         };
+        // The bound first: a request far over the budget is refused without tokenizing.
+        let bound: usize = missing
+            .iter()
+            .map(|t| self.embedder.token_lower_bound(t))
+            .sum();
+        if bound > max {
+            return Ok(true);
+        }
         let mut tokens = 0;
         for t in missing {
             tokens += self.embedder.token_count(t)?;

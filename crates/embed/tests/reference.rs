@@ -235,3 +235,50 @@ fn a_passed_deadline_stops_embedding_and_a_future_one_does_not() {
         assert!(cosine(v, alone) > 0.99999, "{name}");
     }
 }
+
+#[test]
+fn the_token_lower_bound_counts_words_and_punctuation_only() {
+    for m in [EmbeddingModel::MiniLm, EmbeddingModel::MpNet] {
+        let e = model(m);
+        // (text, words and punctuation marks counted by hand)
+        for (text, words) in [
+            ("cup", 1),
+            ("coffee mug", 2),
+            ("Folgers instant coffee", 3),
+            ("a.b", 3),
+            ("don't", 3),
+            ("  spaced\tout\nwords\r ", 3),
+            ("café au lait", 3),
+            // one word whatever is inside it that is not ASCII
+            ("aéb", 1),
+            // accents and zero-width marks alone may vanish: nothing counted
+            ("\u{301}\u{301} \u{200b}", 0),
+            // a form feed is dropped as a control character, not a space
+            ("a\u{c}b", 1),
+            ("", 0),
+        ] {
+            assert_eq!(e.token_lower_bound(text), words, "{m}: {text:?}");
+            assert!(words <= e.token_count(text).unwrap(), "{m}: {text:?}");
+        }
+        // never more than the truncation keeps
+        let long = "a ".repeat(1000);
+        let kept = e.token_count(&long).unwrap();
+        assert_eq!(e.token_lower_bound(&long), kept.min(1000));
+        assert!(kept < 1000);
+    }
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(400))]
+    #[test]
+    fn the_token_lower_bound_never_passes_the_token_count(
+        text in "[a-zA-Z0-9 .,'!\\-_()\\t\\n\u{c}\u{0}éÉ\u{301}\u{200b}\u{a0}\u{37e}\u{212a}İß中文日本語한국어😀]{0,80}"
+    ) {
+        for m in [EmbeddingModel::MiniLm, EmbeddingModel::MpNet] {
+            let e = model(m);
+            let bound = e.token_lower_bound(&text);
+            let count = e.token_count(&text).unwrap();
+            proptest::prop_assert!(bound <= count, "{}: {:?}: {} > {}", m, text, bound, count);
+        }
+    }
+}

@@ -22,7 +22,7 @@ pub use error::{json_message, SceneError};
 pub use json::{parse_scene, ObjectName};
 pub use named::{
     parse_named_scene, parse_named_scene_within, within_limits, KeyStyle, NamedScene, ReadLimits,
-    Receptacle,
+    Receptacle, SceneOptions, SceneWith,
 };
 pub use schema::{Partition, Schema};
 pub use sed::scene_edit_distance;

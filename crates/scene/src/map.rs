@@ -56,10 +56,28 @@ macro_rules! deserialize_via_map {
 pub fn optional<'de, D: Deserializer<'de>, T: serde::Deserialize<'de>>(
     d: D,
 ) -> Result<Option<T>, D::Error> {
+    not_null(d).map(Some)
+}
+
+/// A value read with null refused, in the words of [`optional`].
+pub fn not_null<'de, D: Deserializer<'de>, T: serde::Deserialize<'de>>(
+    d: D,
+) -> Result<T, D::Error> {
     match <Option<T> as serde::Deserialize>::deserialize(d)? {
-        Some(v) => Ok(Some(v)),
+        Some(v) => Ok(v),
         None => Err(serde::de::Error::custom(
             "null for an optional key: give a value, or leave the key out",
         )),
+    }
+}
+
+/// A value that may be left out but is not null when given: read with [`not_null`]
+/// (for keys read by hand, as `map.next_value::<NotNull<T>>()`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NotNull<T>(pub T);
+
+impl<'de, T: serde::Deserialize<'de>> serde::Deserialize<'de> for NotNull<T> {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        not_null(d).map(NotNull)
     }
 }

@@ -56,8 +56,8 @@ thread_local! {
 /// whether a scene was refused for a limit.
 //
 // serde's `Deserialize` takes no arguments, and a `DeserializeSeed` would have to be
-// threaded through every type a scene is read inside (the server's requests flatten
-// it), so the limits are scoped to the thread for the call instead.
+// threaded through every type a scene is read inside (a request, a dataset line), so
+// the limits are scoped to the thread for the call instead.
 pub fn within_limits<T>(limits: ReadLimits, read: impl FnOnce() -> T) -> (T, bool) {
     struct Restore(Option<ReadLimits>, bool);
     impl Drop for Restore {
@@ -506,38 +506,87 @@ impl<'de> FromJsonMap<'de> for ReceptacleMap {
     }
 }
 
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawNamedScene {
-    #[serde(default, deserialize_with = "crate::map::optional")]
-    objects: Option<Vec<ObjectText>>,
-    scene: ReceptacleMap,
-    /// `consor arrange --json` adds its placements, questions, rules and method; reading its output back
-    /// ignores them.
-    #[allow(dead_code)]
-    placements: Option<de::IgnoredAny>,
-    #[allow(dead_code)]
-    method: Option<de::IgnoredAny>,
-    #[allow(dead_code)]
-    ask: Option<de::IgnoredAny>,
-    #[allow(dead_code)]
-    rules: Option<de::IgnoredAny>,
+/// The keys a request adds to a scene's JSON object beside the scene's own
+/// (`"ask_below"` beside `"objects"` and `"scene"`), read by [`SceneWith`] in the
+/// scene's one pass.
+pub trait SceneOptions<'de>: Default {
+    /// The added keys.
+    const KEYS: &'static [&'static str];
+    /// Reads the value of `key`, one of [`Self::KEYS`] (refusing a second one).
+    fn read_value<A: MapAccess<'de>>(&mut self, key: &str, map: &mut A) -> Result<(), A::Error>;
 }
 
-crate::deserialize_via_map!(NamedScene);
+/// No added keys: a scene alone.
+impl<'de> SceneOptions<'de> for () {
+    const KEYS: &'static [&'static str] = &[];
+    fn read_value<A: MapAccess<'de>>(&mut self, key: &str, _: &mut A) -> Result<(), A::Error> {
+        Err(de::Error::unknown_field(key, &[]))
+    }
+}
 
-impl<'de> FromJsonMap<'de> for NamedScene {
+/// A scene and the options a request adds beside its keys, in one JSON object.
+///
+/// Read in one pass, so the read limits ([`within_limits`]) stop it where it passes
+/// one: serde's `flatten` would first copy the whole object into memory.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneWith<O> {
+    /// The scene.
+    pub scene: NamedScene,
+    /// The added keys' values.
+    pub options: O,
+}
+
+/// Keys of `consor arrange --json`'s output, ignored when it is read back as a scene.
+const OUTPUT_KEYS: [&str; 4] = ["placements", "method", "ask", "rules"];
+
+impl<'de, O: SceneOptions<'de>> FromJsonMap<'de> for SceneWith<O> {
     const EXPECTING: &'static str =
         r#"a scene: {"objects": [...], "scene": {"pantry": [...], "table": [...]}}"#;
 
-    fn from_map<A: MapAccess<'de>>(map: A) -> Result<NamedScene, A::Error> {
-        let raw = RawNamedScene::deserialize(de::value::MapAccessDeserializer::new(map))?;
+    fn from_map<A: MapAccess<'de>>(mut map: A) -> Result<SceneWith<O>, A::Error> {
+        let mut listed: Option<Vec<ObjectText>> = None;
+        let mut scene: Option<ReceptacleMap> = None;
+        let mut options = O::default();
+        let mut ignored = [false; OUTPUT_KEYS.len()];
+        while let Some(key) = map.next_key::<std::borrow::Cow<'de, str>>()? {
+            match key.as_ref() {
+                "objects" if listed.is_some() => return Err(de::Error::duplicate_field("objects")),
+                "objects" => {
+                    listed = Some(map.next_value::<crate::map::NotNull<Vec<ObjectText>>>()?.0)
+                }
+                "scene" if scene.is_some() => return Err(de::Error::duplicate_field("scene")),
+                "scene" => scene = Some(map.next_value()?),
+                k if O::KEYS.contains(&k) => options.read_value(k, &mut map)?,
+                k => match OUTPUT_KEYS.iter().position(|o| *o == k) {
+                    Some(i) if ignored[i] => {
+                        return Err(de::Error::duplicate_field(OUTPUT_KEYS[i]))
+                    }
+                    Some(i) => {
+                        ignored[i] = true;
+                        map.next_value::<de::IgnoredAny>()?;
+                    }
+                    None => {
+                        let expected: Vec<String> = ["objects", "scene"]
+                            .iter()
+                            .chain(O::KEYS)
+                            .chain(&OUTPUT_KEYS)
+                            .map(|k| format!("`{k}`"))
+                            .collect();
+                        // serde's own wording for an unknown field
+                        return Err(de::Error::custom(format_args!(
+                            "unknown field `{k}`, expected one of {}",
+                            expected.join(", ")
+                        )));
+                    }
+                },
+            }
+        }
         let ReceptacleMap {
             receptacles,
             table,
             style,
-        } = raw.scene;
-        let objects = match raw.objects {
+        } = scene.ok_or_else(|| de::Error::missing_field("scene"))?;
+        let objects = match listed {
             Some(o) => {
                 if let Some(l) = LIMITS.get().filter(|l| o.len() > l.max_objects) {
                     PASSED.set(true);
@@ -556,7 +605,21 @@ impl<'de> FromJsonMap<'de> for NamedScene {
                 .cloned()
                 .collect(),
         };
-        NamedScene::checked(objects, receptacles, table, style).map_err(de::Error::custom)
+        let scene =
+            NamedScene::checked(objects, receptacles, table, style).map_err(de::Error::custom)?;
+        Ok(SceneWith { scene, options })
+    }
+}
+
+impl<'de, O: SceneOptions<'de>> Deserialize<'de> for SceneWith<O> {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        crate::map::deserialize_map(d)
+    }
+}
+
+impl<'de> Deserialize<'de> for NamedScene {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        SceneWith::<()>::deserialize(d).map(|s| s.scene)
     }
 }
 

@@ -8,10 +8,12 @@ use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use axum::{Json, Router};
 use consor_knowledge::{user_text, Knowledge};
-use consor_scene::NamedScene;
+use consor_scene::map::NotNull;
+use consor_scene::{NamedScene, SceneOptions, SceneWith};
 use consor_service::{answers, Arrangement, Limits, ServiceError};
 use http_body_util::BodyExt;
-use serde::{Deserialize, Serialize};
+use serde::de::MapAccess;
+use serde::{Deserialize, Deserializer, Serialize};
 use serde_json::Value;
 use tower::ServiceBuilder;
 use utoipa::ToSchema;
@@ -64,15 +66,74 @@ impl IntoResponse for ApiError {
 }
 
 /// `POST /v1/arrange`: a scene (either key style), and optionally `ask_below`.
-#[derive(Debug, Deserialize, ToSchema)]
+///
+/// Read as a [`SceneWith`] in one pass (the scene's read limits stop it where it passes
+/// one); the serde attributes describe its JSON for the OpenAPI document.
+#[derive(Debug, ToSchema)]
 pub struct ArrangeRequest {
     /// Leave objects whose probability is under this on the table and ask about them.
-    #[serde(default, deserialize_with = "consor_scene::map::optional")]
+    #[serde(default)]
     pub ask_below: Option<f64>,
     /// The scene: `{"objects"?: [...], "scene": {"pantry": [...], "table": [...]}}`.
     #[serde(flatten)]
     #[schema(value_type = consor_service::SceneJson)]
     pub scene: NamedScene,
+}
+
+/// The one optional key a request adds beside a scene's keys.
+trait OptionKey {
+    /// Its name.
+    const KEY: &'static str;
+    /// Its value.
+    type Value;
+}
+
+/// The value of `K`, read in the scene's pass ([`SceneWith`]).
+struct Beside<K: OptionKey>(Option<K::Value>);
+
+impl<K: OptionKey> Default for Beside<K> {
+    fn default() -> Self {
+        Beside(None)
+    }
+}
+
+impl<'de, K: OptionKey> SceneOptions<'de> for Beside<K>
+where
+    K::Value: Deserialize<'de>,
+{
+    const KEYS: &'static [&'static str] = &[K::KEY];
+    fn read_value<A: MapAccess<'de>>(&mut self, _: &str, map: &mut A) -> Result<(), A::Error> {
+        if self.0.is_some() {
+            return Err(serde::de::Error::duplicate_field(K::KEY));
+        }
+        self.0 = Some(map.next_value::<NotNull<K::Value>>()?.0);
+        Ok(())
+    }
+}
+
+/// A scene and the value of `K` beside it.
+fn scene_beside<'de, K: OptionKey, D: Deserializer<'de>>(
+    d: D,
+) -> Result<(NamedScene, Option<K::Value>), D::Error>
+where
+    K::Value: Deserialize<'de>,
+{
+    let SceneWith { scene, options } = SceneWith::<Beside<K>>::deserialize(d)?;
+    Ok((scene, options.0))
+}
+
+struct AskBelow;
+
+impl OptionKey for AskBelow {
+    const KEY: &'static str = "ask_below";
+    type Value = f64;
+}
+
+impl<'de> Deserialize<'de> for ArrangeRequest {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let (scene, ask_below) = scene_beside::<AskBelow, D>(d)?;
+        Ok(ArrangeRequest { ask_below, scene })
+    }
 }
 
 /// `POST /v1/knowledge`.
@@ -91,16 +152,30 @@ pub struct SchemasRequest {
     pub objects: Vec<String>,
 }
 
-/// `POST /v1/draw`: a scene, and optionally a title.
-#[derive(Debug, Deserialize, ToSchema)]
+/// `POST /v1/draw`: a scene, and optionally a title (read as [`ArrangeRequest`] is).
+#[derive(Debug, ToSchema)]
 pub struct DrawRequest {
     /// The picture's title.
-    #[serde(default, deserialize_with = "consor_scene::map::optional")]
+    #[serde(default)]
     pub title: Option<String>,
     /// The scene, as for `/v1/arrange`.
     #[serde(flatten)]
     #[schema(value_type = consor_service::SceneJson)]
     pub scene: NamedScene,
+}
+
+struct Title;
+
+impl OptionKey for Title {
+    const KEY: &'static str = "title";
+    type Value = String;
+}
+
+impl<'de> Deserialize<'de> for DrawRequest {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let (scene, title) = scene_beside::<Title, D>(d)?;
+        Ok(DrawRequest { title, scene })
+    }
 }
 
 /// `GET /v1/health`.

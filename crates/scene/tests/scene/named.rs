@@ -228,3 +228,61 @@ fn other_hostile_shapes_are_refused_as_they_are_met() {
         "the message quotes the name bounded: {e}"
     );
 }
+
+/// A request's added key for the tests: `"note"`, any text.
+#[derive(Debug, Default, PartialEq)]
+struct Note(Option<String>);
+
+impl<'de> consor_scene::SceneOptions<'de> for Note {
+    const KEYS: &'static [&'static str] = &["note"];
+    fn read_value<A: serde::de::MapAccess<'de>>(
+        &mut self,
+        _: &str,
+        map: &mut A,
+    ) -> Result<(), A::Error> {
+        self.0 = Some(map.next_value::<consor_scene::map::NotNull<String>>()?.0);
+        Ok(())
+    }
+}
+
+fn with_note(text: &str) -> Result<consor_scene::SceneWith<Note>, String> {
+    let (read, _) = consor_scene::within_limits(LIMITS, || {
+        serde_json::from_str::<consor_scene::SceneWith<Note>>(text)
+    });
+    read.map_err(|e| e.to_string())
+}
+
+#[test]
+fn a_requests_own_keys_are_read_beside_the_scene_in_one_pass() {
+    let read =
+        with_note(r#"{"note": "hall", "scene": {"hook": ["coat"], "table": ["scarf"]}}"#).unwrap();
+    assert_eq!(read.options, Note(Some("hall".to_string())));
+    assert_eq!(read.scene.receptacles()[0].name, "hook");
+    assert_eq!(read.scene.table(), ["scarf"]);
+    let read = with_note(r#"{"scene": {"hook": ["coat"], "table": []}}"#).unwrap();
+    assert_eq!(read.options, Note(None));
+    assert_eq!(
+        with_note(r#"{"note": null, "scene": {"hook": ["coat"]}}"#).unwrap_err(),
+        "null for an optional key: give a value, or leave the key out at line 1 column 13"
+    );
+    assert_eq!(
+        with_note(r#"{"scene": {"hook": ["coat"]}, "colour": 1}"#).unwrap_err(),
+        "unknown field `colour`, expected one of `objects`, `scene`, `note`, `placements`, \
+         `method`, `ask`, `rules` at line 1 column 38"
+    );
+    // the scene's limits hold where the scene passes one, with the added key after it
+    // (nothing of the megabyte is copied first)
+    let receptacles: Vec<String> = (0..100_000).map(|i| format!("\"r{i}\": []")).collect();
+    let text = format!(
+        "{{\"scene\": {{{}, \"table\": [\"cup\"]}}, \"note\": \"x\"}}",
+        receptacles.join(", ")
+    );
+    let through_129th_key = format!("{{\"scene\": {{{}, \"r128\"", receptacles[..128].join(", "));
+    assert_eq!(
+        with_note(&text).unwrap_err(),
+        format!(
+            "the scene has more than 128 receptacles; at most 128 are taken at line 1 column {}",
+            through_129th_key.len()
+        )
+    );
+}
