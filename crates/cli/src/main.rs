@@ -18,6 +18,13 @@ static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 /// Context-aware semantic object rearrangement (ConSOR, IROS 2023).
 #[derive(Parser)]
 #[command(name = "consor", version, about, long_about = None)]
+#[cfg_attr(
+    not(feature = "networks"),
+    command(after_help = "This build has no networks (built with --no-default-features): it \
+        places with consor-evidence, and has no train, train-open, fit-evidence, \
+        train-baseline, eval, compare, report or bench. The whole tool: cargo build \
+        --release -p consor-cli")
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -31,19 +38,25 @@ enum Command {
     Sed(commands::sed::Args),
     /// Generate the ConSOR dataset (seen train/val/test and unseen test) into a folder.
     Dataset(commands::dataset::Args),
+    #[cfg(feature = "networks")]
     /// Train a ConSOR model on a generated dataset.
     Train(Box<commands::train::Args>),
+    #[cfg(feature = "networks")]
     /// Train the open-vocabulary model (the default of `arrange`) on broad-vocabulary
     /// synthetic scenes.
     TrainOpen(commands::train_open::Args),
+    #[cfg(feature = "networks")]
     /// Fit the evidence placement's weights on household scenario files, each feature
     /// measured by cross-validation on every file.
     FitEvidence(commands::fit_evidence::Args),
+    #[cfg(feature = "networks")]
     /// Fit a baseline (Abdo-CF) on a generated dataset's training split.
     TrainBaseline(commands::train_baseline::Args),
+    #[cfg(feature = "networks")]
     /// Evaluate a method on a dataset file: M_SR, M_NSED, the uniform-prior consistency
     /// bound and the Bayes bound.
     Eval(Box<commands::eval::Args>),
+    #[cfg(feature = "networks")]
     /// Every method on the seen and unseen test sets: the paper's Tables I and II.
     Compare(Box<commands::compare::Args>),
     /// Put away every object on the table of a partially arranged scene.
@@ -52,13 +65,48 @@ enum Command {
     Serve(commands::serve::Args),
     /// What consor knows or infers about any object name.
     Knowledge(commands::knowledge::Args),
+    #[cfg(feature = "networks")]
     /// The paper's evaluation as REPORT.md with figures: tables, context breakdown,
     /// the order leak, t-SNE, the training-size curve.
     Report(Box<commands::report::Args>),
     /// Draw a scene (or a prediction against its goal) as SVG or PNG.
     Draw(commands::draw::Args),
+    #[cfg(feature = "networks")]
     /// Measure training, placement and evaluation speed on this machine.
     Bench(commands::bench::Args),
+    /// A command of the whole tool in a build without it.
+    #[cfg(not(feature = "networks"))]
+    #[command(external_subcommand)]
+    Missing(Vec<String>),
+}
+
+/// The commands that need the networks' build (the `networks` feature, the default).
+#[cfg(not(feature = "networks"))]
+const NETWORK_COMMANDS: [&str; 8] = [
+    "train",
+    "train-open",
+    "fit-evidence",
+    "train-baseline",
+    "eval",
+    "compare",
+    "report",
+    "bench",
+];
+
+/// Says why a command is missing: not in this build, or not a command at all.
+#[cfg(not(feature = "networks"))]
+fn missing(args: &[String]) -> Result<(), Failure> {
+    let name = args.first().map_or("", String::as_str);
+    if NETWORK_COMMANDS.contains(&name) {
+        return Err(bad_input(anyhow::anyhow!(
+            "`consor {name}` is not in this build: it was built without the networks \
+             (`--no-default-features`); build the whole tool with \
+             `cargo build --release -p consor-cli`"
+        )));
+    }
+    Err(bad_input(anyhow::anyhow!(
+        "unrecognized subcommand '{name}'; `consor --help` lists the commands"
+    )))
 }
 
 /// An error and whether it was the input's fault (exit 2) or not (exit 1).
@@ -81,6 +129,7 @@ pub fn bad_input(e: impl Into<anyhow::Error>) -> Failure {
 }
 
 /// An experiment's error, exit 2 when the input is at fault.
+#[cfg(feature = "networks")]
 pub fn experiment_failure(e: consor_experiments::ExperimentError) -> Failure {
     if e.is_input() {
         Failure::Input(e.into())
@@ -125,17 +174,27 @@ fn main() -> ExitCode {
         Command::Sed(a) => commands::sed::run(a),
         Command::Serve(a) => commands::serve::run(a),
         Command::Dataset(a) => commands::dataset::run(a),
+        #[cfg(feature = "networks")]
         Command::Train(a) => commands::train::run(*a),
+        #[cfg(feature = "networks")]
         Command::TrainOpen(a) => commands::train_open::run(a),
+        #[cfg(feature = "networks")]
         Command::FitEvidence(a) => commands::fit_evidence::run(a),
+        #[cfg(feature = "networks")]
         Command::TrainBaseline(a) => commands::train_baseline::run(a),
+        #[cfg(feature = "networks")]
         Command::Eval(a) => commands::eval::run(*a),
+        #[cfg(feature = "networks")]
         Command::Compare(a) => commands::compare::run(*a),
         Command::Arrange(a) => commands::arrange::run(a),
         Command::Knowledge(a) => commands::knowledge::run(a),
+        #[cfg(feature = "networks")]
         Command::Report(a) => commands::report::run(*a),
         Command::Draw(a) => commands::draw::run(a),
+        #[cfg(feature = "networks")]
         Command::Bench(a) => commands::bench::run(a),
+        #[cfg(not(feature = "networks"))]
+        Command::Missing(args) => missing(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,18 +1,24 @@
 //! How long work looks on a terminal: the experiments' [`Observer`] as indicatif bars
 //! and spinners on stderr.
 
+#[cfg(feature = "networks")]
 use consor_experiments::Observer;
+#[cfg(feature = "networks")]
 use consor_model::train::TrainEvent;
 use indicatif::{ProgressBar, ProgressStyle};
+#[cfg(feature = "networks")]
 use std::sync::Mutex;
+#[cfg(feature = "networks")]
 use std::time::Duration;
 
 /// Bars and spinners for one command; `label` names its example counter.
+#[cfg(feature = "networks")]
 pub struct Progress {
     label: &'static str,
     bar: Mutex<Option<ProgressBar>>,
 }
 
+#[cfg(feature = "networks")]
 impl Progress {
     /// A display whose example counter is labelled `label`.
     pub fn new(label: &'static str) -> Progress {
@@ -49,6 +55,7 @@ pub fn bar(template: &str) -> ProgressBar {
 
 /// Prints `line` above `bar`, or on stderr when the bar is hidden (stderr is not a
 /// terminal), where indicatif would print nothing.
+#[cfg(feature = "networks")]
 pub fn say(bar: &ProgressBar, line: String) {
     if bar.is_hidden() {
         eprintln!("{line}");
@@ -57,6 +64,7 @@ pub fn say(bar: &ProgressBar, line: String) {
     }
 }
 
+#[cfg(feature = "networks")]
 impl Observer for Progress {
     fn note(&self, message: &str) {
         let bar = self.bar.lock().unwrap_or_else(|e| e.into_inner());

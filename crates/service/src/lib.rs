@@ -8,6 +8,9 @@
 //!   with its probability, its runner-up, the placed objects behind it and its
 //!   principle, each receptacle's rule, and questions for the placements under a
 //!   probability a caller names;
+//! - the networks (`consor-open`, `consor-benchmark`, on burn) only with the
+//!   `networks` feature, the default; without it a build places with
+//!   `consor-evidence` alone and compiles in half the time;
 //! - [`explain`]: how the `because`, `principle` and question of a placement are made;
 //! - [`answers`]: what consor knows about names, and schema goals of known objects.
 
@@ -15,7 +18,10 @@
 
 pub mod answers;
 pub mod explain;
+#[cfg(feature = "networks")]
+mod networks;
 pub mod placer;
+#[cfg(feature = "networks")]
 mod shipped;
 
 pub use placer::{
@@ -42,9 +48,11 @@ pub enum ServiceError {
     #[error("{0}")]
     Scene(String),
     /// A model file named by the caller cannot be read (exit 2).
+    #[cfg(feature = "networks")]
     #[error(transparent)]
     BadModel(consor_model::ModelError),
     /// The model failed on an input it accepted.
+    #[cfg(feature = "networks")]
     #[error(transparent)]
     Model(#[from] consor_model::ModelError),
     /// Knowledge of names failed (embedding model, shipped data).
@@ -58,13 +66,14 @@ pub enum ServiceError {
 impl ServiceError {
     /// Whether the caller's input caused it (HTTP 4xx, exit 2) rather than consor.
     pub fn is_input(&self) -> bool {
-        matches!(
-            self,
-            ServiceError::Unprocessable(_)
-                | ServiceError::Limit(_)
-                | ServiceError::Scene(_)
-                | ServiceError::BadModel(_)
-        )
+        match self {
+            ServiceError::Unprocessable(_) | ServiceError::Limit(_) | ServiceError::Scene(_) => {
+                true
+            }
+            #[cfg(feature = "networks")]
+            ServiceError::BadModel(_) => true,
+            _ => false,
+        }
     }
 }
 

@@ -2,18 +2,19 @@
 //! stack needs to trust or question each placement.
 
 use crate::explain::{self, Evidence};
-use crate::{shipped, ServiceError};
+use crate::ServiceError;
 use consor_baselines::receptacle_affinity::ReceptacleAffinity;
-use consor_knowledge::open::{EmbeddingModel, Vocabulary};
-use consor_knowledge::Knowledge;
-use consor_model::config::PlacementRule;
-use consor_model::open::encoding::OpenEncoder;
-use consor_model::open::OpenModel;
-use consor_model::{Device, Model, ModelError};
+use consor_knowledge::open::Vocabulary;
 use consor_scene::{KeyStyle, NamedScene};
 use serde::Serialize;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use utoipa::ToSchema;
+
+/// What a build without its networks says when one is asked for.
+#[cfg(not(feature = "networks"))]
+const WITHOUT_NETWORKS: &str = "consor-open, consor-benchmark and checkpoint files need the \
+     networks, and this consor was built without them (`--no-default-features`); build the \
+     whole tool with `cargo build --release -p consor-cli`, or use consor-evidence";
 
 /// Which model places scenes.
 #[derive(Debug, Clone, PartialEq)]
@@ -59,66 +60,8 @@ impl ModelChoice {
     }
 }
 
-/// Loads a ConSOR-benchmark checkpoint at `path`, or the shipped one when `None`.
-pub fn load_benchmark_model(path: Option<&Path>) -> Result<Model, ServiceError> {
-    load_or_shipped(
-        path,
-        shipped::BENCHMARK,
-        "shipped checkpoint",
-        "this build has no shipped checkpoint (models/consor.ckpt); pass a checkpoint \
-         file as the model",
-        Model::load,
-        Model::from_bytes,
-    )
-}
-
-/// Loads an open-vocabulary checkpoint at `path`, or when `None` the shipped one
-/// trained on `embedding`; either way refused unless it reads that embedding.
-pub fn load_open_model(
-    path: Option<&Path>,
-    embedding: EmbeddingModel,
-) -> Result<OpenModel, ServiceError> {
-    let (shipped, file) = match embedding {
-        EmbeddingModel::MiniLm => (shipped::OPEN, "models/consor-open.ckpt"),
-        EmbeddingModel::MpNet => (shipped::OPEN_MPNET, "models/consor-open-mpnet.ckpt"),
-    };
-    let model = load_or_shipped(
-        path,
-        shipped,
-        "shipped open-vocabulary checkpoint",
-        &format!(
-            "this build has no shipped open-vocabulary checkpoint for {embedding} ({file}); \
-             pass a checkpoint file as the model or train one with `consor train-open`"
-        ),
-        OpenModel::load,
-        OpenModel::from_bytes,
-    )?;
-    // A checkpoint of the other embedding is the caller's choice of model: refused as input.
-    model
-        .check_embedding(embedding)
-        .map_err(ServiceError::BadModel)?;
-    Ok(model)
-}
-
-/// A checkpoint file (a bad one is the caller's fault) or the shipped bytes (`name`
-/// in errors; `missing` when this build has none).
-fn load_or_shipped<M>(
-    path: Option<&Path>,
-    shipped: Option<&'static [u8]>,
-    name: &str,
-    missing: &str,
-    load: fn(&Path, &Device) -> Result<M, ModelError>,
-    from_bytes: fn(&[u8], &str, &Device) -> Result<M, ModelError>,
-) -> Result<M, ServiceError> {
-    let device = consor_model::cpu_device();
-    match path {
-        Some(p) => load(p, &device).map_err(ServiceError::BadModel),
-        None => {
-            let bytes = shipped.ok_or_else(|| ServiceError::Unprocessable(missing.into()))?;
-            Ok(from_bytes(bytes, name, &device)?)
-        }
-    }
-}
+#[cfg(feature = "networks")]
+pub use crate::networks::{load_benchmark_model, load_open_model};
 
 /// Most objects and receptacles a scene may hold.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, ToSchema)]
@@ -268,16 +211,18 @@ pub struct Arrangement {
 
 // One per process: the variants' sizes do not matter.
 #[allow(clippy::large_enum_variant)]
-enum Engine {
+pub(crate) enum Engine {
     Evidence {
         affinity: ReceptacleAffinity,
         weights: consor_evidence::Weights,
     },
+    #[cfg(feature = "networks")]
     Open {
-        model: OpenModel,
+        model: consor_model::open::OpenModel,
         affinity: ReceptacleAffinity,
     },
-    Benchmark(Model),
+    #[cfg(feature = "networks")]
+    Benchmark(consor_model::Model),
 }
 
 /// A loaded model with the knowledge it needs: built once, shared by every request
@@ -297,17 +242,17 @@ impl std::fmt::Debug for Placer {
 
 /// A scene as placed: the scene, each table object's raw placement, the rules if the
 /// method inferred them.
-type Placed = (
+pub(crate) type Placed = (
     NamedScene,
     Vec<Raw>,
     Option<Vec<Option<consor_evidence::Rule>>>,
 );
 
 /// One raw placement before explanation: receptacle, score, runner-up.
-struct Raw {
-    receptacle: usize,
-    score: f64,
-    runner_up: Option<(usize, f64)>,
+pub(crate) struct Raw {
+    pub(crate) receptacle: usize,
+    pub(crate) score: f64,
+    pub(crate) runner_up: Option<(usize, f64)>,
 }
 
 impl Placer {
@@ -332,36 +277,16 @@ impl Placer {
                     ),
                 )
             }
-            ModelChoice::Open(path) => {
-                let model = load_open_model(path.as_deref(), vocabulary.model())?;
-                let affinity = ReceptacleAffinity::builtin(&vocabulary)?;
-                let which = path
-                    .as_deref()
-                    .map_or_else(|| "shipped".to_string(), |p| p.display().to_string());
-                (
-                    Engine::Open { model, affinity },
-                    format!(
-                        "consor-open (open-vocabulary model, {which} checkpoint, {} embedding)",
-                        vocabulary.model()
-                    ),
-                )
-            }
+            #[cfg(feature = "networks")]
+            ModelChoice::Open(path) => crate::networks::open_engine(path.as_deref(), &vocabulary)?,
+            #[cfg(feature = "networks")]
             ModelChoice::Benchmark(path) => {
-                let mut model = load_benchmark_model(path.as_deref())?;
-                model.sequential = sequential;
-                model.check_knowledge(Knowledge::builtin())?;
-                let which = path.as_deref().map_or_else(
-                    || "shipped checkpoint".to_string(),
-                    |p| p.display().to_string(),
-                );
-                let measure = match model.config.placement {
-                    PlacementRule::Cosine => "cosine similarity",
-                    PlacementRule::Dot => "dot product",
-                };
-                (
-                    Engine::Benchmark(model),
-                    format!("consor-benchmark, {which} ({measure} to the container centroids)"),
-                )
+                crate::networks::benchmark_engine(path.as_deref(), sequential)?
+            }
+            #[cfg(not(feature = "networks"))]
+            ModelChoice::Open(_) | ModelChoice::Benchmark(_) => {
+                let _ = sequential;
+                return Err(ServiceError::Unprocessable(WITHOUT_NETWORKS.into()));
             }
         };
         Ok(Placer {
@@ -375,13 +300,10 @@ impl Placer {
     /// Places a small built-in scene once, so that the first caller does not wait for
     /// WordNet, the known objects' anchors and the first network pass (≈ 0.4 s).
     pub fn warm_up(&self) -> Result<(), ServiceError> {
-        let text = match self.engine {
-            Engine::Open { .. } | Engine::Evidence { .. } => {
-                r#"{"scene": {"shelf": ["cup"], "drawer": ["fork"], "table": ["plate"]}}"#
-            }
-            Engine::Benchmark(_) => {
-                r#"{"scene": {"1": ["Apple"], "2": ["Book"], "table": ["Potato"]}}"#
-            }
+        let text = if self.gives_probabilities() {
+            r#"{"scene": {"shelf": ["cup"], "drawer": ["fork"], "table": ["plate"]}}"#
+        } else {
+            r#"{"scene": {"1": ["Apple"], "2": ["Book"], "table": ["Potato"]}}"#
         };
         let scene = consor_scene::parse_named_scene(text, "warm-up scene")
             .map_err(|e| ServiceError::Unprocessable(e.to_string()))?;
@@ -396,7 +318,11 @@ impl Placer {
     /// Whether placements carry probabilities (the open model), so that questions can
     /// be asked below one.
     pub fn gives_probabilities(&self) -> bool {
-        matches!(self.engine, Engine::Open { .. } | Engine::Evidence { .. })
+        match self.engine {
+            #[cfg(feature = "networks")]
+            Engine::Benchmark(_) => false,
+            _ => true,
+        }
     }
 
     /// The knowledge of names the placer uses.
@@ -547,54 +473,12 @@ impl Placer {
                     .collect();
                 Ok((initial.clone(), raw, Some(placed.rules)))
             }
+            #[cfg(feature = "networks")]
             Engine::Open { model, affinity } => {
-                let encoder = OpenEncoder {
-                    vocabulary: &self.vocabulary,
-                    affinity,
-                };
-                let choices = model.place_scene(&encoder, initial)?;
-                let raw = choices
-                    .iter()
-                    .map(|c| Raw {
-                        receptacle: c.receptacle,
-                        score: c.probability,
-                        runner_up: c.runner_up,
-                    })
-                    .collect();
-                Ok((initial.clone(), raw, None))
+                crate::networks::place_open(model, &self.vocabulary, affinity, initial)
             }
-            Engine::Benchmark(model) => {
-                let knowledge = Knowledge::builtin();
-                let known = match initial.key_style() {
-                    KeyStyle::Numbered => initial.to_known(knowledge),
-                    KeyStyle::Named => None,
-                };
-                let scene = known.ok_or_else(|| {
-                    ServiceError::Scene(
-                        "the ConSOR-benchmark model places only scenes of the 67 ConSOR \
-                         objects with receptacles keyed \"1\"..\"k\"; use consor-open for any \
-                         other scene"
-                            .into(),
-                    )
-                })?;
-                let arranged = model.arrange(knowledge, &scene).map_err(|e| match e {
-                    e @ ModelError::PublishedOrderNeedsGoal => {
-                        ServiceError::Unprocessable(e.to_string())
-                    }
-                    e => ServiceError::Model(e),
-                })?;
-                let raw = arranged
-                    .placed
-                    .iter()
-                    .map(|p| Raw {
-                        receptacle: p.choice.container - 1,
-                        score: f64::from(p.choice.score),
-                        runner_up: p.choice.runner_up.map(|(c, s)| (c - 1, f64::from(s))),
-                    })
-                    .collect();
-                // Named as the benchmark names its objects, as `arrange` always wrote them.
-                Ok((NamedScene::from_known(&scene, knowledge), raw, None))
-            }
+            #[cfg(feature = "networks")]
+            Engine::Benchmark(model) => crate::networks::place_benchmark(model, initial),
         }
     }
 }

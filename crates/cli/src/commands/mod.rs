@@ -1,27 +1,40 @@
 //! One module per subcommand.
 
 pub mod arrange;
+#[cfg(feature = "networks")]
 pub mod bench;
+#[cfg(feature = "networks")]
 pub mod bench_serve;
+#[cfg(feature = "networks")]
 pub mod choices;
+#[cfg(feature = "networks")]
 pub mod compare;
 pub mod dataset;
 pub mod draw;
+#[cfg(feature = "networks")]
 pub mod eval;
+#[cfg(feature = "networks")]
 pub mod fit_evidence;
 pub mod jsonl;
 pub mod knowledge;
+#[cfg(feature = "networks")]
 pub mod methods;
 pub mod models;
+#[cfg(feature = "networks")]
 pub mod report;
 pub mod schemas;
 pub mod sed;
 pub mod serve;
+#[cfg(feature = "networks")]
 pub mod train;
+#[cfg(feature = "networks")]
 pub mod train_baseline;
+#[cfg(feature = "networks")]
 pub mod train_open;
 
-use crate::{bad_input, experiment_failure, Failure};
+#[cfg(feature = "networks")]
+use crate::experiment_failure;
+use crate::{bad_input, Failure};
 use std::io::Read;
 use std::path::Path;
 
@@ -48,11 +61,13 @@ pub fn source_name(path: &Path) -> String {
 }
 
 /// Finds a split's file in a dataset folder, in either format.
+#[cfg(feature = "networks")]
 pub fn split_file(dir: &Path, split: &str) -> Result<std::path::PathBuf, Failure> {
     consor_experiments::split_file(dir, split).map_err(experiment_failure)
 }
 
 /// Loads a dataset file, as bad input on failure.
+#[cfg(feature = "networks")]
 pub fn load(path: &Path) -> Result<Vec<consor_dataset::Example>, Failure> {
     consor_experiments::load(path).map_err(experiment_failure)
 }

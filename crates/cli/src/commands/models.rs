@@ -2,7 +2,9 @@
 //! (`consor_service::placer` holds the shipped bytes).
 
 use crate::Failure;
+#[cfg(feature = "networks")]
 use consor_model::Model;
+#[cfg(feature = "networks")]
 use std::path::Path;
 
 /// A service error as a CLI failure: the caller's fault exits 2.
@@ -15,11 +17,13 @@ pub fn service_failure(e: consor_service::ServiceError) -> Failure {
 }
 
 /// Loads `path`, or the shipped checkpoint when `None`.
+#[cfg(feature = "networks")]
 pub fn load_model(path: Option<&Path>) -> Result<Model, Failure> {
     consor_service::placer::load_benchmark_model(path).map_err(service_failure)
 }
 
 /// How to name the model in output.
+#[cfg(feature = "networks")]
 pub fn model_name(path: Option<&Path>) -> String {
     path.map_or_else(
         || "shipped checkpoint".to_string(),
