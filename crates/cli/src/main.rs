@@ -20,10 +20,12 @@ static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 #[command(name = "consor", version, about, long_about = None)]
 #[cfg_attr(
     not(feature = "networks"),
-    command(after_help = "This build has no networks (built with --no-default-features): it \
+    command(
+        after_help = "This build has no networks (built with --no-default-features): it \
         places with consor-evidence, and has no train, train-open, fit-evidence, \
         train-baseline, eval, compare, report or bench. The whole tool: cargo build \
-        --release -p consor-cli")
+        --release -p consor-cli"
+    )
 )]
 struct Cli {
     #[command(subcommand)]

@@ -123,53 +123,51 @@ pub(crate) fn place_open(
     affinity: &ReceptacleAffinity,
     initial: &NamedScene,
 ) -> Result<Placed, ServiceError> {
-        let encoder = OpenEncoder {
-            vocabulary,
-            affinity,
-        };
-        let choices = model.place_scene(&encoder, initial)?;
-        let raw = choices
-            .iter()
-            .map(|c| Raw {
-                receptacle: c.receptacle,
-                score: c.probability,
-                runner_up: c.runner_up,
-            })
-            .collect();
-        Ok((initial.clone(), raw, None))
+    let encoder = OpenEncoder {
+        vocabulary,
+        affinity,
+    };
+    let choices = model.place_scene(&encoder, initial)?;
+    let raw = choices
+        .iter()
+        .map(|c| Raw {
+            receptacle: c.receptacle,
+            score: c.probability,
+            runner_up: c.runner_up,
+        })
+        .collect();
+    Ok((initial.clone(), raw, None))
 }
 
 /// `initial` placed by the benchmark model: only scenes of known objects in the
 /// published key style, named back as the benchmark names its objects.
 pub(crate) fn place_benchmark(model: &Model, initial: &NamedScene) -> Result<Placed, ServiceError> {
-        let knowledge = Knowledge::builtin();
-        let known = match initial.key_style() {
-            KeyStyle::Numbered => initial.to_known(knowledge),
-            KeyStyle::Named => None,
-        };
-        let scene = known.ok_or_else(|| {
-            ServiceError::Scene(
-                "the ConSOR-benchmark model places only scenes of the 67 ConSOR \
+    let knowledge = Knowledge::builtin();
+    let known = match initial.key_style() {
+        KeyStyle::Numbered => initial.to_known(knowledge),
+        KeyStyle::Named => None,
+    };
+    let scene = known.ok_or_else(|| {
+        ServiceError::Scene(
+            "the ConSOR-benchmark model places only scenes of the 67 ConSOR \
                  objects with receptacles keyed \"1\"..\"k\"; use consor-open for any \
                  other scene"
-                    .into(),
-            )
-        })?;
-        let arranged = model.arrange(knowledge, &scene).map_err(|e| match e {
-            e @ ModelError::PublishedOrderNeedsGoal => {
-                ServiceError::Unprocessable(e.to_string())
-            }
-            e => ServiceError::Model(e),
-        })?;
-        let raw = arranged
-            .placed
-            .iter()
-            .map(|p| Raw {
-                receptacle: p.choice.container - 1,
-                score: f64::from(p.choice.score),
-                runner_up: p.choice.runner_up.map(|(c, s)| (c - 1, f64::from(s))),
-            })
-            .collect();
-        // Named as the benchmark names its objects, as `arrange` always wrote them.
-        Ok((NamedScene::from_known(&scene, knowledge), raw, None))
+                .into(),
+        )
+    })?;
+    let arranged = model.arrange(knowledge, &scene).map_err(|e| match e {
+        e @ ModelError::PublishedOrderNeedsGoal => ServiceError::Unprocessable(e.to_string()),
+        e => ServiceError::Model(e),
+    })?;
+    let raw = arranged
+        .placed
+        .iter()
+        .map(|p| Raw {
+            receptacle: p.choice.container - 1,
+            score: f64::from(p.choice.score),
+            runner_up: p.choice.runner_up.map(|(c, s)| (c - 1, f64::from(s))),
+        })
+        .collect();
+    // Named as the benchmark names its objects, as `arrange` always wrote them.
+    Ok((NamedScene::from_known(&scene, knowledge), raw, None))
 }
