@@ -100,11 +100,24 @@ pub fn svg_string(figure: &impl Figure) -> Result<String, ReportError> {
 /// Writes `figure` as a PNG file.
 pub fn save_png(figure: &impl Figure, path: &Path) -> Result<(), ReportError> {
     register_font();
+    let (width, height) = figure.size();
+    let mut pixels = vec![0u8; width as usize * height as usize * 3];
     render(
-        BitMapBackend::new(path, figure.size()).into_drawing_area(),
+        BitMapBackend::with_buffer(&mut pixels, (width, height)).into_drawing_area(),
         figure,
         path,
-    )
+    )?;
+    let err = |e: png::EncodingError| ReportError::Draw {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
+    let file = std::fs::File::create(path).map_err(|e| err(e.into()))?;
+    let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), width, height);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    let mut writer = encoder.write_header().map_err(err)?;
+    writer.write_image_data(&pixels).map_err(err)?;
+    writer.finish().map_err(err)
 }
 
 /// Draws `figure` on a white `root` and writes it out.

@@ -1077,6 +1077,16 @@ fn knowledge_takes_any_number_of_names_from_the_command_line_or_stdin() {
     let names: Vec<String> = (1..=250).map(|i| format!("spare widget {i}")).collect();
     let mut args = vec!["knowledge", "--json"];
     args.extend(names.iter().map(String::as_str));
+    // Which names are answered does not depend on the embedding, and MiniLM embeds the
+    // 500 new names in a fifth of MPNet's time (the test took 20 s with MPNet).
+    let consor = |args: &[&str], stdin: Option<&str>| {
+        common::run_with(
+            args,
+            stdin.unwrap_or("").as_bytes(),
+            None,
+            &[("CONSOR_EMBEDDING", "minilm")],
+        )
+    };
     let names_answered = |o: &Output| -> Vec<String> {
         assert_eq!(o.status.code(), Some(0), "{}", stderr(o));
         let v: Value = serde_json::from_str(&stdout(o)).unwrap();

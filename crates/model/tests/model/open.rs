@@ -3,7 +3,7 @@
 //! its input never holds the answers.
 
 use consor_baselines::receptacle_affinity::ReceptacleAffinity;
-use consor_knowledge::open::Vocabulary;
+use consor_knowledge::open::{EmbeddingModel, Vocabulary};
 use consor_model::open::encoding::{OpenEncoder, PAIR_DIM};
 use consor_model::open::network::{OpenNet, OpenNetConfig};
 use consor_model::open::train::{train_open, training_scenes, OpenTrainConfig};
@@ -14,8 +14,12 @@ use std::sync::OnceLock;
 
 fn knowledge() -> &'static (Vocabulary, ReceptacleAffinity) {
     static K: OnceLock<(Vocabulary, ReceptacleAffinity)> = OnceLock::new();
+    // all-MiniLM-L6-v2, whatever the process would select: what these tests check (the
+    // network learns, resumes, gives distributions, never sees the answers) holds for
+    // either embedding, and MiniLM embeds the training scenes' names in a fifth of
+    // MPNet's time (the learning test took 53 s with MPNet, 17 s with MiniLM).
     K.get_or_init(|| {
-        let v = Vocabulary::new().unwrap();
+        let v = Vocabulary::with_embedding(EmbeddingModel::MiniLm).unwrap();
         let a = ReceptacleAffinity::builtin(&v).unwrap();
         (v, a)
     })

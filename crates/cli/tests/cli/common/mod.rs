@@ -8,8 +8,19 @@ use std::process::{Command, Output, Stdio};
 /// Runs `consor ARGS` with `stdin` (any bytes), in `dir` when given, and returns what
 /// it printed and its exit status.
 pub fn run(args: &[impl AsRef<OsStr>], stdin: &[u8], dir: Option<&Path>) -> Output {
+    run_with(args, stdin, dir, &[])
+}
+
+/// [`run`] with these environment variables set.
+pub fn run_with(
+    args: &[impl AsRef<OsStr>],
+    stdin: &[u8],
+    dir: Option<&Path>,
+    env: &[(&str, &str)],
+) -> Output {
     let mut command = Command::new(env!("CARGO_BIN_EXE_consor"));
     command
+        .envs(env.iter().copied())
         .args(args)
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
