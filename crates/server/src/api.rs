@@ -66,9 +66,9 @@ impl IntoResponse for ApiError {
 }
 
 /// `POST /v1/arrange`: a scene (either key style), and optionally `ask_below`.
-///
-/// Read as a [`SceneWith`] in one pass (the scene's read limits stop it where it passes
-/// one); the serde attributes describe its JSON for the OpenAPI document.
+//
+// Read as a `SceneWith` in one pass (the scene's read limits stop it where it passes
+// one); the serde attributes only describe its JSON for the OpenAPI document.
 #[derive(Debug, ToSchema)]
 pub struct ArrangeRequest {
     /// Leave objects whose probability is under this on the table and ask about them.
@@ -152,7 +152,8 @@ pub struct SchemasRequest {
     pub objects: Vec<String>,
 }
 
-/// `POST /v1/draw`: a scene, and optionally a title (read as [`ArrangeRequest`] is).
+/// `POST /v1/draw`: a scene, and optionally a title.
+// Read as `ArrangeRequest` is.
 #[derive(Debug, ToSchema)]
 pub struct DrawRequest {
     /// The picture's title.
