@@ -18,15 +18,7 @@ static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 /// Context-aware semantic object rearrangement (ConSOR, IROS 2023).
 #[derive(Parser)]
 #[command(name = "consor", version, about, long_about = None)]
-#[cfg_attr(
-    not(feature = "networks"),
-    command(
-        after_help = "This build has no networks (built with --no-default-features): it \
-        places with consor-evidence, and has no train, train-open, fit-evidence, \
-        train-baseline, eval, compare, report or bench. The whole tool: cargo build \
-        --release -p consor-cli"
-    )
-)]
+#[cfg_attr(not(feature = "networks"), command(after_help = without_networks()))]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -94,6 +86,16 @@ const NETWORK_COMMANDS: [&str; 8] = [
     "report",
     "bench",
 ];
+
+/// What `--help` adds in a build without the networks.
+#[cfg(not(feature = "networks"))]
+fn without_networks() -> String {
+    format!(
+        "This build has no networks (built with --no-default-features): it places with \
+         consor-evidence, and has no {}. The whole tool: cargo build --release -p consor-cli",
+        NETWORK_COMMANDS.join(", ")
+    )
+}
 
 /// Says why a command is missing: not in this build, or not a command at all.
 #[cfg(not(feature = "networks"))]

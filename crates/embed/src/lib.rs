@@ -203,9 +203,10 @@ pub struct Embedder {
     words: WordTable,
     encoder: Encoder,
     tokenizer: Tokenizer,
-    /// Whether the tokenizer is BERT's pipeline (BERT's normalizer and pre-tokenizer,
-    /// WordPiece), for which [`Embedder::token_lower_bound`] holds.
-    bert_pieces: bool,
+    /// The truncation length when the tokenizer is BERT's pipeline (BERT's normalizer
+    /// and pre-tokenizer, WordPiece), for which [`Embedder::token_lower_bound`] holds;
+    /// `None` for any other tokenizer.
+    bound_cap: Option<usize>,
     device: Device,
 }
 
@@ -276,19 +277,24 @@ impl Embedder {
                 ..TruncationParams::default()
             }))
             .map_err(|e| EmbedError::Load(e.to_string()))?;
-        let bert_pieces = matches!(
+        let bert = matches!(
             tokenizer.get_normalizer(),
             Some(NormalizerWrapper::BertNormalizer(_))
         ) && matches!(
             tokenizer.get_pre_tokenizer(),
             Some(PreTokenizerWrapper::BertPreTokenizer(_))
         ) && matches!(tokenizer.get_model(), ModelWrapper::WordPiece(_));
+        let bound_cap = bert.then(|| {
+            tokenizer
+                .get_truncation()
+                .map_or(usize::MAX, |t| t.max_length)
+        });
         Ok(Embedder {
             model,
             words,
             encoder,
             tokenizer,
-            bert_pieces,
+            bound_cap,
             device,
         })
     }
@@ -322,8 +328,8 @@ impl Embedder {
             .map_err(|e| EmbedError::Tokenize(e.to_string()))
     }
 
-    /// At most [`Embedder::token_count`] of `text`, found without tokenizing: a scan
-    /// of its bytes, a hundred times cheaper than the tokenizer.
+    /// At most [`Embedder::token_count`] of `text`, found without tokenizing: one scan
+    /// of its bytes (0 for a tokenizer other than BERT's pipeline).
     //
     // Hand-written because no tokenizer offers a bound. BERT's pipeline splits words
     // at whitespace and makes each punctuation mark a word of its own; every word that
@@ -331,12 +337,13 @@ impl Embedder {
     // ASCII letters and digits survive normalization (lowercased), ASCII punctuation is
     // BERT's punctuation, and nothing else can join two words, so the bound counts each
     // ASCII punctuation mark and each run between ASCII whitespace and punctuation that
-    // holds an ASCII letter or digit, and at most the truncation's length. Other characters may split words further (more tokens) or
-    // vanish (accents, zero-width marks), so they count nothing.
+    // holds an ASCII letter or digit, and at most the truncation's length. Other
+    // characters may split words further (more tokens) or vanish (accents, zero-width
+    // marks), so they count nothing.
     pub fn token_lower_bound(&self, text: &str) -> usize {
-        if !self.bert_pieces {
+        let Some(cap) = self.bound_cap else {
             return 0;
-        }
+        };
         let mut words = 0;
         let mut in_word = false;
         for b in text.bytes() {
@@ -351,11 +358,7 @@ impl Embedder {
                 in_word = true;
             }
         }
-        let max = self
-            .tokenizer
-            .get_truncation()
-            .map_or(usize::MAX, |t| t.max_length);
-        words.min(max)
+        words.min(cap)
     }
 
     /// Unit-length embeddings of the texts, one row of [`Embedder::dim`] values each,

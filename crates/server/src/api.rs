@@ -430,7 +430,7 @@ pub async fn arrange(State(state): State<AppState>, request: Request) -> Answer<
 
 /// Refuses a request whose names new to the server would take more than `max` tokens
 /// to embed, before embedding any (embedding 500 new names of 200 characters took both
-/// cores for seconds; tokenizing all of them took 43 ms, so it stops past `max`).
+/// cores for seconds): a lower bound first, then tokenizing only until `max` is passed.
 fn within_embedding_budget<'a>(
     placer: &consor_service::Placer,
     names: impl Iterator<Item = &'a String>,
