@@ -26,6 +26,7 @@
 #![warn(missing_docs)]
 
 mod dense;
+pub mod disk_cache;
 mod encoder;
 mod weights;
 
@@ -523,6 +524,8 @@ pub const CACHE_CAPACITY: usize = 50_000;
 pub struct CachedEmbedder {
     embedder: &'static Embedder,
     cache: Mutex<lru::LruCache<String, std::sync::Arc<[f32]>>>,
+    /// The machine's names kept between processes ([`disk_cache`]), when it opens.
+    disk: Option<disk_cache::DiskCache>,
 }
 
 impl CachedEmbedder {
@@ -542,6 +545,7 @@ impl CachedEmbedder {
         CachedEmbedder {
             embedder,
             cache: Mutex::new(lru::LruCache::new(capacity)),
+            disk: disk_cache::DiskCache::open_default(embedder.model().name(), embedder.dim()),
         }
     }
 
@@ -567,11 +571,34 @@ impl CachedEmbedder {
         if missing.is_empty() {
             return Ok(found.into_iter().flatten().collect());
         }
-        let fresh: HashMap<&str, std::sync::Arc<[f32]>> = missing
+        let stored = self
+            .disk
+            .as_ref()
+            .map(|d| d.get(&missing))
+            .unwrap_or_default();
+        let to_embed: Vec<&str> = missing
             .iter()
             .copied()
-            .zip(self.embedder.embed(&missing)?.into_iter().map(Into::into))
+            .filter(|t| !stored.contains_key(*t))
             .collect();
+        let mut fresh: HashMap<&str, std::sync::Arc<[f32]>> = if to_embed.is_empty() {
+            HashMap::new()
+        } else {
+            to_embed
+                .iter()
+                .copied()
+                .zip(self.embedder.embed(&to_embed)?.into_iter().map(Into::into))
+                .collect()
+        };
+        if let Some(d) = &self.disk {
+            let entries: Vec<(&str, &[f32])> = fresh.iter().map(|(t, v)| (*t, &v[..])).collect();
+            d.put(&entries);
+        }
+        for t in &missing {
+            if let Some(v) = stored.get(*t) {
+                fresh.insert(t, v.clone());
+            }
+        }
         {
             let mut cache = self.cache.lock().unwrap_or_else(|p| p.into_inner());
             for (t, v) in &fresh {

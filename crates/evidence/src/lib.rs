@@ -21,6 +21,7 @@
 
 pub mod attributes;
 pub mod fit;
+pub mod hypotheses;
 pub mod rules;
 
 use consor_baselines::receptacle_affinity::ReceptacleAffinity;
@@ -50,7 +51,7 @@ pub enum EvidenceError {
 }
 
 /// The features of one (table object, receptacle) pair, in this order.
-pub const FEATURES: [&str; 8] = [
+pub const FEATURES: [&str; 17] = [
     "holds examples",
     "two most similar examples (mean cosine)",
     "contrast with the other receptacles (centred centroid cosine)",
@@ -59,6 +60,15 @@ pub const FEATURES: [&str; 8] = [
     "receptacle name cosine, empty receptacle",
     "crowd votes, receptacle with examples",
     "crowd votes, empty receptacle",
+    "shared word or label rule (hypotheses)",
+    "property rule, less a contradicted one (hypotheses)",
+    "WordNet kind rule (hypotheses)",
+    "empty receptacle's purpose by its name",
+    "receptacle name cosine, empty receptacle, times the log of the scene's places",
+    "crowd votes, empty receptacle, times the log of the scene's places",
+    "holds examples, times the log of the scene's places",
+    "receptacle name cosine, receptacle with examples, times the log of the scene's places",
+    "crowd votes, receptacle with examples, times the log of the scene's places",
 ];
 
 const HOLDS: usize = 0;
@@ -71,6 +81,25 @@ const NAME_HELD: usize = 4;
 pub const NAME_EMPTY: usize = 5;
 const VOTES_HELD: usize = 6;
 const VOTES_EMPTY: usize = 7;
+const WORD_RULE: usize = 8;
+const PROPERTY_RULE: usize = 9;
+const KIND_RULE: usize = 10;
+const PURPOSE: usize = 11;
+const NAME_EMPTY_BY_PLACES: usize = 12;
+const VOTES_EMPTY_BY_PLACES: usize = 13;
+const HOLDS_BY_PLACES: usize = 14;
+const NAME_HELD_BY_PLACES: usize = 15;
+const VOTES_HELD_BY_PLACES: usize = 16;
+/// Indices of the features the rule hypotheses add ([`hypotheses`]).
+pub const HYPOTHESIS_FEATURES: [usize; 4] = [WORD_RULE, PROPERTY_RULE, KIND_RULE, PURPOSE];
+/// Indices of the prior's terms that grow with the scene's number of places.
+pub const PLACES_FEATURES: [usize; 5] = [
+    NAME_EMPTY_BY_PLACES,
+    VOTES_EMPTY_BY_PLACES,
+    HOLDS_BY_PLACES,
+    NAME_HELD_BY_PLACES,
+    VOTES_HELD_BY_PLACES,
+];
 
 /// Number of features.
 pub const N_FEATURES: usize = FEATURES.len();
@@ -296,9 +325,53 @@ impl EvidencePlacer<'_> {
             .iter()
             .map(|c| c.iter().zip(&all).map(|(x, m)| x - m).collect())
             .collect();
-        let rules = rules::rules(self.vocabulary, scene)?;
+        let mut rules = rules::rules(self.vocabulary, scene)?;
+        let object_names: Vec<&str> = scene.objects().iter().map(String::as_str).collect();
+        let descriptions: HashMap<&str, consor_knowledge::open::Description> = object_names
+            .iter()
+            .copied()
+            .zip(self.vocabulary.describe(&object_names)?)
+            .collect();
+        let facts_of: HashMap<&str, Vec<(hypotheses::Fact, f64)>> = descriptions
+            .iter()
+            .map(|(n, d)| (*n, hypotheses::facts(d)))
+            .collect();
+        let placed_facts: Vec<Vec<Vec<(hypotheses::Fact, f64)>>> = receptacles
+            .iter()
+            .map(|r| {
+                r.objects
+                    .iter()
+                    .map(|o| facts_of[o.as_str()].clone())
+                    .collect()
+            })
+            .collect();
+        let receptacle_names: Vec<&str> = receptacles.iter().map(|r| r.name.as_str()).collect();
+        let hypotheses = hypotheses::hypotheses(&placed_facts, &receptacle_names);
+        describe_decisive_rules(&mut rules, &hypotheses, receptacles);
+        let mut kinds: Vec<(Option<String>, String)> = Vec::new();
+        let places: Vec<usize> = receptacles
+            .iter()
+            .enumerate()
+            .map(|(i, r)| match self.affinity.parse_receptacle(&r.name) {
+                Some(kind) => {
+                    let at = kinds.iter().position(|k| *k == kind).unwrap_or_else(|| {
+                        kinds.push(kind);
+                        kinds.len() - 1
+                    });
+                    receptacles.len() + at
+                }
+                None => i,
+            })
+            .collect();
+        let log_places = {
+            let mut distinct = places.clone();
+            distinct.sort_unstable();
+            distinct.dedup();
+            (distinct.len().max(1) as f64).ln()
+        };
         let mut objects = Vec::with_capacity(scene.table().len());
         for object in scene.table() {
+            let facts = &facts_of[object.as_str()];
             let v = vector(object);
             let vc: Vec<f64> = v.iter().zip(&all).map(|(x, m)| f64::from(*x) - m).collect();
             let exclude = leave_own_category_out.then_some(object.as_str());
@@ -312,10 +385,17 @@ impl EvidencePlacer<'_> {
                     0.0
                 };
                 let votes = self.affinity.affinity_of(&voters, &r.name).unwrap_or(0.0);
+                let h = &hypotheses[i];
                 if r.objects.is_empty() {
                     f[NAME_EMPTY] = name;
                     f[VOTES_EMPTY] = votes;
+                    f[NAME_EMPTY_BY_PLACES] = name * log_places;
+                    f[VOTES_EMPTY_BY_PLACES] = votes * log_places;
+                    f[PURPOSE] = hypotheses::fit_purpose(h, &descriptions[object.as_str()], facts);
                 } else {
+                    f[WORD_RULE] = hypotheses::fit(h, facts, hypotheses::Family::Word);
+                    f[PROPERTY_RULE] = hypotheses::fit(h, facts, hypotheses::Family::Property);
+                    f[KIND_RULE] = hypotheses::fit(h, facts, hypotheses::Family::Kind);
                     let mut sims: Vec<f64> =
                         r.objects.iter().map(|o| cosine(v, vector(o))).collect();
                     sims.sort_by(|a, b| b.total_cmp(a));
@@ -335,26 +415,14 @@ impl EvidencePlacer<'_> {
                     }
                     f[NAME_HELD] = name;
                     f[VOTES_HELD] = votes;
+                    f[HOLDS_BY_PLACES] = log_places;
+                    f[NAME_HELD_BY_PLACES] = name * log_places;
+                    f[VOTES_HELD_BY_PLACES] = votes * log_places;
                 }
                 row.push(f);
             }
             objects.push(row);
         }
-        let mut kinds: Vec<(Option<String>, String)> = Vec::new();
-        let places = receptacles
-            .iter()
-            .enumerate()
-            .map(|(i, r)| match self.affinity.parse_receptacle(&r.name) {
-                Some(kind) => {
-                    let at = kinds.iter().position(|k| *k == kind).unwrap_or_else(|| {
-                        kinds.push(kind);
-                        kinds.len() - 1
-                    });
-                    receptacles.len() + at
-                }
-                None => i,
-            })
-            .collect();
         Ok(SceneFeatures {
             objects,
             rules,
@@ -369,6 +437,32 @@ impl EvidencePlacer<'_> {
             choices: choices(self.weights, &features),
             rules: features.rules,
         })
+    }
+}
+
+/// Replaces a receptacle's rule by the hypothesis that separates its examples cleanly
+/// (a property value or a size label), and gives an empty receptacle the purpose its
+/// name states.
+fn describe_decisive_rules(
+    rules: &mut [Option<Rule>],
+    hypotheses: &[hypotheses::Hypotheses],
+    receptacles: &[consor_scene::Receptacle],
+) {
+    for ((rule, h), r) in rules.iter_mut().zip(hypotheses).zip(receptacles) {
+        if r.objects.is_empty() {
+            if let Some(p) = hypotheses::purpose(h) {
+                *rule = Some(Rule {
+                    attribute: None,
+                    description: p,
+                });
+            }
+        } else if let Some(fact) = hypotheses::decisive(h, r.objects.len()) {
+            let attribute = rule.as_ref().and_then(|x| x.attribute);
+            *rule = Some(Rule {
+                attribute,
+                description: fact.describe(),
+            });
+        }
     }
 }
 

@@ -174,3 +174,82 @@ fn weights_for_other_features_are_refused_with_what_they_are_for() {
     let e = Weights::from_json("{", "w.json").unwrap_err().to_string();
     assert!(e.starts_with("evidence weights w.json: "), "{e}");
 }
+
+#[test]
+fn a_size_label_the_examples_share_decides_and_is_the_rule_shown() {
+    let text = r#"{"scene": {
+            "top drawer": ["2T jeans", "striped shirt 2T", "2T pajamas"],
+            "bottom drawer": ["size 7 jeans", "size 7 hoodie", "dinosaur shirt size 7"],
+            "table": ["2T rain jacket", "size 7 swim trunks", "pajama pants 2T"]}}"#;
+    let placed = place(text);
+    assert_eq!(to(&placed, "2T rain jacket"), "top drawer", "{placed:?}");
+    assert_eq!(
+        to(&placed, "size 7 swim trunks"),
+        "bottom drawer",
+        "{placed:?}"
+    );
+    assert_eq!(to(&placed, "pajama pants 2T"), "top drawer", "{placed:?}");
+    let scene = parse_named_scene(text, "t").unwrap();
+    let rules = placer_rules(&scene);
+    assert_eq!(rules[0].as_deref(), Some("size 2T things"));
+    assert_eq!(rules[1].as_deref(), Some("size 7 things"));
+}
+
+#[test]
+fn a_property_the_embedding_does_not_separate_is_read_off_the_examples() {
+    // Caffeinated and caffeine-free drinks look alike to an embedding.
+    let placed = place(
+        r#"{"scene": {
+            "left cabinet": ["espresso beans", "earl grey tea", "cola"],
+            "right cabinet": ["chamomile tea", "decaf coffee", "apple juice"],
+            "table": ["green tea", "peppermint tea", "decaf espresso pods", "instant coffee"]}}"#,
+    );
+    // Not asserted: green tea goes to the herbal side, with chamomile tea; there the
+    // embedding still outvotes the caffeine rule (docs/report/open-vocabulary.md).
+    assert_eq!(to(&placed, "instant coffee"), "left cabinet", "{placed:?}");
+    assert_eq!(to(&placed, "peppermint tea"), "right cabinet", "{placed:?}");
+    assert_eq!(
+        to(&placed, "decaf espresso pods"),
+        "right cabinet",
+        "{placed:?}"
+    );
+}
+
+#[test]
+fn an_empty_receptacle_with_a_purpose_takes_what_fits_it() {
+    let text = r#"{"scene": {
+            "toy shelf": ["teddy bear", "toy truck", "jigsaw puzzle"],
+            "bookshelf": ["picture book", "comic book", "board book"],
+            "fix-it basket": [],
+            "table": ["broken toy car", "doll", "wooden train", "storybook with a torn cover"]}}"#;
+    let placed = place(text);
+    // Not asserted: the broken toy car stays with the toys (p 0.84). Its likeness to
+    // the toy shelf's examples outweighs the basket's purpose, whose weight the
+    // development scenes fit small (docs/report/open-vocabulary.md).
+    assert_eq!(to(&placed, "doll"), "toy shelf", "{placed:?}");
+    assert_eq!(to(&placed, "wooden train"), "toy shelf", "{placed:?}");
+    assert_eq!(
+        to(&placed, "storybook with a torn cover"),
+        "fix-it basket",
+        "{placed:?}"
+    );
+    let rules = placer_rules(&parse_named_scene(text, "t").unwrap());
+    assert_eq!(rules[2].as_deref(), Some("broken things (by its name)"));
+}
+
+/// Each receptacle's rule as the placement says it.
+fn placer_rules(scene: &consor_scene::NamedScene) -> Vec<Option<String>> {
+    let weights = Weights::shipped(vocabulary().model()).unwrap();
+    let placer = EvidencePlacer {
+        vocabulary: vocabulary(),
+        affinity: affinity(),
+        weights: &weights,
+    };
+    placer
+        .place(scene)
+        .unwrap()
+        .rules
+        .into_iter()
+        .map(|r| r.map(|r| r.description))
+        .collect()
+}

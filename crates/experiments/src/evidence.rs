@@ -382,6 +382,22 @@ pub fn ablation(
         "two most similar examples only (names for empty receptacles)".into(),
         nearest,
     ));
+    let mut hypotheses = [true; N_FEATURES];
+    for i in consor_evidence::HYPOTHESIS_FEATURES {
+        hypotheses[i] = false;
+    }
+    masks.push((
+        "without the four rule-hypothesis features".into(),
+        hypotheses,
+    ));
+    let mut examples_and_prior = hypotheses;
+    for i in consor_evidence::PLACES_FEATURES {
+        examples_and_prior[i] = false;
+    }
+    masks.push((
+        "without the rule hypotheses and the places terms (examples and prior only)".into(),
+        examples_and_prior,
+    ));
     for (i, f) in FEATURES.iter().enumerate() {
         let mut m = [true; N_FEATURES];
         m[i] = false;

@@ -14,6 +14,7 @@
 mod error;
 mod lexicon;
 pub mod open;
+pub mod properties;
 mod similarity;
 mod user_text;
 mod wordnet;

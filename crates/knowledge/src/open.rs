@@ -227,6 +227,11 @@ pub struct Description {
     pub retail_confidences: Vec<f64>,
     /// The six affordances, in [`Knowledge::affordance_labels`] order.
     pub affordances: Vec<Label<bool>>,
+    /// What the thing is like (size, weight, storage, caffeine, …), one value per
+    /// property it has one for ([`crate::properties`]).
+    pub properties: Vec<crate::properties::PropertyValue>,
+    /// The labels its name carries ("size 2T", "metric"; [`crate::properties::labels`]).
+    pub labels: Vec<String>,
 }
 
 /// The known objects' embeddings and the retail tree, computed once.
@@ -430,6 +435,11 @@ impl Vocabulary {
         let thresholds = Thresholds::of(self.model());
         let known = k.lookup(name).ok().filter(|id| !exclude.contains(id));
         let sense = self.sense_of(name, known, household);
+        let properties = crate::properties::PropertyLexicon::builtin().object_properties(
+            name,
+            sense.as_ref().map_or(&[][..], |s| &s.hypernym_path[..]),
+        );
+        let labels = crate::properties::labels(name);
         let ids: Vec<ObjectId> = (0..k.objects().len() as u16)
             .map(ObjectId)
             .filter(|id| !exclude.contains(id))
@@ -477,6 +487,8 @@ impl Vocabulary {
                     confidence: 1.0,
                 },
                 affordances,
+                properties,
+                labels,
             };
         }
         // Two neighbour votes, blended: by embedding cosine and, where the name has a
@@ -546,6 +558,8 @@ impl Vocabulary {
             retail,
             retail_confidences,
             affordances,
+            properties,
+            labels,
         }
     }
 

@@ -72,6 +72,14 @@ pub fn description_json(v: &Vocabulary, d: &Description) -> Value {
             "best": a.best,
             "confidence": a.confidence,
         })).collect::<Vec<_>>(),
+        "properties": d.properties.iter().map(|p| json!({
+            "property": p.property.key(),
+            "value": p.value,
+            "confidence": p.confidence,
+            "source": p.source.key(),
+            "cue": p.cue,
+        })).collect::<Vec<_>>(),
+        "labels": d.labels,
     })
 }
 

@@ -125,4 +125,25 @@ fn print_text(v: &Vocabulary, d: &Description) {
         })
         .collect();
     println!("  affordances {}", affs.join(", "));
+    let properties: Vec<String> = d
+        .properties
+        .iter()
+        .map(|p| {
+            format!(
+                "{} {} ({:.2}, {})",
+                p.property.key(),
+                p.value,
+                p.confidence,
+                p.cue
+            )
+        })
+        .collect();
+    if properties.is_empty() {
+        println!("  properties  none inferred");
+    } else {
+        println!("  properties  {}", properties.join(", "));
+    }
+    if !d.labels.is_empty() {
+        println!("  labels      {}", d.labels.join(", "));
+    }
 }

@@ -3,3 +3,4 @@
 mod knowledge;
 mod lexicon;
 mod open;
+mod properties;
