@@ -568,11 +568,12 @@ impl PropertyAccuracy {
     }
 }
 
+/// A hand-labelled name: the name and its (property, value) labels.
+pub type LabelledName = (String, Vec<(Property, String)>);
+
 /// Reads a fixture of hand-labelled names (`name<TAB>property=value; …` a line, `#`
 /// comments, a header line `name<TAB>labels`) into (name, labels).
-pub fn read_labelled_names(
-    text: &str,
-) -> Result<Vec<(String, Vec<(Property, String)>)>, LexiconError> {
+pub fn read_labelled_names(text: &str) -> Result<Vec<LabelledName>, LexiconError> {
     let mut out = Vec::new();
     for (i, line) in text.lines().enumerate() {
         let bad = |problem: String| LexiconError {
@@ -602,7 +603,7 @@ pub fn read_labelled_names(
 /// Each property's accuracy on labelled names, given what was inferred for each name
 /// (in the same order), in [`Property::ALL`] order.
 pub fn score_properties(
-    labelled: &[(String, Vec<(Property, String)>)],
+    labelled: &[LabelledName],
     inferred: &[Vec<PropertyValue>],
 ) -> Vec<PropertyAccuracy> {
     Property::ALL
