@@ -245,7 +245,8 @@ pub fn hypotheses(placed: &[Vec<Vec<(Fact, f64)>>], names: &[&str]) -> Vec<Hypot
             for (fact, &s) in &rules {
                 if let Fact::Property(p, v) = fact {
                     match by_property.iter_mut().find(|x| x.0 == *p) {
-                        Some(x) if x.2 < s => *x = (*p, *v, s),
+                        // Ties go to the first value in order: the map's order is random.
+                        Some(x) if x.2 < s || (x.2 == s && *v < x.1) => *x = (*p, *v, s),
                         Some(_) => {}
                         None => by_property.push((*p, *v, s)),
                     }
