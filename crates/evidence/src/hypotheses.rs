@@ -1,6 +1,5 @@
 //! Rules as hypotheses. For each receptacle, every fact its placed objects have (a
-//! word or label of their names, a property value, a WordNet kind) is a candidate
-//! rule, scored by how well it separates that receptacle's objects from the other
+//! word or label of their names, a property value) is a candidate rule, scored by how well it separates that receptacle's objects from the other
 //! receptacles': `support · coverage · (1 − leak)`, where coverage is the share of
 //! its objects with the fact, leak the largest share of another receptacle's objects
 //! with it, and support `n / (n + 1)` for `n` examples (one example explains less
@@ -11,7 +10,6 @@
 //!
 //! The hypotheses see only names and which object is where.
 
-use crate::rules::TOO_GENERAL;
 use consor_knowledge::open::Description;
 use consor_knowledge::properties::{folded_words, Property, PropertyLexicon, PropertyValue};
 use std::collections::HashMap;
@@ -23,8 +21,6 @@ pub enum Fact {
     Word(String),
     /// A property value ("weight = heavy").
     Property(Property, &'static str),
-    /// A WordNet synset on the name's hypernym path.
-    Kind(String),
 }
 
 impl Fact {
@@ -36,7 +32,6 @@ impl Fact {
             }
             Fact::Word(w) => format!("things that say \u{201c}{w}\u{201d}"),
             Fact::Property(p, v) => p.describe(v),
-            Fact::Kind(s) => format!("kinds of {} (WordNet)", crate::rules::lemma(s)),
         }
     }
 }
@@ -128,15 +123,6 @@ pub fn facts(d: &Description) -> Vec<(Fact, f64)> {
             .iter()
             .map(|v| (Fact::Property(v.property, v.value), v.confidence)),
     );
-    if let Some(sense) = &d.sense {
-        out.extend(
-            sense
-                .hypernym_path
-                .iter()
-                .filter(|s| !TOO_GENERAL.contains(&s.as_str()))
-                .map(|s| (Fact::Kind(s.clone()), 1.0)),
-        );
-    }
     out.sort_by(|a, b| a.0.cmp(&b.0));
     out.dedup_by(|a, b| a.0 == b.0);
     out
@@ -149,8 +135,6 @@ pub enum Family {
     Word,
     /// Property values.
     Property,
-    /// WordNet kinds.
-    Kind,
 }
 
 impl Fact {
@@ -159,7 +143,6 @@ impl Fact {
         match self {
             Fact::Word(_) => Family::Word,
             Fact::Property(..) => Family::Property,
-            Fact::Kind(_) => Family::Kind,
         }
     }
 }
@@ -325,7 +308,7 @@ pub fn decisive(h: &Hypotheses, examples: usize) -> Option<Fact> {
     let mut clean: Vec<(&Fact, f64)> = h
         .rules
         .iter()
-        .filter(|(f, s)| **s >= perfect && !matches!(f, Fact::Kind(_)))
+        .filter(|(_, s)| **s >= perfect)
         .filter(|(f, _)| match f {
             Fact::Word(w) => w.starts_with("size ") || w == "metric" || w.starts_with("inch"),
             _ => true,

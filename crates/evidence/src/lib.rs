@@ -1,17 +1,18 @@
 //! Examples-first placement: where a table object goes is decided by the objects
-//! already in each receptacle whenever they discriminate; receptacle names and the
-//! Housekeep crowd votes are a prior that counts as far as the examples leave the
-//! choice open.
+//! already in each receptacle whenever they discriminate, by their likeness and by
+//! the rules they share; receptacle names and the Housekeep crowd votes are a prior
+//! that counts as far as the examples leave the choice open.
 //!
 //! For table object `o` and receptacle `r`,
 //! `P(r | o, scene) ∝ exp(w · f(o, r))`: a conditional logit over the scene's
 //! receptacles whose features ([`FEATURES`]) are the example evidence (the two most
-//! similar placed objects, the receptacle's contrast with the others, the receptacle's
-//! attribute rule) and the prior (the name's cosine and the crowd votes, each
-//! separately for receptacles with and without examples, so that an empty receptacle
-//! wins only when its name fits clearly better). Receptacles of one kind in one room
-//! are one place ([`SceneFeatures::places`]). The weights are fitted by maximum
-//! likelihood on the development scenes ([`fit`]) and shipped in
+//! similar placed objects, the receptacle's contrast with the others, the scene's
+//! attribute rule), the rules as hypotheses ([`hypotheses`]: shared words and labels,
+//! property values, an empty receptacle's purpose) and the prior (the name's cosine
+//! and the crowd votes, each separately for receptacles with and without examples,
+//! and each also times the log of the scene's number of places). Receptacles of one
+//! kind in one room are one place ([`SceneFeatures::places`]). The weights are fitted
+//! by maximum likelihood on the development scenes ([`fit`]) and shipped in
 //! `data/evidence-weights-mpnet.json` and `data/evidence-weights-minilm.json`, with a
 //! recalibration of each placement's probability ([`Calibration`]) fitted on
 //! out-of-fold placements.
@@ -51,7 +52,7 @@ pub enum EvidenceError {
 }
 
 /// The features of one (table object, receptacle) pair, in this order.
-pub const FEATURES: [&str; 17] = [
+pub const FEATURES: [&str; 16] = [
     "holds examples",
     "two most similar examples (mean cosine)",
     "contrast with the other receptacles (centred centroid cosine)",
@@ -62,7 +63,6 @@ pub const FEATURES: [&str; 17] = [
     "crowd votes, empty receptacle",
     "shared word or label rule (hypotheses)",
     "property rule, less a contradicted one (hypotheses)",
-    "WordNet kind rule (hypotheses)",
     "empty receptacle's purpose by its name",
     "receptacle name cosine, empty receptacle, times the log of the scene's places",
     "crowd votes, empty receptacle, times the log of the scene's places",
@@ -83,15 +83,14 @@ const VOTES_HELD: usize = 6;
 const VOTES_EMPTY: usize = 7;
 const WORD_RULE: usize = 8;
 const PROPERTY_RULE: usize = 9;
-const KIND_RULE: usize = 10;
-const PURPOSE: usize = 11;
-const NAME_EMPTY_BY_PLACES: usize = 12;
-const VOTES_EMPTY_BY_PLACES: usize = 13;
-const HOLDS_BY_PLACES: usize = 14;
-const NAME_HELD_BY_PLACES: usize = 15;
-const VOTES_HELD_BY_PLACES: usize = 16;
+const PURPOSE: usize = 10;
+const NAME_EMPTY_BY_PLACES: usize = 11;
+const VOTES_EMPTY_BY_PLACES: usize = 12;
+const HOLDS_BY_PLACES: usize = 13;
+const NAME_HELD_BY_PLACES: usize = 14;
+const VOTES_HELD_BY_PLACES: usize = 15;
 /// Indices of the features the rule hypotheses add ([`hypotheses`]).
-pub const HYPOTHESIS_FEATURES: [usize; 4] = [WORD_RULE, PROPERTY_RULE, KIND_RULE, PURPOSE];
+pub const HYPOTHESIS_FEATURES: [usize; 3] = [WORD_RULE, PROPERTY_RULE, PURPOSE];
 /// Indices of the prior's terms that grow with the scene's number of places.
 pub const PLACES_FEATURES: [usize; 5] = [
     NAME_EMPTY_BY_PLACES,
@@ -395,7 +394,6 @@ impl EvidencePlacer<'_> {
                 } else {
                     f[WORD_RULE] = hypotheses::fit(h, facts, hypotheses::Family::Word);
                     f[PROPERTY_RULE] = hypotheses::fit(h, facts, hypotheses::Family::Property);
-                    f[KIND_RULE] = hypotheses::fit(h, facts, hypotheses::Family::Kind);
                     let mut sims: Vec<f64> =
                         r.objects.iter().map(|o| cosine(v, vector(o))).collect();
                     sims.sort_by(|a, b| b.total_cmp(a));

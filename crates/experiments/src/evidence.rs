@@ -387,7 +387,7 @@ pub fn ablation(
         hypotheses[i] = false;
     }
     masks.push((
-        "without the four rule-hypothesis features".into(),
+        "without the three rule-hypothesis features".into(),
         hypotheses,
     ));
     let mut examples_and_prior = hypotheses;
