@@ -67,7 +67,8 @@ class Placer:
         """
     def knowledge(self, names: Sequence[str]) -> List[Dict[str, Any]]:
         """What consor knows or infers about each name: the ``consor knowledge --json``
-        entries, in order (any number of names).
+        entries, in order (any number of names), each with its ``properties`` (property,
+        value, confidence, source, cue) and ``labels`` ("size 2T").
 
         Raises ConsorError for an empty or over-long name.
         """
