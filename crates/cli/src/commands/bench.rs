@@ -228,10 +228,11 @@ fn bench_scene(path: &std::path::Path, repeats: usize, json: bool) -> Result<(),
         placer.method()
     );
     println!(
-        "  from process start (names new)  {cold:8.1} ms   (a fresh `consor arrange`, \
-         median of {COLD_RUNS}; goal ≤ 500 ms for 15 objects)"
+        "  from process start              {cold:8.1} ms   (a fresh `consor arrange`, \
+         median of {COLD_RUNS}, names from the name cache when it holds them; goal ≤ 500 ms \
+         for 15 objects)"
     );
-    println!("  first arrangement (names new)   {first_ms:8.2} ms");
+    println!("  first arrangement in-process    {first_ms:8.2} ms");
     println!("  arrangement p50 (names cached)  {p50_ms:8.2} ms");
     println!(
         "  arrangement p99 (names cached)  {p99_ms:8.2} ms   (goal ≤ 20 ms; {} arrangements)",
