@@ -11,7 +11,9 @@
 //! The hypotheses see only names and which object is where.
 
 use consor_knowledge::open::Description;
-use consor_knowledge::properties::{folded_words, Property, PropertyLexicon, PropertyValue};
+use consor_knowledge::properties::{
+    folded_words, is_size_label, Property, PropertyLexicon, PropertyValue,
+};
 use std::collections::HashMap;
 
 /// One fact about a name that a rule can be made of.
@@ -27,7 +29,7 @@ impl Fact {
     /// The rule in words a person would use.
     pub fn describe(&self) -> String {
         match self {
-            Fact::Word(w) if w.starts_with("size ") || w == "metric" || w.starts_with("inch") => {
+            Fact::Word(w) if is_size_label(w) => {
                 format!("{w} things")
             }
             Fact::Word(w) => format!("things that say \u{201c}{w}\u{201d}"),
@@ -170,14 +172,14 @@ fn strength(with: usize, n: usize, leak: f64) -> f64 {
 }
 
 /// Every receptacle's hypotheses, given each receptacle's placed objects' facts.
-pub fn hypotheses(placed: &[Vec<Vec<(Fact, f64)>>], names: &[&str]) -> Vec<Hypotheses> {
+pub fn hypotheses(placed: &[Vec<&[(Fact, f64)]>], names: &[&str]) -> Vec<Hypotheses> {
     // Per receptacle, how many of its objects have each fact.
     let counts: Vec<HashMap<&Fact, usize>> = placed
         .iter()
         .map(|objects| {
             let mut c: HashMap<&Fact, usize> = HashMap::new();
             for o in objects {
-                for (f, _) in o {
+                for (f, _) in o.iter() {
                     *c.entry(f).or_default() += 1;
                 }
             }
@@ -310,7 +312,7 @@ pub fn decisive(h: &Hypotheses, examples: usize) -> Option<Fact> {
         .iter()
         .filter(|(_, s)| **s >= perfect)
         .filter(|(f, _)| match f {
-            Fact::Word(w) => w.starts_with("size ") || w == "metric" || w.starts_with("inch"),
+            Fact::Word(w) => is_size_label(w),
             _ => true,
         })
         .map(|(f, s)| (f, *s))

@@ -335,12 +335,12 @@ impl EvidencePlacer<'_> {
             .iter()
             .map(|(n, d)| (*n, hypotheses::facts(d)))
             .collect();
-        let placed_facts: Vec<Vec<Vec<(hypotheses::Fact, f64)>>> = receptacles
+        let placed_facts: Vec<Vec<&[(hypotheses::Fact, f64)]>> = receptacles
             .iter()
             .map(|r| {
                 r.objects
                     .iter()
-                    .map(|o| facts_of[o.as_str()].clone())
+                    .map(|o| &facts_of[o.as_str()][..])
                     .collect()
             })
             .collect();

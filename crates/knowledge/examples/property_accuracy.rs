@@ -3,7 +3,7 @@
 //! `cargo run --release -p consor-knowledge --example property_accuracy`.
 
 use consor_knowledge::open::Vocabulary;
-use consor_knowledge::properties::{read_labelled_names, score_properties};
+use consor_knowledge::properties::{read_labelled_names, score_properties, totals};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let text = include_str!("../tests/data/property-names.tsv");
@@ -23,7 +23,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     println!("| property | labelled | answered | right | accuracy | precision |");
     println!("|---|---|---|---|---|---|");
-    let (mut n, mut a, mut r) = (0, 0, 0);
     for s in &scores {
         println!(
             "| {} | {} | {} | {} | {:.1} % | {:.1} % |",
@@ -34,10 +33,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             100.0 * s.accuracy(),
             100.0 * s.precision()
         );
-        n += s.labelled;
-        a += s.answered;
-        r += s.right;
     }
+    let (n, a, r) = totals(&scores);
     println!(
         "| all | {n} | {a} | {r} | {:.1} % | {:.1} % |",
         100.0 * r as f64 / n as f64,

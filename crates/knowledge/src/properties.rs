@@ -204,8 +204,9 @@ impl Source {
         }
     }
 
-    /// The confidence of a value from this source: how often such values were right
-    /// on the hand-labelled names, rounded down (see the property test).
+    /// The confidence of a value from this source, set by hand before any measurement
+    /// (the hand-labelled names found 95.6 % of all values right; per source it was not
+    /// measured).
     pub fn confidence(self) -> f64 {
         match self {
             Source::Purpose | Source::Marker => 0.9,
@@ -570,6 +571,18 @@ impl PropertyAccuracy {
 
 /// A hand-labelled name: the name and its (property, value) labels.
 pub type LabelledName = (String, Vec<(Property, String)>);
+
+/// The sums over properties: (labelled, answered, right).
+pub fn totals(scores: &[PropertyAccuracy]) -> (usize, usize, usize) {
+    scores.iter().fold((0, 0, 0), |(n, a, r), s| {
+        (n + s.labelled, a + s.answered, r + s.right)
+    })
+}
+
+/// Whether a label of [`labels`] is a size ("size 2T", "metric", "inch (SAE)").
+pub fn is_size_label(label: &str) -> bool {
+    label.starts_with("size ") || label == "metric" || label.starts_with("inch")
+}
 
 /// Reads a fixture of hand-labelled names (`name<TAB>property=value; …` a line, `#`
 /// comments, a header line `name<TAB>labels`) into (name, labels).

@@ -3,7 +3,7 @@
 //! development set and apart from the lexicon it measures).
 
 use consor_knowledge::open::{EmbeddingModel, Vocabulary};
-use consor_knowledge::properties::{read_labelled_names, score_properties, Property};
+use consor_knowledge::properties::{read_labelled_names, score_properties, totals, Property};
 
 const FIXTURE: &str = include_str!("../data/property-names.tsv");
 
@@ -34,9 +34,7 @@ fn inferred_properties_are_mostly_right_on_hand_labelled_names() {
         .map(|d| d.properties)
         .collect();
     let scores = score_properties(&labelled, &inferred);
-    let (labels, answered, right) = scores.iter().fold((0, 0, 0), |(n, a, r), s| {
-        (n + s.labelled, a + s.answered, r + s.right)
-    });
+    let (labels, answered, right) = totals(&scores);
     for s in &scores {
         eprintln!(
             "{:14} {:3} labelled, {:3} answered, {:3} right",
@@ -50,7 +48,7 @@ fn inferred_properties_are_mostly_right_on_hand_labelled_names() {
     let accuracy = right as f64 / labels as f64;
     eprintln!("all: precision {precision:.3}, accuracy {accuracy:.3}");
     // Floors a little under what was measured when the lexicon was written
-    // (precision 0.958, accuracy 0.626; docs/report/open-vocabulary.md): a regression
+    // (precision 0.956, accuracy 0.624; docs/report/open-vocabulary.md): a regression
     // fails, and the figures are printed.
     assert!(precision >= PRECISION_FLOOR, "precision {precision:.3}");
     assert!(accuracy >= ACCURACY_FLOOR, "accuracy {accuracy:.3}");
