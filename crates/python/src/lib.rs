@@ -146,7 +146,8 @@ impl PyPlacer {
     }
 
     /// What consor knows or infers about each name: the ``consor knowledge --json``
-    /// entries, in order (any number of names).
+    /// entries, in order (any number of names), each with its ``properties`` (property,
+    /// value, confidence, source, cue) and ``labels`` ("size 2T").
     ///
     /// Raises ConsorError for an empty or over-long name.
     fn knowledge<'py>(&self, py: Python<'py>, names: Vec<String>) -> PyResult<Bound<'py, PyAny>> {
