@@ -30,7 +30,7 @@ pub mod disk_cache;
 mod encoder;
 mod weights;
 
-pub use weights::{cache_dir, mpnet_dir, sha256_hex, MPNET_FILES};
+pub use weights::{cache_dir, mpnet_dir, mpnet_present, sha256_hex, MPNET_FILES};
 
 use candle_core::{Device, Tensor};
 use encoder::{Architecture, Encoder, EncoderConfig};
@@ -300,9 +300,9 @@ impl Embedder {
         })
     }
 
-    /// The process's embedding ([`selected`]).
+    /// The process's embedding ([`selected`]), loaded.
     pub fn shared() -> Result<&'static Embedder, EmbedError> {
-        selected().map(|s| s.embedder)
+        selected()?.embedder()
     }
 
     /// Which model this is.
@@ -453,10 +453,17 @@ fn checkpoint_tensors(
 /// The embedding a process uses, and why, when it is not the one preferred.
 #[derive(Debug)]
 pub struct Selected {
-    /// The loaded model.
-    pub embedder: &'static Embedder,
+    /// The model chosen (loaded when first needed: [`Selected::embedder`]).
+    pub model: EmbeddingModel,
     /// Why MPNet is not in use, when the choice fell back to MiniLM (one line).
     pub fallback: Option<String>,
+}
+
+impl Selected {
+    /// The chosen model, loaded (once per process) and checked against its sha256.
+    pub fn embedder(&self) -> Result<&'static Embedder, EmbedError> {
+        shared_model(self.model)
+    }
 }
 
 static CHOICE: OnceLock<Option<EmbeddingModel>> = OnceLock::new();
@@ -469,37 +476,41 @@ pub fn choose(model: Option<EmbeddingModel>) -> bool {
     *CHOICE.get_or_init(|| model) == model
 }
 
-/// The embedding this process uses, loaded once: [`choose`]'s model, else the
+/// The embedding this process uses, chosen once: [`choose`]'s model, else the
 /// environment's `CONSOR_EMBEDDING` (`minilm` or `mpnet`), else MPNet when its files
-/// are present and sound, else MiniLM with the reason.
+/// are present with their sizes ([`mpnet_present`]), else MiniLM with the reason.
+///
+/// Choosing reads no weights: a process whose names are all in the name cache never
+/// loads the model. Weights of the right size that fail their sha256 are refused when
+/// the model loads, with the file's path and the hash it must have.
 pub fn selected() -> Result<&'static Selected, EmbedError> {
-    static SELECTED: OnceLock<Result<Selected, String>> = OnceLock::new();
-    SELECTED
-        .get_or_init(|| {
-            let asked = (*CHOICE.get_or_init(|| None)).or_else(|| {
-                std::env::var("CONSOR_EMBEDDING")
-                    .ok()
-                    .and_then(|k| EmbeddingModel::from_key(k.trim()))
-            });
-            let (model, fallback) = match asked {
-                Some(model) => (model, None),
-                None => match shared_model(EmbeddingModel::MpNet) {
-                    Ok(_) => (EmbeddingModel::MpNet, None),
-                    Err(e) => (
-                        EmbeddingModel::MiniLm,
-                        Some(format!(
-                            "{e}; placing with {}",
-                            EmbeddingModel::MiniLm.name()
-                        )),
-                    ),
+    static SELECTED: OnceLock<Selected> = OnceLock::new();
+    Ok(SELECTED.get_or_init(|| {
+        let asked = (*CHOICE.get_or_init(|| None)).or_else(|| {
+            std::env::var("CONSOR_EMBEDDING")
+                .ok()
+                .and_then(|k| EmbeddingModel::from_key(k.trim()))
+        });
+        match asked {
+            Some(model) => Selected {
+                model,
+                fallback: None,
+            },
+            None => match mpnet_present() {
+                Ok(()) => Selected {
+                    model: EmbeddingModel::MpNet,
+                    fallback: None,
                 },
-            };
-            shared_model(model)
-                .map(|embedder| Selected { embedder, fallback })
-                .map_err(|e| e.to_string())
-        })
-        .as_ref()
-        .map_err(|e| EmbedError::Load(e.clone()))
+                Err(e) => Selected {
+                    model: EmbeddingModel::MiniLm,
+                    fallback: Some(format!(
+                        "{e}; placing with {}",
+                        EmbeddingModel::MiniLm.name()
+                    )),
+                },
+            },
+        }
+    }))
 }
 
 /// A model loaded once per process, whatever the selection.
@@ -519,10 +530,12 @@ pub fn shared_model(model: EmbeddingModel) -> Result<&'static Embedder, EmbedErr
 pub const CACHE_CAPACITY: usize = 50_000;
 
 /// An [`Embedder`] with a per-name cache (least recently used dropped beyond its
-/// capacity): each distinct text is embedded once while it stays cached.
+/// capacity): each distinct text is embedded once while it stays cached. The model
+/// loads when a text is in neither this cache nor the name cache on disk.
 #[derive(Debug)]
 pub struct CachedEmbedder {
-    embedder: &'static Embedder,
+    model: EmbeddingModel,
+    embedder: OnceLock<&'static Embedder>,
     cache: Mutex<lru::LruCache<String, std::sync::Arc<[f32]>>>,
     /// The machine's names kept between processes ([`disk_cache`]), when it opens.
     disk: Option<disk_cache::DiskCache>,
@@ -536,22 +549,48 @@ impl CachedEmbedder {
 
     /// A cache of `capacity` texts (at least one) in front of the process's model.
     pub fn with_capacity(capacity: usize) -> Result<CachedEmbedder, EmbedError> {
-        Ok(Self::over(Embedder::shared()?, capacity))
+        Ok(Self::of_model(selected()?.model, capacity))
+    }
+
+    /// A cache of `capacity` texts (at least one) in front of `model`, loaded
+    /// ([`shared_model`]) when a text must be embedded or tokenized.
+    pub fn of_model(model: EmbeddingModel, capacity: usize) -> CachedEmbedder {
+        let capacity = std::num::NonZeroUsize::new(capacity).unwrap_or(std::num::NonZeroUsize::MIN);
+        CachedEmbedder {
+            model,
+            embedder: OnceLock::new(),
+            cache: Mutex::new(lru::LruCache::new(capacity)),
+            disk: disk_cache::DiskCache::open_default(model.name(), model.dim()),
+        }
     }
 
     /// A cache of `capacity` texts (at least one) in front of `embedder`.
     pub fn over(embedder: &'static Embedder, capacity: usize) -> CachedEmbedder {
-        let capacity = std::num::NonZeroUsize::new(capacity).unwrap_or(std::num::NonZeroUsize::MIN);
-        CachedEmbedder {
-            embedder,
-            cache: Mutex::new(lru::LruCache::new(capacity)),
-            disk: disk_cache::DiskCache::open_default(embedder.model().name(), embedder.dim()),
-        }
+        let cached = Self::of_model(embedder.model(), capacity);
+        let _ = cached.embedder.set(embedder);
+        cached
     }
 
-    /// The model behind the cache.
-    pub fn embedder(&self) -> &'static Embedder {
-        self.embedder
+    /// The same without the name cache on disk: what this process embeds is all it
+    /// knows (for measuring what embedding costs).
+    pub fn in_memory(embedder: &'static Embedder, capacity: usize) -> CachedEmbedder {
+        let mut cached = Self::over(embedder, capacity);
+        cached.disk = None;
+        cached
+    }
+
+    /// Which model the embeddings come from.
+    pub fn model(&self) -> EmbeddingModel {
+        self.model
+    }
+
+    /// The model behind the cache, loaded on the first call.
+    pub fn embedder(&self) -> Result<&'static Embedder, EmbedError> {
+        if let Some(e) = self.embedder.get() {
+            return Ok(e);
+        }
+        let loaded = shared_model(self.model)?;
+        Ok(*self.embedder.get_or_init(|| loaded))
     }
 
     /// Embeddings of the texts in order; only texts not cached run the network, all of
@@ -587,7 +626,12 @@ impl CachedEmbedder {
             to_embed
                 .iter()
                 .copied()
-                .zip(self.embedder.embed(&to_embed)?.into_iter().map(Into::into))
+                .zip(
+                    self.embedder()?
+                        .embed(&to_embed)?
+                        .into_iter()
+                        .map(Into::into),
+                )
                 .collect()
         };
         if let Some(d) = &self.disk {
@@ -618,6 +662,29 @@ impl CachedEmbedder {
     /// it. When [`Embedder::token_lower_bound`] already passes `max` nothing is
     /// tokenized; otherwise texts are tokenized in order only until the count does.
     pub fn uncached_tokens_exceed(&self, texts: &[&str], max: usize) -> Result<bool, EmbedError> {
+        let missing = self.not_cached(texts);
+        if missing.is_empty() {
+            return Ok(false);
+        }
+        let embedder = self.embedder()?;
+        // The bound first: a request far over the budget is refused without tokenizing.
+        let bound: usize = missing.iter().map(|t| embedder.token_lower_bound(t)).sum();
+        if bound > max {
+            return Ok(true);
+        }
+        let mut tokens = 0;
+        for t in missing {
+            tokens += embedder.token_count(t)?;
+            if tokens > max {
+                return Ok(true);
+            }
+        }
+        Ok(false)
+    }
+
+    /// The distinct texts in neither cache, in order. Texts found in the name cache on
+    /// disk are kept in memory from then on.
+    fn not_cached<'t>(&self, texts: &[&'t str]) -> Vec<&'t str> {
         let missing: Vec<&str> = {
             let cache = self.cache.lock().unwrap_or_else(|p| p.into_inner());
             let mut seen = std::collections::HashSet::new();
@@ -627,22 +694,18 @@ impl CachedEmbedder {
                 .filter(|t| !cache.contains(*t) && seen.insert(*t))
                 .collect()
         };
-        // The bound first: a request far over the budget is refused without tokenizing.
-        let bound: usize = missing
-            .iter()
-            .map(|t| self.embedder.token_lower_bound(t))
-            .sum();
-        if bound > max {
-            return Ok(true);
+        let Some(disk) = self.disk.as_ref().filter(|_| !missing.is_empty()) else {
+            return missing;
+        };
+        let stored = disk.get(&missing);
+        let mut cache = self.cache.lock().unwrap_or_else(|p| p.into_inner());
+        for (t, v) in &stored {
+            cache.put(t.to_string(), v.clone());
         }
-        let mut tokens = 0;
-        for t in missing {
-            tokens += self.embedder.token_count(t)?;
-            if tokens > max {
-                return Ok(true);
-            }
-        }
-        Ok(false)
+        missing
+            .into_iter()
+            .filter(|t| !stored.contains_key(*t))
+            .collect()
     }
 
     /// How many distinct texts are cached.

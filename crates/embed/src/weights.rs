@@ -53,15 +53,23 @@ pub(crate) struct MpNetFiles {
     pub config: Vec<u8>,
 }
 
-pub(crate) fn read_mpnet() -> Result<MpNetFiles, EmbedError> {
+/// The MPNet files' paths with the size and sha256 each must have.
+fn mpnet_paths() -> Result<[(PathBuf, u64, &'static str); 3], EmbedError> {
     let dir = mpnet_dir().ok_or_else(|| EmbedError::Missing {
         model: EmbeddingModel::MpNet,
         path: PathBuf::from("$HOME/.cache/consor (no CONSOR_CACHE, XDG_CACHE_HOME or HOME)"),
     })?;
-    let [weights, tokenizer, config] =
-        MPNET_FILES.map(|(name, size, hash)| (dir.join(name), size, hash));
-    // Every file is checked for presence and size before the 220 MB are read.
-    for (path, size, hash) in [&weights, &tokenizer, &config] {
+    Ok(MPNET_FILES.map(|(name, size, hash)| (dir.join(name), size, hash)))
+}
+
+/// Whether every MPNet file is present with its size, read from the file system
+/// alone: what choosing MPNet needs, before its 220 MB are read and checked.
+pub fn mpnet_present() -> Result<(), EmbedError> {
+    check_sizes(&mpnet_paths()?)
+}
+
+fn check_sizes(files: &[(PathBuf, u64, &'static str); 3]) -> Result<(), EmbedError> {
+    for (path, size, hash) in files {
         let meta = std::fs::metadata(path).map_err(|e| match e.kind() {
             std::io::ErrorKind::NotFound => EmbedError::Missing {
                 model: EmbeddingModel::MpNet,
@@ -80,6 +88,14 @@ pub(crate) fn read_mpnet() -> Result<MpNetFiles, EmbedError> {
             });
         }
     }
+    Ok(())
+}
+
+pub(crate) fn read_mpnet() -> Result<MpNetFiles, EmbedError> {
+    let files = mpnet_paths()?;
+    // Every file is checked for presence and size before the 220 MB are read.
+    check_sizes(&files)?;
+    let [weights, tokenizer, config] = files;
     Ok(MpNetFiles {
         weights: map_checked(&weights.0, weights.2)?,
         tokenizer: read_checked(&tokenizer.0, tokenizer.2)?,

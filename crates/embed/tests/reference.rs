@@ -103,8 +103,8 @@ fn the_cache_embeds_each_text_once_and_keeps_order() {
 #[test]
 fn the_token_budget_counts_each_new_text_once_and_cached_ones_not_at_all() {
     // all-MiniLM-L6-v2's WordPiece: [CLS] cup [SEP] is 3 tokens, [CLS] coffee mug
-    // [SEP] is 4
-    let cached = CachedEmbedder::over(model(EmbeddingModel::MiniLm), 100);
+    // [SEP] is 4 (in memory only: the name cache on disk may know them already)
+    let cached = CachedEmbedder::in_memory(model(EmbeddingModel::MiniLm), 100);
     let texts = ["cup", "coffee mug", "cup"];
     assert!(!cached.uncached_tokens_exceed(&texts, 7).unwrap());
     assert!(cached.uncached_tokens_exceed(&texts, 6).unwrap());

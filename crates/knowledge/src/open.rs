@@ -268,10 +268,27 @@ impl Vocabulary {
         Vocabulary::over(CachedEmbedder::new().map_err(embed_error)?)
     }
 
-    /// The same with a given embedding model, whatever the process's choice.
+    /// The same with a given embedding model, whatever the process's choice. MPNet's
+    /// files must be present ([`consor_embed::mpnet_present`]); the model loads when a
+    /// name is in no cache.
     pub fn with_embedding(model: EmbeddingModel) -> Result<Vocabulary, KnowledgeError> {
+        if model == EmbeddingModel::MpNet {
+            consor_embed::mpnet_present().map_err(embed_error)?;
+        }
+        Vocabulary::over(CachedEmbedder::of_model(
+            model,
+            consor_embed::CACHE_CAPACITY,
+        ))
+    }
+
+    /// The same with `model` loaded now and no name cache on disk: every name is new
+    /// to it once (what the name benchmark measures).
+    pub fn without_name_cache(model: EmbeddingModel) -> Result<Vocabulary, KnowledgeError> {
         let embedder = consor_embed::shared_model(model).map_err(embed_error)?;
-        Vocabulary::over(CachedEmbedder::over(embedder, consor_embed::CACHE_CAPACITY))
+        Vocabulary::over(CachedEmbedder::in_memory(
+            embedder,
+            consor_embed::CACHE_CAPACITY,
+        ))
     }
 
     fn over(embedder: CachedEmbedder) -> Result<Vocabulary, KnowledgeError> {
@@ -286,9 +303,15 @@ impl Vocabulary {
         })
     }
 
+    /// Loads the embedding model now (it otherwise loads when a name is in no
+    /// cache), so that a server's first new name does not wait for it.
+    pub fn load_model(&self) -> Result<(), KnowledgeError> {
+        self.embedder.embedder().map(|_| ()).map_err(embed_error)
+    }
+
     /// The embedding model behind every similarity.
     pub fn model(&self) -> EmbeddingModel {
-        self.embedder.embedder().model()
+        self.embedder.model()
     }
 
     /// Whether the names not embedded yet would take more than `max` tokens to
@@ -892,7 +915,7 @@ pub fn bench_names(
 ) -> Result<NameBench, KnowledgeError> {
     use std::time::Instant;
     let start = Instant::now();
-    let vocabulary = Vocabulary::with_embedding(embedding)?;
+    let vocabulary = Vocabulary::without_name_cache(embedding)?;
     vocabulary.describe(&["Bowl"])?;
     let load_ms = start.elapsed().as_secs_f64() * 1e3;
     let names = bench_name_texts(new_names);
@@ -902,7 +925,7 @@ pub fn bench_names(
         vocabulary.describe(&[name])?;
         times.push(t.elapsed().as_secs_f64() * 1e3);
     }
-    let embedder = vocabulary.embedder.embedder();
+    let embedder = vocabulary.embedder.embedder().map_err(embed_error)?;
     let mut tokens = names
         .iter()
         .map(|n| embedder.token_count(n))

@@ -297,9 +297,11 @@ impl Placer {
         })
     }
 
-    /// Places a small built-in scene once, so that the first caller does not wait for
-    /// WordNet, the known objects' anchors and the first network pass (≈ 0.4 s).
+    /// Loads the embedding model and places a small built-in scene once, so that the
+    /// first caller does not wait for the model, WordNet, the known objects' anchors
+    /// and the first network pass (≈ 0.4 s).
     pub fn warm_up(&self) -> Result<(), ServiceError> {
+        self.vocabulary.load_model()?;
         let text = if self.gives_probabilities() {
             r#"{"scene": {"shelf": ["cup"], "drawer": ["fork"], "table": ["plate"]}}"#
         } else {

@@ -229,8 +229,8 @@ fn bench_scene(path: &std::path::Path, repeats: usize, json: bool) -> Result<(),
     );
     println!(
         "  from process start              {cold:8.1} ms   (a fresh `consor arrange`, \
-         median of {COLD_RUNS}, names from the name cache when it holds them; goal ≤ 500 ms \
-         for 15 objects)"
+         median of {COLD_RUNS}, names from the name cache when it holds them; goal ≤ 300 ms \
+         for 15 objects whose names were seen before)"
     );
     println!("  first arrangement in-process    {first_ms:8.2} ms");
     println!("  arrangement p50 (names cached)  {p50_ms:8.2} ms");
