@@ -30,14 +30,15 @@ enum Command {
     Schemas(commands::schemas::Args),
     /// Scene edit distance between two scenes (`inf` when no moves can turn one into the other).
     Sed(commands::sed::Args),
+    #[cfg(feature = "networks")]
     /// Generate the ConSOR dataset (seen train/val/test and unseen test) into a folder.
     Dataset(commands::dataset::Args),
     #[cfg(feature = "networks")]
     /// Train a ConSOR model on a generated dataset.
     Train(Box<commands::train::Args>),
     #[cfg(feature = "networks")]
-    /// Train the open-vocabulary model (the default of `arrange`) on broad-vocabulary
-    /// synthetic scenes.
+    /// Train the open-vocabulary model (`arrange --model consor-open`) on
+    /// broad-vocabulary synthetic scenes.
     TrainOpen(commands::train_open::Args),
     #[cfg(feature = "networks")]
     /// Fit the evidence placement's weights on household scenario files, each feature
@@ -76,7 +77,8 @@ enum Command {
 
 /// The commands that need the networks' build (the `networks` feature, the default).
 #[cfg(not(feature = "networks"))]
-const NETWORK_COMMANDS: [&str; 8] = [
+const NETWORK_COMMANDS: [&str; 9] = [
+    "dataset",
     "train",
     "train-open",
     "fit-evidence",
@@ -177,6 +179,7 @@ fn main() -> ExitCode {
         Command::Schemas(a) => commands::schemas::run(a),
         Command::Sed(a) => commands::sed::run(a),
         Command::Serve(a) => commands::serve::run(a),
+        #[cfg(feature = "networks")]
         Command::Dataset(a) => commands::dataset::run(a),
         #[cfg(feature = "networks")]
         Command::Train(a) => commands::train::run(*a),

@@ -5,6 +5,7 @@
 use consor_experiments::Observer;
 #[cfg(feature = "networks")]
 use consor_model::train::TrainEvent;
+#[cfg(feature = "networks")]
 use indicatif::{ProgressBar, ProgressStyle};
 #[cfg(feature = "networks")]
 use std::sync::Mutex;
@@ -43,6 +44,7 @@ impl Progress {
 }
 
 /// A bar drawn after `template`.
+#[cfg(feature = "networks")]
 pub fn bar(template: &str) -> ProgressBar {
     let bar = ProgressBar::new(0);
     bar.set_style(

@@ -29,8 +29,7 @@ use consor_scene::{NamedScene, Receptacle};
 use rand::seq::SliceRandom;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
-use serde::Deserialize;
-use std::collections::{BTreeMap, HashMap, HashSet};
+use std::collections::{HashMap, HashSet};
 
 /// The rule that organized a synthetic scene.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -213,26 +212,19 @@ const GENERIC_RECEPTACLES: &[&str] = &[
 ];
 const CONTAINER_WORDS: &[&str] = &["bin", "drawer", "shelf", "basket", "box", "cabinet"];
 
-const VOTES: &str = include_str!("../../../data/housekeep-votes.json");
 const VAL_CATEGORIES: &str = include_str!("../../../data/housekeep-val-categories.txt");
-
-#[derive(Deserialize)]
-struct RawVotes {
-    room_receptacles: Vec<String>,
-    votes: BTreeMap<String, BTreeMap<String, u32>>,
-}
 
 /// Housekeep categories that its validation episodes never name, with their accepted
 /// `room|receptacle` places (at least 6 of 10 votes, as the episodes' answers).
-struct HousekeepVotes {
+struct HousekeepPlaces {
     places: Vec<String>,
     accepted: Vec<(String, Vec<usize>)>,
 }
 
-impl HousekeepVotes {
-    fn builtin() -> Result<HousekeepVotes, DatasetError> {
-        let raw: RawVotes = serde_json::from_str(VOTES)
-            .map_err(|e| DatasetError::Config(format!("data/housekeep-votes.json: {e}")))?;
+impl HousekeepPlaces {
+    fn builtin() -> Result<HousekeepPlaces, DatasetError> {
+        let raw = consor_knowledge::receptacle_affinity::HousekeepVotes::builtin()
+            .map_err(|e| DatasetError::Config(e.to_string()))?;
         let held_out: HashSet<&str> = VAL_CATEGORIES.lines().map(str::trim).collect();
         let index: HashMap<&str, usize> = raw
             .room_receptacles
@@ -254,7 +246,7 @@ impl HousekeepVotes {
             })
             .filter(|(_, p)| !p.is_empty())
             .collect();
-        Ok(HousekeepVotes {
+        Ok(HousekeepPlaces {
             places: raw.room_receptacles,
             accepted,
         })
@@ -502,7 +494,7 @@ struct Generator<'a> {
     pools: Pools<'a>,
     /// Benchmark scenes with each table object's goal receptacle.
     benchmark: Vec<(NamedScene, Vec<usize>)>,
-    housekeep: HousekeepVotes,
+    housekeep: HousekeepPlaces,
 }
 
 impl Generator<'_> {
@@ -744,7 +736,7 @@ pub fn generate_open(
                 ))
             })
             .collect(),
-        housekeep: HousekeepVotes::builtin()?,
+        housekeep: HousekeepPlaces::builtin()?,
     };
     let mut out = Vec::with_capacity(config.scenes);
     let mut tries = 0usize;

@@ -25,8 +25,8 @@ pub mod fit;
 pub mod hypotheses;
 pub mod rules;
 
-use consor_baselines::receptacle_affinity::ReceptacleAffinity;
 use consor_knowledge::open::Vocabulary;
+use consor_knowledge::receptacle_affinity::ReceptacleAffinity;
 use consor_knowledge::KnowledgeError;
 use consor_scene::{KeyStyle, NamedScene};
 use serde::{Deserialize, Serialize};

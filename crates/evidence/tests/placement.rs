@@ -2,9 +2,9 @@
 //! setting): receptacle names that point the wrong way, empty receptacles, a shared
 //! word that should not decide, and each receptacle's rule.
 
-use consor_baselines::receptacle_affinity::ReceptacleAffinity;
 use consor_evidence::{EvidencePlacer, Weights};
 use consor_knowledge::open::Vocabulary;
+use consor_knowledge::receptacle_affinity::ReceptacleAffinity;
 use consor_scene::parse_named_scene;
 use std::sync::OnceLock;
 

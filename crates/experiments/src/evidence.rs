@@ -13,11 +13,11 @@
 //! transfer to a kind of home the weights never saw.
 
 use crate::{ExperimentError, Observer};
-use consor_baselines::receptacle_affinity::ReceptacleAffinity;
 use consor_eval::household::{self, Calibration, HouseholdScores, Scenario};
 use consor_evidence::fit::{self, Case, Group, Outcome};
 use consor_evidence::{Choice, EvidencePlacer, SceneFeatures, Weights, FEATURES, N_FEATURES};
 use consor_knowledge::open::Vocabulary;
+use consor_knowledge::receptacle_affinity::ReceptacleAffinity;
 use serde::Serialize;
 
 /// Folds of the cross-validation.

@@ -104,7 +104,7 @@ pub fn evaluate_household(
         _ => None,
     };
     let open_model = match method {
-        MethodName::ConsorOpen => Some(consor_service::placer::load_open_model(
+        MethodName::ConsorOpen => Some(consor_model::shipped::load_open_model(
             model,
             vocabulary.model(),
         )?),

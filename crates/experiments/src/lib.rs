@@ -73,7 +73,7 @@ pub enum ExperimentError {
     },
     /// A model chosen by name (or the shipped one) could not be loaded.
     #[error(transparent)]
-    Service(#[from] consor_service::ServiceError),
+    Checkpoint(#[from] consor_model::shipped::CheckpointError),
     /// A baseline's model or log is unusable, or it cannot take the examples.
     #[error(transparent)]
     Baseline(#[from] consor_baselines::BaselineError),
@@ -131,7 +131,9 @@ impl ExperimentError {
             | ExperimentError::LoadModel { .. }
             | ExperimentError::Baseline(_)
             | ExperimentError::Scene(_) => true,
-            ExperimentError::Service(e) => e.is_input(),
+            ExperimentError::Checkpoint(e) => {
+                !matches!(e, consor_model::shipped::CheckpointError::Shipped(_))
+            }
             _ => false,
         }
     }

@@ -169,7 +169,7 @@ pub fn evaluate_named(
     match name {
         MethodName::Consor => {
             let mut model =
-                consor_service::placer::load_benchmark_model(setup.model.map(Path::new))?;
+                consor_model::shipped::load_benchmark_model(setup.model.map(Path::new))?;
             if let Some(seq) = setup.sequential {
                 model.sequential = seq;
             }
@@ -207,12 +207,12 @@ pub fn evaluate_named(
         }
         MethodName::ConsorOpen => {
             let vocabulary = consor_knowledge::open::Vocabulary::new()?;
-            let model = consor_service::placer::load_open_model(
+            let model = consor_model::shipped::load_open_model(
                 setup.model.map(Path::new),
                 vocabulary.model(),
             )?;
             let affinity =
-                consor_baselines::receptacle_affinity::ReceptacleAffinity::builtin(&vocabulary)?;
+                consor_knowledge::receptacle_affinity::ReceptacleAffinity::builtin(&vocabulary)?;
             let encoder = consor_model::open::encoding::OpenEncoder {
                 vocabulary: &vocabulary,
                 affinity: &affinity,

@@ -13,8 +13,10 @@
 
 mod error;
 mod lexicon;
+mod name_similarity;
 pub mod open;
 pub mod properties;
+pub mod receptacle_affinity;
 mod similarity;
 mod user_text;
 mod wordnet;

@@ -11,6 +11,7 @@
 //!   category names. Each label has a confidence; below the threshold chosen on held-out
 //!   known objects ([`Thresholds`], one pair per embedding) it is unknown.
 
+pub use crate::name_similarity::Similarity;
 use crate::{Knowledge, KnowledgeError, Lexicon, ObjectId};
 pub use consor_embed::{
     choose as choose_embedding, mpnet_dir, selected as selected_embedding, EmbeddingModel, Selected,

@@ -16,6 +16,7 @@ pub mod network;
 pub mod open;
 pub mod placement;
 mod run;
+pub mod shipped;
 pub mod train;
 
 mod error;

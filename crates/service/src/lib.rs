@@ -21,8 +21,6 @@ pub mod explain;
 #[cfg(feature = "networks")]
 mod networks;
 pub mod placer;
-#[cfg(feature = "networks")]
-mod shipped;
 
 pub use placer::{
     Arrangement, ContainerKey, Limits, ModelChoice, Placement, Placer, Question, RunnerUp,
@@ -61,6 +59,18 @@ pub enum ServiceError {
     /// The evidence placement failed (its shipped weights, naming).
     #[error(transparent)]
     Evidence(#[from] consor_evidence::EvidenceError),
+}
+
+#[cfg(feature = "networks")]
+impl From<consor_model::shipped::CheckpointError> for ServiceError {
+    fn from(e: consor_model::shipped::CheckpointError) -> ServiceError {
+        use consor_model::shipped::CheckpointError;
+        match e {
+            CheckpointError::File(e) => ServiceError::BadModel(e),
+            CheckpointError::NotShipped(why) => ServiceError::Unprocessable(why),
+            CheckpointError::Shipped(e) => ServiceError::Model(e),
+        }
+    }
 }
 
 impl ServiceError {

@@ -4,77 +4,17 @@
 //! `networks` feature (the default): burn is most of a release build's compile time.
 
 use crate::placer::{Engine, Placed, Raw};
-use crate::{shipped, ServiceError};
-use consor_baselines::receptacle_affinity::ReceptacleAffinity;
-use consor_knowledge::open::{EmbeddingModel, Vocabulary};
+use crate::ServiceError;
+use consor_knowledge::open::Vocabulary;
+use consor_knowledge::receptacle_affinity::ReceptacleAffinity;
 use consor_knowledge::Knowledge;
 use consor_model::config::PlacementRule;
 use consor_model::open::encoding::OpenEncoder;
 use consor_model::open::OpenModel;
-use consor_model::{Device, Model, ModelError};
+use consor_model::shipped::{load_benchmark_model, load_open_model};
+use consor_model::{Model, ModelError};
 use consor_scene::{KeyStyle, NamedScene};
 use std::path::Path;
-
-/// Loads a ConSOR-benchmark checkpoint at `path`, or the shipped one when `None`.
-pub fn load_benchmark_model(path: Option<&Path>) -> Result<Model, ServiceError> {
-    load_or_shipped(
-        path,
-        shipped::BENCHMARK,
-        "shipped checkpoint",
-        "this build has no shipped checkpoint (models/consor.ckpt); pass a checkpoint \
-         file as the model",
-        Model::load,
-        Model::from_bytes,
-    )
-}
-
-/// Loads an open-vocabulary checkpoint at `path`, or when `None` the shipped one
-/// trained on `embedding`; either way refused unless it reads that embedding.
-pub fn load_open_model(
-    path: Option<&Path>,
-    embedding: EmbeddingModel,
-) -> Result<OpenModel, ServiceError> {
-    let (shipped, file) = match embedding {
-        EmbeddingModel::MiniLm => (shipped::OPEN, "models/consor-open.ckpt"),
-        EmbeddingModel::MpNet => (shipped::OPEN_MPNET, "models/consor-open-mpnet.ckpt"),
-    };
-    let model = load_or_shipped(
-        path,
-        shipped,
-        "shipped open-vocabulary checkpoint",
-        &format!(
-            "this build has no shipped open-vocabulary checkpoint for {embedding} ({file}); \
-             pass a checkpoint file as the model or train one with `consor train-open`"
-        ),
-        OpenModel::load,
-        OpenModel::from_bytes,
-    )?;
-    // A checkpoint of the other embedding is the caller's choice of model: refused as input.
-    model
-        .check_embedding(embedding)
-        .map_err(ServiceError::BadModel)?;
-    Ok(model)
-}
-
-/// A checkpoint file (a bad one is the caller's fault) or the shipped bytes (`name`
-/// in errors; `missing` when this build has none).
-fn load_or_shipped<M>(
-    path: Option<&Path>,
-    shipped: Option<&'static [u8]>,
-    name: &str,
-    missing: &str,
-    load: fn(&Path, &Device) -> Result<M, ModelError>,
-    from_bytes: fn(&[u8], &str, &Device) -> Result<M, ModelError>,
-) -> Result<M, ServiceError> {
-    let device = consor_model::cpu_device();
-    match path {
-        Some(p) => load(p, &device).map_err(ServiceError::BadModel),
-        None => {
-            let bytes = shipped.ok_or_else(|| ServiceError::Unprocessable(missing.into()))?;
-            Ok(from_bytes(bytes, name, &device)?)
-        }
-    }
-}
 
 /// The open model's engine (the shipped checkpoint or `path`) and its name in words.
 pub(crate) fn open_engine(

@@ -3,8 +3,8 @@
 
 use crate::explain::{self, Evidence};
 use crate::ServiceError;
-use consor_baselines::receptacle_affinity::ReceptacleAffinity;
 use consor_knowledge::open::Vocabulary;
+use consor_knowledge::receptacle_affinity::ReceptacleAffinity;
 use consor_scene::{KeyStyle, NamedScene};
 use serde::Serialize;
 use std::path::PathBuf;
@@ -59,9 +59,6 @@ impl ModelChoice {
         }
     }
 }
-
-#[cfg(feature = "networks")]
-pub use crate::networks::{load_benchmark_model, load_open_model};
 
 /// Most objects and receptacles a scene may hold.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, ToSchema)]

@@ -4,11 +4,11 @@
 
 use crate::progress::{note_embedding, Progress};
 use crate::{bad_input, experiment_failure, Failure};
-use consor_baselines::receptacle_affinity::ReceptacleAffinity;
 use consor_evidence::{Weights, FEATURES};
 use consor_experiments::evidence::{self, FileScores, Variant};
 use consor_experiments::household::read_household;
 use consor_knowledge::open::{choose_embedding, EmbeddingModel, Vocabulary};
+use consor_knowledge::receptacle_affinity::ReceptacleAffinity;
 use std::path::PathBuf;
 
 /// Arguments of `consor fit-evidence`.

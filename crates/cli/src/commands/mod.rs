@@ -9,6 +9,7 @@ pub mod bench_serve;
 pub mod choices;
 #[cfg(feature = "networks")]
 pub mod compare;
+#[cfg(feature = "networks")]
 pub mod dataset;
 pub mod draw;
 #[cfg(feature = "networks")]

@@ -19,7 +19,7 @@ pub fn service_failure(e: consor_service::ServiceError) -> Failure {
 /// Loads `path`, or the shipped checkpoint when `None`.
 #[cfg(feature = "networks")]
 pub fn load_model(path: Option<&Path>) -> Result<Model, Failure> {
-    consor_service::placer::load_benchmark_model(path).map_err(service_failure)
+    consor_model::shipped::load_benchmark_model(path).map_err(|e| service_failure(e.into()))
 }
 
 /// How to name the model in output.

@@ -3,8 +3,8 @@
 
 use crate::progress;
 use crate::{bad_input, Failure};
-use consor_baselines::receptacle_affinity::ReceptacleAffinity;
 use consor_knowledge::open::{choose_embedding, EmbeddingModel, Vocabulary};
+use consor_knowledge::receptacle_affinity::ReceptacleAffinity;
 use consor_model::open::encoding::OpenEncoder;
 use consor_model::open::train::{train_open_ensemble, OpenTrainConfig, OpenTrainEvent};
 use consor_model::ModelError;

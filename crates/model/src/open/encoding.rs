@@ -8,9 +8,9 @@
 //! benchmark generator. Nothing here reads a goal: answers travel beside the input
 //! (training only).
 
-use consor_baselines::context::Similarity;
-use consor_baselines::receptacle_affinity::ReceptacleAffinity;
+use consor_knowledge::open::Similarity;
 use consor_knowledge::open::Vocabulary;
+use consor_knowledge::receptacle_affinity::ReceptacleAffinity;
 use consor_knowledge::KnowledgeError;
 use consor_scene::NamedScene;
 

@@ -2,8 +2,8 @@
 //! beats chance), resumes, gives probability distributions, survives a checkpoint, and
 //! its input never holds the answers.
 
-use consor_baselines::receptacle_affinity::ReceptacleAffinity;
 use consor_knowledge::open::{EmbeddingModel, Vocabulary};
+use consor_knowledge::receptacle_affinity::ReceptacleAffinity;
 use consor_model::open::encoding::{OpenEncoder, PAIR_DIM};
 use consor_model::open::network::{OpenNet, OpenNetConfig};
 use consor_model::open::train::{train_open, training_scenes, OpenTrainConfig};

@@ -1,6 +1,6 @@
 //! Embeds the shipped checkpoints (`models/consor.ckpt`, the ConSOR-benchmark model,
-//! and `models/consor-open.ckpt`, the open-vocabulary model) when the repository has
-//! them.
+//! and `models/consor-open.ckpt` and `models/consor-open-mpnet.ckpt`, the
+//! open-vocabulary model on each embedding) when the repository has them.
 
 fn main() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models");
