@@ -1,4 +1,4 @@
-//! Abdo-CF (Abdo et al. 2016), as SPEC §7 describes it.
+//! Abdo-CF (Abdo et al. 2016), as docs/spec.md §7 describes it.
 //!
 //! A ratings matrix has one row per unordered pair of training categories (self-pairs
 //! included) and one column per schema: from the training goal scenes a pair rates 1 if
@@ -38,7 +38,7 @@ const EPS: f64 = 1e-6;
 /// between "always together" (1) and "always apart" (0).
 const EMPTY_CONTAINER_RATING: f64 = 0.5;
 
-/// The settings of the matrix factorisation (defaults: SPEC §7).
+/// The settings of the matrix factorisation (defaults: docs/spec.md §7).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FitConfig {
     /// Width of the pair and schema vectors (3).

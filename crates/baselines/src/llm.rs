@@ -1,4 +1,4 @@
-//! The LLM few-shot baseline (SPEC §7) on any OpenAI-compatible chat-completions
+//! The LLM few-shot baseline (docs/spec.md §7) on any OpenAI-compatible chat-completions
 //! endpoint (OpenAI, llama.cpp's server, vLLM, Ollama …).
 //!
 //! The prompt holds one solved training example per schema, then the test scene, as

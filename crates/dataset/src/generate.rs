@@ -1,4 +1,4 @@
-//! The dataset generator of SPEC §4, seeded and reproducible.
+//! The dataset generator of docs/spec.md §4, seeded and reproducible.
 
 pub use crate::config::DatasetConfig;
 use crate::stats::DatasetStats;
@@ -155,7 +155,7 @@ fn binomial(n: u64, k: u64) -> u64 {
     (0..k).fold(1u64, |acc, i| acc * (n - i) / (i + 1))
 }
 
-/// Draws object sets from one pool of categories (SPEC §4 steps 1–4), remembering
+/// Draws object sets from one pool of categories (docs/spec.md §4 steps 1–4), remembering
 /// which category sets were used.
 struct Sampler<'a> {
     knowledge: &'a Knowledge,
@@ -323,7 +323,7 @@ fn sorted(objects: &[ObjectId]) -> Vec<ObjectId> {
     v
 }
 
-/// SPEC §4 step 1: a sorted set of `min..=max` distinct categories from the pool.
+/// docs/spec.md §4 step 1: a sorted set of `min..=max` distinct categories from the pool.
 pub(crate) fn draw_categories(
     categories: &[ObjectId],
     config: &DatasetConfig,
@@ -338,7 +338,7 @@ pub(crate) fn draw_categories(
     set
 }
 
-/// SPEC §4 step 2: `1..=max_instances` instances of each category, shuffled.
+/// docs/spec.md §4 step 2: `1..=max_instances` instances of each category, shuffled.
 pub(crate) fn draw_instances(
     set: &[ObjectId],
     config: &DatasetConfig,
@@ -352,7 +352,7 @@ pub(crate) fn draw_instances(
     objects
 }
 
-/// Where each seen split's object sets lie in an aliasing class's kept list (SPEC §4:
+/// Where each seen split's object sets lie in an aliasing class's kept list (docs/spec.md §4:
 /// the first 90 % train, then 5 % val, the rest test): `(split, start, end)`.
 pub(crate) fn seen_split_ranges(needed: usize) -> [(SplitName, usize, usize); 3] {
     let train = 9 * needed / 10;
@@ -371,7 +371,7 @@ struct KeptSet {
     goals: [Partition; 4],
 }
 
-/// SPEC §4 step 4: keeps candidates in sampling order until `needed`, admitting
+/// docs/spec.md §4 step 4: keeps candidates in sampling order until `needed`, admitting
 /// pure-class sets only while fewer than `cap` have been kept; `Ok(Err(kept))` when
 /// the candidates run out first.
 #[allow(clippy::type_complexity)]
@@ -460,7 +460,7 @@ fn goal_scenes(
     Ok(out)
 }
 
-/// SPEC §4 step 6: moves one random object at a time to the table until all are
+/// docs/spec.md §4 step 6: moves one random object at a time to the table until all are
 /// there; each step is one example.
 fn partial_scenes(
     goal: &GoalScene,

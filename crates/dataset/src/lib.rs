@@ -1,4 +1,4 @@
-//! The ConSOR dataset: generation by the published procedure (SPEC §4) and dataset
+//! The ConSOR dataset: generation by the published procedure (docs/spec.md §4) and dataset
 //! files in consor's own format (JSON Lines) and the authors' published format.
 //!
 //! A dataset is a set of [`Example`]s: a partially arranged initial scene, the goal

@@ -1,4 +1,4 @@
-//! The uniform-prior consistency bound (SPEC §9's "consistency ceiling", `ceiling` in
+//! The uniform-prior consistency bound (docs/spec.md §9's "consistency ceiling", `ceiling` in
 //! JSON): the expected success rate of a method that knows the four schema rules and
 //! takes every schema whose goal fits a scene as equally likely. It is not an upper
 //! bound: the generator makes the schemas unequally likely given a scene (see

@@ -1,4 +1,4 @@
-//! Evaluating a method's predictions on a dataset: the metrics of SPEC §5 with the
+//! Evaluating a method's predictions on a dataset: the metrics of docs/spec.md §5 with the
 //! uniform-prior consistency bound of the same examples beside them.
 
 use crate::{ceiling::example_ceiling, EvalError, Metrics, Outcome};

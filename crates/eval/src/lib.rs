@@ -1,4 +1,4 @@
-//! The metrics of the paper (SPEC §5), per schema and overall:
+//! The metrics of the paper (docs/spec.md §5), per schema and overall:
 //! success rate M_SR (the fraction of examples whose prediction has SED 0 to the goal)
 //! and M_NSED (mean and SD of the SED over the examples with SED > 0).
 

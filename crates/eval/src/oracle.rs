@@ -12,7 +12,7 @@ use consor_dataset::Example;
 use consor_knowledge::Knowledge;
 use consor_scene::{Partition, Scene, SceneError};
 
-/// The oracle of the uniform-prior consistency bound (SPEC §9's ceiling).
+/// The oracle of the uniform-prior consistency bound (docs/spec.md §9's ceiling).
 pub struct Oracle<'a> {
     knowledge: &'a Knowledge,
 }

@@ -1,4 +1,4 @@
-//! The paper's published results (SPEC §8), to print beside ours.
+//! The paper's published results (docs/spec.md §8), to print beside ours.
 
 use serde::Serialize;
 

@@ -53,7 +53,7 @@ impl Tables {
     }
 }
 
-/// Retail-tree similarity of SPEC §3: identical paths give 1; otherwise an object's
+/// Retail-tree similarity of docs/spec.md §3: identical paths give 1; otherwise an object's
 /// depth is its path length + 1 and sim = 2·depth(LCS) / (depth_a + depth_b), where the
 /// LCS is the deepest node on both paths (the root `Object` has depth 1). Maximum over
 /// path pairs.

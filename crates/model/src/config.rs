@@ -154,7 +154,7 @@ impl TryFrom<StoredModelConfig> for ModelConfig {
 }
 
 impl ModelConfig {
-    /// The paper's model (SPEC §6): 3 post-norm layers, d 312, 2 heads, ff 256,
+    /// The paper's model (docs/spec.md §6): 3 post-norm layers, d 312, 2 heads, ff 256,
     /// ReLU, dropout 0.5, head 64, cosine placement; order-free input without the
     /// relations and identity codes consor adds.
     pub fn paper() -> Self {

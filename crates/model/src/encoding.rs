@@ -1,4 +1,4 @@
-//! From a scene to the model's input tokens (SPEC §6), without the ML framework.
+//! From a scene to the model's input tokens (docs/spec.md §6), without the ML framework.
 //!
 //! One token per object instance of the initial scene and one placeholder token per
 //! empty container: `[Numberbatch 300 ; PE(initial container) 4 ; PE(instance) 8]`.
@@ -37,7 +37,7 @@ pub enum TokenOrder {
     Published,
 }
 
-/// Sinusoidal encoding of SPEC §6: `freq_j = 1e-4^(2·⌊j/2⌋/d)`, `cos(p·freq)` on even
+/// Sinusoidal encoding of docs/spec.md §6: `freq_j = 1e-4^(2·⌊j/2⌋/d)`, `cos(p·freq)` on even
 /// `j`, `sin` on odd.
 pub fn positional_encoding(p: usize, d: usize, out: &mut [f32]) {
     for (j, o) in out.iter_mut().enumerate().take(d) {

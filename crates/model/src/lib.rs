@@ -30,7 +30,7 @@ pub use run::RunSummary;
 pub use burn::tensor::Device;
 
 /// The CPU device consor runs on: burn's NdArray backend, measured faster than Flex on
-/// this model (../shared/STACK.md); deprecated upstream, so the choice lives here alone.
+/// this model; deprecated upstream, so the choice lives here alone.
 #[allow(deprecated)]
 pub fn cpu_device() -> Device {
     burn::tensor::Device::ndarray()

@@ -1,5 +1,5 @@
 //! The ConSOR encoder: Transformer encoder layers over the tokens, then
-//! ReLU → Linear → L2 normalisation per token (SPEC §6).
+//! ReLU → Linear → L2 normalisation per token (docs/spec.md §6).
 //!
 //! With [`ModelConfig::relations`] the layers are [`RelationalLayer`]s instead: the same
 //! post-norm layer, with a learned per-head bias from each token pair's relation

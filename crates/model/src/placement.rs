@@ -1,4 +1,4 @@
-//! Centroid placement (SPEC §6): each table object goes to the container whose
+//! Centroid placement (docs/spec.md §6): each table object goes to the container whose
 //! centroid (of its tokens in the initial scene, placeholder included) is most similar.
 //! All objects are placed at once, from the initial scene.
 

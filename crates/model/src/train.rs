@@ -1,4 +1,4 @@
-//! Training (SPEC §6): batches bucketed by length, Adam, validation success rate after
+//! Training (docs/spec.md §6): batches bucketed by length, Adam, validation success rate after
 //! every epoch, the best checkpoint kept, early stopping, and resumption from the last
 //! finished epoch with the optimizer state.
 //!

@@ -1,4 +1,4 @@
-//! The four organizational schemas (SPEC §3) that make goal arrangements.
+//! The four organizational schemas (docs/spec.md §3) that make goal arrangements.
 //!
 //! class, utility and affordance link two categories when their distance is strictly
 //! below the schema's threshold and put each connected group (single-linkage
@@ -314,7 +314,7 @@ impl Partition {
 }
 
 /// The goal partitions of one object multiset under every schema, with the aliasing
-/// verdict of the published generator (SPEC §4 steps 2–3).
+/// verdict of the published generator (docs/spec.md §4 steps 2–3).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SchemaGoals {
     /// class, utility, affordance on the list as given; `None` where rejected.
@@ -379,7 +379,7 @@ pub fn dataset_goals(
     Ok(Some(out.try_into().expect("four schemas")))
 }
 
-/// SPEC §4 step 3: whether two schemas give goals with the same objects and number of
+/// docs/spec.md §4 step 3: whether two schemas give goals with the same objects and number of
 /// containers but a non-zero edit distance, in the dataset version (one-of-everything
 /// on the uniform list) or with every schema on the uniform list. `None` when some
 /// schema rejects the multiset.

@@ -1,4 +1,4 @@
-//! Scene edit distance (SPEC §5): the least number of objects to move to turn one
+//! Scene edit distance (docs/spec.md §5): the least number of objects to move to turn one
 //! scene into another, container identities free.
 
 use crate::Scene;

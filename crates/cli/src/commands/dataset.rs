@@ -1,4 +1,4 @@
-//! `consor dataset`: generate the dataset of SPEC §4 into a folder.
+//! `consor dataset`: generate the dataset of docs/spec.md §4 into a folder.
 
 use crate::{bad_input, Failure};
 use consor_dataset::{

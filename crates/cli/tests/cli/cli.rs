@@ -85,7 +85,7 @@ fn canonical_groups(mut groups: Vec<Vec<String>>) -> Value {
 }
 
 /// Single-linkage clustering of the categories, cut at `threshold` (strictly below
-/// links), written per SPEC §3 from the knowledge's similarity functions; null when
+/// links), written per docs/spec.md §3 from the knowledge's similarity functions; null when
 /// everything ends up in one container.
 fn clustering(
     names: &[&str],

@@ -1,4 +1,4 @@
-//! The generator on a small configuration: counts, the properties SPEC §4 promises,
+//! The generator on a small configuration: counts, the properties docs/spec.md §4 promises,
 //! reproducibility, exhaustion and both file formats.
 
 use consor_dataset::{

@@ -124,7 +124,7 @@ fn header(doc: &mut Document, options: &ReportOptions, inputs: &ReportInputs, r:
 fn tables_section(doc: &mut Document, t: &TestTable) {
     let seen = t.seen();
     doc.line(&format!(
-        "## {}\n\nM_SR / M_NSED (SD) on `{}` ({} examples). The uniform-prior consistency bound (SPEC §9's \"ceiling\") is the expected success rate of a method that knows the four schema rules and takes every schema that fits a scene as equally likely; it is not an upper bound (the generator makes the schemas unequally likely), the Bayes bound of `consor eval` is. The paper's ConSOR numbers come from an input order that encodes the answer (see below).\n",
+        "## {}\n\nM_SR / M_NSED (SD) on `{}` ({} examples). The uniform-prior consistency bound (docs/spec.md §9's \"ceiling\") is the expected success rate of a method that knows the four schema rules and takes every schema that fits a scene as equally likely; it is not an upper bound (the generator makes the schemas unequally likely), the Bayes bound of `consor eval` is. The paper's ConSOR numbers come from an input order that encodes the answer (see below).\n",
         if seen { "Table I — seen objects, unseen arrangements" } else { "Table II — unseen objects" },
         t.file.display(),
         t.examples.len()

@@ -1,4 +1,4 @@
-//! The shipped knowledge file: its content, the schema similarities of SPEC §3, name
+//! The shipped knowledge file: its content, the schema similarities of docs/spec.md §3, name
 //! resolution and validation errors.
 
 use consor_knowledge::{Knowledge, KnowledgeError, Split, BUILTIN_KNOWLEDGE_JSON};
@@ -67,7 +67,7 @@ fn shipped_file_has_the_papers_categories() {
     );
 }
 
-/// SPEC §3's check values from the reference implementation.
+/// docs/spec.md §3's check values from the reference implementation.
 #[test]
 fn spec_check_values() {
     let rows: [(&str, &str, f64, f64, f64); 6] = [

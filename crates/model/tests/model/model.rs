@@ -328,7 +328,7 @@ fn the_published_order_needs_the_goal_and_leaks_it() {
     ));
     // In the published order each table object follows the objects of its goal
     // container: "the container of the nearest preceding placed token" reads the goal
-    // off the order without any model (SPEC §9).
+    // off the order without any model (docs/spec.md §9).
     let labelled = encode_labelled(
         k(),
         &e.initial,
@@ -635,7 +635,7 @@ fn stored_settings_of_removed_options_are_read_only_when_off() {
 #[test]
 fn the_presets_hold_the_papers_and_the_shipped_settings() {
     use consor_model::config::{LossKind, ModelConfig, PlacementRule};
-    // SPEC §6: the paper's network and objective.
+    // docs/spec.md §6: the paper's network and objective.
     let paper = TrainConfig::preset(Preset::Paper);
     let m = &paper.model;
     assert_eq!(

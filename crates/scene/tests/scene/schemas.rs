@@ -1,4 +1,4 @@
-//! The four schemas on hand-checked object sets (SPEC §3).
+//! The four schemas on hand-checked object sets (docs/spec.md §3).
 
 use consor_knowledge::{Knowledge, ObjectId};
 use consor_scene::schema::{

@@ -1,4 +1,4 @@
-//! Scene edit distance: hand-computed cases and properties (SPEC §5).
+//! Scene edit distance: hand-computed cases and properties (docs/spec.md §5).
 
 use consor_knowledge::{Knowledge, ObjectId};
 use consor_scene::{parse_scene, scene_edit_distance, Scene};

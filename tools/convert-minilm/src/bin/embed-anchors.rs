@@ -42,7 +42,7 @@ fn main() -> Result<()> {
         .out
         .unwrap_or_else(|| PathBuf::from(consor_knowledge::open::anchor_embeddings_file(model).0));
     let mut texts = anchor_texts(Knowledge::builtin());
-    for c in consor_baselines::receptacle_affinity::housekeep_categories()? {
+    for c in consor_knowledge::receptacle_affinity::housekeep_categories()? {
         if !texts.contains(&c) {
             texts.push(c);
         }
