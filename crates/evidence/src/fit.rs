@@ -8,7 +8,7 @@
 //! is tiny. Written here because no crate fits a conditional logit whose answer may be
 //! a set of alternatives.
 
-use crate::{softmax, Features, N_FEATURES};
+use crate::{softmax, FeatureMask, Features, N_FEATURES};
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 
 type Vector = SVector<f64, N_FEATURES>;
@@ -78,7 +78,7 @@ fn evaluate(groups: &[Group<Case>], w: &[f64], ridge: f64) -> (f64, Vector, Matr
             let mut second_all = Matrix::zeros();
             let mut second_right = Matrix::zeros();
             for ((f, pr), right) in case.features.iter().zip(&p).zip(&case.right) {
-                let x = Vector::from_row_slice(f);
+                let x = Vector::from_row_slice(&f.0);
                 let outer = x * x.transpose();
                 mean_all += *pr * x;
                 second_all += *pr * outer;
@@ -105,54 +105,89 @@ fn evaluate(groups: &[Group<Case>], w: &[f64], ridge: f64) -> (f64, Vector, Matr
 #[derive(Debug, Clone)]
 pub struct Fitted {
     /// One weight a feature.
-    pub weights: Vec<f64>,
+    pub weights: Features,
     /// Mean log-likelihood of a right receptacle (ridge included).
     pub objective: f64,
     /// Newton steps taken.
     pub steps: usize,
 }
 
-/// Fits the weights on groups of cases, starting from zero. `mask[i] == false` holds
-/// feature `i` at zero (how a feature is measured by leaving it out).
-pub fn fit(groups: &[Group<Case>], mask: &[bool; N_FEATURES]) -> Fitted {
-    let mut w = vec![0.0; N_FEATURES];
-    let (mut value, _, _) = evaluate(groups, &w, RIDGE);
-    let mut steps = 0;
-    for _ in 0..100 {
-        let (_, grad, hess) = evaluate(groups, &w, RIDGE);
-        let free: Vec<usize> = (0..N_FEATURES).filter(|&i| mask[i]).collect();
-        let g = DVector::from_iterator(free.len(), free.iter().map(|&i| grad[i]));
-        let h = DMatrix::from_fn(free.len(), free.len(), |a, b| hess[(free[a], free[b])]);
-        // Newton direction on −H (positive definite near a maximum); gradient otherwise.
-        let direction = (-h)
-            .cholesky()
-            .map(|c| c.solve(&g))
-            .unwrap_or_else(|| g.clone());
-        let mut step = 1.0;
-        let mut improved = false;
-        while step > 1e-6 {
-            let mut trial = w.clone();
-            for (k, &i) in free.iter().enumerate() {
-                trial[i] += step * direction[k];
+/// Fits the weights on groups of cases, starting from zero. Features `mask` leaves
+/// out are held at zero (how a feature is measured by leaving it out).
+pub fn fit(groups: &[Group<Case>], mask: &FeatureMask) -> Fitted {
+    let free: Vec<usize> = (0..N_FEATURES).filter(|&i| mask.uses_index(i)).collect();
+    let solver = Newton {
+        improvement: 1e-10,
+        gradient_norm: 1e-8,
+    };
+    let (w, objective, steps) = solver.maximize(vec![0.0; N_FEATURES], &free, |w| {
+        let (value, grad, hess) = evaluate(groups, w, RIDGE);
+        (
+            value,
+            DVector::from_column_slice(grad.as_slice()),
+            DMatrix::from_column_slice(N_FEATURES, N_FEATURES, hess.as_slice()),
+        )
+    });
+    Fitted {
+        weights: Features(std::array::from_fn(|i| w[i])),
+        objective,
+        steps,
+    }
+}
+
+/// Damped Newton ascent with backtracking, shared by both fits: the direction solves
+/// −H d = g on the free coordinates (the gradient itself where −H is not positive
+/// definite), halved until the objective rises. Written here because the problems are
+/// tiny (at most 16 weights) and nalgebra's Cholesky is all they need.
+struct Newton {
+    /// A step that raises the objective by less than this is the last.
+    improvement: f64,
+    /// A gradient whose norm is below this ends the ascent.
+    gradient_norm: f64,
+}
+
+impl Newton {
+    /// Maximizes `f` (value, gradient, Hessian at a point) from `w` over the
+    /// coordinates in `free`; the others stay as they are. Returns the point, its value
+    /// and the steps taken.
+    fn maximize(
+        &self,
+        mut w: Vec<f64>,
+        free: &[usize],
+        f: impl Fn(&[f64]) -> (f64, DVector<f64>, DMatrix<f64>),
+    ) -> (Vec<f64>, f64, usize) {
+        let (mut value, _, _) = f(&w);
+        let mut steps = 0;
+        for _ in 0..100 {
+            let (_, grad, hess) = f(&w);
+            let g = DVector::from_iterator(free.len(), free.iter().map(|&i| grad[i]));
+            let h = DMatrix::from_fn(free.len(), free.len(), |a, b| hess[(free[a], free[b])]);
+            let direction = (-h)
+                .cholesky()
+                .map(|c| c.solve(&g))
+                .unwrap_or_else(|| g.clone());
+            let mut step = 1.0;
+            let mut improved = false;
+            while step > 1e-6 {
+                let mut trial = w.clone();
+                for (k, &i) in free.iter().enumerate() {
+                    trial[i] += step * direction[k];
+                }
+                let (v, _, _) = f(&trial);
+                if v > value {
+                    improved = v - value > self.improvement;
+                    w = trial;
+                    value = v;
+                    break;
+                }
+                step *= 0.5;
             }
-            let (v, _, _) = evaluate(groups, &trial, RIDGE);
-            if v > value {
-                improved = v - value > 1e-10;
-                w = trial;
-                value = v;
+            steps += 1;
+            if !improved || g.norm() < self.gradient_norm {
                 break;
             }
-            step *= 0.5;
         }
-        steps += 1;
-        if !improved || g.norm() < 1e-8 {
-            break;
-        }
-    }
-    Fitted {
-        weights: w,
-        objective: value,
-        steps,
+        (w, value, steps)
     }
 }
 
@@ -193,9 +228,7 @@ pub fn fit_calibration(groups: &[Group<Outcome>]) -> crate::Calibration {
         }
         v - RIDGE * (w - nalgebra::Vector5::new(1.0, 0.0, 0.0, 0.0, 0.0)).norm_squared()
     };
-    let mut w = nalgebra::Vector5::new(1.0, 0.0, 0.0, 0.0, 0.0);
-    let mut value = objective(&w);
-    for _ in 0..100 {
+    let derivatives = |w: &nalgebra::Vector5<f64>| {
         let mut grad = nalgebra::Vector5::zeros();
         let mut hess = nalgebra::Matrix5::zeros();
         for (scale, g) in &used {
@@ -206,24 +239,21 @@ pub fn fit_calibration(groups: &[Group<Outcome>]) -> crate::Calibration {
                 hess -= scale * q * (1.0 - q) * x * x.transpose();
             }
         }
-        let direction = (-hess).cholesky().map_or(grad, |c| c.solve(&grad));
-        let mut step = 1.0;
-        let mut improved = false;
-        while step > 1e-6 {
-            let trial = w + step * direction;
-            let v = objective(&trial);
-            if v > value {
-                improved = v - value > 1e-12;
-                w = trial;
-                value = v;
-                break;
-            }
-            step *= 0.5;
-        }
-        if !improved {
-            break;
-        }
-    }
+        (grad, hess)
+    };
+    let solver = Newton {
+        improvement: 1e-12,
+        gradient_norm: 0.0,
+    };
+    let (w, _, _) = solver.maximize(vec![1.0, 0.0, 0.0, 0.0, 0.0], &[0, 1, 2, 3, 4], |w| {
+        let w = nalgebra::Vector5::from_column_slice(w);
+        let (grad, hess) = derivatives(&w);
+        (
+            objective(&w),
+            DVector::from_column_slice(grad.as_slice()),
+            DMatrix::from_column_slice(5, 5, hess.as_slice()),
+        )
+    });
     crate::Calibration {
         slope: w[0],
         offset: w[1],
@@ -252,9 +282,9 @@ mod tests {
             a[5] = 0.3;
             b[5] = 0.3;
             let (features, right) = if i % 2 == 0 {
-                (vec![a, b], vec![true, false])
+                (vec![Features(a), Features(b)], vec![true, false])
             } else {
-                (vec![b, a], vec![false, true])
+                (vec![Features(b), Features(a)], vec![false, true])
             };
             cases.push(Case { features, right });
         }
@@ -263,10 +293,10 @@ mod tests {
                 share: 1.0,
                 items: cases,
             }],
-            &[true; N_FEATURES],
+            &FeatureMask::ALL,
         );
-        assert!(fitted.weights[1] > 10.0, "{:?}", fitted.weights);
-        assert!(fitted.weights[5].abs() < 1e-6, "{:?}", fitted.weights);
+        assert!(fitted.weights.0[1] > 10.0, "{:?}", fitted.weights);
+        assert!(fitted.weights.0[5].abs() < 1e-6, "{:?}", fitted.weights);
         // The ridge keeps the weight finite, so the fit stops short of certainty.
         assert!(fitted.objective > (0.8f64).ln(), "{}", fitted.objective);
     }

@@ -5,7 +5,7 @@
 //!
 //! For table object `o` and receptacle `r`,
 //! `P(r | o, scene) ∝ exp(w · f(o, r))`: a conditional logit over the scene's
-//! receptacles whose features ([`FEATURES`]) are the example evidence (the two most
+//! receptacles whose features ([`Feature`]) are the example evidence (the two most
 //! similar placed objects, the receptacle's contrast with the others, the scene's
 //! attribute rule), the rules as hypotheses ([`hypotheses`]: shared words and labels,
 //! property values, an empty receptacle's purpose) and the prior (the name's cosine
@@ -21,19 +21,22 @@
 //! objects are where. No rule, answer or goal is among its inputs.
 
 pub mod attributes;
+pub mod features;
 pub mod fit;
 pub mod hypotheses;
 pub mod rules;
+mod weights;
 
 use consor_knowledge::open::Vocabulary;
 use consor_knowledge::receptacle_affinity::ReceptacleAffinity;
 use consor_knowledge::KnowledgeError;
 use consor_scene::{KeyStyle, NamedScene};
-use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::sync::Arc;
 
+pub use features::{Feature, FeatureMask, Features, N_FEATURES};
 pub use rules::Rule;
+pub use weights::{Calibration, Weights};
 
 /// Errors of the evidence placement.
 #[derive(Debug, thiserror::Error)]
@@ -49,167 +52,6 @@ pub enum EvidenceError {
         /// What is wrong with them.
         problem: String,
     },
-}
-
-/// The features of one (table object, receptacle) pair, in this order.
-pub const FEATURES: [&str; 16] = [
-    "holds examples",
-    "two most similar examples (mean cosine)",
-    "contrast with the other receptacles (centred centroid cosine)",
-    "the receptacle's attribute rule (+1 fits, -1 contradicts)",
-    "receptacle name cosine, receptacle with examples",
-    "receptacle name cosine, empty receptacle",
-    "crowd votes, receptacle with examples",
-    "crowd votes, empty receptacle",
-    "shared word or label rule (hypotheses)",
-    "property rule, less a contradicted one (hypotheses)",
-    "empty receptacle's purpose by its name",
-    "receptacle name cosine, empty receptacle, times the log of the scene's places",
-    "crowd votes, empty receptacle, times the log of the scene's places",
-    "holds examples, times the log of the scene's places",
-    "receptacle name cosine, receptacle with examples, times the log of the scene's places",
-    "crowd votes, receptacle with examples, times the log of the scene's places",
-];
-
-const HOLDS: usize = 0;
-/// Index of the two most similar examples' mean cosine.
-pub const TOP_TWO: usize = 1;
-const CONTRAST: usize = 2;
-const RULE: usize = 3;
-const NAME_HELD: usize = 4;
-/// Index of the name cosine of an empty receptacle.
-pub const NAME_EMPTY: usize = 5;
-const VOTES_HELD: usize = 6;
-const VOTES_EMPTY: usize = 7;
-const WORD_RULE: usize = 8;
-const PROPERTY_RULE: usize = 9;
-const PURPOSE: usize = 10;
-const NAME_EMPTY_BY_PLACES: usize = 11;
-const VOTES_EMPTY_BY_PLACES: usize = 12;
-const HOLDS_BY_PLACES: usize = 13;
-const NAME_HELD_BY_PLACES: usize = 14;
-const VOTES_HELD_BY_PLACES: usize = 15;
-/// Indices of the features the rule hypotheses add ([`hypotheses`]).
-pub const HYPOTHESIS_FEATURES: [usize; 3] = [WORD_RULE, PROPERTY_RULE, PURPOSE];
-/// Indices of the prior's terms that grow with the scene's number of places.
-pub const PLACES_FEATURES: [usize; 5] = [
-    NAME_EMPTY_BY_PLACES,
-    VOTES_EMPTY_BY_PLACES,
-    HOLDS_BY_PLACES,
-    NAME_HELD_BY_PLACES,
-    VOTES_HELD_BY_PLACES,
-];
-
-/// Number of features.
-pub const N_FEATURES: usize = FEATURES.len();
-
-/// One feature vector.
-pub type Features = [f64; N_FEATURES];
-
-/// Fitted weights, with where they came from.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct Weights {
-    /// Feature names, in [`FEATURES`] order.
-    pub features: Vec<String>,
-    /// One weight a feature.
-    pub weights: Vec<f64>,
-    /// The embedding the features were computed with.
-    pub embedding: String,
-    /// The development files they were fitted on.
-    pub fitted_on: Vec<String>,
-    /// The command that fitted them.
-    pub command: String,
-    /// How a placement's probability is recalibrated.
-    #[serde(default)]
-    pub calibration: Calibration,
-}
-
-/// A placement's probability recalibrated: `σ((slope + slope_per_log_places ·
-/// ln(places)) · logit(p) + offset + per_log_places · ln(places) + if_empty · [the
-/// receptacle holds nothing])`, with
-/// `places` the scene's number of distinct places (a house of 60 receptacles is not as
-/// sure as a closet of three; a placement on names alone not as sure as one on
-/// examples). Fitted on out-of-fold placements ([`fit::fit_calibration`]).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Calibration {
-    /// Multiplies the log-odds.
-    pub slope: f64,
-    /// Added to the log-odds.
-    pub offset: f64,
-    /// Times the log of the number of places, added to the log-odds.
-    pub per_log_places: f64,
-    /// Added to the log-odds when the chosen receptacle holds nothing yet.
-    pub if_empty: f64,
-    /// Added to the slope per unit of the log of the number of places.
-    #[serde(default)]
-    pub slope_per_log_places: f64,
-}
-
-impl Default for Calibration {
-    /// No change.
-    fn default() -> Self {
-        Calibration {
-            slope: 1.0,
-            offset: 0.0,
-            per_log_places: 0.0,
-            if_empty: 0.0,
-            slope_per_log_places: 0.0,
-        }
-    }
-}
-
-impl Calibration {
-    /// The recalibrated probability of `p` in a scene of `places` places, for a
-    /// receptacle that holds nothing yet when `empty`.
-    pub fn apply(&self, p: f64, places: usize, empty: bool) -> f64 {
-        let p = p.clamp(1e-9, 1.0 - 1e-9);
-        let log_places = (places.max(1) as f64).ln();
-        let z = (self.slope + self.slope_per_log_places * log_places) * (p / (1.0 - p)).ln()
-            + self.offset
-            + self.per_log_places * log_places
-            + if empty { self.if_empty } else { 0.0 };
-        1.0 / (1.0 + (-z).exp())
-    }
-}
-
-const SHIPPED_MPNET: &str = include_str!("../../../data/evidence-weights-mpnet.json");
-const SHIPPED_MINILM: &str = include_str!("../../../data/evidence-weights-minilm.json");
-
-impl Weights {
-    /// Reads weights, refusing ones whose features are not this build's.
-    pub fn from_json(text: &str, source_name: &str) -> Result<Weights, EvidenceError> {
-        let bad = |problem: String| EvidenceError::BadWeights {
-            source_name: source_name.to_string(),
-            problem,
-        };
-        let w: Weights = serde_json::from_str(text).map_err(|e| bad(e.to_string()))?;
-        if w.features != FEATURES || w.weights.len() != N_FEATURES {
-            return Err(bad(format!(
-                "they are for the features {:?}, this build computes {:?}",
-                w.features, FEATURES
-            )));
-        }
-        if w.weights.iter().any(|x| !x.is_finite()) {
-            return Err(bad("a weight is not a finite number".into()));
-        }
-        Ok(w)
-    }
-
-    /// The shipped weights for an embedding.
-    pub fn shipped(
-        embedding: consor_knowledge::open::EmbeddingModel,
-    ) -> Result<Weights, EvidenceError> {
-        use consor_knowledge::open::EmbeddingModel;
-        let (text, name) = match embedding {
-            EmbeddingModel::MpNet => (SHIPPED_MPNET, "data/evidence-weights-mpnet.json"),
-            EmbeddingModel::MiniLm => (SHIPPED_MINILM, "data/evidence-weights-minilm.json"),
-        };
-        Weights::from_json(text, name)
-    }
-
-    fn score(&self, f: &Features) -> f64 {
-        self.weights.iter().zip(f).map(|(w, x)| w * x).sum()
-    }
 }
 
 /// The features of every table object of a scene against every receptacle.
@@ -297,7 +139,116 @@ impl EvidencePlacer<'_> {
         let by_name: HashMap<&str, Arc<[f32]>> = self.vocabulary.embed_by_name(&names)?;
         let vector = |n: &str| &by_name[n][..];
         let dim = by_name.values().next().map_or(0, |v| v.len());
-        // Centroids, and the mean of every placed object, for the contrast feature.
+        let centroids = Centroids::of(receptacles, vector, dim);
+        let mut rules = rules::rules(self.vocabulary, scene)?;
+        let facts = SceneFacts::of(self.vocabulary, scene)?;
+        let hypotheses = facts.hypotheses(receptacles);
+        describe_decisive_rules(&mut rules, &hypotheses, receptacles);
+        let places = self.places(receptacles);
+        let log_places = (place_count_of(&places).max(1) as f64).ln();
+        let mut objects = Vec::with_capacity(scene.table().len());
+        for object in scene.table() {
+            let v = vector(object);
+            let exclude = leave_own_category_out.then_some(object.as_str());
+            let pair = Pair {
+                object,
+                vector: v,
+                centred: v
+                    .iter()
+                    .zip(&centroids.mean)
+                    .map(|(x, m)| f64::from(*x) - m)
+                    .collect(),
+                voters: self.affinity.voters(v, exclude),
+                facts: &facts.of[object.as_str()],
+                description: &facts.descriptions[object.as_str()],
+            };
+            let row = receptacles
+                .iter()
+                .enumerate()
+                .map(|(i, r)| {
+                    let name = if named {
+                        cosine(v, vector(&r.name))
+                    } else {
+                        0.0
+                    };
+                    let votes = self
+                        .affinity
+                        .affinity_of(&pair.voters, &r.name)
+                        .unwrap_or(0.0);
+                    let prior = Prior {
+                        name,
+                        votes,
+                        log_places,
+                    };
+                    if r.objects.is_empty() {
+                        empty_features(&pair, &hypotheses[i], prior)
+                    } else {
+                        let examples = Examples {
+                            receptacle: r,
+                            centred: &centroids.centred[i],
+                            occupied: centroids.occupied,
+                            rule: rules[i].as_ref(),
+                            hypotheses: &hypotheses[i],
+                        };
+                        held_features(&pair, &examples, vector, prior)
+                    }
+                })
+                .collect();
+            objects.push(row);
+        }
+        Ok(SceneFeatures {
+            objects,
+            rules,
+            places,
+        })
+    }
+
+    /// Each receptacle's place: receptacles named as the same kind in the same room
+    /// share one ([`SceneFeatures::places`]).
+    fn places(&self, receptacles: &[consor_scene::Receptacle]) -> Vec<usize> {
+        let mut kinds: Vec<(Option<String>, String)> = Vec::new();
+        receptacles
+            .iter()
+            .enumerate()
+            .map(|(i, r)| match self.affinity.parse_receptacle(&r.name) {
+                Some(kind) => {
+                    let at = kinds.iter().position(|k| *k == kind).unwrap_or_else(|| {
+                        kinds.push(kind);
+                        kinds.len() - 1
+                    });
+                    receptacles.len() + at
+                }
+                None => i,
+            })
+            .collect()
+    }
+
+    /// Places every table object (each independently of the others' choices).
+    pub fn place(&self, scene: &NamedScene) -> Result<Placement, EvidenceError> {
+        let features = self.features(scene, false)?;
+        Ok(Placement {
+            choices: choices(self.weights, &features),
+            rules: features.rules,
+        })
+    }
+}
+
+/// The receptacles' centroids for the contrast feature.
+struct Centroids {
+    /// The mean of every placed object.
+    mean: Vec<f64>,
+    /// Each receptacle's centroid less [`Centroids::mean`].
+    centred: Vec<Vec<f64>>,
+    /// Receptacles that hold something.
+    occupied: usize,
+}
+
+impl Centroids {
+    fn of<'v>(
+        receptacles: &[consor_scene::Receptacle],
+        vector: impl Fn(&str) -> &'v [f32],
+        dim: usize,
+    ) -> Centroids {
         let mut all = vec![0.0f64; dim];
         let mut placed = 0usize;
         let centroids: Vec<Vec<f64>> = receptacles
@@ -319,123 +270,135 @@ impl EvidencePlacer<'_> {
             })
             .collect();
         all.iter_mut().for_each(|x| *x /= placed.max(1) as f64);
-        let occupied = receptacles.iter().filter(|r| !r.objects.is_empty()).count();
-        let centred: Vec<Vec<f64>> = centroids
-            .iter()
-            .map(|c| c.iter().zip(&all).map(|(x, m)| x - m).collect())
-            .collect();
-        let mut rules = rules::rules(self.vocabulary, scene)?;
+        Centroids {
+            centred: centroids
+                .iter()
+                .map(|c| c.iter().zip(&all).map(|(x, m)| x - m).collect())
+                .collect(),
+            mean: all,
+            occupied: receptacles.iter().filter(|r| !r.objects.is_empty()).count(),
+        }
+    }
+}
+
+/// Every object's description and the facts the rule hypotheses read from it.
+struct SceneFacts<'s> {
+    descriptions: HashMap<&'s str, consor_knowledge::open::Description>,
+    of: HashMap<&'s str, Vec<(hypotheses::Fact, f64)>>,
+}
+
+impl<'s> SceneFacts<'s> {
+    fn of(vocabulary: &Vocabulary, scene: &'s NamedScene) -> Result<Self, EvidenceError> {
         let object_names: Vec<&str> = scene.objects().iter().map(String::as_str).collect();
         let descriptions: HashMap<&str, consor_knowledge::open::Description> = object_names
             .iter()
             .copied()
-            .zip(self.vocabulary.describe(&object_names)?)
+            .zip(vocabulary.describe(&object_names)?)
             .collect();
-        let facts_of: HashMap<&str, Vec<(hypotheses::Fact, f64)>> = descriptions
+        let of = descriptions
             .iter()
             .map(|(n, d)| (*n, hypotheses::facts(d)))
             .collect();
-        let placed_facts: Vec<Vec<&[(hypotheses::Fact, f64)]>> = receptacles
-            .iter()
-            .map(|r| {
-                r.objects
-                    .iter()
-                    .map(|o| &facts_of[o.as_str()][..])
-                    .collect()
-            })
-            .collect();
-        let receptacle_names: Vec<&str> = receptacles.iter().map(|r| r.name.as_str()).collect();
-        let hypotheses = hypotheses::hypotheses(&placed_facts, &receptacle_names);
-        describe_decisive_rules(&mut rules, &hypotheses, receptacles);
-        let mut kinds: Vec<(Option<String>, String)> = Vec::new();
-        let places: Vec<usize> = receptacles
-            .iter()
-            .enumerate()
-            .map(|(i, r)| match self.affinity.parse_receptacle(&r.name) {
-                Some(kind) => {
-                    let at = kinds.iter().position(|k| *k == kind).unwrap_or_else(|| {
-                        kinds.push(kind);
-                        kinds.len() - 1
-                    });
-                    receptacles.len() + at
-                }
-                None => i,
-            })
-            .collect();
-        let log_places = {
-            let mut distinct = places.clone();
-            distinct.sort_unstable();
-            distinct.dedup();
-            (distinct.len().max(1) as f64).ln()
-        };
-        let mut objects = Vec::with_capacity(scene.table().len());
-        for object in scene.table() {
-            let facts = &facts_of[object.as_str()];
-            let v = vector(object);
-            let vc: Vec<f64> = v.iter().zip(&all).map(|(x, m)| f64::from(*x) - m).collect();
-            let exclude = leave_own_category_out.then_some(object.as_str());
-            let voters = self.affinity.voters(v, exclude);
-            let mut row = Vec::with_capacity(receptacles.len());
-            for (i, r) in receptacles.iter().enumerate() {
-                let mut f = [0.0; N_FEATURES];
-                let name = if named {
-                    cosine(v, vector(&r.name))
-                } else {
-                    0.0
-                };
-                let votes = self.affinity.affinity_of(&voters, &r.name).unwrap_or(0.0);
-                let h = &hypotheses[i];
-                if r.objects.is_empty() {
-                    f[NAME_EMPTY] = name;
-                    f[VOTES_EMPTY] = votes;
-                    f[NAME_EMPTY_BY_PLACES] = name * log_places;
-                    f[VOTES_EMPTY_BY_PLACES] = votes * log_places;
-                    f[PURPOSE] = hypotheses::fit_purpose(h, &descriptions[object.as_str()], facts);
-                } else {
-                    f[WORD_RULE] = hypotheses::fit(h, facts, hypotheses::Family::Word);
-                    f[PROPERTY_RULE] = hypotheses::fit(h, facts, hypotheses::Family::Property);
-                    let mut sims: Vec<f64> =
-                        r.objects.iter().map(|o| cosine(v, vector(o))).collect();
-                    sims.sort_by(|a, b| b.total_cmp(a));
-                    f[HOLDS] = 1.0;
-                    f[TOP_TWO] = sims.iter().take(2).sum::<f64>() / sims.len().min(2) as f64;
-                    f[CONTRAST] = if occupied > 1 {
-                        cosine_any(&vc, &centred[i])
-                    } else {
-                        0.0
-                    };
-                    if let Some((d, value)) = rules[i].as_ref().and_then(|x| x.attribute) {
-                        f[RULE] = match attributes::value(object, d) {
-                            Some(x) if x == value => 1.0,
-                            Some(_) => -1.0,
-                            None => 0.0,
-                        };
-                    }
-                    f[NAME_HELD] = name;
-                    f[VOTES_HELD] = votes;
-                    f[HOLDS_BY_PLACES] = log_places;
-                    f[NAME_HELD_BY_PLACES] = name * log_places;
-                    f[VOTES_HELD_BY_PLACES] = votes * log_places;
-                }
-                row.push(f);
-            }
-            objects.push(row);
-        }
-        Ok(SceneFeatures {
-            objects,
-            rules,
-            places,
-        })
+        Ok(SceneFacts { descriptions, of })
     }
 
-    /// Places every table object (each independently of the others' choices).
-    pub fn place(&self, scene: &NamedScene) -> Result<Placement, EvidenceError> {
-        let features = self.features(scene, false)?;
-        Ok(Placement {
-            choices: choices(self.weights, &features),
-            rules: features.rules,
-        })
+    /// Each receptacle's candidate rules, from the facts of its examples.
+    fn hypotheses(&self, receptacles: &[consor_scene::Receptacle]) -> Vec<hypotheses::Hypotheses> {
+        let placed_facts: Vec<Vec<&[(hypotheses::Fact, f64)]>> = receptacles
+            .iter()
+            .map(|r| r.objects.iter().map(|o| &self.of[o.as_str()][..]).collect())
+            .collect();
+        let receptacle_names: Vec<&str> = receptacles.iter().map(|r| r.name.as_str()).collect();
+        hypotheses::hypotheses(&placed_facts, &receptacle_names)
     }
+}
+
+/// A table object with what every receptacle's features read of it.
+struct Pair<'p> {
+    object: &'p str,
+    vector: &'p [f32],
+    /// Its embedding less the mean of every placed object.
+    centred: Vec<f64>,
+    voters: consor_knowledge::receptacle_affinity::Voters,
+    facts: &'p [(hypotheses::Fact, f64)],
+    description: &'p consor_knowledge::open::Description,
+}
+
+/// The prior of one (object, receptacle) pair.
+#[derive(Clone, Copy)]
+struct Prior {
+    /// Cosine of the object to the receptacle's name (0 for numbered receptacles).
+    name: f64,
+    /// The crowd votes' affinity.
+    votes: f64,
+    /// Log of the scene's number of places.
+    log_places: f64,
+}
+
+/// A receptacle that holds examples.
+struct Examples<'e> {
+    receptacle: &'e consor_scene::Receptacle,
+    centred: &'e [f64],
+    occupied: usize,
+    rule: Option<&'e Rule>,
+    hypotheses: &'e hypotheses::Hypotheses,
+}
+
+/// The features of an object against an empty receptacle: its prior and purpose.
+fn empty_features(pair: &Pair, hypotheses: &hypotheses::Hypotheses, prior: Prior) -> Features {
+    use Feature::*;
+    let mut f = Features::default();
+    f[NameEmpty] = prior.name;
+    f[VotesEmpty] = prior.votes;
+    f[NameEmptyByPlaces] = prior.name * prior.log_places;
+    f[VotesEmptyByPlaces] = prior.votes * prior.log_places;
+    f[Purpose] = hypotheses::fit_purpose(hypotheses, pair.description, pair.facts);
+    f
+}
+
+/// The features of an object against a receptacle with examples: the examples'
+/// evidence, the rules they share and the prior.
+fn held_features<'v>(
+    pair: &Pair,
+    examples: &Examples,
+    vector: impl Fn(&str) -> &'v [f32],
+    prior: Prior,
+) -> Features {
+    use Feature::*;
+    let mut f = Features::default();
+    f[WordRule] = hypotheses::fit(examples.hypotheses, pair.facts, hypotheses::Family::Word);
+    f[PropertyRule] = hypotheses::fit(
+        examples.hypotheses,
+        pair.facts,
+        hypotheses::Family::Property,
+    );
+    let mut sims: Vec<f64> = examples
+        .receptacle
+        .objects
+        .iter()
+        .map(|o| cosine(pair.vector, vector(o)))
+        .collect();
+    sims.sort_by(|a, b| b.total_cmp(a));
+    f[Holds] = 1.0;
+    f[TopTwo] = sims.iter().take(2).sum::<f64>() / sims.len().min(2) as f64;
+    f[Contrast] = if examples.occupied > 1 {
+        cosine_any(&pair.centred, examples.centred)
+    } else {
+        0.0
+    };
+    if let Some((d, value)) = examples.rule.and_then(|x| x.attribute) {
+        f[AttributeRule] = match attributes::value(pair.object, d) {
+            Some(x) if x == value => 1.0,
+            Some(_) => -1.0,
+            None => 0.0,
+        };
+    }
+    f[NameHeld] = prior.name;
+    f[VotesHeld] = prior.votes;
+    f[HoldsByPlaces] = prior.log_places;
+    f[NameHeldByPlaces] = prior.name * prior.log_places;
+    f[VotesHeldByPlaces] = prior.votes * prior.log_places;
+    f
 }
 
 /// Replaces a receptacle's rule by the hypothesis that separates its examples cleanly
@@ -473,7 +436,7 @@ pub fn choices(weights: &Weights, features: &SceneFeatures) -> Vec<Choice> {
     raw_choices(weights, features)
         .into_iter()
         .map(|c| {
-            let empty = features.objects[0][c.receptacle][HOLDS] == 0.0;
+            let empty = features.objects[0][c.receptacle][Feature::Holds] == 0.0;
             let p = weights.calibration.apply(c.probability, places, empty);
             let rest = if c.probability < 1.0 {
                 (1.0 - p) / (1.0 - c.probability)
@@ -491,7 +454,11 @@ pub fn choices(weights: &Weights, features: &SceneFeatures) -> Vec<Choice> {
 
 /// The scene's number of distinct places.
 pub fn place_count(features: &SceneFeatures) -> usize {
-    let mut p = features.places.clone();
+    place_count_of(&features.places)
+}
+
+fn place_count_of(places: &[usize]) -> usize {
+    let mut p = places.to_vec();
     p.sort_unstable();
     p.dedup();
     p.len()

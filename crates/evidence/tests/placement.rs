@@ -3,7 +3,7 @@
 //! word that should not decide, and each receptacle's rule.
 
 use consor_evidence::{EvidencePlacer, Weights};
-use consor_knowledge::open::Vocabulary;
+use consor_knowledge::open::{EmbeddingModel, Vocabulary};
 use consor_knowledge::receptacle_affinity::ReceptacleAffinity;
 use consor_scene::parse_named_scene;
 use std::sync::OnceLock;
@@ -161,18 +161,63 @@ fn housekeep_receptacles_of_one_kind_in_one_room_share_their_probability() {
 
 #[test]
 fn weights_for_other_features_are_refused_with_what_they_are_for() {
+    let mpnet = EmbeddingModel::MpNet;
+    let shipped = Weights::shipped(mpnet).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&shipped.to_json()).unwrap();
+    v["weights"]["x"] = serde_json::json!(1.0);
+    let e = Weights::from_json(&v.to_string(), "w.json", mpnet)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with("evidence weights w.json: they weigh the feature \"x\", which this build does not compute (it computes holds, top_two,"),
+        "{e}"
+    );
+    let mut v: serde_json::Value = serde_json::from_str(&shipped.to_json()).unwrap();
+    v["weights"].as_object_mut().unwrap().remove("purpose");
+    let e = Weights::from_json(&v.to_string(), "w.json", mpnet)
+        .unwrap_err()
+        .to_string();
+    assert_eq!(
+        e,
+        "evidence weights w.json: no weight for \"purpose\" (empty receptacle's purpose by its name)"
+    );
     let e = Weights::from_json(
         r#"{"features": ["x"], "weights": [1.0], "embedding": "e", "fitted_on": [], "command": ""}"#,
         "w.json",
+        mpnet,
     )
     .unwrap_err()
     .to_string();
     assert!(
-        e.starts_with("evidence weights w.json: they are for the features [\"x\"]"),
+        e.starts_with("evidence weights w.json: its weights are a list by position"),
         "{e}"
     );
-    let e = Weights::from_json("{", "w.json").unwrap_err().to_string();
+    let e = Weights::from_json("{", "w.json", mpnet)
+        .unwrap_err()
+        .to_string();
     assert!(e.starts_with("evidence weights w.json: "), "{e}");
+}
+
+#[test]
+fn weights_fitted_with_the_other_embedding_are_refused() {
+    let minilm = Weights::shipped(EmbeddingModel::MiniLm).unwrap().to_json();
+    let e = Weights::from_json(&minilm, "w.json", EmbeddingModel::MpNet)
+        .unwrap_err()
+        .to_string();
+    assert_eq!(
+        e,
+        "evidence weights w.json: they were fitted with all-MiniLM-L6-v2 embeddings, and names \
+         are embedded here with all-mpnet-base-v2; use weights fitted with it \
+         (`consor fit-evidence --embedding mpnet`)"
+    );
+}
+
+#[test]
+fn the_shipped_weights_read_back_as_written() {
+    for model in [EmbeddingModel::MpNet, EmbeddingModel::MiniLm] {
+        let w = Weights::shipped(model).unwrap();
+        assert_eq!(Weights::from_json(&w.to_json(), "again", model).unwrap(), w);
+    }
 }
 
 #[test]

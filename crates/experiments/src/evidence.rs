@@ -15,8 +15,10 @@
 use crate::{ExperimentError, Observer};
 use consor_eval::household::{self, Calibration, HouseholdScores, Scenario};
 use consor_evidence::fit::{self, Case, Group, Outcome};
-use consor_evidence::{Choice, EvidencePlacer, SceneFeatures, Weights, FEATURES, N_FEATURES};
-use consor_knowledge::open::Vocabulary;
+use consor_evidence::{
+    Choice, EvidencePlacer, Feature, FeatureMask, Features, SceneFeatures, Weights,
+};
+use consor_knowledge::open::{EmbeddingModel, Vocabulary};
 use consor_knowledge::receptacle_affinity::ReceptacleAffinity;
 use serde::Serialize;
 
@@ -45,6 +47,8 @@ pub struct DevFile {
     pub source: usize,
     /// Whether it is copies made from that file rather than the file itself.
     pub copies: bool,
+    /// The embedding its features were computed with.
+    pub embedding: EmbeddingModel,
 }
 
 /// Copies of household scenes with one receptacle emptied, one per receptacle that
@@ -90,7 +94,7 @@ pub fn prepare(
     observer: &dyn Observer,
 ) -> Result<Vec<DevFile>, ExperimentError> {
     // Features do not depend on the weights.
-    let placeholder = as_weights(vec![0.0; N_FEATURES]);
+    let placeholder = Weights::fitted(Features::default(), vocabulary.model());
     let placer = EvidencePlacer {
         vocabulary,
         affinity,
@@ -128,6 +132,7 @@ pub fn prepare(
             origins,
             source,
             copies,
+            embedding: vocabulary.model(),
         });
     }
     observer.progress_done();
@@ -156,16 +161,36 @@ fn cases(file: &DevFile, keep: impl Fn(usize) -> bool) -> Vec<Case> {
     out
 }
 
-/// Weights from a fit, for placing.
-fn as_weights(w: Vec<f64>) -> Weights {
-    Weights {
-        features: FEATURES.iter().map(|s| s.to_string()).collect(),
-        weights: w,
-        embedding: String::new(),
-        fitted_on: Vec::new(),
-        command: String::new(),
-        calibration: consor_evidence::Calibration::default(),
-    }
+/// The weights to ship from a fit on every scene of `files` and the out-of-fold
+/// recalibration, rounded to four decimals so that the file reads well, with the
+/// files and the `command` that fitted them.
+pub fn to_ship(
+    files: &[DevFile],
+    fitted: &fit::Fitted,
+    calibration: &consor_evidence::Calibration,
+    command: String,
+) -> Weights {
+    let round = |x: f64| (x * 1e4).round() / 1e4;
+    let mut weights = as_weights(files, fitted.clone());
+    weights.weights.0.iter_mut().for_each(|w| *w = round(*w));
+    weights.fitted_on = files.iter().map(|f| f.name.clone()).collect();
+    weights.command = command;
+    weights.calibration = consor_evidence::Calibration {
+        slope: round(calibration.slope),
+        offset: round(calibration.offset),
+        per_log_places: round(calibration.per_log_places),
+        if_empty: round(calibration.if_empty),
+        slope_per_log_places: round(calibration.slope_per_log_places),
+    };
+    weights
+}
+
+/// Weights from a fit on `files`, for placing.
+fn as_weights(files: &[DevFile], fitted: fit::Fitted) -> Weights {
+    let embedding = files
+        .first()
+        .map_or(EmbeddingModel::MiniLm, |f| f.embedding);
+    Weights::fitted(fitted.weights, embedding)
 }
 
 /// A variant's scores on one file.
@@ -203,11 +228,11 @@ fn score_choices(file: &DevFile, choices: &[Vec<Choice>]) -> Result<FileScores, 
 }
 
 /// Every scene placed by weights fitted without its fold (raw probabilities).
-fn out_of_fold(files: &[DevFile], mask: &[bool; N_FEATURES]) -> Placed {
+fn out_of_fold(files: &[DevFile], mask: &FeatureMask) -> Placed {
     let fold_weights: Vec<Weights> = (0..FOLDS)
         .map(|k| {
             let groups = grouped(files, |f| cases(f, |i| i % FOLDS != k));
-            as_weights(fit::fit(&groups, mask).weights)
+            as_weights(files, fit::fit(&groups, mask))
         })
         .collect();
     files
@@ -302,7 +327,7 @@ fn recalibrate(files: &[DevFile], raw: &Placed) -> (consor_evidence::Calibration
 /// on every out-of-fold placement (the one to ship).
 pub fn cross_validate(
     files: &[DevFile],
-    mask: &[bool; N_FEATURES],
+    mask: &FeatureMask,
 ) -> Result<(Vec<FileScores>, consor_evidence::Calibration), ExperimentError> {
     let raw = out_of_fold(files, mask);
     let (calibration, placed) = recalibrate(files, &raw);
@@ -319,7 +344,7 @@ pub fn cross_validate(
 /// held file).
 pub fn leave_one_file_out(
     files: &[DevFile],
-    mask: &[bool; N_FEATURES],
+    mask: &FeatureMask,
 ) -> Result<Vec<FileScores>, ExperimentError> {
     (0..files.len())
         .map(|held| {
@@ -330,7 +355,7 @@ pub fn leave_one_file_out(
                     cases(f, |_| true)
                 }
             });
-            let w = as_weights(fit::fit(&groups, mask).weights);
+            let w = as_weights(files, fit::fit(&groups, mask));
             let placed: Vec<Vec<Choice>> = files[held]
                 .features
                 .iter()
@@ -342,7 +367,7 @@ pub fn leave_one_file_out(
 }
 
 /// Weights fitted on every scene of every file.
-pub fn fit_all(files: &[DevFile], mask: &[bool; N_FEATURES]) -> fit::Fitted {
+pub fn fit_all(files: &[DevFile], mask: &FeatureMask) -> fit::Fitted {
     fit::fit(&grouped(files, |f| cases(f, |_| true)), mask)
 }
 
@@ -373,35 +398,22 @@ pub fn ablation(
     observer: &dyn Observer,
 ) -> Result<Vec<Variant>, ExperimentError> {
     let mut variants = Vec::new();
-    let mut masks: Vec<(String, [bool; N_FEATURES])> =
-        vec![("all features".into(), [true; N_FEATURES])];
-    let mut nearest = [false; N_FEATURES];
-    nearest[consor_evidence::TOP_TWO] = true;
-    nearest[consor_evidence::NAME_EMPTY] = true;
+    let mut masks: Vec<(String, FeatureMask)> = vec![("all features".into(), FeatureMask::ALL)];
     masks.push((
         "two most similar examples only (names for empty receptacles)".into(),
-        nearest,
+        FeatureMask::only(&[Feature::TopTwo, Feature::NameEmpty]),
     ));
-    let mut hypotheses = [true; N_FEATURES];
-    for i in consor_evidence::HYPOTHESIS_FEATURES {
-        hypotheses[i] = false;
-    }
+    let hypotheses = FeatureMask::ALL.without(&Feature::HYPOTHESES);
     masks.push((
         "without the three rule-hypothesis features".into(),
         hypotheses,
     ));
-    let mut examples_and_prior = hypotheses;
-    for i in consor_evidence::PLACES_FEATURES {
-        examples_and_prior[i] = false;
-    }
     masks.push((
         "without the rule hypotheses and the places terms (examples and prior only)".into(),
-        examples_and_prior,
+        hypotheses.without(&Feature::BY_PLACES),
     ));
-    for (i, f) in FEATURES.iter().enumerate() {
-        let mut m = [true; N_FEATURES];
-        m[i] = false;
-        masks.push((format!("without {f}"), m));
+    for f in Feature::ALL {
+        masks.push((format!("without {f}"), FeatureMask::ALL.without(&[f])));
     }
     let total = masks.len();
     for (k, (name, mask)) in masks.into_iter().enumerate() {

@@ -4,7 +4,7 @@
 
 use crate::progress::{note_embedding, Progress};
 use crate::{bad_input, experiment_failure, Failure};
-use consor_evidence::{Weights, FEATURES};
+use consor_evidence::{Feature, FeatureMask};
 use consor_experiments::evidence::{self, FileScores, Variant};
 use consor_experiments::household::read_household;
 use consor_knowledge::open::{choose_embedding, EmbeddingModel, Vocabulary};
@@ -56,7 +56,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     }
     let prepared = evidence::prepare(&vocabulary, &affinity, files, &Progress::new("scenes"))
         .map_err(experiment_failure)?;
-    let all = [true; consor_evidence::N_FEATURES];
+    let all = FeatureMask::ALL;
     let (cross, calibration) =
         evidence::cross_validate(&prepared, &all).map_err(experiment_failure)?;
     let transfer = evidence::leave_one_file_out(&prepared, &all).map_err(experiment_failure)?;
@@ -66,35 +66,18 @@ pub fn run(args: Args) -> Result<(), Failure> {
         Vec::new()
     };
     let fitted = evidence::fit_all(&prepared, &all);
-    let weights = Weights {
-        features: FEATURES.iter().map(|s| s.to_string()).collect(),
-        weights: fitted
-            .weights
+    let command = format!(
+        "consor fit-evidence --embedding {} {}",
+        vocabulary.model().key(),
+        args.data
             .iter()
-            .map(|w| (w * 1e4).round() / 1e4)
-            .collect(),
-        embedding: vocabulary.model().name().to_string(),
-        fitted_on: prepared.iter().map(|f| f.name.clone()).collect(),
-        command: format!(
-            "consor fit-evidence --embedding {} {}",
-            vocabulary.model().key(),
-            args.data
-                .iter()
-                .map(|p| format!("--data {}", p.display()))
-                .collect::<Vec<_>>()
-                .join(" ")
-        ),
-        calibration: consor_evidence::Calibration {
-            slope: round(calibration.slope),
-            offset: round(calibration.offset),
-            per_log_places: round(calibration.per_log_places),
-            if_empty: round(calibration.if_empty),
-            slope_per_log_places: round(calibration.slope_per_log_places),
-        },
-    };
+            .map(|p| format!("--data {}", p.display()))
+            .collect::<Vec<_>>()
+            .join(" ")
+    );
+    let weights = evidence::to_ship(&prepared, &fitted, &calibration, command);
     if let Some(out) = &args.out {
-        let text = serde_json::to_string_pretty(&weights)? + "\n";
-        consor_dataset::write_atomic(out, text.as_bytes())?;
+        consor_dataset::write_atomic(out, weights.to_json().as_bytes())?;
     }
     if args.json {
         let v = serde_json::json!({
@@ -110,8 +93,8 @@ pub fn run(args: Args) -> Result<(), Failure> {
         "weights fitted on every scene ({} Newton steps):",
         fitted.steps
     );
-    for (f, w) in FEATURES.iter().zip(&weights.weights) {
-        println!("  {w:>9.3}  {f}");
+    for f in Feature::ALL {
+        println!("  {:>9.3}  {f}", weights.weights[f]);
     }
     let c = &weights.calibration;
     println!(
@@ -176,11 +159,6 @@ fn print_ablation(variants: &[Variant]) {
         }
         println!();
     }
-}
-
-/// Four decimals, so that the shipped file reads well.
-fn round(x: f64) -> f64 {
-    (x * 1e4).round() / 1e4
 }
 
 fn truncate(s: &str, n: usize) -> String {
