@@ -6,8 +6,6 @@
 //! - [`llm`]: a few-shot prompt sent to any OpenAI-compatible chat-completions endpoint,
 //!   logged so that a run can be resumed and re-scored without the endpoint.
 
-#![warn(missing_docs)]
-
 pub mod abdo_cf;
 pub mod context;
 mod error;

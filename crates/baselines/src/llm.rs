@@ -440,6 +440,61 @@ fn truncate(s: &str) -> String {
     }
 }
 
+/// Each example's reply found in the log (`None` where it has none), and how many
+/// were found.
+fn answered_in_log(
+    examples: &[Example],
+    done: &HashMap<String, LogEntry>,
+) -> (Vec<Option<String>>, usize) {
+    let replies: Vec<Option<String>> = examples
+        .iter()
+        .map(|e| done.get(&e.key).and_then(|x| x.reply.clone()))
+        .collect();
+    let found = replies.iter().filter(|r| r.is_some()).count();
+    (replies, found)
+}
+
+/// Sends one request until it is answered, fails for good, or has been retried
+/// `config.max_retries` times (waiting as the endpoint asks, else backing off
+/// exponentially up to 30 s), recording each outcome in `entry`. `Err` is a failure
+/// that must stop the whole run (wrong key, URL or model).
+fn ask(
+    agent: &ureq::Agent,
+    config: &LlmConfig,
+    body: &str,
+    entry: &mut LogEntry,
+    retries: &AtomicUsize,
+) -> Result<(), String> {
+    let mut wait = config.backoff;
+    loop {
+        entry.attempts += 1;
+        match attempt(agent, config, body) {
+            Attempt::Reply(status, reply) => {
+                entry.status = Some(status);
+                entry.reply = Some(reply);
+                entry.error = None;
+                return Ok(());
+            }
+            Attempt::Fail(status, error) => {
+                entry.status = status;
+                entry.error = Some(error);
+                return Ok(());
+            }
+            Attempt::Fatal(error) => return Err(error),
+            Attempt::Retry(status, error, after) => {
+                entry.status = status;
+                entry.error = Some(error);
+                if entry.attempts > config.max_retries {
+                    return Ok(());
+                }
+                retries.fetch_add(1, Ordering::SeqCst);
+                std::thread::sleep(after.unwrap_or(wait));
+                wait = (wait * 2).min(Duration::from_secs(30));
+            }
+        }
+    }
+}
+
 /// Asks the endpoint about every example not yet answered in `log` (appending each
 /// request and reply to it as it comes) and returns one prediction per example.
 ///
@@ -478,23 +533,14 @@ pub fn run(
         .http_status_as_error(false)
         .build()
         .into();
-    let replies: Mutex<Vec<Option<String>>> = Mutex::new(vec![None; examples.len()]);
+    let (from_log_replies, from_log) = answered_in_log(examples, &done);
+    let replies: Mutex<Vec<Option<String>>> = Mutex::new(from_log_replies);
     let next = AtomicUsize::new(0);
     let finished = AtomicUsize::new(0);
     let retries = AtomicUsize::new(0);
     let requested = AtomicUsize::new(0);
     let stop = AtomicBool::new(false);
     let fatal: Mutex<Option<BaselineError>> = Mutex::new(None);
-    let mut from_log = 0;
-    {
-        let mut r = replies.lock().expect("no poisoned lock");
-        for (i, e) in examples.iter().enumerate() {
-            if let Some(reply) = done.get(&e.key).and_then(|x| x.reply.clone()) {
-                r[i] = Some(reply);
-                from_log += 1;
-            }
-        }
-    }
     let todo: Vec<usize> = {
         let r = replies.lock().expect("no poisoned lock");
         (0..examples.len()).filter(|&i| r[i].is_none()).collect()
@@ -530,38 +576,10 @@ pub fn run(
                     attempts: 0,
                     elapsed_ms: 0,
                 };
-                let mut wait = config.backoff;
-                loop {
-                    entry.attempts += 1;
-                    match attempt(&agent, config, &body) {
-                        Attempt::Reply(status, reply) => {
-                            entry.status = Some(status);
-                            entry.reply = Some(reply);
-                            entry.error = None;
-                            break;
-                        }
-                        Attempt::Fail(status, error) => {
-                            entry.status = status;
-                            entry.error = Some(error);
-                            break;
-                        }
-                        Attempt::Fatal(error) => {
-                            stop.store(true, Ordering::SeqCst);
-                            *fatal.lock().expect("no poisoned lock") =
-                                Some(BaselineError::Endpoint(error));
-                            return;
-                        }
-                        Attempt::Retry(status, error, after) => {
-                            entry.status = status;
-                            entry.error = Some(error);
-                            if entry.attempts > config.max_retries {
-                                break;
-                            }
-                            retries.fetch_add(1, Ordering::SeqCst);
-                            std::thread::sleep(after.unwrap_or(wait));
-                            wait = (wait * 2).min(Duration::from_secs(30));
-                        }
-                    }
+                if let Err(error) = ask(&agent, config, &body, &mut entry, &retries) {
+                    stop.store(true, Ordering::SeqCst);
+                    *fatal.lock().expect("no poisoned lock") = Some(BaselineError::Endpoint(error));
+                    return;
                 }
                 entry.elapsed_ms = started.elapsed().as_millis() as u64;
                 if let Ok(line) = serde_json::to_string(&entry) {

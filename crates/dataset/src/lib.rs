@@ -5,8 +5,6 @@
 //! scene it was made from, the schema that made the goal and the edit distance
 //! between the two.
 
-#![warn(missing_docs)]
-
 mod config;
 mod error;
 mod files;

@@ -23,8 +23,6 @@
 //!
 //! This is the only crate that depends on candle.
 
-#![warn(missing_docs)]
-
 mod dense;
 pub mod disk_cache;
 mod encoder;

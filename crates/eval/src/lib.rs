@@ -2,8 +2,6 @@
 //! success rate M_SR (the fraction of examples whose prediction has SED 0 to the goal)
 //! and M_NSED (mean and SD of the SED over the examples with SED > 0).
 
-#![warn(missing_docs)]
-
 pub mod bayes;
 mod ceiling;
 mod error;

@@ -8,7 +8,7 @@ use crate::methods::{
 };
 use crate::{load, split_file, ExperimentError, Observer};
 use consor_baselines::abdo_cf::AbdoCf;
-use consor_dataset::SplitName;
+use consor_dataset::{Example, SplitName};
 use consor_eval::published::{self, PublishedResult};
 use consor_eval::{bayes_bound, BayesOracle};
 use consor_eval::{Evaluation, GroupResult};
@@ -17,7 +17,7 @@ use consor_scene::Schema;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// What to compare, and where the models and logs are.
 #[derive(Debug, Clone)]
@@ -134,136 +134,179 @@ pub fn compare(
     options: &CompareOptions,
     observer: &dyn Observer,
 ) -> Result<Comparison, ExperimentError> {
-    let knowledge = Knowledge::builtin();
-    let abdo: Option<AbdoCf> = if options
+    let abdo = abdo_if_asked(options, observer)?;
+    Ok(Comparison {
+        seen: compare_split(options, abdo.as_ref(), SplitName::Test, observer)?,
+        unseen: compare_split(options, abdo.as_ref(), SplitName::UnseenTest, observer)?,
+    })
+}
+
+/// Abdo-CF, loaded or fitted, when `options` asks for it.
+fn abdo_if_asked(
+    options: &CompareOptions,
+    observer: &dyn Observer,
+) -> Result<Option<AbdoCf>, ExperimentError> {
+    let asked = options
         .methods
         .iter()
-        .any(|m| matches!(m, MethodName::AbdoCf | MethodName::AbdoCfContext))
-    {
-        Some(match &options.abdo_cf {
-            Some(path) => AbdoCf::load(knowledge, path)?,
-            None => {
-                observer.note(&format!(
-                    "fitting Abdo-CF on {} (seed 1) …",
-                    options.data_dir.display()
-                ));
-                fit_abdo(&options.data_dir, 1)?
-            }
-        })
-    } else {
-        None
-    };
-    let mut tables = Vec::new();
-    for split_name in [SplitName::Test, SplitName::UnseenTest] {
-        let (split, seen) = (split_name.name(), split_name == SplitName::Test);
-        let file = split_file(&options.data_dir, split)?;
-        let mut examples = load(&file)?;
-        if let Some(n) = options.limit {
-            examples.truncate(n);
-        }
-        let model = options.model.as_ref().map(|p| p.display().to_string());
-        let open_model = options.open_model.as_ref().map(|p| p.display().to_string());
-        let log = options.llm_log_dir.join(format!("{split}.jsonl"));
-        let (prior, _) = generator_prior(&file)?;
-        let bound = bayes_bound(&BayesOracle::new(knowledge, &prior, split_name), &examples);
-        let mut bayes = BTreeMap::new();
-        for (s, b) in &bound.by_schema {
-            bayes.insert(s.name().to_string(), *b);
-        }
-        bayes.insert("overall".to_string(), bound.overall);
-        let mut methods = Vec::new();
-        let mut ceiling = BTreeMap::new();
-        for &m in &options.methods {
+        .any(|m| matches!(m, MethodName::AbdoCf | MethodName::AbdoCfContext));
+    if !asked {
+        return Ok(None);
+    }
+    Ok(Some(match &options.abdo_cf {
+        Some(path) => AbdoCf::load(Knowledge::builtin(), path)?,
+        None => {
             observer.note(&format!(
-                "{}: {} on {} examples …",
-                split,
-                m.name(),
-                examples.len()
+                "fitting Abdo-CF on {} (seed 1) …",
+                options.data_dir.display()
             ));
-            let row = match m {
-                MethodName::AbdoCf | MethodName::AbdoCfContext if !seen => Row::NotRun {
-                    not_run: "Abdo-CF has no ratings for unseen objects (as in the paper)".into(),
+            fit_abdo(&options.data_dir, 1)?
+        }
+    }))
+}
+
+/// One test set's table: every method with the Bayes bound and the ceiling.
+fn compare_split(
+    options: &CompareOptions,
+    abdo: Option<&AbdoCf>,
+    split_name: SplitName,
+    observer: &dyn Observer,
+) -> Result<Table, ExperimentError> {
+    let knowledge = Knowledge::builtin();
+    let split = split_name.name();
+    let file = split_file(&options.data_dir, split)?;
+    let mut examples = load(&file)?;
+    if let Some(n) = options.limit {
+        examples.truncate(n);
+    }
+    let (prior, _) = generator_prior(&file)?;
+    let bound = bayes_bound(&BayesOracle::new(knowledge, &prior, split_name), &examples);
+    let mut bayes = BTreeMap::new();
+    for (s, b) in &bound.by_schema {
+        bayes.insert(s.name().to_string(), *b);
+    }
+    bayes.insert("overall".to_string(), bound.overall);
+    let mut methods = Vec::new();
+    let mut ceiling = BTreeMap::new();
+    let test = TestSet {
+        split_name,
+        file: &file,
+        examples: &examples,
+    };
+    for &m in &options.methods {
+        observer.note(&format!(
+            "{}: {} on {} examples …",
+            split,
+            m.name(),
+            examples.len()
+        ));
+        let mut row = method_row(options, abdo, m, &test, observer)?;
+        if let Row::Ran(ev) = &mut row {
+            ev.attach_bayes_bound(&bound);
+            for (s, g) in &ev.by_schema {
+                ceiling.insert(s.name().to_string(), g.ceiling);
+            }
+            ceiling.insert("overall".to_string(), ev.overall.ceiling);
+        }
+        methods.push((m.name().to_string(), row));
+    }
+    if ceiling.is_empty() {
+        let c = consor_eval::ceiling(knowledge, examples.iter().map(|e| &e.initial));
+        ceiling.insert("overall".to_string(), c);
+    }
+    Ok(Table {
+        data: file.display().to_string(),
+        examples: examples.len(),
+        ceiling,
+        bayes_bound: bayes,
+        methods,
+    })
+}
+
+/// A test set being compared on.
+struct TestSet<'a> {
+    split_name: SplitName,
+    file: &'a Path,
+    examples: &'a [Example],
+}
+
+/// One method's row on a test set (or why it was not run).
+fn method_row(
+    options: &CompareOptions,
+    abdo: Option<&AbdoCf>,
+    m: MethodName,
+    test: &TestSet,
+    observer: &dyn Observer,
+) -> Result<Row, ExperimentError> {
+    let seen = test.split_name == SplitName::Test;
+    Ok(match m {
+        MethodName::AbdoCf | MethodName::AbdoCfContext if !seen => Row::NotRun {
+            not_run: "Abdo-CF has no ratings for unseen objects (as in the paper)".into(),
+        },
+        MethodName::AbdoCf | MethodName::AbdoCfContext => Row::Ran(evaluate_abdo(
+            abdo.expect("fitted when asked for"),
+            m,
+            test.examples,
+        )?),
+        MethodName::Llm => llm_row(options, test, observer)?,
+        _ => {
+            let model = options.model.as_ref().map(|p| p.display().to_string());
+            let open_model = options.open_model.as_ref().map(|p| p.display().to_string());
+            let none = LlmOptions::default();
+            let setup = Setup {
+                model: if m == MethodName::ConsorOpen {
+                    open_model.as_deref()
+                } else {
+                    model.as_deref()
                 },
-                MethodName::AbdoCf | MethodName::AbdoCfContext => Row::Ran(evaluate_abdo(
-                    abdo.as_ref().expect("fitted above"),
-                    m,
-                    &examples,
-                )?),
-                MethodName::Llm => {
-                    let llm = LlmOptions {
-                        endpoint: options.endpoint.clone(),
-                        api_key_env: options.api_key_env.clone(),
-                        replay: (options.endpoint.is_none() && log.exists()).then(|| log.clone()),
-                        log: Some(log.clone()),
-                        shots_from: Some(split_file(&options.data_dir, "train")?),
-                        ..LlmOptions::default()
-                    };
-                    if llm.endpoint.is_none() && llm.replay.is_none() {
-                        Row::NotRun {
-                            not_run: format!(
-                                "no LLM endpoint given (--endpoint) and no log at {}",
-                                log.display()
-                            ),
-                        }
-                    } else {
-                        if llm.endpoint.is_some() {
-                            std::fs::create_dir_all(&options.llm_log_dir)?;
-                        }
-                        let setup = Setup {
-                            model: options.llm_model.as_deref(),
-                            token_order: None,
-                            sequential: None,
-                            confident_margin: None,
-                            llm: &llm,
-                            data: &file,
-                        };
-                        Row::Ran(evaluate_llm(&setup, &examples, observer)?.0)
-                    }
-                }
-                _ => {
-                    let none = LlmOptions::default();
-                    let setup = Setup {
-                        model: if m == MethodName::ConsorOpen {
-                            open_model.as_deref()
-                        } else {
-                            model.as_deref()
-                        },
-                        token_order: None,
-                        sequential: None,
-                        confident_margin: None,
-                        llm: &none,
-                        data: &file,
-                    };
-                    Row::Ran(evaluate_named(m, &setup, &examples, observer)?)
-                }
+                token_order: None,
+                sequential: None,
+                confident_margin: None,
+                llm: &none,
+                data: test.file,
             };
-            let mut row = row;
-            if let Row::Ran(ev) = &mut row {
-                ev.attach_bayes_bound(&bound);
-            }
-            if let Row::Ran(ev) = &row {
-                for (s, g) in &ev.by_schema {
-                    ceiling.insert(s.name().to_string(), g.ceiling);
-                }
-                ceiling.insert("overall".to_string(), ev.overall.ceiling);
-            }
-            methods.push((m.name().to_string(), row));
+            Row::Ran(evaluate_named(m, &setup, test.examples, observer)?)
         }
-        if ceiling.is_empty() {
-            let c = consor_eval::ceiling(knowledge, examples.iter().map(|e| &e.initial));
-            ceiling.insert("overall".to_string(), c);
-        }
-        tables.push(Table {
-            data: file.display().to_string(),
-            examples: examples.len(),
-            ceiling,
-            bayes_bound: bayes,
-            methods,
+    })
+}
+
+/// The LLM's row: asked at `--endpoint`, or replayed from the split's log.
+fn llm_row(
+    options: &CompareOptions,
+    test: &TestSet,
+    observer: &dyn Observer,
+) -> Result<Row, ExperimentError> {
+    let log = options
+        .llm_log_dir
+        .join(format!("{}.jsonl", test.split_name.name()));
+    let llm = LlmOptions {
+        endpoint: options.endpoint.clone(),
+        api_key_env: options.api_key_env.clone(),
+        replay: (options.endpoint.is_none() && log.exists()).then(|| log.clone()),
+        log: Some(log.clone()),
+        shots_from: Some(split_file(&options.data_dir, "train")?),
+        ..LlmOptions::default()
+    };
+    if llm.endpoint.is_none() && llm.replay.is_none() {
+        return Ok(Row::NotRun {
+            not_run: format!(
+                "no LLM endpoint given (--endpoint) and no log at {}",
+                log.display()
+            ),
         });
     }
-    let unseen = tables.pop().expect("two tables");
-    let seen = tables.pop().expect("two tables");
-    Ok(Comparison { seen, unseen })
+    if llm.endpoint.is_some() {
+        std::fs::create_dir_all(&options.llm_log_dir)?;
+    }
+    let setup = Setup {
+        model: options.llm_model.as_deref(),
+        token_order: None,
+        sequential: None,
+        confident_margin: None,
+        llm: &llm,
+        data: test.file,
+    };
+    Ok(Row::Ran(evaluate_llm(&setup, test.examples, observer)?.0))
 }
 
 /// The paper's layout: one row per method, M_SR / M_NSED (SD) per schema.

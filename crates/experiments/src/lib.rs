@@ -11,8 +11,6 @@
 //!
 //! Long work reports to an [`Observer`]; nothing here prints.
 
-#![warn(missing_docs)]
-
 pub mod compare;
 pub mod evidence;
 pub mod household;

@@ -9,8 +9,6 @@
 //! binary affordance labels (affordance schema), plus whether the paper's training
 //! set uses it (seen), only its zero-shot test (unseen), or neither (other).
 
-#![warn(missing_docs)]
-
 mod error;
 mod lexicon;
 mod name_similarity;

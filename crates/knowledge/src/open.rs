@@ -476,114 +476,49 @@ impl Vocabulary {
             ids.iter().copied().zip(cos.iter().copied()).collect();
         nearest.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
         nearest.truncate(3);
+        let found = Found {
+            name,
+            embedding,
+            sense,
+            nearest,
+            properties,
+            labels,
+        };
         if let Some(id) = known {
-            let info = k.object(id);
-            let retail = info
-                .retail_paths
-                .first()
-                .map(|p| p[1..].to_vec())
-                .unwrap_or_default();
-            let affordances = (0..6)
-                .map(|a| match info.affordances {
-                    Some(v) => Label {
-                        value: Some(v[a]),
-                        best: v[a],
-                        confidence: 1.0,
-                    },
-                    None => Label {
-                        value: None,
-                        best: false,
-                        confidence: 0.0,
-                    },
-                })
-                .collect();
-            return Description {
-                name: name.to_string(),
-                known: Some(id),
-                provenance: Provenance::Known,
-                embedding,
-                sense,
-                nearest,
-                retail_confidences: vec![1.0; retail.len()],
-                retail: Label {
-                    value: Some(retail.clone()),
-                    best: retail,
-                    confidence: 1.0,
-                },
-                affordances,
-                properties,
-                labels,
-            };
+            return known_description(k, id, found);
         }
         // Two neighbour votes, blended: by embedding cosine and, where the name has a
         // sense, by Wu–Palmer similarity of the senses (WordNet ancestry).
         let wup: Vec<Option<f64>> = ids
             .iter()
-            .map(|id| match (&sense, anchors.senses[id.index()]) {
+            .map(|id| match (&found.sense, anchors.senses[id.index()]) {
                 (Some(s), Some(t)) => self.lexicon().graph().wup_similarity(s.index, t),
                 _ => None,
             })
             .collect();
-        let votes = |has: &dyn Fn(ObjectId) -> bool| -> Vec<(ObjectId, f64)> {
-            let top = |score: &dyn Fn(usize) -> Option<f64>| {
-                let mut cand: Vec<(ObjectId, f64)> = (0..ids.len())
-                    .filter(|&i| has(ids[i]))
-                    .filter_map(|i| score(i).map(|s| (ids[i], s)))
-                    .collect();
-                cand.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
-                cand.truncate(settings.neighbours);
-                softmax_weights(cand, settings.temperature)
-            };
-            let by_embedding = top(&|i| Some(f64::from(cos[i])));
-            let by_wordnet = top(&|i| wup[i]);
-            let w = if by_wordnet.is_empty() {
-                0.0
-            } else {
-                settings.wup_weight
-            };
-            let mut out: Vec<(ObjectId, f64)> = Vec::new();
-            for (list, weight) in [(by_embedding, 1.0 - w), (by_wordnet, w)] {
-                for (id, x) in list {
-                    match out.iter_mut().find(|(o, _)| *o == id) {
-                        Some(e) => e.1 += weight * x,
-                        None => out.push((id, weight * x)),
-                    }
-                }
-            }
-            out
+        let neighbours = Neighbours {
+            ids: &ids,
+            cos: &cos,
+            wup: &wup,
+            settings,
         };
-        let retail_votes = votes(&|id| !k.object(id).retail_paths.is_empty());
+        let retail_votes = neighbours.votes(&|id| !k.object(id).retail_paths.is_empty());
         let (retail, retail_confidences) =
-            self.infer_retail(&embedding, anchors, &retail_votes, exclude, settings);
-        let affordance_votes = votes(&|id| k.object(id).affordances.is_some());
-        let affordances = (0..6)
-            .map(|a| {
-                let p: f64 = affordance_votes
-                    .iter()
-                    .filter(|(id, _)| k.object(*id).affordances.is_some_and(|v| v[a]))
-                    .map(|(_, w)| w)
-                    .sum();
-                let best = p >= 0.5;
-                let confidence = if best { p } else { 1.0 - p };
-                Label {
-                    value: (confidence >= thresholds.affordance).then_some(best),
-                    best,
-                    confidence,
-                }
-            })
-            .collect();
+            self.infer_retail(&found.embedding, anchors, &retail_votes, exclude, settings);
+        let affordance_votes = neighbours.votes(&|id| k.object(id).affordances.is_some());
+        let affordances = inferred_affordances(k, &affordance_votes, thresholds.affordance);
         Description {
             name: name.to_string(),
             known: None,
             provenance: Provenance::Inferred,
-            embedding,
-            sense,
-            nearest,
+            embedding: found.embedding,
+            sense: found.sense,
+            nearest: found.nearest,
             retail,
             retail_confidences,
             affordances,
-            properties,
-            labels,
+            properties: found.properties,
+            labels: found.labels,
         }
     }
 
@@ -692,6 +627,125 @@ fn softmax(xs: &[f64]) -> Vec<f64> {
     let e: Vec<f64> = xs.iter().map(|x| (x - max).exp()).collect();
     let sum: f64 = e.iter().sum();
     e.into_iter().map(|x| x / sum).collect()
+}
+
+/// What a description holds whether the name is known or inferred.
+struct Found<'n> {
+    name: &'n str,
+    embedding: Arc<[f32]>,
+    sense: Option<Sense>,
+    nearest: Vec<(ObjectId, f32)>,
+    properties: Vec<crate::properties::PropertyValue>,
+    labels: Vec<String>,
+}
+
+/// A known object's description: its own retail path and affordances.
+fn known_description(k: &Knowledge, id: ObjectId, found: Found) -> Description {
+    let info = k.object(id);
+    let retail = info
+        .retail_paths
+        .first()
+        .map(|p| p[1..].to_vec())
+        .unwrap_or_default();
+    let affordances = (0..6)
+        .map(|a| match info.affordances {
+            Some(v) => Label {
+                value: Some(v[a]),
+                best: v[a],
+                confidence: 1.0,
+            },
+            None => Label {
+                value: None,
+                best: false,
+                confidence: 0.0,
+            },
+        })
+        .collect();
+    Description {
+        name: found.name.to_string(),
+        known: Some(id),
+        provenance: Provenance::Known,
+        embedding: found.embedding,
+        sense: found.sense,
+        nearest: found.nearest,
+        retail_confidences: vec![1.0; retail.len()],
+        retail: Label {
+            value: Some(retail.clone()),
+            best: retail,
+            confidence: 1.0,
+        },
+        affordances,
+        properties: found.properties,
+        labels: found.labels,
+    }
+}
+
+/// The known objects that may vote for a name, with their similarity to it.
+struct Neighbours<'a> {
+    ids: &'a [ObjectId],
+    /// Embedding cosine to each of `ids`.
+    cos: &'a [f32],
+    /// Wu–Palmer similarity of the senses to each of `ids` (none without a sense).
+    wup: &'a [Option<f64>],
+    settings: &'a InferenceSettings,
+}
+
+impl Neighbours<'_> {
+    /// The votes of the objects that `has` the knowledge asked for: the nearest by
+    /// embedding and the nearest by WordNet, each with softmax weights, blended.
+    fn votes(&self, has: &dyn Fn(ObjectId) -> bool) -> Vec<(ObjectId, f64)> {
+        let top = |score: &dyn Fn(usize) -> Option<f64>| {
+            let mut cand: Vec<(ObjectId, f64)> = (0..self.ids.len())
+                .filter(|&i| has(self.ids[i]))
+                .filter_map(|i| score(i).map(|s| (self.ids[i], s)))
+                .collect();
+            cand.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+            cand.truncate(self.settings.neighbours);
+            softmax_weights(cand, self.settings.temperature)
+        };
+        let by_embedding = top(&|i| Some(f64::from(self.cos[i])));
+        let by_wordnet = top(&|i| self.wup[i]);
+        let w = if by_wordnet.is_empty() {
+            0.0
+        } else {
+            self.settings.wup_weight
+        };
+        let mut out: Vec<(ObjectId, f64)> = Vec::new();
+        for (list, weight) in [(by_embedding, 1.0 - w), (by_wordnet, w)] {
+            for (id, x) in list {
+                match out.iter_mut().find(|(o, _)| *o == id) {
+                    Some(e) => e.1 += weight * x,
+                    None => out.push((id, weight * x)),
+                }
+            }
+        }
+        out
+    }
+}
+
+/// The six affordances by the neighbours' votes, each kept when its confidence
+/// reaches `threshold`.
+fn inferred_affordances(
+    k: &Knowledge,
+    votes: &[(ObjectId, f64)],
+    threshold: f64,
+) -> Vec<Label<bool>> {
+    (0..6)
+        .map(|a| {
+            let p: f64 = votes
+                .iter()
+                .filter(|(id, _)| k.object(*id).affordances.is_some_and(|v| v[a]))
+                .map(|(_, w)| w)
+                .sum();
+            let best = p >= 0.5;
+            let confidence = if best { p } else { 1.0 - p };
+            Label {
+                value: (confidence >= threshold).then_some(best),
+                best,
+                confidence,
+            }
+        })
+        .collect()
 }
 
 fn softmax_weights(cand: Vec<(ObjectId, f64)>, temperature: f64) -> Vec<(ObjectId, f64)> {

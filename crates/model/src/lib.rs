@@ -4,8 +4,6 @@
 //! ([`network::ConsorNet`]) maps them to unit embeddings, and each table object goes to
 //! the container whose centroid is most similar ([`placement`]).
 
-#![warn(missing_docs)]
-
 pub mod batch;
 pub mod bench;
 pub mod config;

@@ -24,6 +24,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::borrow::Cow;
 use std::path::Path;
 use std::time::Instant;
 
@@ -179,6 +180,21 @@ fn lr_at(config: &TrainConfig, epoch: usize) -> f64 {
     config.learning_rate * (floor + (1.0 - floor) * 0.5 * (1.0 + (std::f64::consts::PI * t).cos()))
 }
 
+/// The examples of the schemas `config` trains (all of them, borrowed, when it trains
+/// every schema).
+fn of_trained_schemas<'e>(set: &'e [Example], config: &TrainConfig) -> Cow<'e, [Example]> {
+    if Schema::ALL.iter().all(|s| config.schemas.contains(s)) {
+        Cow::Borrowed(set)
+    } else {
+        Cow::Owned(
+            set.iter()
+                .filter(|e| config.schemas.contains(&e.schema))
+                .cloned()
+                .collect(),
+        )
+    }
+}
+
 /// Trains a model into `run_dir`; with `resume`, continues the run found there.
 pub fn train(
     knowledge: &Knowledge,
@@ -190,20 +206,11 @@ pub fn train(
     progress: &mut dyn FnMut(TrainEvent),
 ) -> Result<TrainSummary, ModelError> {
     config.model.validate()?;
-    let kept = |set: &[Example]| -> Vec<Example> {
-        set.iter()
-            .filter(|e| config.schemas.contains(&e.schema))
-            .cloned()
-            .collect()
-    };
-    let (train_kept, val_kept);
-    let (train_set, val_set) = if Schema::ALL.iter().all(|s| config.schemas.contains(s)) {
-        (train_set, val_set)
-    } else {
-        train_kept = kept(train_set);
-        val_kept = kept(val_set);
-        (&train_kept[..], &val_kept[..])
-    };
+    let (train_set, val_set) = (
+        of_trained_schemas(train_set, config),
+        of_trained_schemas(val_set, config),
+    );
+    let (train_set, val_set) = (&train_set[..], &val_set[..]);
     if train_set.is_empty() || val_set.is_empty() {
         return Err(ModelError::NoExamples {
             schemas: config

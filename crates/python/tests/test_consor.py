@@ -88,12 +88,43 @@ def test_the_readme_one_liner_works():
     assert run.stdout.startswith("{'object': 'oat milk', 'container': 'fridge shelf'")
 
 
-def stub_docstrings():
+def stub_tree():
     stub = pathlib.Path(consor.__file__).with_name("__init__.pyi")
-    tree = ast.parse(stub.read_text(encoding="utf-8"))
+    return ast.parse(stub.read_text(encoding="utf-8"))
+
+
+def is_typed_dict(node):
+    """A TypedDict of the stub: a type of the returned JSON, not a runtime object."""
+    if isinstance(node, ast.ClassDef):
+        return any(isinstance(b, ast.Name) and b.id == "TypedDict" for b in node.bases)
+    return (
+        isinstance(node, ast.Assign)
+        and isinstance(node.value, ast.Call)
+        and getattr(node.value.func, "id", None) == "TypedDict"
+    )
+
+
+def stub_typed_dicts():
+    """Each TypedDict of the stub: its keys and whether every key is always there."""
+    out = {}
+    for node in stub_tree().body:
+        if isinstance(node, ast.ClassDef) and is_typed_dict(node):
+            keys = {n.target.id for n in node.body if isinstance(n, ast.AnnAssign)}
+            total = not any(
+                k.arg == "total" and getattr(k.value, "value", True) is False
+                for k in node.keywords
+            )
+            out[node.name] = (keys, total)
+        elif is_typed_dict(node):
+            fields = node.value.args[1]
+            out[node.targets[0].id] = ({k.value for k in fields.keys}, True)
+    return out
+
+
+def stub_docstrings():
     docs = {}
-    for node in tree.body:
-        if isinstance(node, (ast.FunctionDef, ast.ClassDef)):
+    for node in stub_tree().body:
+        if isinstance(node, (ast.FunctionDef, ast.ClassDef)) and not is_typed_dict(node):
             docs[node.name] = ast.get_docstring(node)
             for sub in getattr(node, "body", []) if isinstance(node, ast.ClassDef) else []:
                 if isinstance(sub, ast.FunctionDef) and ast.get_docstring(sub):
@@ -125,6 +156,41 @@ def test_everything_the_stub_declares_is_exported():
     assert set(consor.__all__) == set(stub_docstrings()) - {
         "Placer.method", "Placer.arrange", "Placer.knowledge",
     } | {"__version__"}
+
+
+def check_shape(value, name, typed):
+    """`value` has the keys of TypedDict `name`: all of them when it is total, none
+    other in any case."""
+    keys, total = typed[name]
+    assert set(value) <= keys, (name, set(value) - keys)
+    if total:
+        assert set(value) == keys, (name, keys - set(value))
+
+
+def test_the_stub_types_name_the_returned_keys(placer):
+    typed = stub_typed_dicts()
+    arranged = placer.arrange(OFFICE.read_text(encoding="utf-8"), ask_below=0.9)
+    check_shape(arranged, "Arrangement", typed)
+    assert arranged["placements"] and arranged["ask"]
+    for p in arranged["placements"]:
+        check_shape(p, "Placement", typed)
+        if p.get("runner_up") is not None:
+            check_shape(p["runner_up"], "RunnerUp", typed)
+    for q in arranged["ask"]:
+        check_shape(q, "Question", typed)
+    entries = placer.knowledge(["decaf coffee", "Apple"])
+    for entry in entries:
+        check_shape(entry, "KnowledgeEntry", typed)
+        check_shape(entry["retail"], "Retail", typed)
+        if entry["synset"] is not None:
+            check_shape(entry["synset"], "Synset", typed)
+    for name, key in [("NearestKnown", "nearest_known"), ("Affordance", "affordances"),
+                      ("PropertyValue", "properties")]:
+        items = [item for entry in entries for item in entry[key]]
+        assert items, key
+        for item in items:
+            check_shape(item, name, typed)
+    check_shape(consor.schemas(["Apple", "Book"]), "SchemaGoals", typed)
 
 
 # --- arrange: the CLI's JSON, either key style ------------------------------------

@@ -5,8 +5,6 @@
 //! PNG text is rendered with the DejaVu Sans font shipped in `assets/` (its licence
 //! beside it), so pictures look the same on every machine, fonts installed or not.
 
-#![warn(missing_docs)]
-
 mod charts;
 mod scene_drawing;
 

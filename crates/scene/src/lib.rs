@@ -8,8 +8,6 @@
 //! [`schema`] builds goal arrangements by the class, utility, affordance and
 //! one-of-everything rules; [`sed`] measures how far two scenes are apart.
 
-#![warn(missing_docs)]
-
 mod error;
 mod json;
 pub mod map;

@@ -10,8 +10,6 @@
 //!
 //! Every request is answered by `consor_service`, the library the CLI calls too.
 
-#![warn(missing_docs)]
-
 pub mod api;
 pub mod load;
 pub mod metrics;

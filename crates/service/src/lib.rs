@@ -14,8 +14,6 @@
 //! - [`explain`]: how the `because`, `principle` and question of a placement are made;
 //! - [`answers`]: what consor knows about names, and schema goals of known objects.
 
-#![warn(missing_docs)]
-
 pub mod answers;
 pub mod explain;
 #[cfg(feature = "networks")]

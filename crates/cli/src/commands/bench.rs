@@ -71,6 +71,11 @@ pub fn run(args: Args) -> Result<(), Failure> {
     if args.names {
         return bench_names(args.json);
     }
+    bench_model(&args)
+}
+
+/// Training, placement and evaluation of the benchmark model on a generated dataset.
+fn bench_model(args: &Args) -> Result<(), Failure> {
     let knowledge = Knowledge::builtin();
     let data = DatasetConfig {
         goal_scenes_per_schema: 200,
@@ -97,34 +102,42 @@ pub fn run(args: Args) -> Result<(), Failure> {
         shipped.as_ref(),
     )?;
     if args.json {
-        println!(
-            "{}",
-            serde_json::json!({
-                "train_scenes_per_s": r.train_scenes_per_s,
-                "place_p50_ms": r.place_p50_ms,
-                "place_p99_ms": r.place_p99_ms,
-                "eval_scenes_per_s": r.eval_scenes_per_s,
-                "matmul_gflops": r.matmul_gflops,
-                "matmul_gflops_one_core": r.matmul_gflops_one_core,
-                "train_gflops": r.train_gflops,
-                "cores": r.cores,
-                "mfu": r.mfu,
-                "placement": "sequential",
-                "one_shot_place_p50_ms": r.one_shot_place_p50_ms,
-                "one_shot_place_p99_ms": r.one_shot_place_p99_ms,
-                "one_shot_eval_scenes_per_s": r.one_shot_eval_scenes_per_s,
-                "large_scenes": r.large_scenes,
-            })
-        );
-        return Ok(());
+        println!("{}", model_bench_json(&r));
+    } else {
+        print_model_bench(&r, args.preset, config.batch_size);
     }
+    Ok(())
+}
+
+/// The benchmark's figures as one JSON object.
+fn model_bench_json(r: &consor_model::bench::BenchReport) -> serde_json::Value {
+    serde_json::json!({
+        "train_scenes_per_s": r.train_scenes_per_s,
+        "place_p50_ms": r.place_p50_ms,
+        "place_p99_ms": r.place_p99_ms,
+        "eval_scenes_per_s": r.eval_scenes_per_s,
+        "matmul_gflops": r.matmul_gflops,
+        "matmul_gflops_one_core": r.matmul_gflops_one_core,
+        "train_gflops": r.train_gflops,
+        "cores": r.cores,
+        "mfu": r.mfu,
+        "placement": "sequential",
+        "one_shot_place_p50_ms": r.one_shot_place_p50_ms,
+        "one_shot_place_p99_ms": r.one_shot_place_p99_ms,
+        "one_shot_eval_scenes_per_s": r.one_shot_eval_scenes_per_s,
+        "large_scenes": r.large_scenes,
+    })
+}
+
+/// The benchmark's figures as text, each beside its goal.
+fn print_model_bench(r: &consor_model::bench::BenchReport, preset: Preset, batch_size: usize) {
     println!(
         "consor bench ({:?} preset, real scenes of a generated dataset, burn NdArray on the CPU)\n",
-        args.preset
+        preset
     );
     println!(
         "  training           {:>9.0} scenes/s   (batch {}, goal ≥ 900)",
-        r.train_scenes_per_s, config.batch_size
+        r.train_scenes_per_s, batch_size
     );
     println!(
         "  placement p50      {:>9.3} ms         (one scene, sequential placement, goal ≤ 0.4 ms)",
@@ -174,7 +187,6 @@ pub fn run(args: Args) -> Result<(), Failure> {
         "  training ceiling   {:>9.0} scenes/s   (these batches' FLOPs at the matmul rate)",
         r.train_scenes_per_s / r.mfu
     );
-    Ok(())
 }
 
 fn bench_scene(path: &std::path::Path, repeats: usize, json: bool) -> Result<(), Failure> {

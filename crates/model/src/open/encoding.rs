@@ -13,6 +13,7 @@ use consor_knowledge::open::Vocabulary;
 use consor_knowledge::receptacle_affinity::ReceptacleAffinity;
 use consor_knowledge::KnowledgeError;
 use consor_scene::NamedScene;
+use std::sync::Arc;
 
 /// Roles of a token, one-hot after its embedding: placed object, table object,
 /// receptacle. A token is `embedding + ROLES` wide.
@@ -107,53 +108,32 @@ impl OpenEncoder<'_> {
         let receptacle_vectors = self.vocabulary.embed(&receptacle_names)?;
         let (n_placed, n_objects, k) = (placed.len(), object_names.len(), receptacles.len());
         let n = n_objects + k;
-
-        // Object–object similarities, one matrix per similarity of MODEL_SIMILARITIES
-        // (as `Similarity::of` gives them, from the embeddings and names alone; shared
-        // words leave numbers out, so `shelf 1` and `shelf 2` share a word).
-        let mut sims = vec![vec![0.0; n_objects * n_objects]; MODEL_SIMILARITIES.len()];
-        for i in 0..n_objects {
-            for j in 0..=i {
-                let cos = f64::from(consor_embed::cosine(&vectors[i], &vectors[j]));
-                let words = shared_words(object_names[i], object_names[j]);
-                for (m, v) in sims.iter_mut().zip([cos, words, (cos + words) / 2.0]) {
-                    m[i * n_objects + j] = v;
-                    m[j * n_objects + i] = v;
-                }
-            }
-        }
-        let (embedding, words) = (0, 1);
-        // Object (row) × receptacle affinity, own name left out so that an annotated
-        // category's own votes never decide (as in training, where they are the answer).
-        let affinity: Vec<Vec<Option<f64>>> = vectors
-            .iter()
-            .zip(&object_names)
-            .map(|(v, name)| {
-                receptacle_names
-                    .iter()
-                    .map(|r| self.affinity.affinity(v, r, Some(name)))
-                    .collect()
-            })
-            .collect();
-        let name_cos: Vec<Vec<f64>> = vectors
-            .iter()
-            .map(|v| {
-                receptacle_vectors
-                    .iter()
-                    .map(|r| f64::from(consor_embed::cosine(v, r)))
-                    .collect()
-            })
-            .collect();
-        let name_words: Vec<Vec<f64>> = object_names
-            .iter()
-            .map(|o| {
-                receptacle_names
-                    .iter()
-                    .map(|r| shared_words(o, r))
-                    .collect()
-            })
-            .collect();
-
+        let tables = Tables {
+            n_placed,
+            n_objects,
+            receptacle_of: placed.iter().map(|(r, _)| *r).collect(),
+            sims: object_similarities(&object_names, &vectors),
+            affinity: self.affinities(&object_names, &vectors, &receptacle_names),
+            name_cos: vectors
+                .iter()
+                .map(|v| {
+                    receptacle_vectors
+                        .iter()
+                        .map(|r| f64::from(consor_embed::cosine(v, r)))
+                        .collect()
+                })
+                .collect(),
+            name_words: object_names
+                .iter()
+                .map(|o| {
+                    receptacle_names
+                        .iter()
+                        .map(|r| shared_words(o, r))
+                        .collect()
+                })
+                .collect(),
+            counts: receptacles.iter().map(|r| r.objects.len()).collect(),
+        };
         let dim = self.vocabulary.model().dim();
         let token_dim = dim + ROLES;
         let mut features = vec![0f32; n * token_dim];
@@ -169,7 +149,93 @@ impl OpenEncoder<'_> {
             row[..dim].copy_from_slice(&vector[..dim]);
             row[dim + role] = 1.0;
         }
-        let receptacle_of = |i: usize| (i < n_placed).then(|| placed[i].0);
+        let relations = tables.relations(&receptacle_vectors, &receptacle_names);
+        let pairs = tables.pairs(table.len());
+        Ok(OpenEncoded {
+            len: n,
+            token_dim,
+            features,
+            relations,
+            table_tokens: (n_placed..n_objects).collect(),
+            receptacle_tokens: (n_objects..n).collect(),
+            pairs,
+            answers,
+        })
+    }
+}
+
+/// Similarities of one scene's objects and receptacles, computed once for the
+/// relations and the pair features.
+struct Tables {
+    /// Placed objects come first, then the table's.
+    n_placed: usize,
+    n_objects: usize,
+    /// Each placed object's receptacle.
+    receptacle_of: Vec<usize>,
+    /// Object–object similarities, `n_objects²` per similarity of
+    /// [`MODEL_SIMILARITIES`].
+    sims: Vec<Vec<f64>>,
+    /// Object × receptacle crowd-vote affinity (`None` for names not Housekeep's).
+    affinity: Vec<Vec<Option<f64>>>,
+    /// Object × receptacle name cosine.
+    name_cos: Vec<Vec<f64>>,
+    /// Object × receptacle shared words.
+    name_words: Vec<Vec<f64>>,
+    /// Objects in each receptacle.
+    counts: Vec<usize>,
+}
+
+/// Object–object similarities, one matrix per similarity of MODEL_SIMILARITIES (as
+/// `Similarity::of` gives them, from the embeddings and names alone; shared words leave
+/// numbers out, so `shelf 1` and `shelf 2` share a word).
+fn object_similarities(names: &[&str], vectors: &[Arc<[f32]>]) -> Vec<Vec<f64>> {
+    let n = names.len();
+    let mut sims = vec![vec![0.0; n * n]; MODEL_SIMILARITIES.len()];
+    for i in 0..n {
+        for j in 0..=i {
+            let cos = f64::from(consor_embed::cosine(&vectors[i], &vectors[j]));
+            let words = shared_words(names[i], names[j]);
+            for (m, v) in sims.iter_mut().zip([cos, words, (cos + words) / 2.0]) {
+                m[i * n + j] = v;
+                m[j * n + i] = v;
+            }
+        }
+    }
+    sims
+}
+
+impl OpenEncoder<'_> {
+    /// Object (row) × receptacle affinity, own name left out so that an annotated
+    /// category's own votes never decide (as in training, where they are the answer).
+    fn affinities(
+        &self,
+        object_names: &[&str],
+        vectors: &[Arc<[f32]>],
+        receptacle_names: &[&str],
+    ) -> Vec<Vec<Option<f64>>> {
+        vectors
+            .iter()
+            .zip(object_names)
+            .map(|(v, name)| {
+                receptacle_names
+                    .iter()
+                    .map(|r| self.affinity.affinity(v, r, Some(name)))
+                    .collect()
+            })
+            .collect()
+    }
+}
+
+impl Tables {
+    fn receptacle_of(&self, i: usize) -> Option<usize> {
+        (i < self.n_placed).then(|| self.receptacle_of[i])
+    }
+
+    /// The `n × n × RELATION_DIM` relations of every pair of tokens.
+    fn relations(&self, receptacle_vectors: &[Arc<[f32]>], receptacle_names: &[&str]) -> Vec<f32> {
+        let (embedding, words) = (0, 1);
+        let n_objects = self.n_objects;
+        let n = n_objects + receptacle_names.len();
         let mut relations = vec![0f32; n * n * RELATION_DIM];
         for i in 0..n {
             for j in 0..n {
@@ -177,10 +243,11 @@ impl OpenEncoder<'_> {
                 cell[7] = f32::from(u8::from(i == j));
                 match (i < n_objects, j < n_objects) {
                     (true, true) => {
-                        cell[0] = sims[embedding][i * n_objects + j] as f32;
-                        cell[1] = sims[words][i * n_objects + j] as f32;
+                        cell[0] = self.sims[embedding][i * n_objects + j] as f32;
+                        cell[1] = self.sims[words][i * n_objects + j] as f32;
                         cell[2] = f32::from(u8::from(
-                            receptacle_of(i).is_some() && receptacle_of(i) == receptacle_of(j),
+                            self.receptacle_of(i).is_some()
+                                && self.receptacle_of(i) == self.receptacle_of(j),
                         ));
                         cell[5] = 1.0;
                     }
@@ -190,10 +257,10 @@ impl OpenEncoder<'_> {
                         } else {
                             (j, i - n_objects)
                         };
-                        cell[0] = name_cos[o][r] as f32;
-                        cell[1] = name_words[o][r] as f32;
-                        cell[2] = f32::from(u8::from(receptacle_of(o) == Some(r)));
-                        if let Some(a) = affinity[o][r] {
+                        cell[0] = self.name_cos[o][r] as f32;
+                        cell[1] = self.name_words[o][r] as f32;
+                        cell[2] = f32::from(u8::from(self.receptacle_of(o) == Some(r)));
+                        if let Some(a) = self.affinity[o][r] {
                             cell[3] = a as f32;
                             cell[4] = 1.0;
                         }
@@ -208,9 +275,13 @@ impl OpenEncoder<'_> {
                 }
             }
         }
+        relations
+    }
 
-        // Per similarity: the scene's leave-one-out coherence over the placed objects.
-        let coherence: Vec<f64> = sims
+    /// Per similarity: the scene's leave-one-out coherence over the placed objects.
+    fn coherence(&self) -> Vec<f64> {
+        let (n_placed, n_objects) = (self.n_placed, self.n_objects);
+        self.sims
             .iter()
             .map(|m| {
                 let (mut right, mut counted) = (0usize, 0usize);
@@ -221,7 +292,7 @@ impl OpenEncoder<'_> {
                             continue;
                         }
                         let x = m[i * n_objects + j];
-                        if placed[j].0 == placed[i].0 {
+                        if self.receptacle_of[j] == self.receptacle_of[i] {
                             own = own.max(x);
                         } else {
                             other = other.max(x);
@@ -238,16 +309,22 @@ impl OpenEncoder<'_> {
                     right as f64 / counted as f64
                 }
             })
-            .collect();
-        let counts: Vec<usize> = receptacles.iter().map(|r| r.objects.len()).collect();
-        let mut pairs = vec![0f32; table.len() * k * PAIR_DIM];
-        for t in 0..table.len() {
-            let o = n_placed + t;
-            for (s, m) in sims.iter().enumerate() {
+            .collect()
+    }
+
+    /// The `table × receptacles × PAIR_DIM` features of each table object against each
+    /// receptacle.
+    fn pairs(&self, table: usize) -> Vec<f32> {
+        let k = self.counts.len();
+        let coherence = self.coherence();
+        let mut pairs = vec![0f32; table * k * PAIR_DIM];
+        for t in 0..table {
+            let o = self.n_placed + t;
+            for (s, m) in self.sims.iter().enumerate() {
                 let mut best = vec![f64::NEG_INFINITY; k];
                 let mut sum = vec![0.0; k];
-                for (p, (r, _)) in placed.iter().enumerate() {
-                    let x = m[o * n_objects + p];
+                for (p, r) in self.receptacle_of.iter().enumerate() {
+                    let x = m[o * self.n_objects + p];
                     best[*r] = best[*r].max(x);
                     sum[*r] += x;
                 }
@@ -263,7 +340,7 @@ impl OpenEncoder<'_> {
                         &mut pairs[(t * k + r) * PAIR_DIM + s * PER_SIMILARITY..][..PER_SIMILARITY];
                     if best[r].is_finite() {
                         cell[0] = best[r] as f32;
-                        cell[1] = (sum[r] / counts[r] as f64) as f32;
+                        cell[1] = (sum[r] / self.counts[r] as f64) as f32;
                         cell[3] = (best[r] - top) as f32;
                     } else {
                         cell[3] = -1.0;
@@ -275,26 +352,18 @@ impl OpenEncoder<'_> {
                 }
             }
             for r in 0..k {
-                let cell = &mut pairs[(t * k + r) * PAIR_DIM + PER_SIMILARITY * sims.len()..][..6];
-                cell[0] = name_cos[o][r] as f32;
-                cell[1] = name_words[o][r] as f32;
-                if let Some(a) = affinity[o][r] {
+                let cell =
+                    &mut pairs[(t * k + r) * PAIR_DIM + PER_SIMILARITY * self.sims.len()..][..6];
+                cell[0] = self.name_cos[o][r] as f32;
+                cell[1] = self.name_words[o][r] as f32;
+                if let Some(a) = self.affinity[o][r] {
                     cell[2] = a as f32;
                     cell[3] = 1.0;
                 }
-                cell[4] = f32::from(u8::from(counts[r] == 0));
-                cell[5] = (1.0 + counts[r] as f32).ln();
+                cell[4] = f32::from(u8::from(self.counts[r] == 0));
+                cell[5] = (1.0 + self.counts[r] as f32).ln();
             }
         }
-        Ok(OpenEncoded {
-            len: n,
-            token_dim,
-            features,
-            relations,
-            table_tokens: (n_placed..n_objects).collect(),
-            receptacle_tokens: (n_objects..n).collect(),
-            pairs,
-            answers,
-        })
+        pairs
     }
 }

@@ -277,14 +277,9 @@ pub fn fit_temperature(model: &OpenModel, encoded: &[OpenEncoded]) -> f64 {
         .unwrap_or(best)
 }
 
-/// Trains into `run_dir`; with `resume`, continues the run found there.
-pub fn train_open(
-    encoder: &OpenEncoder<'_>,
-    config: &OpenTrainConfig,
-    run_dir: &Path,
-    resume: bool,
-    progress: &mut dyn FnMut(OpenTrainEvent),
-) -> Result<OpenTrainSummary, ModelError> {
+/// Refuses settings that cannot train: an invalid network, an embedding of another
+/// width than the network reads, no scenes or an empty batch.
+fn check_config(encoder: &OpenEncoder<'_>, config: &OpenTrainConfig) -> Result<(), ModelError> {
     config.net.validate()?;
     let embedding = encoder.vocabulary.model();
     if embedding.dim() != config.net.embedding_dim {
@@ -301,6 +296,44 @@ pub fn train_open(
         )
         .into());
     }
+    Ok(())
+}
+
+/// Embeds every name of the scenes once, in large batches (the slow part: one pass of
+/// the embedding each).
+fn embed_names(
+    encoder: &OpenEncoder<'_>,
+    train_set: &[OpenScene],
+    val_set: &[OpenScene],
+    progress: &mut dyn FnMut(OpenTrainEvent),
+) -> Result<(), ModelError> {
+    let mut names: Vec<&str> = train_set
+        .iter()
+        .chain(val_set)
+        .flat_map(|s| s.scene.objects().iter().map(String::as_str))
+        .collect();
+    names.sort_unstable();
+    names.dedup();
+    for (i, chunk) in names.chunks(128).enumerate() {
+        encoder.vocabulary.embed(chunk)?;
+        progress(OpenTrainEvent::Preparing {
+            stage: "embedding names",
+            done: ((i + 1) * 128).min(names.len()),
+            total: names.len(),
+        });
+    }
+    Ok(())
+}
+
+/// Trains into `run_dir`; with `resume`, continues the run found there.
+pub fn train_open(
+    encoder: &OpenEncoder<'_>,
+    config: &OpenTrainConfig,
+    run_dir: &Path,
+    resume: bool,
+    progress: &mut dyn FnMut(OpenTrainEvent),
+) -> Result<OpenTrainSummary, ModelError> {
+    check_config(encoder, config)?;
     std::fs::create_dir_all(run_dir).map_err(io(run_dir))?;
     let files = RunFiles::new(run_dir);
     let device = crate::cpu_device().autodiff();
@@ -343,22 +376,7 @@ pub fn train_open(
         total: 1,
     });
     let (train_set, val_set) = training_scenes(encoder, config)?;
-    // Embed every name once, in large batches (the slow part: one MiniLM pass each).
-    let mut names: Vec<&str> = train_set
-        .iter()
-        .chain(&val_set)
-        .flat_map(|s| s.scene.objects().iter().map(String::as_str))
-        .collect();
-    names.sort_unstable();
-    names.dedup();
-    for (i, chunk) in names.chunks(128).enumerate() {
-        encoder.vocabulary.embed(chunk)?;
-        progress(OpenTrainEvent::Preparing {
-            stage: "embedding names",
-            done: ((i + 1) * 128).min(names.len()),
-            total: names.len(),
-        });
-    }
+    embed_names(encoder, &train_set, &val_set, progress)?;
     let val_encoded = encode_all(encoder, &val_set, "encoding validation scenes", progress)?;
     let provenance = |epoch: usize| {
         format!(

@@ -6,7 +6,13 @@ the rest. Every function here returns what the ``consor`` CLI prints with ``--js
 as Python dicts and lists.
 """
 
+import sys
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Union
+
+if sys.version_info >= (3, 11):
+    from typing import Literal, TypedDict
+else:  # typing_extensions ships with type checkers; nothing imports it at run time
+    from typing_extensions import Literal, TypedDict
 
 __version__: str
 """The version of the consor crates this package was built from."""
@@ -18,6 +24,93 @@ Named: ``{"scene": {"pantry": ["rice"], "top drawer": ["fork"], "table": ["spoon
 Published (the ConSOR benchmark): receptacles keyed ``"1"`` .. ``"k"`` holding the 67
 ConSOR objects. ``"objects"`` (every object of the scene) is optional.
 """
+
+ModelName = Literal["consor-evidence", "consor-open", "consor-benchmark"]
+"""The shipped models a Placer loads by name (a checkpoint file's path also works)."""
+
+Container = Union[str, int]
+"""A receptacle: its name in a named scene, its number in a published-style one."""
+
+class RunnerUp(TypedDict, total=False):
+    container: Container
+    probability: float
+    similarity: float
+
+class Placement(TypedDict, total=False):
+    object: str
+    container: Container
+    probability: float
+    similarity: float
+    runner_up: Optional[RunnerUp]
+    because: List[str]
+    principle: str
+
+class Question(TypedDict):
+    object: str
+    question: str
+    options: List[Container]
+    probability: float
+
+class Arrangement(TypedDict):
+    objects: List[str]
+    scene: Dict[str, List[str]]
+    placements: List[Placement]
+    ask: List[Question]
+    rules: Dict[str, str]
+    method: str
+
+class Synset(TypedDict):
+    name: str
+    lexname: str
+    lemma: str
+    head_noun: bool
+    hypernym_path: List[str]
+
+class NearestKnown(TypedDict):
+    object: str
+    cosine: float
+
+class Retail(TypedDict):
+    category: Optional[List[str]]
+    best: List[str]
+    confidence: float
+    level_confidences: List[float]
+
+class Affordance(TypedDict):
+    affordance: str
+    value: Optional[bool]
+    best: bool
+    confidence: float
+
+class PropertyValue(TypedDict):
+    property: str
+    value: str
+    confidence: float
+    source: str
+    cue: str
+
+class KnowledgeEntry(TypedDict):
+    name: str
+    embedding: str
+    known: bool
+    known_object: Optional[str]
+    synset: Optional[Synset]
+    nearest_known: List[NearestKnown]
+    retail: Retail
+    affordances: List[Affordance]
+    properties: List[PropertyValue]
+    labels: List[str]
+
+SchemaGoals = TypedDict(
+    "SchemaGoals",
+    {
+        "class": Optional[List[List[str]]],
+        "utility": Optional[List[List[str]]],
+        "affordance": Optional[List[List[str]]],
+        "ooe": Optional[List[List[str]]],
+        "aliased": bool,
+    },
+)
 
 class ConsorError(ValueError):
     """Every error consor raises: a ValueError whose message is the CLI's."""
@@ -49,11 +142,13 @@ class Placer:
     Raises ConsorError when the model cannot be loaded.
     """
 
-    def __init__(self, model: str = "consor-evidence", *, sequential: bool = True) -> None: ...
+    def __init__(
+        self, model: Union[ModelName, str] = "consor-evidence", *, sequential: bool = True
+    ) -> None: ...
     @property
     def method(self) -> str:
         """Which model places scenes, in words (the ``method`` of every arrangement)."""
-    def arrange(self, scene: Scene, *, ask_below: Optional[float] = None) -> Dict[str, Any]:
+    def arrange(self, scene: Scene, *, ask_below: Optional[float] = None) -> Arrangement:
         """Puts every table object of ``scene`` away.
 
         Returns the ``consor arrange --json`` object: the arranged scene (``objects``,
@@ -65,7 +160,7 @@ class Placer:
         Raises SceneError for a scene that cannot be read or placed, LimitError past
         500 objects or 128 receptacles, ConsorError for a bad ``ask_below``.
         """
-    def knowledge(self, names: Sequence[str]) -> List[Dict[str, Any]]:
+    def knowledge(self, names: Sequence[str]) -> List[KnowledgeEntry]:
         """What consor knows or infers about each name: the ``consor knowledge --json``
         entries, in order (any number of names), each with its ``properties`` (property,
         value, confidence, source, cue) and ``labels`` ("size 2T").
@@ -73,14 +168,14 @@ class Placer:
         Raises ConsorError for an empty or over-long name.
         """
 
-def arrange(scene: Scene, *, ask_below: Optional[float] = None) -> Dict[str, Any]:
+def arrange(scene: Scene, *, ask_below: Optional[float] = None) -> Arrangement:
     """``Placer().arrange(scene, ask_below=...)`` with a default Placer (consor-evidence)
     made on first use and shared by every later call."""
 
-def knowledge(names: Sequence[str]) -> List[Dict[str, Any]]:
+def knowledge(names: Sequence[str]) -> List[KnowledgeEntry]:
     """``Placer().knowledge(names)`` with the default Placer."""
 
-def schemas(objects: Sequence[str]) -> Dict[str, Any]:
+def schemas(objects: Sequence[str]) -> SchemaGoals:
     """The goal of a multiset of ConSOR objects under each schema: the ``consor schemas
     --json`` object (``class``, ``utility``, ``affordance``, ``ooe``: lists of
     containers' object names, or None where the schema rejects the multiset;
