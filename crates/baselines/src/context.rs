@@ -11,6 +11,7 @@
 pub use consor_knowledge::open::Similarity;
 use consor_knowledge::open::{Description, Vocabulary};
 use consor_knowledge::KnowledgeError;
+use consor_scene::placing::{Choice, PlaceScene, Score};
 use consor_scene::NamedScene;
 
 fn std_dev(xs: &[f64]) -> f64 {
@@ -30,6 +31,25 @@ pub struct ContextPlacement {
     pub coherence: (usize, usize),
     /// Receptacle index of each table object, in table order.
     pub receptacles: Vec<usize>,
+    /// Each table object's choice under that similarity: its most similar placed
+    /// object's, the runner-up the best of another receptacle.
+    pub choices: Vec<Choice>,
+}
+
+/// The context baseline as a [`PlaceScene`] method.
+pub struct ContextPlacer<'a>(pub &'a Vocabulary);
+
+impl PlaceScene for ContextPlacer<'_> {
+    type Error = KnowledgeError;
+
+    /// The chosen similarity's values.
+    fn score(&self) -> Score {
+        Score::Similarity
+    }
+
+    fn place(&self, scene: &NamedScene) -> Result<Vec<Choice>, KnowledgeError> {
+        Ok(context_placement(self.0, scene)?.choices)
+    }
 }
 
 /// Places every table object of `scene` by the most coherent similarity.
@@ -41,17 +61,19 @@ pub fn context_placement(
     let names = scene.placed_then_table();
     let described = vocabulary.describe(&names)?;
     let (placed_d, table_d) = described.split_at(placed.len());
-    let best_receptacle =
-        |sim: Similarity, d: &Description, skip: Option<usize>| -> Option<usize> {
-            placed
-                .iter()
-                .zip(placed_d)
-                .enumerate()
-                .filter(|(i, _)| Some(*i) != skip)
-                .map(|(_, ((r, _), p))| (*r, sim.of(vocabulary, d, p)))
-                .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)))
-                .map(|(r, _)| r)
-        };
+    // Each receptacle's best similarity to `d`, best first (ties to the lower index).
+    let by_receptacle = |sim: Similarity, d: &Description| -> Vec<(usize, f64)> {
+        let mut best: Vec<(usize, f64)> = Vec::new();
+        for ((r, _), p) in placed.iter().zip(placed_d) {
+            let x = sim.of(vocabulary, d, p);
+            match best.iter_mut().find(|(q, _)| q == r) {
+                Some(b) => b.1 = b.1.max(x),
+                None => best.push((*r, x)),
+            }
+        }
+        best.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+        best
+    };
     // Per similarity: placed objects put back right, then the sum of their margins
     // (own receptacle's best − the best elsewhere) in units of the similarity's spread
     // over the placed pairs, so that scales compare.
@@ -92,13 +114,22 @@ pub fn context_placement(
         }
     }
     let (similarity, right, _) = best.expect("ALL is not empty");
-    let receptacles = table_d
+    let choices: Vec<Choice> = table_d
         .iter()
-        .map(|d| best_receptacle(similarity, d, None).unwrap_or(0))
+        .map(|d| {
+            let ranked = by_receptacle(similarity, d);
+            Choice {
+                receptacle: ranked.first().map_or(0, |b| b.0),
+                score: ranked.first().map_or(0.0, |b| b.1),
+                runner_up: ranked.get(1).copied(),
+                because: None,
+            }
+        })
         .collect();
     Ok(ContextPlacement {
         similarity,
         coherence: (right, placed.len()),
-        receptacles,
+        receptacles: choices.iter().map(|c| c.receptacle).collect(),
+        choices,
     })
 }

@@ -7,26 +7,32 @@
 
 use consor_knowledge::open::Vocabulary;
 use consor_knowledge::KnowledgeError;
+use consor_scene::placing::{Choice, PlaceScene, Score};
 use consor_scene::{KeyStyle, NamedScene};
 
-/// Where one table object goes, and why.
-#[derive(Debug, Clone, PartialEq)]
-pub struct NearestChoice {
-    /// Index of the chosen receptacle in [`NamedScene::receptacles`].
-    pub receptacle: usize,
-    /// Cosine similarity behind the choice.
-    pub score: f32,
-    /// The best other receptacle and its score (`None` with one receptacle).
-    pub runner_up: Option<(usize, f32)>,
-    /// The placed object that drove the choice (`None` when the receptacle's name did).
-    pub because: Option<String>,
+/// The nearest placed object as a [`PlaceScene`] method.
+pub struct NearestPlacer<'a>(pub &'a Vocabulary);
+
+impl PlaceScene for NearestPlacer<'_> {
+    type Error = KnowledgeError;
+
+    /// Embedding cosines.
+    fn score(&self) -> Score {
+        Score::Similarity
+    }
+
+    fn place(&self, scene: &NamedScene) -> Result<Vec<Choice>, KnowledgeError> {
+        nearest_placed(self.0, scene)
+    }
 }
 
-/// Places every table object of `scene`, in table order.
+/// Places every table object of `scene`, in table order: the score is the cosine
+/// behind the choice, `because` the placed object that drove it (`None` when the
+/// receptacle's name did).
 pub fn nearest_placed(
     vocabulary: &Vocabulary,
     scene: &NamedScene,
-) -> Result<Vec<NearestChoice>, KnowledgeError> {
+) -> Result<Vec<Choice>, KnowledgeError> {
     let receptacles = scene.receptacles();
     let mut names: Vec<&str> = scene.objects().iter().map(String::as_str).collect();
     let named = scene.key_style() == KeyStyle::Named;
@@ -58,10 +64,10 @@ pub fn nearest_placed(
         }
         scores.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
         let (receptacle, score, because) = scores[0].clone();
-        out.push(NearestChoice {
+        out.push(Choice {
             receptacle,
-            score,
-            runner_up: scores.get(1).map(|(i, s, _)| (*i, *s)),
+            score: f64::from(score),
+            runner_up: scores.get(1).map(|(i, s, _)| (*i, f64::from(*s))),
             because,
         });
     }

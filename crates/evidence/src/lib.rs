@@ -30,6 +30,8 @@ mod weights;
 use consor_knowledge::open::Vocabulary;
 use consor_knowledge::receptacle_affinity::ReceptacleAffinity;
 use consor_knowledge::KnowledgeError;
+pub use consor_scene::placing::Choice;
+use consor_scene::placing::{PlaceScene, Score};
 use consor_scene::{KeyStyle, NamedScene};
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -67,17 +69,6 @@ pub struct SceneFeatures {
     pub places: Vec<usize>,
 }
 
-/// Where one table object goes.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Choice {
-    /// Index of the chosen receptacle.
-    pub receptacle: usize,
-    /// Its probability.
-    pub probability: f64,
-    /// The next most likely receptacle and its probability.
-    pub runner_up: Option<(usize, f64)>,
-}
-
 /// A scene placed: each table object's choice and each receptacle's rule.
 #[derive(Debug, Clone)]
 pub struct Placement {
@@ -95,6 +86,23 @@ pub struct EvidencePlacer<'a> {
     pub affinity: &'a ReceptacleAffinity,
     /// The fitted weights.
     pub weights: &'a Weights,
+    /// Crowd votes of a category named like the object do not count (how an
+    /// evaluation on Housekeep's own categories stays honest); false when placing.
+    pub leave_own_category_out: bool,
+}
+
+impl PlaceScene for EvidencePlacer<'_> {
+    type Error = EvidenceError;
+
+    /// Probabilities, recalibrated ([`Calibration`]).
+    fn score(&self) -> Score {
+        Score::Probability
+    }
+
+    fn place(&self, scene: &NamedScene) -> Result<Vec<Choice>, EvidenceError> {
+        let features = self.features(scene, self.leave_own_category_out)?;
+        Ok(choices(self.weights, &features))
+    }
 }
 
 /// Softmax of scores (max-shifted).
@@ -223,9 +231,10 @@ impl EvidencePlacer<'_> {
             .collect()
     }
 
-    /// Places every table object (each independently of the others' choices).
-    pub fn place(&self, scene: &NamedScene) -> Result<Placement, EvidenceError> {
-        let features = self.features(scene, false)?;
+    /// Places every table object (each independently of the others' choices), with
+    /// each receptacle's rule.
+    pub fn place_with_rules(&self, scene: &NamedScene) -> Result<Placement, EvidenceError> {
+        let features = self.features(scene, self.leave_own_category_out)?;
         Ok(Placement {
             choices: choices(self.weights, &features),
             rules: features.rules,
@@ -437,16 +446,17 @@ pub fn choices(weights: &Weights, features: &SceneFeatures) -> Vec<Choice> {
         .into_iter()
         .map(|c| {
             let empty = features.objects[0][c.receptacle][Feature::Holds] == 0.0;
-            let p = weights.calibration.apply(c.probability, places, empty);
-            let rest = if c.probability < 1.0 {
-                (1.0 - p) / (1.0 - c.probability)
+            let p = weights.calibration.apply(c.score, places, empty);
+            let rest = if c.score < 1.0 {
+                (1.0 - p) / (1.0 - c.score)
             } else {
                 0.0
             };
             Choice {
                 receptacle: c.receptacle,
-                probability: p,
+                score: p,
                 runner_up: c.runner_up.map(|(r, q)| (r, (q * rest).min(1.0 - p))),
+                because: None,
             }
         })
         .collect()
@@ -488,8 +498,9 @@ pub fn raw_choices(weights: &Weights, features: &SceneFeatures) -> Vec<Choice> {
             places.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.2.cmp(&b.2)));
             Choice {
                 receptacle: places[0].2,
-                probability: places[0].1.min(1.0),
+                score: places[0].1.min(1.0),
                 runner_up: places.get(1).map(|x| (x.2, x.1)),
+                because: None,
             }
         })
         .collect()

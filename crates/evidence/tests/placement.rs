@@ -26,21 +26,22 @@ fn place(text: &str) -> Vec<(String, String, f64)> {
         vocabulary: vocabulary(),
         affinity: affinity(),
         weights: &weights,
+        leave_own_category_out: false,
     };
-    let placed = placer.place(&scene).unwrap();
+    let placed = placer.place_with_rules(&scene).unwrap();
     scene
         .table()
         .iter()
         .zip(&placed.choices)
         .map(|(o, c)| {
-            assert!((0.0..=1.0).contains(&c.probability), "{c:?}");
+            assert!((0.0..=1.0).contains(&c.score), "{c:?}");
             if let Some((_, q)) = c.runner_up {
-                assert!(q <= c.probability + 1e-12, "{c:?}");
+                assert!(q <= c.score + 1e-12, "{c:?}");
             }
             (
                 o.clone(),
                 scene.receptacles()[c.receptacle].name.clone(),
-                c.probability,
+                c.score,
             )
         })
         .collect()
@@ -285,9 +286,10 @@ fn placer_rules(scene: &consor_scene::NamedScene) -> Vec<Option<String>> {
         vocabulary: vocabulary(),
         affinity: affinity(),
         weights: &weights,
+        leave_own_category_out: false,
     };
     placer
-        .place(scene)
+        .place_with_rules(scene)
         .unwrap()
         .rules
         .into_iter()

@@ -99,6 +99,7 @@ pub fn prepare(
         vocabulary,
         affinity,
         weights: &placeholder,
+        leave_own_category_out: true,
     };
     let mut sets = Vec::new();
     for (source, (name, scenarios)) in files.into_iter().enumerate() {
@@ -214,7 +215,7 @@ fn score_choices(file: &DevFile, choices: &[Vec<Choice>]) -> Result<FileScores, 
         .collect();
     let probabilities: Vec<Vec<(usize, f64)>> = choices
         .iter()
-        .map(|c| c.iter().map(|c| (c.receptacle, c.probability)).collect())
+        .map(|c| c.iter().map(|c| (c.receptacle, c.score)).collect())
         .collect();
     Ok(FileScores {
         file: file.name.clone(),
@@ -268,7 +269,7 @@ fn outcomes(
                 for (c, answer) in choices.iter().zip(&s.answers) {
                     let chosen = &s.scene.receptacles()[c.receptacle];
                     out.push(Outcome {
-                        probability: c.probability,
+                        probability: c.score,
                         right: answer.contains(&chosen.name),
                         places,
                         empty: chosen.objects.is_empty(),
@@ -304,8 +305,8 @@ fn recalibrate(files: &[DevFile], raw: &Placed) -> (consor_evidence::Calibration
                     choices
                         .iter()
                         .map(|c| Choice {
-                            probability: per_fold[f.origins[i] % FOLDS].apply(
-                                c.probability,
+                            score: per_fold[f.origins[i] % FOLDS].apply(
+                                c.score,
                                 places,
                                 scene.receptacles()[c.receptacle].objects.is_empty(),
                             ),

@@ -3,12 +3,14 @@
 
 use crate::methods::MethodName;
 use crate::{ExperimentError, Observer, UsageError};
-use consor_baselines::context::context_placement;
-use consor_baselines::nearest_placed::nearest_placed;
-use consor_baselines::receptacle_affinity::{affinity_placement, ReceptacleAffinity};
+use consor_baselines::context::ContextPlacer;
+use consor_baselines::nearest_placed::NearestPlacer;
+use consor_baselines::receptacle_affinity::{AffinityPlacer, ReceptacleAffinity};
 use consor_eval::household::{self, Calibration, HouseholdScores, Scenario};
 use consor_knowledge::open::Vocabulary;
 use consor_model::open::encoding::OpenEncoder;
+use consor_model::open::OpenPlacer;
+use consor_scene::placing::{boxed, BoxedPlacer, Score};
 use serde::Serialize;
 use std::io::BufRead;
 use std::path::Path;
@@ -97,69 +99,55 @@ pub fn evaluate_household(
         .into());
     }
     let vocabulary = Vocabulary::new()?;
-    let affinity = match method {
-        MethodName::Affinity | MethodName::ConsorOpen | MethodName::ConsorEvidence => {
-            Some(ReceptacleAffinity::builtin(&vocabulary)?)
+    let (votes, open, weights);
+    let placer: BoxedPlacer<ExperimentError> = match method {
+        MethodName::ConsorEvidence => {
+            votes = ReceptacleAffinity::builtin(&vocabulary)?;
+            weights = consor_evidence::Weights::shipped(vocabulary.model())?;
+            boxed(consor_evidence::EvidencePlacer {
+                vocabulary: &vocabulary,
+                affinity: &votes,
+                weights: &weights,
+                leave_own_category_out: true,
+            })
         }
-        _ => None,
+        MethodName::ConsorOpen => {
+            votes = ReceptacleAffinity::builtin(&vocabulary)?;
+            open = consor_model::shipped::load_open_model(model, vocabulary.model())?;
+            boxed(OpenPlacer {
+                model: &open,
+                encoder: OpenEncoder {
+                    vocabulary: &vocabulary,
+                    affinity: &votes,
+                },
+            })
+        }
+        MethodName::Affinity => {
+            votes = ReceptacleAffinity::builtin(&vocabulary)?;
+            boxed(AffinityPlacer {
+                vocabulary: &vocabulary,
+                affinity: &votes,
+                placed_weight: PLACED_WEIGHT,
+                leave_own_category_out: true,
+            })
+        }
+        MethodName::Context => boxed(ContextPlacer(&vocabulary)),
+        _ => boxed(NearestPlacer(&vocabulary)),
     };
-    let open_model = match method {
-        MethodName::ConsorOpen => Some(consor_model::shipped::load_open_model(
-            model,
-            vocabulary.model(),
-        )?),
-        _ => None,
-    };
-    let weights = match method {
-        MethodName::ConsorEvidence => Some(consor_evidence::Weights::shipped(vocabulary.model())?),
-        _ => None,
-    };
+    let probabilities = placer.score() == Score::Probability;
     let mut placed = Vec::with_capacity(scenarios.len());
     let mut confidences = Vec::new();
     for (done, s) in scenarios.iter().enumerate() {
-        let targets = match (&affinity, &open_model, &weights) {
-            (Some(affinity), None, Some(weights)) => {
-                let placer = consor_evidence::EvidencePlacer {
-                    vocabulary: &vocabulary,
-                    affinity,
-                    weights,
-                };
-                let features = placer.features(&s.scene, true)?;
-                let choices = consor_evidence::choices(placer.weights, &features);
-                confidences.push(
-                    choices
-                        .iter()
-                        .map(|c| (c.receptacle, c.probability))
-                        .collect::<Vec<_>>(),
-                );
-                choices.into_iter().map(|c| c.receptacle).collect()
-            }
-            (Some(affinity), Some(open_model), _) => {
-                let encoder = OpenEncoder {
-                    vocabulary: &vocabulary,
-                    affinity,
-                };
-                let choices = open_model.place_scene(&encoder, &s.scene)?;
-                confidences.push(
-                    choices
-                        .iter()
-                        .map(|c| (c.receptacle, c.probability))
-                        .collect::<Vec<_>>(),
-                );
-                choices.into_iter().map(|c| c.receptacle).collect()
-            }
-            (Some(affinity), None, None) => {
-                affinity_placement(&vocabulary, affinity, &s.scene, PLACED_WEIGHT, true)?
-            }
-            _ if method == MethodName::Context => {
-                context_placement(&vocabulary, &s.scene)?.receptacles
-            }
-            _ => nearest_placed(&vocabulary, &s.scene)?
-                .into_iter()
-                .map(|c| c.receptacle)
-                .collect(),
-        };
-        placed.push(targets);
+        let choices = placer.place(&s.scene)?;
+        if probabilities {
+            confidences.push(
+                choices
+                    .iter()
+                    .map(|c| (c.receptacle, c.score))
+                    .collect::<Vec<_>>(),
+            );
+        }
+        placed.push(choices.into_iter().map(|c| c.receptacle).collect());
         observer.progress(done + 1, scenarios.len());
     }
     observer.progress_done();

@@ -12,6 +12,7 @@ mod error;
 mod json;
 pub mod map;
 pub mod named;
+pub mod placing;
 pub mod schema;
 pub mod sed;
 mod text;

@@ -3,16 +3,17 @@
 //! checkpoints or a file, and how they place a scene. Only in builds with the
 //! `networks` feature (the default): burn is most of a release build's compile time.
 
-use crate::placer::{Engine, Placed, Raw};
+use crate::placer::{Engine, Placed};
 use crate::ServiceError;
 use consor_knowledge::open::Vocabulary;
 use consor_knowledge::receptacle_affinity::ReceptacleAffinity;
 use consor_knowledge::Knowledge;
 use consor_model::config::PlacementRule;
 use consor_model::open::encoding::OpenEncoder;
-use consor_model::open::OpenModel;
+use consor_model::open::{OpenModel, OpenPlacer};
 use consor_model::shipped::{load_benchmark_model, load_open_model};
 use consor_model::{Model, ModelError};
+use consor_scene::placing::{Choice, PlaceScene};
 use consor_scene::{KeyStyle, NamedScene};
 use std::path::Path;
 
@@ -63,20 +64,14 @@ pub(crate) fn place_open(
     affinity: &ReceptacleAffinity,
     initial: &NamedScene,
 ) -> Result<Placed, ServiceError> {
-    let encoder = OpenEncoder {
-        vocabulary,
-        affinity,
+    let placer = OpenPlacer {
+        model,
+        encoder: OpenEncoder {
+            vocabulary,
+            affinity,
+        },
     };
-    let choices = model.place_scene(&encoder, initial)?;
-    let raw = choices
-        .iter()
-        .map(|c| Raw {
-            receptacle: c.receptacle,
-            score: c.probability,
-            runner_up: c.runner_up,
-        })
-        .collect();
-    Ok((initial.clone(), raw, None))
+    Ok((initial.clone(), placer.place(initial)?, None))
 }
 
 /// `initial` placed by the benchmark model: only scenes of known objects in the
@@ -102,10 +97,11 @@ pub(crate) fn place_benchmark(model: &Model, initial: &NamedScene) -> Result<Pla
     let raw = arranged
         .placed
         .iter()
-        .map(|p| Raw {
+        .map(|p| Choice {
             receptacle: p.choice.container - 1,
             score: f64::from(p.choice.score),
             runner_up: p.choice.runner_up.map(|(c, s)| (c - 1, f64::from(s))),
+            because: None,
         })
         .collect();
     // Named as the benchmark names its objects, as `arrange` always wrote them.

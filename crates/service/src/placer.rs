@@ -5,6 +5,7 @@ use crate::explain::{self, Evidence};
 use crate::ServiceError;
 use consor_knowledge::open::Vocabulary;
 use consor_knowledge::receptacle_affinity::ReceptacleAffinity;
+use consor_scene::placing::Choice;
 use consor_scene::{KeyStyle, NamedScene};
 use serde::Serialize;
 use std::path::PathBuf;
@@ -237,20 +238,13 @@ impl std::fmt::Debug for Placer {
     }
 }
 
-/// A scene as placed: the scene, each table object's raw placement, the rules if the
-/// method inferred them.
+/// A scene as placed: the scene, each table object's choice before explanation, the
+/// rules if the method inferred them.
 pub(crate) type Placed = (
     NamedScene,
-    Vec<Raw>,
+    Vec<Choice>,
     Option<Vec<Option<consor_evidence::Rule>>>,
 );
-
-/// One raw placement before explanation: receptacle, score, runner-up.
-pub(crate) struct Raw {
-    pub(crate) receptacle: usize,
-    pub(crate) score: f64,
-    pub(crate) runner_up: Option<(usize, f64)>,
-}
 
 impl Placer {
     /// Loads the chosen model and the knowledge of names. `sequential` applies to the
@@ -459,18 +453,10 @@ impl Placer {
                     vocabulary: &self.vocabulary,
                     affinity,
                     weights,
+                    leave_own_category_out: false,
                 };
-                let placed = placer.place(initial)?;
-                let raw = placed
-                    .choices
-                    .iter()
-                    .map(|c| Raw {
-                        receptacle: c.receptacle,
-                        score: c.probability,
-                        runner_up: c.runner_up,
-                    })
-                    .collect();
-                Ok((initial.clone(), raw, Some(placed.rules)))
+                let placed = placer.place_with_rules(initial)?;
+                Ok((initial.clone(), placed.choices, Some(placed.rules)))
             }
             #[cfg(feature = "networks")]
             Engine::Open { model, affinity } => {

@@ -55,16 +55,8 @@ fn one() -> usize {
     1
 }
 
-/// One placement with its probability.
-#[derive(Debug, Clone, PartialEq)]
-pub struct OpenPlacement {
-    /// Receptacle index.
-    pub receptacle: usize,
-    /// Probability of that receptacle.
-    pub probability: f64,
-    /// The second most probable receptacle and its probability, if any.
-    pub runner_up: Option<(usize, f64)>,
-}
+pub use consor_scene::placing::Choice;
+use consor_scene::placing::{PlaceScene, Score};
 
 /// A trained open-vocabulary model: one network, or an ensemble of networks trained
 /// alike from other seeds whose probabilities are averaged.
@@ -162,7 +154,7 @@ impl OpenModel {
     }
 
     /// Places every table object of each scene at its most probable receptacle.
-    pub fn place(&self, scenes: &[&OpenEncoded]) -> Vec<Vec<OpenPlacement>> {
+    pub fn place(&self, scenes: &[&OpenEncoded]) -> Vec<Vec<Choice>> {
         self.probabilities(scenes)
             .into_iter()
             .map(|scene| scene.iter().map(|p| best_two(p)).collect())
@@ -197,7 +189,7 @@ impl OpenModel {
         &self,
         encoder: &OpenEncoder<'_>,
         scene: &consor_scene::NamedScene,
-    ) -> Result<Vec<OpenPlacement>, ModelError> {
+    ) -> Result<Vec<Choice>, ModelError> {
         self.check_embedding(encoder.vocabulary.model())?;
         let encoded = encoder.encode(scene, None)?;
         Ok(self.place(&[&encoded]).pop().unwrap_or_default())
@@ -306,14 +298,36 @@ impl OpenModel {
     }
 }
 
+/// The open model placing named scenes through [`PlaceScene`].
+pub struct OpenPlacer<'a> {
+    /// The trained networks.
+    pub model: &'a OpenModel,
+    /// The knowledge its inputs are built from.
+    pub encoder: OpenEncoder<'a>,
+}
+
+impl PlaceScene for OpenPlacer<'_> {
+    type Error = ModelError;
+
+    /// Probabilities (temperature-scaled on validation scenes).
+    fn score(&self) -> Score {
+        Score::Probability
+    }
+
+    fn place(&self, scene: &consor_scene::NamedScene) -> Result<Vec<Choice>, ModelError> {
+        self.model.place_scene(&self.encoder, scene)
+    }
+}
+
 /// The best and second-best receptacle of one probability row.
-fn best_two(p: &[f64]) -> OpenPlacement {
+fn best_two(p: &[f64]) -> Choice {
     let mut order: Vec<usize> = (0..p.len()).collect();
     order.sort_by(|&a, &b| p[b].total_cmp(&p[a]).then(a.cmp(&b)));
-    OpenPlacement {
+    Choice {
         receptacle: order.first().copied().unwrap_or(0),
-        probability: order.first().map_or(0.0, |&i| p[i]),
+        score: order.first().map_or(0.0, |&i| p[i]),
         runner_up: order.get(1).map(|&i| (i, p[i])),
+        because: None,
     }
 }
 
@@ -323,7 +337,7 @@ fn best_two(p: &[f64]) -> OpenPlacement {
 pub fn most_similar_placed(
     vocabulary: &consor_knowledge::open::Vocabulary,
     scene: &consor_scene::NamedScene,
-    placements: &[OpenPlacement],
+    placements: &[Choice],
 ) -> Result<Vec<Option<String>>, consor_knowledge::KnowledgeError> {
     let names: Vec<&str> = scene.objects().iter().map(String::as_str).collect();
     let vector = vocabulary.embed_by_name(&names)?;

@@ -144,7 +144,7 @@ fn probabilities_are_distributions_and_survive_a_checkpoint() {
     let placed = model.place(&refs);
     for (row, p) in probs[0].iter().zip(&placed[0]) {
         let best = row.iter().copied().fold(0.0, f64::max);
-        assert_eq!(p.probability, best);
+        assert_eq!(p.score, best);
         assert!(p.runner_up.unwrap().1 <= best);
     }
 
