@@ -46,12 +46,33 @@ impl HousekeepVotes {
     }
 }
 
+/// A place of the votes file: a room and a kind of receptacle in it (written
+/// `room|receptacle` there).
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct HousekeepPlace {
+    /// The room ("kitchen").
+    pub room: String,
+    /// The kind of receptacle ("fridge").
+    pub receptacle: String,
+}
+
+impl HousekeepPlace {
+    /// Reads `room|receptacle`; `None` without the bar.
+    pub fn parse(key: &str) -> Option<HousekeepPlace> {
+        let (room, receptacle) = key.split_once('|')?;
+        Some(HousekeepPlace {
+            room: room.to_string(),
+            receptacle: receptacle.to_string(),
+        })
+    }
+}
+
 /// The crowd votes with the annotated categories' embeddings.
 pub struct ReceptacleAffinity {
     categories: Vec<String>,
     embeddings: Vec<Arc<[f32]>>,
     /// Per category, `room|receptacle` → share of annotators (0..1).
-    shares: Vec<BTreeMap<String, f64>>,
+    shares: Vec<BTreeMap<HousekeepPlace, f64>>,
     rooms: BTreeSet<String>,
     receptacles: BTreeSet<String>,
 }
@@ -90,27 +111,18 @@ impl ReceptacleAffinity {
             .values()
             .map(|v| {
                 v.iter()
-                    .map(|(k, n)| (k.clone(), f64::from(*n) / 10.0))
+                    .filter_map(|(k, n)| Some((HousekeepPlace::parse(k)?, f64::from(*n) / 10.0)))
                     .collect()
             })
             .collect();
-        let split = |key: &String| {
-            key.split_once('|')
-                .map(|(r, x)| (r.to_string(), x.to_string()))
-        };
+        let places: Vec<HousekeepPlace> = raw
+            .room_receptacles
+            .iter()
+            .filter_map(|k| HousekeepPlace::parse(k))
+            .collect();
         Ok(ReceptacleAffinity {
-            rooms: raw
-                .room_receptacles
-                .iter()
-                .filter_map(split)
-                .map(|(r, _)| r)
-                .collect(),
-            receptacles: raw
-                .room_receptacles
-                .iter()
-                .filter_map(split)
-                .map(|(_, x)| x)
-                .collect(),
+            rooms: places.iter().map(|p| p.room.clone()).collect(),
+            receptacles: places.into_iter().map(|p| p.receptacle).collect(),
             categories,
             embeddings,
             shares,
@@ -172,12 +184,15 @@ impl ReceptacleAffinity {
         let share = |i: usize| -> f64 {
             match &room {
                 Some(r) => self.shares[i]
-                    .get(&format!("{r}|{kind}"))
+                    .get(&HousekeepPlace {
+                        room: r.clone(),
+                        receptacle: kind.clone(),
+                    })
                     .copied()
                     .unwrap_or(0.0),
                 None => self.shares[i]
                     .iter()
-                    .filter(|(k, _)| k.split_once('|').is_some_and(|(_, x)| x == kind))
+                    .filter(|(p, _)| p.receptacle == kind)
                     .map(|(_, s)| *s)
                     .fold(0.0, f64::max),
             }

@@ -202,7 +202,7 @@ pub struct Arrangement {
     /// the other receptacles ("dark-coloured things", "kinds of spice (WordNet)"),
     /// keyed as `container` is; receptacles with nothing placed in them are left out.
     #[schema(value_type = std::collections::HashMap<String, String>)]
-    pub rules: serde_json::Map<String, serde_json::Value>,
+    pub rules: indexmap::IndexMap<String, String>,
     /// Which model placed the scene.
     pub method: String,
 }
@@ -431,7 +431,7 @@ impl Placer {
                     ContainerKey::Id(i) => i.to_string(),
                     ContainerKey::Name(n) => n,
                 };
-                Some((name, serde_json::Value::String(rule.description.clone())))
+                Some((name, rule.description.clone()))
             })
             .collect();
         Ok(Arrangement {

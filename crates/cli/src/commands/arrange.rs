@@ -150,7 +150,7 @@ fn text(initial: &NamedScene, arranged: &Arrangement) -> String {
                 consor_scene::KeyStyle::Numbered => (r + 1).to_string(),
                 consor_scene::KeyStyle::Named => rec.name.clone(),
             };
-            if let Some(rule) = arranged.rules.get(&key).and_then(|v| v.as_str()) {
+            if let Some(rule) = arranged.rules.get(&key) {
                 let _ = writeln!(
                     s,
                     "  {:<width$}  {rule}",
