@@ -229,14 +229,6 @@ const SIZES: &[(&str, &str)] = &[
     ("sample", "small"),
 ];
 
-/// The lower-case words of a name.
-pub fn words(name: &str) -> Vec<String> {
-    name.split(|c: char| !c.is_alphanumeric())
-        .filter(|w| !w.is_empty())
-        .map(str::to_lowercase)
-        .collect()
-}
-
 fn lookup(table: &[(&str, &'static str)], word: &str) -> Option<&'static str> {
     table.iter().find(|(w, _)| *w == word).map(|(_, v)| *v)
 }
@@ -244,7 +236,7 @@ fn lookup(table: &[(&str, &'static str)], word: &str) -> Option<&'static str> {
 /// The value a name states for `dimension`, if it states one (the first such word;
 /// several different ones, as in "red and blue", state none).
 pub fn value(name: &str, dimension: Dimension) -> Option<&'static str> {
-    let ws = words(name);
+    let ws = consor_knowledge::name_words(name);
     let one = |found: Vec<&'static str>| -> Option<&'static str> {
         let first = *found.first()?;
         found.iter().all(|v| *v == first).then_some(first)

@@ -8,7 +8,8 @@
 //! is tiny. Written here because no crate fits a conditional logit whose answer may be
 //! a set of alternatives.
 
-use crate::{softmax, FeatureMask, Features, N_FEATURES};
+use crate::{FeatureMask, Features, N_FEATURES};
+use consor_knowledge::softmax;
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 
 type Vector = SVector<f64, N_FEATURES>;

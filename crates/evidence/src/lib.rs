@@ -29,7 +29,7 @@ mod weights;
 
 use consor_knowledge::open::Vocabulary;
 use consor_knowledge::receptacle_affinity::ReceptacleAffinity;
-use consor_knowledge::KnowledgeError;
+use consor_knowledge::{softmax, KnowledgeError};
 pub use consor_scene::placing::Choice;
 use consor_scene::placing::{PlaceScene, Score};
 use consor_scene::{KeyStyle, NamedScene};
@@ -103,14 +103,6 @@ impl PlaceScene for EvidencePlacer<'_> {
         let features = self.features(scene, self.leave_own_category_out)?;
         Ok(choices(self.weights, &features))
     }
-}
-
-/// Softmax of scores (max-shifted).
-pub fn softmax(scores: &[f64]) -> Vec<f64> {
-    let top = scores.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let e: Vec<f64> = scores.iter().map(|s| (s - top).exp()).collect();
-    let total: f64 = e.iter().sum();
-    e.into_iter().map(|x| x / total).collect()
 }
 
 fn cosine(a: &[f32], b: &[f32]) -> f64 {

@@ -18,6 +18,7 @@ pub mod receptacle_affinity;
 mod similarity;
 mod user_text;
 mod wordnet;
+pub mod words;
 
 pub use error::KnowledgeError;
 pub use lexicon::{Lexicon, SenseMatch};
@@ -378,13 +379,14 @@ fn validate_object(
     })
 }
 
-/// The lower-cased words of a name: its runs of letters and digits.
-pub fn name_words(name: &str) -> Vec<String> {
-    name.to_lowercase()
-        .split(|c: char| !c.is_alphanumeric())
-        .filter(|w| !w.is_empty())
-        .map(str::to_string)
-        .collect()
+pub use words::name_words;
+
+/// Softmax of scores (max-shifted, so any finite scores work).
+pub fn softmax(scores: &[f64]) -> Vec<f64> {
+    let top = scores.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let e: Vec<f64> = scores.iter().map(|s| (s - top).exp()).collect();
+    let total: f64 = e.iter().sum();
+    e.into_iter().map(|x| x / total).collect()
 }
 
 /// Jaccard similarity of two word sets (0 when both are empty).

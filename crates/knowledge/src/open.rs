@@ -12,7 +12,7 @@
 //!   known objects ([`Thresholds`], one pair per embedding) it is unknown.
 
 pub use crate::name_similarity::Similarity;
-use crate::{Knowledge, KnowledgeError, Lexicon, ObjectId};
+use crate::{softmax, Knowledge, KnowledgeError, Lexicon, ObjectId};
 pub use consor_embed::{
     choose as choose_embedding, mpnet_dir, selected as selected_embedding, EmbeddingModel, Selected,
 };
@@ -620,13 +620,6 @@ impl Vocabulary {
         };
         (label, levels)
     }
-}
-
-fn softmax(xs: &[f64]) -> Vec<f64> {
-    let max = xs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let e: Vec<f64> = xs.iter().map(|x| (x - max).exp()).collect();
-    let sum: f64 = e.iter().sum();
-    e.into_iter().map(|x| x / sum).collect()
 }
 
 /// What a description holds whether the name is known or inferred.

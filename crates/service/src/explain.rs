@@ -12,8 +12,8 @@
 //! - a question: the object with the placed objects of its two most likely receptacles.
 
 use crate::ServiceError;
-use consor_evidence::rules::{lemma, TOO_GENERAL};
 use consor_knowledge::open::Vocabulary;
+use consor_knowledge::words::{content_words, lemma, TOO_GENERAL};
 use consor_scene::{KeyStyle, NamedScene};
 use std::sync::Arc;
 
@@ -21,9 +21,6 @@ use std::sync::Arc;
 pub const BECAUSE_MARGIN: f32 = 0.05;
 /// At most this many placed objects are named.
 pub const BECAUSE_MAX: usize = 3;
-
-/// Words that say nothing about an object.
-const STOP_WORDS: &[&str] = &["the", "and", "with", "for", "of", "a", "an", "set", "box"];
 
 /// The embeddings of a scene's objects, for naming the objects behind placements.
 pub struct Evidence<'a> {
@@ -79,15 +76,6 @@ pub fn receptacle_label(scene: &NamedScene, r: usize) -> String {
     }
 }
 
-/// The lower-case content words of a name.
-fn words(name: &str) -> Vec<String> {
-    name.split(|c: char| !c.is_alphanumeric())
-        .map(str::to_lowercase)
-        .filter(|w| w.chars().count() >= 3 && !w.chars().all(|c| c.is_ascii_digit()))
-        .filter(|w| !STOP_WORDS.contains(&w.as_str()))
-        .collect()
-}
-
 /// What table object `t` has in common with `because`, in words.
 pub fn principle(
     vocabulary: &Vocabulary,
@@ -99,9 +87,9 @@ pub fn principle(
     if because.is_empty() {
         return Ok("starts a group of its own: nothing placed is like it".to_string());
     }
-    let shared: Vec<String> = words(object)
+    let shared: Vec<String> = content_words(object)
         .into_iter()
-        .filter(|w| because.iter().all(|b| words(b).contains(w)))
+        .filter(|w| because.iter().all(|b| content_words(b).contains(w)))
         .collect();
     if let Some(w) = shared.first() {
         return Ok(format!("things that say \u{201c}{w}\u{201d}"));
