@@ -5,7 +5,7 @@ use crate::{ceiling::example_ceiling, EvalError, Metrics, Outcome};
 use consor_dataset::Example;
 use consor_knowledge::Knowledge;
 use consor_scene::{scene_edit_distance, Scene, Schema};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 /// Something that arranges the initial scenes of examples.
@@ -17,7 +17,7 @@ pub trait Method {
 }
 
 /// Metrics of one group of examples with its bounds.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GroupResult {
     /// Number of examples.
     pub n: usize,
@@ -32,10 +32,10 @@ pub struct GroupResult {
     /// bound, see [`crate::bayes`]).
     pub ceiling: f64,
     /// The Bayes bound of the same examples, where the split is known.
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bayes_bound: Option<f64>,
     /// Its error (two standard errors of a measured success rate).
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bayes_bound_error: Option<f64>,
 }
 
@@ -49,8 +49,8 @@ impl GroupResult {
     }
 }
 
-/// The result of `consor eval`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// The result of `consor eval` (read back from a report's `results.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Evaluation {
     /// The method's name.
     pub method: String,

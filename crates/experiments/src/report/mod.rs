@@ -11,6 +11,7 @@
 //! `results.json` (atomically).
 
 mod render;
+pub use render::table_markdown;
 pub mod stages;
 
 use crate::methods::fit_abdo;

@@ -4,7 +4,7 @@
 use super::stages::{ContextBreakdown, Curve, Leak, SchemaView, TestTable};
 use super::{ReportInputs, ReportOptions, ReportOutcome, ReportResults};
 use crate::ExperimentError;
-use consor_eval::{published, GroupResult};
+use consor_eval::{published, Evaluation, GroupResult};
 use consor_knowledge::Knowledge;
 use consor_report::{save, BoxPlot, Figure, LineChart, Scatter, SceneDrawing, Series};
 use consor_scene::Schema;
@@ -122,61 +122,84 @@ fn header(doc: &mut Document, options: &ReportOptions, inputs: &ReportInputs, r:
 }
 
 fn tables_section(doc: &mut Document, t: &TestTable) {
-    let seen = t.seen();
-    doc.line(&format!(
+    let scored: Vec<(&str, &Evaluation)> = t
+        .scored
+        .iter()
+        .map(|s| (s.name.as_str(), &s.eval))
+        .collect();
+    doc.md.push_str(&table_markdown(
+        t.seen(),
+        &t.file,
+        t.examples.len(),
+        &scored,
+        &t.not_run,
+    ));
+}
+
+/// One test set's table as `REPORT.md` has it: the methods that ran (name, evaluation
+/// with the Bayes bound attached), those that did not (name, why), both bounds and the
+/// paper's rows.
+pub fn table_markdown(
+    seen: bool,
+    file: &Path,
+    examples: usize,
+    scored: &[(&str, &Evaluation)],
+    not_run: &[(String, String)],
+) -> String {
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
         "## {}\n\nM_SR / M_NSED (SD) on `{}` ({} examples). The uniform-prior consistency bound (docs/spec.md §9's \"ceiling\") is the expected success rate of a method that knows the four schema rules and takes every schema that fits a scene as equally likely; it is not an upper bound (the generator makes the schemas unequally likely), the Bayes bound of `consor eval` is. The paper's ConSOR numbers come from an input order that encodes the answer (see below).\n",
         if seen { "Table I — seen objects, unseen arrangements" } else { "Table II — unseen objects" },
-        t.file.display(),
-        t.examples.len()
-    ));
-    let md = &mut doc.md;
+        file.display(),
+        examples
+    );
     let _ = writeln!(
         md,
         "| method | class | utility | ooe | affordance | overall |"
     );
     let _ = writeln!(md, "|---|---|---|---|---|---|");
-    for s in &t.scored {
-        let _ = write!(md, "| {} |", s.name);
+    for (name, eval) in scored {
+        let _ = write!(md, "| {name} |");
         for sc in Schema::TABLE_ORDER {
-            let c = s
-                .eval
+            let c = eval
                 .by_schema
                 .get(&sc)
                 .map_or("–".into(), GroupResult::cell);
             let _ = write!(md, " {c} |");
         }
-        let _ = writeln!(md, " {} |", pct(s.eval.overall.success_rate));
+        let _ = writeln!(md, " {} |", pct(eval.overall.success_rate));
     }
-    for (name, why) in &t.not_run {
+    for (name, why) in not_run {
         let _ = writeln!(md, "| {name} | not run: {why} | | | | |");
     }
-    if let Some(s) = t.scored.first() {
+    if let Some((_, eval)) = scored.first() {
         let _ = write!(md, "| *uniform-prior consistency bound* |");
         for sc in Schema::TABLE_ORDER {
-            let c = s
-                .eval
+            let c = eval
                 .by_schema
                 .get(&sc)
                 .map_or("–".into(), |g| pct(g.ceiling));
             let _ = write!(md, " {c} |");
         }
-        let _ = writeln!(md, " {} |", pct(s.eval.overall.ceiling));
+        let _ = writeln!(md, " {} |", pct(eval.overall.ceiling));
         let bound = |g: &GroupResult| match (g.bayes_bound, g.bayes_bound_error) {
             (Some(b), Some(e)) => format!("{} ± {:.1}", pct(b), 100.0 * e),
             _ => "–".into(),
         };
         let _ = write!(md, "| ***Bayes bound*** (± 2 SE) |");
         for sc in Schema::TABLE_ORDER {
-            let c = s.eval.by_schema.get(&sc).map_or("–".into(), bound);
+            let c = eval.by_schema.get(&sc).map_or("–".into(), bound);
             let _ = write!(md, " {c} |");
         }
-        let _ = writeln!(md, " {} |", bound(&s.eval.overall));
+        let _ = writeln!(md, " {} |", bound(&eval.overall));
     }
     for (name, v) in published::table(seen) {
         let cells: Vec<String> = v.iter().map(|x| x.cell()).collect();
         let _ = writeln!(md, "| {name} | {} | |", cells.join(" | "));
     }
     md.push('\n');
+    md
 }
 
 fn table_json(t: &TestTable) -> Result<Value, ExperimentError> {
