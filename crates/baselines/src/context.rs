@@ -29,10 +29,8 @@ pub struct ContextPlacement {
     pub similarity: Similarity,
     /// Placed objects it puts back right in the leave-one-out check, of how many.
     pub coherence: (usize, usize),
-    /// Receptacle index of each table object, in table order.
-    pub receptacles: Vec<usize>,
-    /// Each table object's choice under that similarity: its most similar placed
-    /// object's, the runner-up the best of another receptacle.
+    /// Each table object's choice under that similarity, in table order: its most
+    /// similar placed object's receptacle, the runner-up the best of another.
     pub choices: Vec<Choice>,
 }
 
@@ -114,7 +112,7 @@ pub fn context_placement(
         }
     }
     let (similarity, right, _) = best.expect("ALL is not empty");
-    let choices: Vec<Choice> = table_d
+    let choices = table_d
         .iter()
         .map(|d| {
             let ranked = by_receptacle(similarity, d);
@@ -129,7 +127,6 @@ pub fn context_placement(
     Ok(ContextPlacement {
         similarity,
         coherence: (right, placed.len()),
-        receptacles: choices.iter().map(|c| c.receptacle).collect(),
         choices,
     })
 }

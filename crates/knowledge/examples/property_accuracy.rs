@@ -3,19 +3,13 @@
 //! `cargo run --release -p consor-knowledge --example property_accuracy`.
 
 use consor_knowledge::open::Vocabulary;
-use consor_knowledge::properties::{read_labelled_names, score_properties, totals};
+use consor_knowledge::properties::{measure, read_labelled_names, totals};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let text = include_str!("../tests/data/property-names.tsv");
     let labelled = read_labelled_names(text)?;
     let vocabulary = Vocabulary::new()?;
-    let names: Vec<&str> = labelled.iter().map(|(n, _)| n.as_str()).collect();
-    let inferred: Vec<_> = vocabulary
-        .describe(&names)?
-        .into_iter()
-        .map(|d| d.properties)
-        .collect();
-    let scores = score_properties(&labelled, &inferred);
+    let scores = measure(&vocabulary, &labelled)?;
     println!(
         "{} hand-labelled names, {} embedding\n",
         labelled.len(),

@@ -613,6 +613,20 @@ pub fn read_labelled_names(text: &str) -> Result<Vec<LabelledName>, LexiconError
     Ok(out)
 }
 
+/// Each property's accuracy on `labelled`, the names described by `vocabulary`.
+pub fn measure(
+    vocabulary: &crate::open::Vocabulary,
+    labelled: &[LabelledName],
+) -> Result<Vec<PropertyAccuracy>, crate::KnowledgeError> {
+    let names: Vec<&str> = labelled.iter().map(|(n, _)| n.as_str()).collect();
+    let inferred: Vec<Vec<PropertyValue>> = vocabulary
+        .describe(&names)?
+        .into_iter()
+        .map(|d| d.properties)
+        .collect();
+    Ok(score_properties(labelled, &inferred))
+}
+
 /// Each property's accuracy on labelled names, given what was inferred for each name
 /// (in the same order), in [`Property::ALL`] order.
 pub fn score_properties(

@@ -52,7 +52,8 @@ fn the_context_baseline_follows_a_colour_rule_when_the_placed_objects_show_it() 
     .unwrap();
     let c = context_placement(&v, &s).unwrap();
     assert_ne!(c.similarity, Similarity::Embedding);
-    assert_eq!(c.receptacles, [0, 1]);
+    let receptacles: Vec<usize> = c.choices.iter().map(|x| x.receptacle).collect();
+    assert_eq!(receptacles, [0, 1]);
     assert_eq!(c.coherence.1, 6);
 }
 

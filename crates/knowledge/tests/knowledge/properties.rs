@@ -3,7 +3,7 @@
 //! development set and apart from the lexicon it measures).
 
 use consor_knowledge::open::{EmbeddingModel, Vocabulary};
-use consor_knowledge::properties::{read_labelled_names, score_properties, totals, Property};
+use consor_knowledge::properties::{measure, read_labelled_names, totals, Property};
 
 const FIXTURE: &str = include_str!("../data/property-names.tsv");
 
@@ -26,14 +26,7 @@ fn inferred_properties_are_mostly_right_on_hand_labelled_names() {
     // Properties come from words and WordNet; the embedding only picks the sense of a
     // known object, so the compiled-in model measures them as the strong one would.
     let vocabulary = Vocabulary::with_embedding(EmbeddingModel::MiniLm).unwrap();
-    let names: Vec<&str> = labelled.iter().map(|(n, _)| n.as_str()).collect();
-    let inferred: Vec<_> = vocabulary
-        .describe(&names)
-        .unwrap()
-        .into_iter()
-        .map(|d| d.properties)
-        .collect();
-    let scores = score_properties(&labelled, &inferred);
+    let scores = measure(&vocabulary, &labelled).unwrap();
     let (labels, answered, right) = totals(&scores);
     for s in &scores {
         eprintln!(
