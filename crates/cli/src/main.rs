@@ -45,6 +45,10 @@ enum Command {
     /// measured by cross-validation on every file.
     FitEvidence(commands::fit_evidence::Args),
     #[cfg(feature = "networks")]
+    /// What a home's memory is worth on simulated days of household scenario files
+    /// (emptied receptacles, corrections, moved things), and the memory weights' fit.
+    EvalMemory(commands::eval_memory::Args),
+    #[cfg(feature = "networks")]
     /// Fit a baseline (Abdo-CF) on a generated dataset's training split.
     TrainBaseline(commands::train_baseline::Args),
     #[cfg(feature = "networks")]
@@ -56,6 +60,9 @@ enum Command {
     Compare(Box<commands::compare::Args>),
     /// Put away every object on the table of a partially arranged scene.
     Arrange(commands::arrange::Args),
+    /// What a home remembers (`show`), a person's correction (`correct`), forgetting
+    /// (`forget`); `consor arrange --home` places with the memory and adds to it.
+    Home(commands::home::Args),
     /// Serve the JSON API and the web page (arrange, knowledge, schemas, health, metrics).
     Serve(commands::serve::Args),
     /// What consor knows or infers about any object name.
@@ -179,6 +186,7 @@ fn main() -> ExitCode {
         Command::Schemas(a) => commands::schemas::run(a),
         Command::Sed(a) => commands::sed::run(a),
         Command::Serve(a) => commands::serve::run(a),
+        Command::Home(a) => commands::home::run(a),
         #[cfg(feature = "networks")]
         Command::Dataset(a) => commands::dataset::run(a),
         #[cfg(feature = "networks")]
@@ -187,6 +195,8 @@ fn main() -> ExitCode {
         Command::TrainOpen(a) => commands::train_open::run(a),
         #[cfg(feature = "networks")]
         Command::FitEvidence(a) => commands::fit_evidence::run(a),
+        #[cfg(feature = "networks")]
+        Command::EvalMemory(a) => commands::eval_memory::run(a),
         #[cfg(feature = "networks")]
         Command::TrainBaseline(a) => commands::train_baseline::run(a),
         #[cfg(feature = "networks")]

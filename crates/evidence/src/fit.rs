@@ -8,6 +8,7 @@
 //! is tiny. Written here because no crate fits a conditional logit whose answer may be
 //! a set of alternatives.
 
+use crate::memory::{MemoryFeatures, N_MEMORY};
 use crate::{FeatureMask, Features, N_FEATURES};
 use consor_knowledge::softmax;
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
@@ -134,6 +135,81 @@ pub fn fit(groups: &[Group<Case>], mask: &FeatureMask) -> Fitted {
         objective,
         steps,
     }
+}
+
+/// One table object placed for a home: the evidence logit of every receptacle (held
+/// fixed), its memory features, and which receptacles are right.
+#[derive(Debug, Clone)]
+pub struct MemoryCase {
+    /// The evidence weights' logit per receptacle.
+    pub offset: Vec<f64>,
+    /// The memory features per receptacle.
+    pub features: Vec<MemoryFeatures>,
+    /// Whether each receptacle is right.
+    pub right: Vec<bool>,
+}
+
+/// Fits the memory features' weights beside fixed evidence logits (the same
+/// objective, ridge and solver as [`fit`]).
+pub fn fit_memory(groups: &[Group<MemoryCase>]) -> (MemoryFeatures, f64) {
+    let used = used(groups);
+    let evaluate = |w: &[f64]| {
+        let mut value = 0.0;
+        let mut grad = DVector::zeros(N_MEMORY);
+        let mut hess = DMatrix::zeros(N_MEMORY, N_MEMORY);
+        for (scale, group) in &used {
+            for case in group.iter() {
+                let scores: Vec<f64> = case
+                    .offset
+                    .iter()
+                    .zip(&case.features)
+                    .map(|(o, g)| o + g.iter().zip(w).map(|(x, w)| x * w).sum::<f64>())
+                    .collect();
+                let p = softmax(&scores);
+                let mass: f64 = p
+                    .iter()
+                    .zip(&case.right)
+                    .filter(|x| *x.1)
+                    .map(|x| x.0)
+                    .sum();
+                if mass <= 0.0 {
+                    continue;
+                }
+                value += scale * mass.max(1e-300).ln();
+                let mut mean_all = DVector::zeros(N_MEMORY);
+                let mut mean_right = DVector::zeros(N_MEMORY);
+                let mut second_all = DMatrix::zeros(N_MEMORY, N_MEMORY);
+                let mut second_right = DMatrix::zeros(N_MEMORY, N_MEMORY);
+                for ((g, pr), right) in case.features.iter().zip(&p).zip(&case.right) {
+                    let x = DVector::from_row_slice(g);
+                    let outer = &x * x.transpose();
+                    mean_all += *pr * &x;
+                    second_all += *pr * &outer;
+                    if *right {
+                        let q = pr / mass;
+                        mean_right += q * &x;
+                        second_right += q * &outer;
+                    }
+                }
+                grad += *scale * (&mean_right - &mean_all);
+                let cov_right = second_right - &mean_right * mean_right.transpose();
+                let cov_all = second_all - &mean_all * mean_all.transpose();
+                hess += *scale * (cov_right - cov_all);
+            }
+        }
+        let wv = DVector::from_row_slice(w);
+        value -= RIDGE * wv.norm_squared();
+        grad -= 2.0 * RIDGE * &wv;
+        hess -= 2.0 * RIDGE * DMatrix::identity(N_MEMORY, N_MEMORY);
+        (value, grad, hess)
+    };
+    let solver = Newton {
+        improvement: 1e-10,
+        gradient_norm: 1e-8,
+    };
+    let free: Vec<usize> = (0..N_MEMORY).collect();
+    let (w, objective, _) = solver.maximize(vec![0.0; N_MEMORY], &free, evaluate);
+    (std::array::from_fn(|i| w[i]), objective)
 }
 
 /// Damped Newton ascent with backtracking, shared by both fits: the direction solves

@@ -24,6 +24,7 @@ pub mod attributes;
 pub mod features;
 pub mod fit;
 pub mod hypotheses;
+pub mod memory;
 pub mod rules;
 mod weights;
 
@@ -54,6 +55,9 @@ pub enum EvidenceError {
         /// What is wrong with them.
         problem: String,
     },
+    /// Today's scene and the home's memory do not make a scene.
+    #[error("the home's memory does not fit today's scene: {0}")]
+    Memory(String),
 }
 
 /// The features of every table object of a scene against every receptacle.
@@ -433,9 +437,13 @@ fn describe_decisive_rules(
 /// are recalibrated by the weights' [`Calibration`] (the runner-up's scaled with the
 /// rest).
 pub fn choices(weights: &Weights, features: &SceneFeatures) -> Vec<Choice> {
+    calibrated(weights, features, raw_choices(weights, features))
+}
+
+/// Raw choices recalibrated by the weights' [`Calibration`].
+fn calibrated(weights: &Weights, features: &SceneFeatures, raw: Vec<Choice>) -> Vec<Choice> {
     let places = place_count(features);
-    raw_choices(weights, features)
-        .into_iter()
+    raw.into_iter()
         .map(|c| {
             let empty = features.objects[0][c.receptacle][Feature::Holds] == 0.0;
             let p = weights.calibration.apply(c.score, places, empty);
@@ -468,11 +476,26 @@ fn place_count_of(places: &[usize]) -> usize {
 
 /// [`choices`] before recalibration.
 pub fn raw_choices(weights: &Weights, features: &SceneFeatures) -> Vec<Choice> {
+    raw_choices_with(weights, features, None)
+}
+
+/// [`raw_choices`] with `extra[t][r]` added to the logit of table object `t` in
+/// receptacle `r` (what a home's memory adds, [`memory`]).
+pub fn raw_choices_with(
+    weights: &Weights,
+    features: &SceneFeatures,
+    extra: Option<&[Vec<f64>]>,
+) -> Vec<Choice> {
     features
         .objects
         .iter()
-        .map(|row| {
-            let scores: Vec<f64> = row.iter().map(|f| weights.score(f)).collect();
+        .enumerate()
+        .map(|(t, row)| {
+            let scores: Vec<f64> = row
+                .iter()
+                .enumerate()
+                .map(|(r, f)| weights.score(f) + extra.map_or(0.0, |e| e[t][r]))
+                .collect();
             let p = softmax(&scores);
             // Per place: its probability and its most probable receptacle.
             let mut places: Vec<(usize, f64, usize)> = Vec::new();

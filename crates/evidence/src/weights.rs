@@ -170,7 +170,7 @@ impl Weights {
     }
 
     /// `w · f`.
-    pub(crate) fn score(&self, f: &Features) -> f64 {
+    pub fn score(&self, f: &Features) -> f64 {
         self.weights.iter().zip(f.iter()).map(|(w, x)| w * x).sum()
     }
 }

@@ -5,6 +5,8 @@
 //! - [`household`]: the methods that place household scenarios, scored per tag;
 //! - [`compare`]: every method on the seen and unseen test sets — the paper's Tables I
 //!   and II with both bounds and the published numbers — and their text layout;
+//! - [`memory`]: what a home's memory is worth on simulated days, and the memory
+//!   weights' fit;
 //! - [`report`]: the results report in typed stages (tables, context breakdown, order
 //!   leak, t-SNE, training-size curve) and a renderer that writes `REPORT.md`, its
 //!   figures and `results.json`.
@@ -14,6 +16,7 @@
 pub mod compare;
 pub mod evidence;
 pub mod household;
+pub mod memory;
 pub mod methods;
 pub mod report;
 
@@ -98,6 +101,9 @@ pub enum ExperimentError {
     /// The evidence placement failed or its weights are unusable.
     #[error(transparent)]
     Evidence(#[from] consor_evidence::EvidenceError),
+    /// A home's store failed.
+    #[error(transparent)]
+    Home(#[from] consor_home::HomeError),
     /// The generator's prior could not be estimated.
     #[error("the generator's prior: {0}")]
     Prior(consor_dataset::DatasetError),

@@ -11,6 +11,7 @@
 mod error;
 mod json;
 pub mod map;
+pub mod memory;
 pub mod named;
 pub mod placing;
 pub mod schema;

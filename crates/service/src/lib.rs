@@ -12,10 +12,13 @@
 //!   `networks` feature, the default; without it a build places with
 //!   `consor-evidence` alone and compiles in half the time;
 //! - [`explain`]: how the `because`, `principle` and question of a placement are made;
+//! - [`homes`]: homes that remember: a scene arranged with its home's memory, the
+//!   home shown, corrected and made to forget;
 //! - [`answers`]: what consor knows about names, and schema goals of known objects.
 
 pub mod answers;
 pub mod explain;
+pub mod homes;
 #[cfg(feature = "networks")]
 mod networks;
 pub mod placer;
@@ -57,6 +60,9 @@ pub enum ServiceError {
     /// The evidence placement failed (its shipped weights, naming).
     #[error(transparent)]
     Evidence(#[from] consor_evidence::EvidenceError),
+    /// A home's store failed (not the caller's fault: HTTP 500, exit 1).
+    #[error("the home store: {0}")]
+    Home(String),
 }
 
 #[cfg(feature = "networks")]

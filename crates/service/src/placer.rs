@@ -154,6 +154,10 @@ pub struct Placement {
     pub because: Vec<String>,
     /// What the object has in common with them, in words (see [`crate::explain`]).
     pub principle: String,
+    /// For a home: the memory the placement rests on, in words ("remembered: the oat
+    /// milk was in the door shelf on 12-17"); absent when it rests on today's view.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub remembered: Option<String>,
     /// Index of the receptacle in the scene (not sent).
     #[serde(skip)]
     pub receptacle: usize,
@@ -205,6 +209,10 @@ pub struct Arrangement {
     pub rules: indexmap::IndexMap<String, String>,
     /// Which model placed the scene.
     pub method: String,
+    /// For a home: what its memory added and what this arrangement made it remember;
+    /// absent without a home.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub home: Option<crate::homes::HomeNote>,
 }
 
 // One per process: the variants' sizes do not matter.
@@ -213,6 +221,7 @@ pub(crate) enum Engine {
     Evidence {
         affinity: ReceptacleAffinity,
         weights: consor_evidence::Weights,
+        memory: consor_evidence::memory::MemoryWeights,
     },
     #[cfg(feature = "networks")]
     Open {
@@ -226,8 +235,8 @@ pub(crate) enum Engine {
 /// A loaded model with the knowledge it needs: built once, shared by every request
 /// (it is `Sync`; names described once are cached).
 pub struct Placer {
-    engine: Engine,
-    vocabulary: Vocabulary,
+    pub(crate) engine: Engine,
+    pub(crate) vocabulary: Vocabulary,
     name: String,
     limits: Limits,
 }
@@ -236,6 +245,18 @@ impl std::fmt::Debug for Placer {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "Placer({})", self.name)
     }
+}
+
+/// Choices to explain: the scene they place (today's), the scene their evidence is read
+/// from (today's, or today's with a home's memory recalled), each table object's choice,
+/// the rules if the method inferred them, the memory each rests on.
+pub(crate) struct ToExplain<'s> {
+    pub scene: &'s NamedScene,
+    pub evidence: &'s NamedScene,
+    pub raw: Vec<Choice>,
+    pub rules: Option<Vec<Option<consor_evidence::Rule>>>,
+    pub rests_on: Option<&'s [Option<consor_scene::memory::Remembered>]>,
+    pub ask_below: Option<f64>,
 }
 
 /// A scene as placed: the scene, each table object's choice before explanation, the
@@ -258,9 +279,14 @@ impl Placer {
         let (engine, name) = match choice {
             ModelChoice::Evidence => {
                 let weights = consor_evidence::Weights::shipped(vocabulary.model())?;
+                let memory = consor_evidence::memory::MemoryWeights::shipped(vocabulary.model())?;
                 let affinity = ReceptacleAffinity::builtin(&vocabulary)?;
                 (
-                    Engine::Evidence { affinity, weights },
+                    Engine::Evidence {
+                        affinity,
+                        weights,
+                        memory,
+                    },
                     format!(
                         "consor-evidence (the placed objects' evidence first, receptacle names \
                          and crowd votes as a prior; {} embedding)",
@@ -340,6 +366,25 @@ impl Placer {
         initial: &NamedScene,
         ask_below: Option<f64>,
     ) -> Result<Arrangement, ServiceError> {
+        self.check(initial, ask_below)?;
+        let (scene, raw, rules) = self.place(initial)?;
+        self.explained(ToExplain {
+            scene: &scene,
+            evidence: &scene,
+            raw,
+            rules,
+            rests_on: None,
+            ask_below,
+        })
+    }
+
+    /// Refuses a scene over the limits, with nothing to put away, or an `ask_below` the
+    /// model cannot honour.
+    pub(crate) fn check(
+        &self,
+        initial: &NamedScene,
+        ask_below: Option<f64>,
+    ) -> Result<(), ServiceError> {
         self.limits.check(initial)?;
         if initial.table().is_empty() {
             return Err(ServiceError::Scene(
@@ -360,16 +405,29 @@ impl Placer {
                 ));
             }
         }
-        let (scene, raw, rules) = self.place(initial)?;
+        Ok(())
+    }
+
+    /// The arrangement of choices made: each explained, asked about under `ask_below`,
+    /// the rest placed.
+    pub(crate) fn explained(&self, placed: ToExplain) -> Result<Arrangement, ServiceError> {
+        let ToExplain {
+            scene,
+            evidence: evidence_scene,
+            raw,
+            rules,
+            rests_on,
+            ask_below,
+        } = placed;
         let probabilities = self.gives_probabilities();
-        let evidence = Evidence::new(&self.vocabulary, &scene)?;
+        let evidence = Evidence::new(&self.vocabulary, evidence_scene)?;
         let key = |r: usize| match scene.key_style() {
             KeyStyle::Numbered => ContainerKey::Id(r + 1),
             KeyStyle::Named => ContainerKey::Name(scene.receptacles()[r].name.clone()),
         };
         let rules = match rules {
             Some(r) => r,
-            None => consor_evidence::rules::rules(&self.vocabulary, &scene)?,
+            None => consor_evidence::rules::rules(&self.vocabulary, scene)?,
         };
         let mut placements = Vec::new();
         let mut ask = Vec::new();
@@ -415,6 +473,9 @@ impl Placer {
                 }),
                 because,
                 principle,
+                remembered: rests_on
+                    .and_then(|r| r[t].as_ref())
+                    .map(|m| crate::homes::remembered_text(object, m)),
                 receptacle: p.receptacle,
             });
             targets.push(Some(p.receptacle));
@@ -440,6 +501,7 @@ impl Placer {
             ask,
             rules,
             method: self.name.clone(),
+            home: None,
         })
     }
 
@@ -448,7 +510,9 @@ impl Placer {
     /// the method inferred them.
     fn place(&self, initial: &NamedScene) -> Result<Placed, ServiceError> {
         match &self.engine {
-            Engine::Evidence { affinity, weights } => {
+            Engine::Evidence {
+                affinity, weights, ..
+            } => {
                 let placer = consor_evidence::EvidencePlacer {
                     vocabulary: &self.vocabulary,
                     affinity,

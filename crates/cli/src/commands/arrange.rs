@@ -41,6 +41,14 @@ pub struct Args {
     /// shape, or `{"error": …, "line": N}`); exit 2 at the end if any line was bad.
     #[arg(long, conflicts_with_all = ["scene", "json"])]
     jsonl: bool,
+    /// Place with what this home remembers, then remember today's view and the
+    /// placements (consor-evidence; see `consor home`).
+    #[arg(long, value_name = "NAME", conflicts_with = "jsonl")]
+    home: Option<String>,
+    /// The home store (default: `$CONSOR_DATA/homes.sqlite`, else the XDG data folder's
+    /// `consor/homes.sqlite`).
+    #[arg(long, value_name = "PATH", requires = "home")]
+    store: Option<PathBuf>,
 }
 
 /// Runs the command.
@@ -67,12 +75,24 @@ pub fn run(args: Args) -> Result<(), Failure> {
     }
     let placer = Placer::load(&choice, args.sequential, limits).map_err(service_failure)?;
     crate::progress::note_embedding();
-    let arranged = placer
-        .arrange(&initial, args.ask_below)
-        .map_err(|e| match e.is_input() {
-            true => bad_input(anyhow::anyhow!("{source}: {e}")),
-            false => Failure::Other(e.into()),
-        })?;
+    let arranged = match &args.home {
+        None => placer.arrange(&initial, args.ask_below),
+        Some(name) => {
+            let home = super::home::home_name(name)?;
+            let store = super::home::open_store(args.store.as_deref())?;
+            placer.arrange_for_home(
+                &initial,
+                args.ask_below,
+                &store,
+                &home,
+                consor_service::homes::now(),
+            )
+        }
+    }
+    .map_err(|e| match e.is_input() {
+        true => bad_input(anyhow::anyhow!("{source}: {e}")),
+        false => Failure::Other(e.into()),
+    })?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&arranged)?);
         return Ok(());
@@ -203,12 +223,23 @@ fn text(initial: &NamedScene, arranged: &Arrangement) -> String {
             label(p.receptacle),
         );
         let _ = writeln!(s, "  {:<owidth$}   {}", "", p.principle);
+        if let Some(m) = &p.remembered {
+            let _ = writeln!(s, "  {:<owidth$}   {m}", "");
+        }
     }
     if !arranged.ask.is_empty() {
         let _ = writeln!(s, "\n  left on the table, to ask:\n");
         for q in &arranged.ask {
             let _ = writeln!(s, "  {} ({:.3})", q.question, q.probability);
         }
+    }
+    if let Some(h) = &arranged.home {
+        let _ = writeln!(
+            s,
+            "\n  home {}: {} remembered objects counted, {} memories overridden by today's \
+             view, {} dropped by its limits; today's view and these placements remembered",
+            h.name, h.recalled, h.overridden, h.evicted
+        );
     }
     s
 }

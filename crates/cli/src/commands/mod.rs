@@ -15,7 +15,10 @@ pub mod draw;
 #[cfg(feature = "networks")]
 pub mod eval;
 #[cfg(feature = "networks")]
+pub mod eval_memory;
+#[cfg(feature = "networks")]
 pub mod fit_evidence;
+pub mod home;
 pub mod jsonl;
 pub mod knowledge;
 #[cfg(feature = "networks")]

@@ -1,0 +1,44 @@
+use std::path::PathBuf;
+use thiserror::Error;
+
+/// What can go wrong in the home store.
+#[derive(Debug, Error)]
+pub enum HomeError {
+    /// A name, probability or home name that the store does not accept; nothing was
+    /// written.
+    #[error("{0}")]
+    Invalid(String),
+    /// The store was written by a newer consor; it is left as it is.
+    #[error(
+        "the home store has schema version {found}, newer than this build reads \
+         (up to {supported}); it was left as it is"
+    )]
+    NewerSchema {
+        /// The store's `PRAGMA user_version`.
+        found: i64,
+        /// The newest version this build knows.
+        supported: i64,
+    },
+    /// The store's file could not be opened, set up or migrated.
+    #[error("{}: {source}", path.display())]
+    Open {
+        /// The store's file.
+        path: PathBuf,
+        /// The cause.
+        source: rusqlite::Error,
+    },
+    /// The folder for the store's file could not be made.
+    #[error("{}: {source}", path.display())]
+    Folder {
+        /// The folder.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// A read or write of an open store failed.
+    #[error("home store: {0}")]
+    Sqlite(#[from] rusqlite::Error),
+    /// Neither `CONSOR_DATA`, `XDG_DATA_HOME` nor `HOME` names a folder.
+    #[error("no folder for the home store: set CONSOR_DATA (or XDG_DATA_HOME or HOME)")]
+    NoDataFolder,
+}

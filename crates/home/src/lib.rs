@@ -1,0 +1,38 @@
+//! What each home remembers of where its things are, kept between sessions in one
+//! SQLite file (`homes.sqlite` in consor's data folder, [`HomeStore::default_path`]).
+//!
+//! A home (a [`HomeName`]) has receptacles, and one row ([`Remembered`]) for each
+//! object remembered in a receptacle: seen there in a view of the home, placed there
+//! by consor (with its probability), or put there by a person ([`Source`]). An object
+//! may be remembered in several receptacles (two mugs). Names are matched by
+//! [`name_key`] and shown as last given.
+//!
+//! - A view wins: an object seen today is forgotten wherever it was not seen today,
+//!   whatever said it was there; a correction at a receptacle it is seen in stays a
+//!   correction. What is not in view, and empty receptacles in view, stay remembered.
+//! - A placement moves what consor placed or saw, never what a person corrected.
+//! - A correction moves the object, wherever it was remembered.
+//!
+//! Guarantees:
+//! - One write is one transaction, checked in full first: all of it is kept or none.
+//! - A committed write survives the process being killed and the machine losing
+//!   power (WAL journal, `synchronous = FULL`).
+//! - Each home is bounded by [`Limits`]; the oldest memories go first, in the write
+//!   that passes a limit, and are counted ([`Recorded::evicted`], [`HomeSummary::evicted`]).
+//! - Every query is scoped to one home: one home's memories are never another's.
+//! - The layout is versioned (`PRAGMA user_version`); a store from a newer consor is
+//!   refused and left untouched.
+//! - No clock inside: every write is given its time, in Unix seconds.
+
+mod error;
+mod name;
+mod schema;
+mod store;
+
+pub use consor_scene::memory::{name_key, Remembered, Source};
+pub use error::HomeError;
+pub use name::{HomeName, MAX_HOME_NAME, MAX_OBJECT_NAME, MAX_RECEPTACLE_NAME};
+pub use store::{HomeStore, HomeSummary, Limits, ReceptacleMemory, Recorded};
+
+/// The schema version this build reads and writes (`PRAGMA user_version`).
+pub const SCHEMA_VERSION: i64 = schema::SCHEMA_VERSION;

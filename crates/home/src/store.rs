@@ -1,0 +1,1084 @@
+use crate::name::{checked, NameKind};
+use crate::{schema, HomeError, HomeName};
+use consor_knowledge::user_text;
+use consor_scene::memory::{name_key, Remembered, Source};
+use rusqlite::{params, Connection, OptionalExtension, Transaction, TransactionBehavior};
+use serde::Serialize;
+use std::collections::{HashMap, HashSet};
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
+use std::sync::{Mutex, MutexGuard};
+
+/// The bytes a row counts against [`Limits::bytes`], in SQL.
+macro_rules! row_bytes {
+    () => {
+        "length(CAST(object AS BLOB)) + length(CAST(receptacle AS BLOB))"
+    };
+}
+
+/// The columns `Row::read` reads.
+macro_rules! row_columns {
+    () => {
+        concat!(
+            "id, receptacle_key, object, source, probability, at, ",
+            row_bytes!()
+        )
+    };
+}
+
+/// How much one home may remember; past a limit the oldest memories go.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct Limits {
+    /// Receptacles (the least recently seen, or created, go first, with their rows).
+    pub receptacles: usize,
+    /// Remembered rows, over all receptacles.
+    pub objects: usize,
+    /// Bytes (UTF-8) of the object and receptacle names of the home's rows, summed.
+    pub bytes: usize,
+}
+
+impl Default for Limits {
+    fn default() -> Limits {
+        Limits {
+            receptacles: 500,
+            objects: 5_000,
+            bytes: 2 << 20,
+        }
+    }
+}
+
+/// What one write did.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct Recorded {
+    /// Rows inserted or updated.
+    pub rows: usize,
+    /// Rows dropped by the limits in this write (possibly some just written).
+    pub evicted: usize,
+}
+
+/// One receptacle of a home and what it is remembered to hold.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ReceptacleMemory {
+    /// Its name as last given.
+    pub name: String,
+    /// When it was last in a view (Unix seconds); `None` if it never was.
+    pub last_seen: Option<i64>,
+    /// What it holds, by object key.
+    pub objects: Vec<Remembered>,
+}
+
+/// Everything a home remembers, and its bookkeeping.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct HomeSummary {
+    /// The home's name.
+    pub name: String,
+    /// Time of its first write (Unix seconds).
+    pub created: i64,
+    /// Time of its last write (Unix seconds).
+    pub updated: i64,
+    /// Its receptacles by key, empty ones too.
+    pub receptacles: Vec<ReceptacleMemory>,
+    /// Rows dropped by the limits since the home was made.
+    pub evicted: u64,
+    /// The limits it is kept within.
+    pub limits: Limits,
+    /// Its rows' name bytes, as counted against [`Limits::bytes`].
+    pub bytes: usize,
+}
+
+/// The homes' memories: one SQLite connection, shared by the threads of a process;
+/// other processes may open the same file at the same time.
+#[derive(Debug)]
+pub struct HomeStore {
+    connection: Mutex<Connection>,
+    limits: Limits,
+}
+
+impl HomeStore {
+    /// The store at `path`, its folder and file created, or migrated, as needed.
+    pub fn open(path: &Path) -> Result<HomeStore, HomeError> {
+        if let Some(folder) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+            std::fs::create_dir_all(folder).map_err(|source| HomeError::Folder {
+                path: folder.to_path_buf(),
+                source,
+            })?;
+        }
+        Ok(HomeStore::with_connection(schema::open_file(path)?))
+    }
+
+    /// The store at [`HomeStore::default_path`].
+    pub fn open_default() -> Result<HomeStore, HomeError> {
+        HomeStore::open(&HomeStore::default_path().ok_or(HomeError::NoDataFolder)?)
+    }
+
+    /// `$CONSOR_DATA/homes.sqlite`, else `$XDG_DATA_HOME/consor/homes.sqlite`, else
+    /// `$HOME/.local/share/consor/homes.sqlite`; `None` when none is set.
+    pub fn default_path() -> Option<PathBuf> {
+        default_path_from(|name| std::env::var_os(name))
+    }
+
+    /// A new, empty store in memory, gone when dropped.
+    pub fn in_memory() -> Result<HomeStore, HomeError> {
+        Ok(HomeStore::with_connection(schema::open_in_memory()?))
+    }
+
+    fn with_connection(connection: Connection) -> HomeStore {
+        HomeStore {
+            connection: Mutex::new(connection),
+            limits: Limits::default(),
+        }
+    }
+
+    /// The store, keeping each home within `limits` from its next write on.
+    pub fn with_limits(self, limits: Limits) -> HomeStore {
+        HomeStore { limits, ..self }
+    }
+
+    /// The limits each home is kept within.
+    pub fn limits(&self) -> Limits {
+        self.limits
+    }
+
+    fn connection(&self) -> MutexGuard<'_, Connection> {
+        // A panic elsewhere cannot leave a transaction half done: it rolls back.
+        self.connection.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// Today's view of `home`: each receptacle in view with what it holds, at `at`.
+    /// Every receptacle in view is marked seen; every object in view is remembered
+    /// where it is seen (a correction there stays a correction) and forgotten
+    /// everywhere else. Nothing else is forgotten. One transaction.
+    pub fn record_view(
+        &self,
+        home: &HomeName,
+        view: &[(String, Vec<String>)],
+        at: i64,
+    ) -> Result<Recorded, HomeError> {
+        let view = View::checked(view)?;
+        let mut connection = self.connection();
+        let mut w = Write::begin(&mut connection, home, at)?;
+        let rows = w.view(&view, at)?;
+        let evicted = w.finish(self.limits)?;
+        Ok(Recorded { rows, evicted })
+    }
+
+    /// An arrangement of `home`: today's view ([`HomeStore::record_view`]) and the
+    /// placements made in it ([`HomeStore::record_placements`]), in one transaction.
+    pub fn record_arrangement(
+        &self,
+        home: &HomeName,
+        view: &[(String, Vec<String>)],
+        placements: &[(String, String, f64)],
+        at: i64,
+    ) -> Result<Recorded, HomeError> {
+        let view = View::checked(view)?;
+        let items = checked_placements(placements)?;
+        let mut connection = self.connection();
+        let mut w = Write::begin(&mut connection, home, at)?;
+        let rows = w.view(&view, at)? + w.placements(&items, at)?;
+        let evicted = w.finish(self.limits)?;
+        Ok(Recorded { rows, evicted })
+    }
+
+    /// consor's placements in `home`: (object, receptacle, probability), in order.
+    /// Each forgets the object where consor placed or saw it elsewhere (not where a
+    /// person put it); a placement where the object is already remembered only
+    /// refreshes the time. One transaction.
+    pub fn record_placements(
+        &self,
+        home: &HomeName,
+        placements: &[(String, String, f64)],
+        at: i64,
+    ) -> Result<Recorded, HomeError> {
+        let items = checked_placements(placements)?;
+        let mut connection = self.connection();
+        let mut w = Write::begin(&mut connection, home, at)?;
+        let rows = w.placements(&items, at)?;
+        let evicted = w.finish(self.limits)?;
+        Ok(Recorded { rows, evicted })
+    }
+
+    /// A person's corrections (or confirmations) in `home`: (object, receptacle), in
+    /// order. Each forgets the object everywhere else and remembers it there as
+    /// corrected. One transaction.
+    pub fn record_corrections(
+        &self,
+        home: &HomeName,
+        corrections: &[(String, String)],
+        at: i64,
+    ) -> Result<Recorded, HomeError> {
+        let items = corrections
+            .iter()
+            .map(|(object, receptacle)| {
+                Ok((
+                    Named::checked(NameKind::Object, object)?,
+                    Named::checked(NameKind::Receptacle, receptacle)?,
+                ))
+            })
+            .collect::<Result<Vec<_>, HomeError>>()?;
+        let mut connection = self.connection();
+        let mut w = Write::begin(&mut connection, home, at)?;
+        for (object, receptacle) in &items {
+            w.receptacle(receptacle, false)?;
+            let mut here = None;
+            for row in w.rows_of(&object.key)? {
+                if row.receptacle_key == receptacle.key {
+                    here = Some(row);
+                } else {
+                    w.delete(&row)?;
+                }
+            }
+            match here {
+                Some(row) => w.update(&row, &object.name, Source::Corrected, None, at)?,
+                None => w.insert(object, receptacle, Source::Corrected, None)?,
+            }
+        }
+        let evicted = w.finish(self.limits)?;
+        Ok(Recorded {
+            rows: items.len(),
+            evicted,
+        })
+    }
+
+    /// Every row `home` remembers, by receptacle key then object key; empty for a
+    /// home never written.
+    pub fn remembered(&self, home: &HomeName) -> Result<Vec<Remembered>, HomeError> {
+        let connection = self.connection();
+        let mut rows = connection.prepare_cached(
+            "SELECT object, receptacle, source, probability, at FROM memories
+             WHERE home_id = (SELECT id FROM homes WHERE name = ?1)
+             ORDER BY receptacle_key, object_key",
+        )?;
+        let remembered = rows
+            .query_map([home.as_str()], |r| remembered_row(r, 0))?
+            .collect::<rusqlite::Result<_>>()?;
+        Ok(remembered)
+    }
+
+    /// What `home` remembers, receptacle by receptacle, with its bookkeeping; `None`
+    /// for a home never written.
+    pub fn summary(&self, home: &HomeName) -> Result<Option<HomeSummary>, HomeError> {
+        let mut connection = self.connection();
+        // One read transaction: a consistent picture while other processes write.
+        let tx = connection.transaction()?;
+        let found = tx
+            .prepare_cached(
+                "SELECT id, name, created, updated, evicted, bytes FROM homes WHERE name = ?1",
+            )?
+            .query_row([home.as_str()], |r| {
+                Ok((
+                    r.get::<_, i64>(0)?,
+                    r.get::<_, String>(1)?,
+                    r.get::<_, i64>(2)?,
+                    r.get::<_, i64>(3)?,
+                    r.get::<_, i64>(4)?,
+                    r.get::<_, i64>(5)?,
+                ))
+            })
+            .optional()?;
+        let Some((home_id, name, created, updated, evicted, bytes)) = found else {
+            return Ok(None);
+        };
+        let mut receptacles: Vec<ReceptacleMemory> = Vec::new();
+        let mut by_key: HashMap<String, usize> = HashMap::new();
+        {
+            let mut rows = tx.prepare_cached(
+                "SELECT key, name, last_seen FROM receptacles WHERE home_id = ?1 ORDER BY key",
+            )?;
+            let mut found = rows.query([home_id])?;
+            while let Some(r) = found.next()? {
+                by_key.insert(r.get(0)?, receptacles.len());
+                receptacles.push(ReceptacleMemory {
+                    name: r.get(1)?,
+                    last_seen: r.get(2)?,
+                    objects: Vec::new(),
+                });
+            }
+        }
+        {
+            let mut rows = tx.prepare_cached(
+                "SELECT receptacle_key, object, receptacle, source, probability, at FROM memories
+                 WHERE home_id = ?1 ORDER BY receptacle_key, object_key",
+            )?;
+            let mut found = rows.query([home_id])?;
+            while let Some(r) = found.next()? {
+                let key: String = r.get(0)?;
+                // Every row has its receptacle (a foreign key); a row without would be
+                // left out rather than shown under another.
+                if let Some(&i) = by_key.get(&key) {
+                    receptacles[i].objects.push(remembered_row(r, 1)?);
+                }
+            }
+        }
+        Ok(Some(HomeSummary {
+            name,
+            created,
+            updated,
+            receptacles,
+            evicted: u64::try_from(evicted).unwrap_or(0),
+            limits: self.limits,
+            bytes: usize::try_from(bytes).unwrap_or(usize::MAX),
+        }))
+    }
+
+    /// Forgets `home` and all it remembers; whether it existed.
+    pub fn forget_home(&self, home: &HomeName) -> Result<bool, HomeError> {
+        let connection = self.connection();
+        let removed = connection
+            .prepare_cached("DELETE FROM homes WHERE name = ?1")?
+            .execute([home.as_str()])?;
+        Ok(removed > 0)
+    }
+
+    /// Forgets a receptacle of `home` (by key) and every row in it; the rows removed.
+    pub fn forget_receptacle(&self, home: &HomeName, receptacle: &str) -> Result<usize, HomeError> {
+        let key = name_key(checked(NameKind::Receptacle, receptacle)?);
+        self.forget(
+            home,
+            &key,
+            concat!(
+                "DELETE FROM memories WHERE home_id = ?1 AND receptacle_key = ?2 RETURNING ",
+                row_bytes!()
+            ),
+            Some("DELETE FROM receptacles WHERE home_id = ?1 AND key = ?2"),
+        )
+    }
+
+    /// Forgets an object of `home` (by key) wherever it is remembered; the rows
+    /// removed. Its receptacles stay.
+    pub fn forget_object(&self, home: &HomeName, object: &str) -> Result<usize, HomeError> {
+        let key = name_key(checked(NameKind::Object, object)?);
+        self.forget(
+            home,
+            &key,
+            concat!(
+                "DELETE FROM memories WHERE home_id = ?1 AND object_key = ?2 RETURNING ",
+                row_bytes!()
+            ),
+            None,
+        )
+    }
+
+    /// Runs `rows` (a delete returning each row's bytes) and then `then` on `key` of
+    /// a home, if it exists, keeping its counts; the rows deleted.
+    fn forget(
+        &self,
+        home: &HomeName,
+        key: &str,
+        rows: &str,
+        then: Option<&str>,
+    ) -> Result<usize, HomeError> {
+        let mut connection = self.connection();
+        let tx = connection.transaction_with_behavior(TransactionBehavior::Immediate)?;
+        let Some(home_id) = home_id(&tx, home)? else {
+            return Ok(0);
+        };
+        let (n, bytes) = deleted(&mut tx.prepare_cached(rows)?, params![home_id, key])?;
+        if let Some(then) = then {
+            tx.prepare_cached(then)?.execute(params![home_id, key])?;
+        }
+        tx.prepare_cached("UPDATE homes SET rows = rows - ?2, bytes = bytes - ?3 WHERE id = ?1")?
+            .execute(params![home_id, n, bytes])?;
+        tx.commit()?;
+        Ok(usize::try_from(n).unwrap_or(0))
+    }
+
+    /// How many homes the store holds.
+    pub fn home_count(&self) -> Result<usize, HomeError> {
+        let connection = self.connection();
+        let n: i64 = connection
+            .prepare_cached("SELECT count(*) FROM homes")?
+            .query_row([], |r| r.get(0))?;
+        Ok(usize::try_from(n).unwrap_or(usize::MAX))
+    }
+}
+
+/// The store's file under the first of these variables that is set (and not empty).
+fn default_path_from(var: impl Fn(&str) -> Option<OsString>) -> Option<PathBuf> {
+    let set = |name: &str| var(name).filter(|v| !v.is_empty()).map(PathBuf::from);
+    let folder = set("CONSOR_DATA")
+        .or_else(|| set("XDG_DATA_HOME").map(|d| d.join("consor")))
+        .or_else(|| set("HOME").map(|h| h.join(".local/share/consor")))?;
+    Some(folder.join("homes.sqlite"))
+}
+
+/// A name as stored (trimmed) and its key.
+#[derive(Debug, Clone)]
+struct Named {
+    key: String,
+    name: String,
+}
+
+impl Named {
+    fn checked(kind: NameKind, name: &str) -> Result<Named, HomeError> {
+        let name = checked(kind, name)?;
+        Ok(Named {
+            key: name_key(name),
+            name: name.to_string(),
+        })
+    }
+}
+
+/// A view checked and merged by key: receptacles in the order first given, and each
+/// object with the receptacles (indices) it is seen in.
+struct View {
+    receptacles: Vec<Named>,
+    receptacle_at: HashMap<String, usize>,
+    objects: Vec<(Named, Vec<usize>)>,
+    /// (object, receptacle) indices of `objects` and `receptacles`.
+    pairs: HashSet<(usize, usize)>,
+}
+
+impl View {
+    /// Whether object `oi` is in view in the receptacle keyed `key`.
+    fn holds(&self, oi: usize, key: &str) -> bool {
+        self.receptacle_at
+            .get(key)
+            .is_some_and(|&ri| self.pairs.contains(&(oi, ri)))
+    }
+
+    fn checked(view: &[(String, Vec<String>)]) -> Result<View, HomeError> {
+        let mut receptacles: Vec<Named> = Vec::new();
+        let mut receptacle_at: HashMap<String, usize> = HashMap::new();
+        let mut objects: Vec<(Named, Vec<usize>)> = Vec::new();
+        let mut object_at: HashMap<String, usize> = HashMap::new();
+        let mut pairs = HashSet::new();
+        for (receptacle, held) in view {
+            let r = Named::checked(NameKind::Receptacle, receptacle)?;
+            let ri = match receptacle_at.get(&r.key) {
+                Some(&i) => {
+                    receptacles[i].name = r.name;
+                    i
+                }
+                None => {
+                    receptacle_at.insert(r.key.clone(), receptacles.len());
+                    receptacles.push(r);
+                    receptacles.len() - 1
+                }
+            };
+            for object in held {
+                let o = Named::checked(NameKind::Object, object)?;
+                let oi = match object_at.get(&o.key) {
+                    Some(&i) => {
+                        objects[i].0.name = o.name;
+                        i
+                    }
+                    None => {
+                        object_at.insert(o.key.clone(), objects.len());
+                        objects.push((o, Vec::new()));
+                        objects.len() - 1
+                    }
+                };
+                if pairs.insert((oi, ri)) {
+                    objects[oi].1.push(ri);
+                }
+            }
+        }
+        Ok(View {
+            receptacles,
+            receptacle_at,
+            objects,
+            pairs,
+        })
+    }
+}
+
+/// Placements with their names and probabilities checked.
+fn checked_placements(
+    placements: &[(String, String, f64)],
+) -> Result<Vec<(Named, Named, f64)>, HomeError> {
+    let mut items = Vec::with_capacity(placements.len());
+    for (object, receptacle, probability) in placements {
+        let object = Named::checked(NameKind::Object, object)?;
+        let receptacle = Named::checked(NameKind::Receptacle, receptacle)?;
+        if !(probability.is_finite() && (0.0..=1.0).contains(probability)) {
+            return Err(HomeError::Invalid(format!(
+                "the probability of placing {} in {} is {probability}; it must be in [0, 1]",
+                user_text(&object.name, '"'),
+                user_text(&receptacle.name, '"'),
+            )));
+        }
+        items.push((object, receptacle, *probability));
+    }
+    Ok(items)
+}
+
+fn home_id(connection: &Connection, home: &HomeName) -> rusqlite::Result<Option<i64>> {
+    connection
+        .prepare_cached("SELECT id FROM homes WHERE name = ?1")?
+        .query_row([home.as_str()], |r| r.get(0))
+        .optional()
+}
+
+/// A row of the home as it was before the write at hand changed it.
+#[derive(Debug, Clone)]
+struct Row {
+    id: i64,
+    receptacle_key: String,
+    object: String,
+    source: Source,
+    probability: Option<f64>,
+    at: i64,
+    bytes: i64,
+}
+
+impl Row {
+    /// The row from the [`row_columns`] starting at column `first`.
+    fn read(r: &rusqlite::Row<'_>, first: usize) -> rusqlite::Result<Row> {
+        Ok(Row {
+            id: r.get(first)?,
+            receptacle_key: r.get(first + 1)?,
+            object: r.get(first + 2)?,
+            source: source(r, first + 3)?,
+            probability: r.get(first + 4)?,
+            at: r.get(first + 5)?,
+            bytes: r.get(first + 6)?,
+        })
+    }
+}
+
+/// One write to a home: its transaction, and the home's row and byte counts as the
+/// write changes them, stored with the commit.
+struct Write<'c> {
+    tx: Transaction<'c>,
+    home: i64,
+    at: i64,
+    rows: i64,
+    bytes: i64,
+}
+
+impl<'c> Write<'c> {
+    /// Starts the write, making the home if new and stamping it with `at`.
+    fn begin(
+        connection: &'c mut Connection,
+        home: &HomeName,
+        at: i64,
+    ) -> rusqlite::Result<Write<'c>> {
+        let tx = connection.transaction_with_behavior(TransactionBehavior::Immediate)?;
+        let (id, rows, bytes) = tx
+            .prepare_cached(
+                "INSERT INTO homes (name, created, updated) VALUES (?1, ?2, ?2)
+                 ON CONFLICT (name) DO UPDATE SET updated = excluded.updated
+                 RETURNING id, rows, bytes",
+            )?
+            .query_row(params![home.as_str(), at], |r| {
+                Ok((r.get(0)?, r.get(1)?, r.get(2)?))
+            })?;
+        Ok(Write {
+            tx,
+            home: id,
+            at,
+            rows,
+            bytes,
+        })
+    }
+
+    /// Makes or renames a receptacle, marking it seen if `seen`; its rows take a new
+    /// name too.
+    fn receptacle(&mut self, r: &Named, seen: bool) -> rusqlite::Result<()> {
+        let last_seen = seen.then_some(self.at);
+        let old: Option<String> = self
+            .tx
+            .prepare_cached("SELECT name FROM receptacles WHERE home_id = ?1 AND key = ?2")?
+            .query_row(params![self.home, r.key], |r| r.get(0))
+            .optional()?;
+        let Some(old) = old else {
+            self.tx
+                .prepare_cached(
+                    "INSERT INTO receptacles (home_id, key, name, last_seen, created)
+                     VALUES (?1, ?2, ?3, ?4, ?5)",
+                )?
+                .execute(params![self.home, r.key, r.name, last_seen, self.at])?;
+            return Ok(());
+        };
+        if seen {
+            self.tx
+                .prepare_cached(
+                    "UPDATE receptacles SET name = ?3, last_seen = ?4
+                     WHERE home_id = ?1 AND key = ?2",
+                )?
+                .execute(params![self.home, r.key, r.name, last_seen])?;
+        } else if old != r.name {
+            self.tx
+                .prepare_cached("UPDATE receptacles SET name = ?3 WHERE home_id = ?1 AND key = ?2")?
+                .execute(params![self.home, r.key, r.name])?;
+        }
+        if old != r.name {
+            let (n, old_bytes): (i64, i64) = self
+                .tx
+                .prepare_cached(
+                    "SELECT count(*), coalesce(sum(length(CAST(receptacle AS BLOB))), 0)
+                     FROM memories WHERE home_id = ?1 AND receptacle_key = ?2 AND receptacle <> ?3",
+                )?
+                .query_row(params![self.home, r.key, r.name], |r| {
+                    Ok((r.get(0)?, r.get(1)?))
+                })?;
+            self.tx
+                .prepare_cached(
+                    "UPDATE memories SET receptacle = ?3
+                     WHERE home_id = ?1 AND receptacle_key = ?2 AND receptacle <> ?3",
+                )?
+                .execute(params![self.home, r.key, r.name])?;
+            self.bytes += n * as_i64(r.name.len()) - old_bytes;
+        }
+        Ok(())
+    }
+
+    /// The rows of one object.
+    fn rows_of(&self, object_key: &str) -> rusqlite::Result<Vec<Row>> {
+        self.tx
+            .prepare_cached(concat!(
+                "SELECT ",
+                row_columns!(),
+                " FROM memories WHERE home_id = ?1 AND object_key = ?2"
+            ))?
+            .query_map(params![self.home, object_key], |r| Row::read(r, 0))?
+            .collect()
+    }
+
+    /// Every row of the home, by object key.
+    fn all_rows(&self) -> rusqlite::Result<HashMap<String, Vec<Row>>> {
+        let mut all: HashMap<String, Vec<Row>> = HashMap::new();
+        let mut statement = self.tx.prepare_cached(concat!(
+            "SELECT object_key, ",
+            row_columns!(),
+            " FROM memories WHERE home_id = ?1"
+        ))?;
+        let mut rows = statement.query([self.home])?;
+        while let Some(r) = rows.next()? {
+            all.entry(r.get(0)?).or_default().push(Row::read(r, 1)?);
+        }
+        Ok(all)
+    }
+
+    fn delete(&mut self, row: &Row) -> rusqlite::Result<()> {
+        self.tx
+            .prepare_cached("DELETE FROM memories WHERE id = ?1")?
+            .execute([row.id])?;
+        self.rows -= 1;
+        self.bytes -= row.bytes;
+        Ok(())
+    }
+
+    fn insert(
+        &mut self,
+        object: &Named,
+        receptacle: &Named,
+        source: Source,
+        probability: Option<f64>,
+    ) -> rusqlite::Result<()> {
+        self.tx
+            .prepare_cached(
+                "INSERT INTO memories
+                     (home_id, object_key, object, receptacle_key, receptacle, source, probability, at)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)",
+            )?
+            .execute(params![
+                self.home,
+                object.key,
+                object.name,
+                receptacle.key,
+                receptacle.name,
+                source.as_str(),
+                probability,
+                self.at
+            ])?;
+        self.rows += 1;
+        self.bytes += as_i64(object.name.len() + receptacle.name.len());
+        Ok(())
+    }
+
+    /// Sets a row's object name, source, probability and time, writing only what
+    /// changes: most rows of a view only have their time moved on.
+    fn update(
+        &mut self,
+        row: &Row,
+        object: &str,
+        source: Source,
+        probability: Option<f64>,
+        at: i64,
+    ) -> rusqlite::Result<()> {
+        let bits = |p: Option<f64>| p.map(f64::to_bits);
+        if object == row.object
+            && source == row.source
+            && bits(probability) == bits(row.probability)
+        {
+            if at != row.at {
+                self.tx
+                    .prepare_cached("UPDATE memories SET at = ?2 WHERE id = ?1")?
+                    .execute(params![row.id, at])?;
+            }
+            return Ok(());
+        }
+        self.tx
+            .prepare_cached(
+                "UPDATE memories SET object = ?2, source = ?3, probability = ?4, at = ?5
+                 WHERE id = ?1",
+            )?
+            .execute(params![row.id, object, source.as_str(), probability, at])?;
+        self.bytes += as_i64(object.len()) - as_i64(row.object.len());
+        Ok(())
+    }
+
+    /// Writes today's view ([`HomeStore::record_view`]); the rows written.
+    fn view(&mut self, view: &View, at: i64) -> rusqlite::Result<usize> {
+        for r in &view.receptacles {
+            self.receptacle(r, true)?;
+        }
+        // One read of the whole home is cheaper than one an object once the view
+        // holds a good part of it.
+        let mut whole_home = if as_i64(view.objects.len()) * 3 >= self.rows {
+            Some(self.all_rows()?)
+        } else {
+            None
+        };
+        let mut rows = 0;
+        for (oi, (object, in_view)) in view.objects.iter().enumerate() {
+            let existing = match &mut whole_home {
+                Some(all) => all.remove(&object.key).unwrap_or_default(),
+                None => self.rows_of(&object.key)?,
+            };
+            let mut kept: HashMap<&str, &Row> = HashMap::with_capacity(existing.len());
+            for row in &existing {
+                if view.holds(oi, &row.receptacle_key) {
+                    kept.insert(&row.receptacle_key, row);
+                } else {
+                    self.delete(row)?;
+                }
+            }
+            for &i in in_view {
+                let r = &view.receptacles[i];
+                match kept.get(r.key.as_str()) {
+                    Some(row) => {
+                        let source = match row.source {
+                            Source::Corrected => Source::Corrected,
+                            Source::Placed | Source::Seen => Source::Seen,
+                        };
+                        self.update(row, &object.name, source, None, at)?;
+                    }
+                    None => self.insert(object, r, Source::Seen, None)?,
+                }
+                rows += 1;
+            }
+        }
+        Ok(rows)
+    }
+
+    /// Writes consor's placements ([`HomeStore::record_placements`]); the rows written.
+    fn placements(&mut self, items: &[(Named, Named, f64)], at: i64) -> rusqlite::Result<usize> {
+        for (object, receptacle, probability) in items {
+            self.receptacle(receptacle, false)?;
+            let mut here = None;
+            for row in self.rows_of(&object.key)? {
+                if row.receptacle_key == receptacle.key {
+                    here = Some(row);
+                } else if row.source == Source::Corrected {
+                    // Kept where a person put it, under the name as last given.
+                    self.update(&row, &object.name, row.source, row.probability, row.at)?;
+                } else {
+                    self.delete(&row)?;
+                }
+            }
+            match here {
+                Some(row) => self.update(&row, &object.name, row.source, row.probability, at)?,
+                None => self.insert(object, receptacle, Source::Placed, Some(*probability))?,
+            }
+        }
+        Ok(items.len())
+    }
+
+    /// Brings the home within `limits`, stores its counts and commits; the rows
+    /// dropped.
+    fn finish(mut self, limits: Limits) -> rusqlite::Result<usize> {
+        let evicted = self.enforce(limits)?;
+        self.tx
+            .prepare_cached(
+                "UPDATE homes SET rows = ?2, bytes = ?3, evicted = evicted + ?4 WHERE id = ?1",
+            )?
+            .execute(params![self.home, self.rows, self.bytes, evicted])?;
+        self.tx.commit()?;
+        Ok(usize::try_from(evicted).unwrap_or(0))
+    }
+
+    /// Drops the oldest of the home past each limit in turn; the rows dropped.
+    fn enforce(&mut self, limits: Limits) -> rusqlite::Result<i64> {
+        let mut evicted = 0;
+        let receptacles: i64 = self
+            .tx
+            .prepare_cached("SELECT count(*) FROM receptacles WHERE home_id = ?1")?
+            .query_row([self.home], |r| r.get(0))?;
+        let excess = receptacles - as_i64(limits.receptacles);
+        if excess > 0 {
+            let keys: Vec<String> = self
+                .tx
+                .prepare_cached(
+                    "SELECT key FROM receptacles WHERE home_id = ?1
+                     ORDER BY coalesce(last_seen, created), created, rowid LIMIT ?2",
+                )?
+                .query_map(params![self.home, excess], |r| r.get(0))?
+                .collect::<rusqlite::Result<_>>()?;
+            for key in keys {
+                let (n, bytes) = deleted(
+                    &mut self.tx.prepare_cached(concat!(
+                        "DELETE FROM memories WHERE home_id = ?1 AND receptacle_key = ?2 RETURNING ",
+                        row_bytes!()
+                    ))?,
+                    params![self.home, key],
+                )?;
+                self.tx
+                    .prepare_cached("DELETE FROM receptacles WHERE home_id = ?1 AND key = ?2")?
+                    .execute(params![self.home, key])?;
+                self.rows -= n;
+                self.bytes -= bytes;
+                evicted += n;
+            }
+        }
+        let excess = self.rows - as_i64(limits.objects);
+        if excess > 0 {
+            let (n, bytes) = deleted(
+                &mut self.tx.prepare_cached(concat!(
+                    "DELETE FROM memories WHERE id IN ",
+                    "(SELECT id FROM memories WHERE home_id = ?1 ORDER BY at, id LIMIT ?2) ",
+                    "RETURNING ",
+                    row_bytes!()
+                ))?,
+                params![self.home, excess],
+            )?;
+            self.rows -= n;
+            self.bytes -= bytes;
+            evicted += n;
+        }
+        let mut over = self.bytes - as_i64(limits.bytes);
+        if over > 0 {
+            let mut oldest = Vec::new();
+            {
+                let mut statement = self.tx.prepare_cached(concat!(
+                    "SELECT id, ",
+                    row_bytes!(),
+                    " FROM memories WHERE home_id = ?1 ORDER BY at, id"
+                ))?;
+                let mut rows = statement.query([self.home])?;
+                while over > 0 {
+                    let Some(r) = rows.next()? else { break };
+                    let bytes: i64 = r.get(1)?;
+                    oldest.push((r.get::<_, i64>(0)?, bytes));
+                    over -= bytes;
+                }
+            }
+            let mut delete = self
+                .tx
+                .prepare_cached("DELETE FROM memories WHERE id = ?1")?;
+            for (id, bytes) in oldest {
+                delete.execute([id])?;
+                self.rows -= 1;
+                self.bytes -= bytes;
+                evicted += 1;
+            }
+        }
+        Ok(evicted)
+    }
+}
+
+/// Steps a delete that returns each row's bytes; the rows and bytes deleted.
+fn deleted(
+    statement: &mut rusqlite::CachedStatement<'_>,
+    params: impl rusqlite::Params,
+) -> rusqlite::Result<(i64, i64)> {
+    let mut rows = statement.query(params)?;
+    let (mut n, mut bytes) = (0, 0);
+    while let Some(r) = rows.next()? {
+        n += 1;
+        bytes += r.get::<_, i64>(0)?;
+    }
+    Ok((n, bytes))
+}
+
+/// The [`Source`] in column `i`.
+fn source(r: &rusqlite::Row<'_>, i: usize) -> rusqlite::Result<Source> {
+    let name = r.get_ref(i)?.as_str()?;
+    Source::parse(name).ok_or_else(|| {
+        rusqlite::Error::FromSqlConversionFailure(
+            i,
+            rusqlite::types::Type::Text,
+            format!("unknown source {name:?}").into(),
+        )
+    })
+}
+
+/// A [`Remembered`] from the columns object, receptacle, source, probability, at
+/// starting at `first`.
+fn remembered_row(r: &rusqlite::Row<'_>, first: usize) -> rusqlite::Result<Remembered> {
+    Ok(Remembered {
+        object: r.get(first)?,
+        receptacle: r.get(first + 1)?,
+        source: source(r, first + 2)?,
+        probability: r.get(first + 3)?,
+        at: r.get(first + 4)?,
+    })
+}
+
+fn as_i64(n: usize) -> i64 {
+    i64::try_from(n).unwrap_or(i64::MAX)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_default_path_follows_the_first_variable_set() {
+        let from = |vars: &[(&str, &str)]| {
+            let vars: Vec<(String, String)> = vars
+                .iter()
+                .map(|(k, v)| (k.to_string(), v.to_string()))
+                .collect();
+            default_path_from(move |name| {
+                vars.iter()
+                    .find(|(k, _)| k == name)
+                    .map(|(_, v)| OsString::from(v))
+            })
+        };
+        let all = [
+            ("CONSOR_DATA", "/data"),
+            ("XDG_DATA_HOME", "/xdg"),
+            ("HOME", "/home/a"),
+        ];
+        assert_eq!(from(&all), Some(PathBuf::from("/data/homes.sqlite")));
+        assert_eq!(
+            from(&all[1..]),
+            Some(PathBuf::from("/xdg/consor/homes.sqlite"))
+        );
+        assert_eq!(
+            from(&[("CONSOR_DATA", ""), ("HOME", "/home/a")]),
+            Some(PathBuf::from("/home/a/.local/share/consor/homes.sqlite"))
+        );
+        assert_eq!(from(&[]), None);
+    }
+
+    #[test]
+    fn the_counts_kept_by_writes_are_those_of_the_rows() {
+        let limits = Limits {
+            receptacles: 6,
+            objects: 25,
+            bytes: 600,
+        };
+        let store = HomeStore::in_memory().unwrap().with_limits(limits);
+        let h = HomeName::new("h").unwrap();
+        // Views, placements, corrections, renames, forgetting and evictions, mixed.
+        for day in 0..60i64 {
+            let view: Vec<(String, Vec<String>)> = (0..3)
+                .map(|r| {
+                    let shelf = (day + r) % 8;
+                    let name = if day % 3 == 0 {
+                        format!("Shelf {shelf}")
+                    } else {
+                        format!("shelf  {shelf}")
+                    };
+                    let objects = (0..day % 5)
+                        .map(|o| format!("thing {}", (o * 7 + day) % 13))
+                        .collect();
+                    (name, objects)
+                })
+                .collect();
+            store.record_view(&h, &view, day * 10).unwrap();
+            let placed = (
+                format!("Thing {}", day % 13),
+                format!("box {}", day % 4),
+                0.5,
+            );
+            store
+                .record_placements(&h, &[placed], day * 10 + 1)
+                .unwrap();
+            if day % 4 == 0 {
+                let corrected = (
+                    format!("thing {}", (day + 3) % 13),
+                    format!("SHELF {}", day % 8),
+                );
+                store
+                    .record_corrections(&h, &[corrected], day * 10 + 2)
+                    .unwrap();
+            }
+            if day % 9 == 0 {
+                store
+                    .forget_object(&h, &format!("thing {}", day % 13))
+                    .unwrap();
+            }
+            if day % 11 == 0 {
+                store
+                    .forget_receptacle(&h, &format!("box {}", day % 4))
+                    .unwrap();
+            }
+            let c = store.connection();
+            let kept: (i64, i64) = c
+                .query_row("SELECT rows, bytes FROM homes WHERE name = 'h'", [], |r| {
+                    Ok((r.get(0)?, r.get(1)?))
+                })
+                .unwrap();
+            let counted: (i64, i64) = c
+                .query_row(
+                    concat!(
+                        "SELECT count(*), coalesce(sum(",
+                        row_bytes!(),
+                        "), 0) FROM memories"
+                    ),
+                    [],
+                    |r| Ok((r.get(0)?, r.get(1)?)),
+                )
+                .unwrap();
+            assert_eq!(kept, counted, "day {day}");
+            assert!(kept.0 <= 25 && kept.1 <= 600, "day {day}: {kept:?}");
+            let stale: i64 = c
+                .query_row(
+                    "SELECT count(*) FROM memories m JOIN receptacles r
+                     ON r.home_id = m.home_id AND r.key = m.receptacle_key
+                     WHERE r.name <> m.receptacle",
+                    [],
+                    |r| r.get(0),
+                )
+                .unwrap();
+            assert_eq!(stale, 0, "day {day}: rows show an old receptacle name");
+        }
+        assert!(store.summary(&h).unwrap().unwrap().evicted > 0);
+    }
+
+    #[test]
+    fn a_forgotten_home_leaves_nothing_behind() {
+        let store = HomeStore::in_memory().unwrap();
+        let (a, b) = (HomeName::new("a").unwrap(), HomeName::new("b").unwrap());
+        for h in [&a, &b] {
+            store
+                .record_view(h, &[("shelf".into(), vec!["mug".into()])], 1)
+                .unwrap();
+        }
+        assert!(store.forget_home(&b).unwrap());
+        let c = store.connection();
+        let left: (i64, i64) = c
+            .query_row(
+                "SELECT (SELECT count(*) FROM receptacles), (SELECT count(*) FROM memories)",
+                [],
+                |r| Ok((r.get(0)?, r.get(1)?)),
+            )
+            .unwrap();
+        assert_eq!(left, (1, 1), "only a's receptacle and row are left");
+        drop(c);
+        // A home made after is not given the forgotten one's id, nor its memories.
+        let new = HomeName::new("c").unwrap();
+        store.record_view(&new, &[], 2).unwrap();
+        assert!(store.remembered(&new).unwrap().is_empty());
+        let ids: Vec<i64> = store
+            .connection()
+            .prepare("SELECT id FROM homes ORDER BY id")
+            .unwrap()
+            .query_map([], |r| r.get(0))
+            .unwrap()
+            .collect::<Result<_, _>>()
+            .unwrap();
+        assert_eq!(ids, vec![1, 3]);
+    }
+
+    #[test]
+    fn the_store_is_shared_between_threads() {
+        fn shared<T: Send + Sync>() {}
+        shared::<HomeStore>();
+    }
+}

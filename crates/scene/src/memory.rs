@@ -1,0 +1,82 @@
+//! What a home remembers of where things were: the input that placement for a home
+//! adds to today's scene. Kept by `consor-home`, read by the evidence placement.
+
+use serde::{Deserialize, Serialize};
+
+/// How a remembered location became known, from the weakest to the strongest.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Source {
+    /// consor placed it there (with a probability), and nobody has said otherwise.
+    Placed,
+    /// It was seen there in a scene.
+    Seen,
+    /// A person said it goes there (a correction, or a confirmation of a placement).
+    Corrected,
+}
+
+impl Source {
+    /// Its name in JSON and in the store.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Source::Placed => "placed",
+            Source::Seen => "seen",
+            Source::Corrected => "corrected",
+        }
+    }
+
+    /// The source named `name` (`placed`, `seen`, `corrected`).
+    pub fn parse(name: &str) -> Option<Source> {
+        match name {
+            "placed" => Some(Source::Placed),
+            "seen" => Some(Source::Seen),
+            "corrected" => Some(Source::Corrected),
+            _ => None,
+        }
+    }
+}
+
+/// One remembered location: an object in a receptacle, since when, and how it is known.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Remembered {
+    /// The object's name as last given.
+    pub object: String,
+    /// The receptacle's name as last given.
+    pub receptacle: String,
+    /// How it became known.
+    pub source: Source,
+    /// consor's probability, for [`Source::Placed`].
+    pub probability: Option<f64>,
+    /// When it was last seen, placed or corrected there (Unix seconds).
+    pub at: i64,
+}
+
+/// The key names are matched by: trimmed, lower case, inner white space one space.
+/// "Top  Drawer" and "top drawer" are one receptacle of a home.
+pub fn name_key(name: &str) -> String {
+    name.split_whitespace()
+        .map(str::to_lowercase)
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_match_whatever_their_case_and_spacing() {
+        assert_eq!(name_key("  Top   Drawer "), "top drawer");
+        assert_eq!(name_key("Oat milk"), name_key("oat  MILK"));
+        assert_ne!(name_key("oat milk"), name_key("oatmilk"));
+    }
+
+    #[test]
+    fn sources_read_back_their_own_names() {
+        for s in [Source::Placed, Source::Seen, Source::Corrected] {
+            assert_eq!(Source::parse(s.as_str()), Some(s));
+        }
+        assert_eq!(Source::parse("guessed"), None);
+        assert!(Source::Corrected > Source::Seen && Source::Seen > Source::Placed);
+    }
+}
