@@ -150,8 +150,9 @@ pub struct MemoryCase {
 }
 
 /// Fits the memory features' weights beside fixed evidence logits (the same
-/// objective, ridge and solver as [`fit`]).
-pub fn fit_memory(groups: &[Group<MemoryCase>]) -> (MemoryFeatures, f64) {
+/// objective, ridge and solver as [`fit`]). Weights at `non_positive` may only lower a
+/// placement: one the fit makes positive is held at 0 and the rest fitted again.
+pub fn fit_memory(groups: &[Group<MemoryCase>], non_positive: &[usize]) -> (MemoryFeatures, f64) {
     let used = used(groups);
     let evaluate = |w: &[f64]| {
         let mut value = 0.0;
@@ -207,9 +208,19 @@ pub fn fit_memory(groups: &[Group<MemoryCase>]) -> (MemoryFeatures, f64) {
         improvement: 1e-10,
         gradient_norm: 1e-8,
     };
-    let free: Vec<usize> = (0..N_MEMORY).collect();
-    let (w, objective, _) = solver.maximize(vec![0.0; N_MEMORY], &free, evaluate);
-    (std::array::from_fn(|i| w[i]), objective)
+    let mut free: Vec<usize> = (0..N_MEMORY).collect();
+    loop {
+        let (w, objective, _) = solver.maximize(vec![0.0; N_MEMORY], &free, &evaluate);
+        let positive: Vec<usize> = non_positive
+            .iter()
+            .copied()
+            .filter(|i| free.contains(i) && w[*i] > 0.0)
+            .collect();
+        if positive.is_empty() {
+            return (std::array::from_fn(|i| w[i]), objective);
+        }
+        free.retain(|i| !positive.contains(i));
+    }
 }
 
 /// Damped Newton ascent with backtracking, shared by both fits: the direction solves

@@ -76,7 +76,13 @@ impl MemoryFeature {
         }
     }
 
-    fn index(self) -> usize {
+    /// The features whose weights may only lower a placement: a memory counts less the
+    /// older it is (the development scenes have no time in them to fit that from).
+    pub const OLDER_COUNTS_LESS: [MemoryFeature; 2] =
+        [MemoryFeature::SeenHereByAge, MemoryFeature::RecalledByAge];
+
+    /// Its position in a [`MemoryFeatures`] vector.
+    pub fn index(self) -> usize {
         MemoryFeature::ALL
             .iter()
             .position(|f| *f == self)

@@ -296,3 +296,122 @@ fn placer_rules(scene: &consor_scene::NamedScene) -> Vec<Option<String>> {
         .map(|r| r.map(|r| r.description))
         .collect()
 }
+
+/// A home's memory of a scene (every object seen where it is), `days` ago.
+fn seen(text: &str, days: i64) -> Vec<consor_scene::memory::Remembered> {
+    let scene = parse_named_scene(text, "test").unwrap();
+    scene
+        .receptacles()
+        .iter()
+        .flat_map(|r| {
+            r.objects.iter().map(|o| consor_scene::memory::Remembered {
+                object: o.clone(),
+                receptacle: r.name.clone(),
+                source: consor_scene::memory::Source::Seen,
+                probability: None,
+                at: NOW - days * 86_400,
+            })
+        })
+        .collect()
+}
+
+const NOW: i64 = 1_900_000_000;
+
+fn place_remembering(
+    text: &str,
+    memory: &[consor_scene::memory::Remembered],
+) -> (Vec<(String, String)>, consor_evidence::memory::HomePlacement) {
+    let scene = parse_named_scene(text, "test").unwrap();
+    let weights = Weights::shipped(vocabulary().model()).unwrap();
+    let memory_weights =
+        consor_evidence::memory::MemoryWeights::shipped(vocabulary().model()).unwrap();
+    let placer = EvidencePlacer {
+        vocabulary: vocabulary(),
+        affinity: affinity(),
+        weights: &weights,
+        leave_own_category_out: false,
+    };
+    let placed = placer
+        .place_remembering(&scene, memory, NOW, &memory_weights)
+        .unwrap();
+    let names = scene
+        .table()
+        .iter()
+        .zip(&placed.placement.choices)
+        .map(|(o, c)| (o.clone(), scene.receptacles()[c.receptacle].name.clone()))
+        .collect();
+    (names, placed)
+}
+
+#[test]
+fn an_emptied_receptacle_takes_what_it_was_seen_holding() {
+    let yesterday = r#"{"scene": {
+        "bin A": ["ibuprofen", "bandages", "thermometer"],
+        "bin B": ["batteries", "duct tape", "screwdriver"],
+        "bin C": ["crayons", "glue stick", "construction paper"],
+        "table": []}}"#;
+    // Today bin A is empty (its things are in use): only memory says what it is for.
+    let today = r#"{"scene": {
+        "bin A": [],
+        "bin B": ["batteries", "duct tape", "screwdriver"],
+        "bin C": ["crayons", "glue stick", "construction paper"],
+        "table": ["antiseptic cream", "allen key", "watercolour paints"]}}"#;
+    let (placed, home) = place_remembering(today, &seen(yesterday, 1));
+    let to = |o: &str| placed.iter().find(|p| p.0 == o).unwrap().1.clone();
+    assert_eq!(to("antiseptic cream"), "bin A", "{placed:?}");
+    assert_eq!(to("allen key"), "bin B", "{placed:?}");
+    assert_eq!(to("watercolour paints"), "bin C", "{placed:?}");
+    let t = home.recall.scene.table().iter().position(|o| o == "antiseptic cream");
+    let rests = home.rests_on[t.unwrap()].as_ref().expect("rests on memory");
+    assert_eq!(rests.receptacle, "bin A");
+    assert!(home.rests_on[1].is_none(), "bin B is in view: {:?}", home.rests_on);
+}
+
+#[test]
+fn with_nothing_remembered_placement_is_exactly_what_it_is_without_a_home() {
+    let text = r#"{"scene": {
+        "top drawer": ["fork", "spoon"],
+        "pantry shelf": ["rice", "lentils"],
+        "spice rack": [],
+        "table": ["butter knife", "quinoa", "paprika"]}}"#;
+    let scene = parse_named_scene(text, "test").unwrap();
+    let weights = Weights::shipped(vocabulary().model()).unwrap();
+    let placer = EvidencePlacer {
+        vocabulary: vocabulary(),
+        affinity: affinity(),
+        weights: &weights,
+        leave_own_category_out: false,
+    };
+    let alone = placer.place_with_rules(&scene).unwrap();
+    let (_, home) = place_remembering(text, &[]);
+    assert_eq!(home.placement.choices, alone.choices);
+    assert_eq!(home.placement.rules, alone.rules);
+    assert!(home.rests_on.iter().all(Option::is_none));
+}
+
+#[test]
+fn a_correction_decides_where_the_object_goes_next_time_and_todays_view_wins() {
+    let text = r#"{"scene": {
+        "door shelf": ["ketchup", "mustard"],
+        "main shelf": ["cheddar", "yogurt"],
+        "table": ["oat milk"]}}"#;
+    let correction = consor_scene::memory::Remembered {
+        object: "Oat Milk".into(),
+        receptacle: "door shelf".into(),
+        source: consor_scene::memory::Source::Corrected,
+        probability: None,
+        at: NOW - 5 * 86_400,
+    };
+    let (placed, home) = place_remembering(text, std::slice::from_ref(&correction));
+    assert_eq!(placed[0].1, "door shelf");
+    assert_eq!(home.rests_on[0].as_ref(), Some(&correction));
+    // Seen today in the main shelf, the yogurt's memory in the door shelf is not used.
+    let stale = consor_scene::memory::Remembered {
+        object: "yogurt".into(),
+        source: consor_scene::memory::Source::Seen,
+        ..correction
+    };
+    let (_, home) = place_remembering(text, &[stale]);
+    assert_eq!(home.recall.overridden, 1);
+    assert!(home.recall.added.iter().all(Vec::is_empty));
+}

@@ -5,8 +5,10 @@
 //! (today's view wins, corrections stay, placements move things) are what is
 //! measured. Per scene:
 //!
-//! - **emptied**: yesterday's view (1, 2, 7 or 30 days ago, in turn) is the whole
-//!   scene; today one receptacle that held something is empty (up to
+//! Memories are 1, 2, 7 or 30 days old, in turn by scene ("yesterday" below is that
+//! earlier day).
+//!
+//! - **emptied**: yesterday's view is the whole scene; today one receptacle that held something is empty (up to
 //!   [`EMPTIED_PER_SCENE`] copies a scene, one per receptacle);
 //! - **corrections**: the first half of the table is placed (no memory yet), its
 //!   mistakes corrected by a person, and a day later the second half is placed; beside
@@ -26,7 +28,7 @@ use crate::{ExperimentError, Observer};
 use consor_eval::household::{self, Scenario};
 use consor_evidence::fit::{self, Group, MemoryCase};
 use consor_evidence::memory::{
-    remembering_choices, MemoryFeatures, MemoryWeights, Recall, DAY, N_MEMORY,
+    remembering_choices, MemoryFeature, MemoryFeatures, MemoryWeights, Recall, DAY, N_MEMORY,
 };
 use consor_evidence::{Choice, EvidencePlacer, SceneFeatures, Weights};
 use consor_home::{HomeName, HomeStore};
@@ -264,7 +266,7 @@ impl Simulation<'_, '_> {
         }
         self.store
             .record_corrections(&corrected, &corrections, START)?;
-        let tomorrow = START + DAY as i64;
+        let tomorrow = START + AGES[origin % AGES.len()] * DAY as i64;
         for (setting, today) in [(Setting::SecondHalf, second), (Setting::BackOnTable, first)] {
             self.day(setting, Memory::None, origin, today.clone(), None)?;
             self.day(
@@ -301,8 +303,9 @@ impl Simulation<'_, '_> {
         let home = self.home()?;
         let yesterday_view: Vec<(String, Vec<String>)> =
             yesterday.into_iter().map(|r| (r.name, r.objects)).collect();
+        let age = AGES[origin % AGES.len()] * DAY as i64;
         self.store
-            .record_view(&home, &yesterday_view, START - DAY as i64)?;
+            .record_view(&home, &yesterday_view, START - age)?;
         self.day(Setting::Moved, Memory::None, origin, s.clone(), None)?;
         self.day(
             Setting::Moved,
@@ -329,7 +332,7 @@ impl Simulation<'_, '_> {
             Memory::Remembered,
             origin,
             back,
-            Some((&home, START + DAY as i64)),
+            Some((&home, START + age)),
         )
     }
 }
@@ -437,9 +440,17 @@ fn groups(
     out
 }
 
+/// The memory weights that may only lower a placement (the age terms).
+fn non_positive() -> Vec<usize> {
+    MemoryFeature::OLDER_COUNTS_LESS
+        .iter()
+        .map(|f| f.index())
+        .collect()
+}
+
 /// The memory weights fitted on every simulated day.
 pub fn fit_all(files: &[MemoryFile], weights: &Weights) -> MemoryFeatures {
-    fit::fit_memory(&groups(files, weights, |_| true)).0
+    fit::fit_memory(&groups(files, weights, |_| true), &non_positive()).0
 }
 
 /// Every file's rows, each day placed with memory weights fitted without its fold.
@@ -448,7 +459,7 @@ pub fn cross_validate(
     weights: &Weights,
 ) -> Result<Vec<MemoryScores>, ExperimentError> {
     let per_fold: Vec<MemoryFeatures> = (0..FOLDS)
-        .map(|k| fit::fit_memory(&groups(files, weights, |i| i % FOLDS != k)).0)
+        .map(|k| fit::fit_memory(&groups(files, weights, |i| i % FOLDS != k), &non_positive()).0)
         .collect();
     files
         .iter()
