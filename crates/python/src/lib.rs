@@ -3,17 +3,20 @@
 //! service's types and back (through serde: pythonize), releases the GIL while
 //! placing, and raises the service's errors as `consor.ConsorError` and its
 //! subclasses with the CLI's messages. `python/consor/__init__.pyi` documents the
-//! Python API; `tests/test_consor.py` tests the built wheel.
+//! Python API; `tests/test_consor.py` and `tests/test_homes.py` test the built wheel.
 
+use consor_home::{HomeError, HomeName, HomeStore};
 use consor_knowledge::Knowledge;
 use consor_scene::named::limit_or_json;
 use consor_scene::{within_limits, NamedScene, Scene, SceneError as SceneFault};
+use consor_service::homes::{self, Corrections, Forget};
 use consor_service::{answers, Limits, ModelChoice, Placer, ServiceError};
 use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::PyString;
+use pyo3::types::{PyDict, PyString};
 use serde::de::DeserializeOwned;
+use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, OnceLock};
 
 create_exception!(
@@ -37,6 +40,13 @@ create_exception!(
     "An input past one of consor's limits (objects or receptacles of a scene, names \
      asked about at once)."
 );
+create_exception!(
+    consor,
+    HomeNotFoundError,
+    ConsorError,
+    "A home its store has never written (or has forgotten): raised by ``Placer.home`` \
+     and ``Placer.forget`` for an unknown name."
+);
 
 /// What text scenes are called in messages, as the CLI names a file ("<string>:1:5: …").
 const SOURCE: &str = "<string>";
@@ -47,6 +57,62 @@ fn service_error(e: ServiceError) -> PyErr {
         ServiceError::Limit(message) => LimitError::new_err(message),
         ServiceError::Scene(message) => SceneError::new_err(message),
         e => ConsorError::new_err(e.to_string()),
+    }
+}
+
+/// A home name as given, refused (a ConsorError) with the reason.
+fn home_name(name: &str) -> PyResult<HomeName> {
+    HomeName::new(name).map_err(|e| service_error(e.into()))
+}
+
+/// The error for a home its store does not hold, with the CLI's message.
+fn not_found(home: &HomeName) -> PyErr {
+    HomeNotFoundError::new_err(format!("no home is called {home}"))
+}
+
+/// How many home stores one Placer (or the module functions) keeps open.
+const OPEN_STORES: usize = 8;
+
+/// The home stores opened so far, by absolute path: each opened once (one SQLite
+/// connection, shared by the threads) and kept, the least recently used closed past
+/// [`OPEN_STORES`] (once no call still uses it).
+struct Stores(Mutex<Vec<(PathBuf, Arc<HomeStore>)>>);
+
+impl Stores {
+    const fn new() -> Stores {
+        Stores(Mutex::new(Vec::new()))
+    }
+
+    /// The store at `path` (default: [`HomeStore::default_path`], read now), opened on
+    /// first use. Call it with the GIL released: opening may create and migrate a file.
+    fn get(&self, path: Option<&Path>) -> Result<Arc<HomeStore>, ServiceError> {
+        let path = match path {
+            Some(p) => p.to_path_buf(),
+            None => HomeStore::default_path().ok_or(HomeError::NoDataFolder)?,
+        };
+        if path.as_os_str().is_empty() {
+            return Err(ServiceError::Unprocessable(
+                "the home store's path is empty".into(),
+            ));
+        }
+        // Keyed by the absolute path, so that a relative one still names the same file
+        // after the working folder changes.
+        let path = std::path::absolute(&path)
+            .map_err(|e| ServiceError::Home(format!("{}: {e}", path.display())))?;
+        let mut open = self.0.lock().unwrap_or_else(|p| p.into_inner());
+        if let Some(i) = open.iter().position(|(p, _)| *p == path) {
+            let entry = open.remove(i);
+            let store = entry.1.clone();
+            open.push(entry);
+            return Ok(store);
+        }
+        // Opened under the lock: two threads asking for a new path open it once.
+        let store = Arc::new(HomeStore::open(&path)?);
+        if open.len() >= OPEN_STORES {
+            open.remove(0);
+        }
+        open.push((path, store.clone()));
+        Ok(store)
     }
 }
 
@@ -110,6 +176,7 @@ fn to_python<'py>(py: Python<'py>, value: &impl serde::Serialize) -> PyResult<Bo
 #[pyclass(frozen, name = "Placer", module = "consor")]
 struct PyPlacer {
     placer: Arc<Placer>,
+    stores: Stores,
 }
 
 #[pymethods]
@@ -123,6 +190,7 @@ impl PyPlacer {
             .map_err(service_error)?;
         Ok(PyPlacer {
             placer: Arc::new(placer),
+            stores: Stores::new(),
         })
     }
 
@@ -134,15 +202,130 @@ impl PyPlacer {
     /// With ``ask_below``, objects whose probability is under it stay on the table and
     /// are asked about in ``ask`` instead.
     ///
+    /// With ``home`` (its name: ASCII letters, digits, ``-``, ``_`` and ``.``, at most
+    /// 64), the scene is placed with what that home remembers (consor-evidence only),
+    /// then today's view and the placements are remembered, as ``consor arrange --home``
+    /// does: the answer gains ``home`` (``name``, ``recalled``, ``overridden``,
+    /// ``evicted``) and each placement that rests on a memory its ``remembered``.
+    /// ``store`` is the path of the home store (SQLite; default
+    /// ``$CONSOR_DATA/homes.sqlite``, else ``consor/homes.sqlite`` in the XDG data
+    /// folder), opened once by this Placer and kept.
+    ///
     /// Raises SceneError for a scene that cannot be read or placed, LimitError past
-    /// 500 objects or 128 receptacles, ConsorError for a bad ``ask_below``.
-    #[pyo3(signature = (scene, *, ask_below = None))]
+    /// 500 objects or 128 receptacles, ConsorError for a bad ``ask_below``, a bad home
+    /// name, a ``store`` without a ``home``, a store that cannot be opened.
+    #[pyo3(signature = (scene, *, ask_below = None, home = None, store = None))]
     fn arrange<'py>(
         &self,
         scene: &Bound<'py, PyAny>,
         ask_below: Option<f64>,
+        home: Option<&str>,
+        store: Option<PathBuf>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        arrange_with(&self.placer, scene, ask_below)
+        arrange_with(&self.placer, &self.stores, scene, ask_below, home, store)
+    }
+
+    /// What the home ``name`` remembers: the ``consor home show --json`` object
+    /// (``name``, ``created``, ``updated``, ``receptacles``, each with its ``name``,
+    /// ``last_seen``, ``objects`` (``object``, ``source``, ``probability``, ``at``) and
+    /// ``rule``; ``evicted``, ``limits``, ``bytes``). Times are Unix seconds; a
+    /// ``source`` is ``"seen"``, ``"placed"`` (by consor) or ``"corrected"`` (by a
+    /// person). ``store`` is as for ``arrange``.
+    ///
+    /// Raises HomeNotFoundError for a home never written, ConsorError for a bad home
+    /// name or a store that cannot be opened.
+    #[pyo3(signature = (name, *, store = None))]
+    fn home<'py>(
+        &self,
+        py: Python<'py>,
+        name: &str,
+        store: Option<PathBuf>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let home = home_name(name)?;
+        let view = py
+            .detach(|| {
+                let store = self.stores.get(store.as_deref())?;
+                self.placer.home_view(&store, &home)
+            })
+            .map_err(service_error)?
+            .ok_or_else(|| not_found(&home))?;
+        to_python(py, &view)
+    }
+
+    /// A person's corrections of the home ``name``, as by ``consor home correct``: each
+    /// object of ``corrections`` (object name → receptacle name) is remembered in that
+    /// receptacle and nowhere else; corrections weigh most in the home's next
+    /// arrangements. A home never written is made. Returns ``home``, ``changed``
+    /// (memories written or removed) and ``evicted`` (memories dropped by the home's
+    /// limits). ``store`` is as for ``arrange``.
+    ///
+    /// Raises ConsorError for a bad home name, no corrections, a name that is not a
+    /// string, an empty or over-long object or receptacle name, a store that cannot be
+    /// opened.
+    #[pyo3(signature = (name, corrections, *, store = None))]
+    fn correct<'py>(
+        &self,
+        py: Python<'py>,
+        name: &str,
+        corrections: &Bound<'py, PyAny>,
+        store: Option<PathBuf>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let home = home_name(name)?;
+        // Read by the service's own serde type, in the dict's order.
+        let wrapped = PyDict::new(py);
+        wrapped.set_item("corrections", corrections)?;
+        let corrections: Corrections = pythonize::depythonize(wrapped.as_any())
+            .map_err(|e| ConsorError::new_err(format!("corrections: {e}")))?;
+        if corrections.corrections.is_empty() {
+            return Err(ConsorError::new_err(
+                "no corrections given: pass {object: receptacle}",
+            ));
+        }
+        let updated = py
+            .detach(|| {
+                let store = self.stores.get(store.as_deref())?;
+                homes::correct(&store, &home, &corrections, homes::now())
+            })
+            .map_err(service_error)?;
+        to_python(py, &updated)
+    }
+
+    /// Forgets what the home ``name`` remembers, as by ``consor home forget``: all of
+    /// it, or only the ``receptacle`` and what it is remembered to hold, or only the
+    /// ``object``, wherever it is remembered. Returns ``home``, ``forgot`` (``"home"``,
+    /// ``"receptacle"`` or ``"object"``), ``name`` (the receptacle or object; None for
+    /// the home) and ``removed`` (memories removed). ``store`` is as for ``arrange``.
+    ///
+    /// Raises HomeNotFoundError for a home never written, ConsorError for a bad home
+    /// name, both ``receptacle`` and ``object``, a store that cannot be opened.
+    #[pyo3(signature = (name, *, receptacle = None, object = None, store = None))]
+    fn forget<'py>(
+        &self,
+        py: Python<'py>,
+        name: &str,
+        receptacle: Option<String>,
+        object: Option<String>,
+        store: Option<PathBuf>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let home = home_name(name)?;
+        let what = match (receptacle, object) {
+            (Some(_), Some(_)) => {
+                return Err(ConsorError::new_err(
+                    "forget one receptacle or one object at a time, not both",
+                ))
+            }
+            (Some(r), None) => Forget::Receptacle(r),
+            (None, Some(o)) => Forget::Object(o),
+            (None, None) => Forget::Home,
+        };
+        let forgotten = py
+            .detach(|| {
+                let store = self.stores.get(store.as_deref())?;
+                homes::forget(&store, &home, &what)
+            })
+            .map_err(service_error)?
+            .ok_or_else(|| not_found(&home))?;
+        to_python(py, &forgotten)
     }
 
     /// What consor knows or infers about each name: the ``consor knowledge --json``
@@ -188,13 +371,28 @@ impl PyPlacer {
 
 fn arrange_with<'py>(
     placer: &Placer,
+    stores: &Stores,
     scene: &Bound<'py, PyAny>,
     ask_below: Option<f64>,
+    home: Option<&str>,
+    store: Option<PathBuf>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let py = scene.py();
+    let home = home.map(home_name).transpose()?;
+    if home.is_none() && store.is_some() {
+        return Err(ConsorError::new_err(
+            "a home store is read only for a home: give home= with store=",
+        ));
+    }
     let scene: NamedScene = read(scene, placer.limits())?;
     let arranged = py
-        .detach(|| placer.arrange(&scene, ask_below))
+        .detach(|| match &home {
+            None => placer.arrange(&scene, ask_below),
+            Some(home) => {
+                let store = stores.get(store.as_deref())?;
+                placer.arrange_for_home(&scene, ask_below, &store, home, homes::now())
+            }
+        })
         .map_err(service_error)?;
     to_python(py, &arranged)
 }
@@ -243,13 +441,22 @@ fn default_placer(py: Python<'_>) -> PyResult<Arc<Placer>> {
     .map_err(service_error)
 }
 
-/// ``Placer().arrange(scene, ask_below=...)`` with a default Placer (consor-evidence)
-/// made on first use and shared by every later call.
+/// The home stores of the module functions (the default Placer's).
+static DEFAULT_STORES: Stores = Stores::new();
+
+/// ``Placer().arrange(scene, ask_below=..., home=..., store=...)`` with a default
+/// Placer (consor-evidence) made on first use and shared by every later call, as are
+/// the home stores it opens.
 #[pyfunction]
-#[pyo3(signature = (scene, *, ask_below = None))]
-fn arrange<'py>(scene: &Bound<'py, PyAny>, ask_below: Option<f64>) -> PyResult<Bound<'py, PyAny>> {
+#[pyo3(signature = (scene, *, ask_below = None, home = None, store = None))]
+fn arrange<'py>(
+    scene: &Bound<'py, PyAny>,
+    ask_below: Option<f64>,
+    home: Option<&str>,
+    store: Option<PathBuf>,
+) -> PyResult<Bound<'py, PyAny>> {
     let placer = default_placer(scene.py())?;
-    arrange_with(&placer, scene, ask_below)
+    arrange_with(&placer, &DEFAULT_STORES, scene, ask_below, home, store)
 }
 
 /// ``Placer().knowledge(names)`` with the default Placer.
@@ -303,6 +510,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ConsorError", py.get_type::<ConsorError>())?;
     m.add("SceneError", scene_error)?;
     m.add("LimitError", py.get_type::<LimitError>())?;
+    m.add("HomeNotFoundError", py.get_type::<HomeNotFoundError>())?;
     m.add_class::<PyPlacer>()?;
     m.add_function(wrap_pyfunction!(arrange, m)?)?;
     m.add_function(wrap_pyfunction!(knowledge, m)?)?;

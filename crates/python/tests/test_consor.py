@@ -104,20 +104,34 @@ def is_typed_dict(node):
     )
 
 
+def not_required(annotation):
+    """`NotRequired[...]`: a key a total TypedDict may lack."""
+    return (
+        isinstance(annotation, ast.Subscript)
+        and getattr(annotation.value, "id", None) == "NotRequired"
+    )
+
+
 def stub_typed_dicts():
-    """Each TypedDict of the stub: its keys and whether every key is always there."""
+    """Each TypedDict of the stub: its keys and those always there (none when it is
+    total=False; all but the NotRequired ones otherwise)."""
     out = {}
     for node in stub_tree().body:
         if isinstance(node, ast.ClassDef) and is_typed_dict(node):
-            keys = {n.target.id for n in node.body if isinstance(n, ast.AnnAssign)}
+            fields = [n for n in node.body if isinstance(n, ast.AnnAssign)]
+            keys = {n.target.id for n in fields}
             total = not any(
                 k.arg == "total" and getattr(k.value, "value", True) is False
                 for k in node.keywords
             )
-            out[node.name] = (keys, total)
+            required = {
+                n.target.id for n in fields if total and not not_required(n.annotation)
+            }
+            out[node.name] = (keys, required)
         elif is_typed_dict(node):
             fields = node.value.args[1]
-            out[node.targets[0].id] = ({k.value for k in fields.keys}, True)
+            keys = {k.value for k in fields.keys}
+            out[node.targets[0].id] = (keys, keys)
     return out
 
 
@@ -135,8 +149,9 @@ def stub_docstrings():
 def test_docstrings_match_the_stubs():
     docs = stub_docstrings()
     expected = {
-        "ConsorError", "SceneError", "LimitError", "Placer", "Placer.method",
-        "Placer.arrange", "Placer.knowledge", "arrange", "knowledge", "schemas",
+        "ConsorError", "SceneError", "LimitError", "HomeNotFoundError", "Placer",
+        "Placer.method", "Placer.arrange", "Placer.knowledge", "Placer.home",
+        "Placer.correct", "Placer.forget", "arrange", "knowledge", "schemas",
         "scene_edit_distance",
     }
     assert set(docs) == expected
@@ -154,20 +169,19 @@ def test_docstrings_match_the_stubs():
 
 def test_everything_the_stub_declares_is_exported():
     assert set(consor.__all__) == set(stub_docstrings()) - {
-        "Placer.method", "Placer.arrange", "Placer.knowledge",
+        "Placer.method", "Placer.arrange", "Placer.knowledge", "Placer.home",
+        "Placer.correct", "Placer.forget",
     } | {"__version__"}
 
 
 def check_shape(value, name, typed):
-    """`value` has the keys of TypedDict `name`: all of them when it is total, none
-    other in any case."""
-    keys, total = typed[name]
+    """`value` has the keys of TypedDict `name`: every required one, none other."""
+    keys, required = typed[name]
     assert set(value) <= keys, (name, set(value) - keys)
-    if total:
-        assert set(value) == keys, (name, keys - set(value))
+    assert required <= set(value), (name, required - set(value))
 
 
-def test_the_stub_types_name_the_returned_keys(placer):
+def test_the_stub_types_name_the_returned_keys(placer, tmp_path):
     typed = stub_typed_dicts()
     arranged = placer.arrange(OFFICE.read_text(encoding="utf-8"), ask_below=0.9)
     check_shape(arranged, "Arrangement", typed)
@@ -191,6 +205,36 @@ def test_the_stub_types_name_the_returned_keys(placer):
         for item in items:
             check_shape(item, name, typed)
     check_shape(consor.schemas(["Apple", "Book"]), "SchemaGoals", typed)
+    # homes: an arrangement with its note and a remembered placement, the view, an
+    # update and what was forgotten
+    store = tmp_path / "homes.sqlite"
+    scene = json.loads(KITCHEN.read_text(encoding="utf-8"))
+    placer.arrange(scene, home="kitchen", store=store)
+    scene["scene"]["fridge shelf"] = []
+    remembering = placer.arrange(scene, home="kitchen", store=store)
+    check_shape(remembering, "Arrangement", typed)
+    check_shape(remembering["home"], "HomeNote", typed)
+    assert any("remembered" in p for p in remembering["placements"])
+    for p in remembering["placements"]:
+        check_shape(p, "Placement", typed)
+    updated = placer.correct("kitchen", {"oat milk": "door shelf"}, store=store)
+    check_shape(updated, "Updated", typed)
+    view = placer.home("kitchen", store=store)
+    check_shape(view, "HomeView", typed)
+    check_shape(view["limits"], "HomeLimits", typed)
+    for r in view["receptacles"]:
+        check_shape(r, "ReceptacleView", typed)
+        for o in r["objects"]:
+            check_shape(o, "RememberedObject", typed)
+    sources = {o["source"] for r in view["receptacles"] for o in r["objects"]}
+    assert sources == {"seen", "placed", "corrected"}
+    assert any(r["rule"] is not None for r in view["receptacles"])
+    assert any(o["probability"] is not None for r in view["receptacles"] for o in r["objects"])
+    for forgotten in (
+        placer.forget("kitchen", object="rice", store=store),
+        placer.forget("kitchen", store=store),
+    ):
+        check_shape(forgotten, "Forgotten", typed)
 
 
 # --- arrange: the CLI's JSON, either key style ------------------------------------
@@ -274,6 +318,8 @@ def test_error_classes_are_one_family():
     assert issubclass(consor.SceneError, consor.ConsorError)
     assert issubclass(consor.LimitError, consor.ConsorError)
     assert not issubclass(consor.LimitError, consor.SceneError)
+    assert issubclass(consor.HomeNotFoundError, consor.ConsorError)
+    assert not issubclass(consor.HomeNotFoundError, consor.SceneError)
 
 
 def test_malformed_text_gives_the_position_and_the_cli_message(placer):

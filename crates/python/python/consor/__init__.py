@@ -9,6 +9,7 @@ docs/python.md in the repository for a guide.
 
 from ._native import (
     ConsorError,
+    HomeNotFoundError,
     LimitError,
     Placer,
     SceneError,
@@ -21,6 +22,7 @@ from ._native import (
 
 __all__ = [
     "ConsorError",
+    "HomeNotFoundError",
     "LimitError",
     "Placer",
     "SceneError",

@@ -6,13 +6,14 @@ the rest. Every function here returns what the ``consor`` CLI prints with ``--js
 as Python dicts and lists.
 """
 
+import os
 import sys
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Union
 
 if sys.version_info >= (3, 11):
-    from typing import Literal, TypedDict
+    from typing import Literal, NotRequired, TypedDict
 else:  # typing_extensions ships with type checkers; nothing imports it at run time
-    from typing_extensions import Literal, TypedDict
+    from typing_extensions import Literal, NotRequired, TypedDict
 
 __version__: str
 """The version of the consor crates this package was built from."""
@@ -31,6 +32,9 @@ ModelName = Literal["consor-evidence", "consor-open", "consor-benchmark"]
 Container = Union[str, int]
 """A receptacle: its name in a named scene, its number in a published-style one."""
 
+StorePath = Union[str, "os.PathLike[str]"]
+"""The path of a home store (one SQLite file holding any number of homes)."""
+
 class RunnerUp(TypedDict, total=False):
     container: Container
     probability: float
@@ -44,6 +48,9 @@ class Placement(TypedDict, total=False):
     runner_up: Optional[RunnerUp]
     because: List[str]
     principle: str
+    remembered: str
+    """Only for a home, when the placement rests on a memory, in words: "remembered:
+    the oat milk was in the door shelf on 12-17"."""
 
 class Question(TypedDict):
     object: str
@@ -58,6 +65,62 @@ class Arrangement(TypedDict):
     ask: List[Question]
     rules: Dict[str, str]
     method: str
+    home: NotRequired[HomeNote]
+    """Only with ``home=``."""
+
+class HomeNote(TypedDict):
+    name: str
+    recalled: int
+    """Remembered objects counted as examples of receptacles in view, or as the table
+    objects' own past places."""
+    overridden: int
+    """Memories not used because today's view shows the object elsewhere (today's view
+    wins; they are forgotten)."""
+    evicted: int
+    """Memories dropped by the home's limits in this update (the oldest first)."""
+
+class RememberedObject(TypedDict):
+    object: str
+    source: Literal["seen", "placed", "corrected"]
+    probability: Optional[float]
+    """consor's probability, for ``"placed"``."""
+    at: int
+    """When it was last seen, placed or corrected there (Unix seconds)."""
+
+class ReceptacleView(TypedDict):
+    name: str
+    last_seen: Optional[int]
+    """When it was last in view (Unix seconds); None when only placed into."""
+    objects: List[RememberedObject]
+    rule: Optional[str]
+    """What it holds, inferred from its remembered objects; None when it holds nothing."""
+
+class HomeLimits(TypedDict):
+    receptacles: int
+    objects: int
+    bytes: int
+
+class HomeView(TypedDict):
+    name: str
+    created: int
+    updated: int
+    receptacles: List[ReceptacleView]
+    evicted: int
+    """Memories the limits have dropped since the home was made."""
+    limits: HomeLimits
+    bytes: int
+    """Bytes of names it keeps, against ``limits["bytes"]``."""
+
+class Updated(TypedDict):
+    home: str
+    changed: int
+    evicted: int
+
+class Forgotten(TypedDict):
+    home: str
+    forgot: Literal["home", "receptacle", "object"]
+    name: Optional[str]
+    removed: int
 
 class Synset(TypedDict):
     name: str
@@ -129,6 +192,10 @@ class LimitError(ConsorError):
     """An input past one of consor's limits (objects or receptacles of a scene, names
     asked about at once)."""
 
+class HomeNotFoundError(ConsorError):
+    """A home its store has never written (or has forgotten): raised by
+    ``Placer.home`` and ``Placer.forget`` for an unknown name."""
+
 class Placer:
     """A model loaded once, shared by every thread that places with it.
 
@@ -148,7 +215,14 @@ class Placer:
     @property
     def method(self) -> str:
         """Which model places scenes, in words (the ``method`` of every arrangement)."""
-    def arrange(self, scene: Scene, *, ask_below: Optional[float] = None) -> Arrangement:
+    def arrange(
+        self,
+        scene: Scene,
+        *,
+        ask_below: Optional[float] = None,
+        home: Optional[str] = None,
+        store: Optional[StorePath] = None,
+    ) -> Arrangement:
         """Puts every table object of ``scene`` away.
 
         Returns the ``consor arrange --json`` object: the arranged scene (``objects``,
@@ -157,8 +231,60 @@ class Placer:
         With ``ask_below``, objects whose probability is under it stay on the table and
         are asked about in ``ask`` instead.
 
+        With ``home`` (its name: ASCII letters, digits, ``-``, ``_`` and ``.``, at most
+        64), the scene is placed with what that home remembers (consor-evidence only),
+        then today's view and the placements are remembered, as ``consor arrange --home``
+        does: the answer gains ``home`` (``name``, ``recalled``, ``overridden``,
+        ``evicted``) and each placement that rests on a memory its ``remembered``.
+        ``store`` is the path of the home store (SQLite; default
+        ``$CONSOR_DATA/homes.sqlite``, else ``consor/homes.sqlite`` in the XDG data
+        folder), opened once by this Placer and kept.
+
         Raises SceneError for a scene that cannot be read or placed, LimitError past
-        500 objects or 128 receptacles, ConsorError for a bad ``ask_below``.
+        500 objects or 128 receptacles, ConsorError for a bad ``ask_below``, a bad home
+        name, a ``store`` without a ``home``, a store that cannot be opened.
+        """
+    def home(self, name: str, *, store: Optional[StorePath] = None) -> HomeView:
+        """What the home ``name`` remembers: the ``consor home show --json`` object
+        (``name``, ``created``, ``updated``, ``receptacles``, each with its ``name``,
+        ``last_seen``, ``objects`` (``object``, ``source``, ``probability``, ``at``) and
+        ``rule``; ``evicted``, ``limits``, ``bytes``). Times are Unix seconds; a
+        ``source`` is ``"seen"``, ``"placed"`` (by consor) or ``"corrected"`` (by a
+        person). ``store`` is as for ``arrange``.
+
+        Raises HomeNotFoundError for a home never written, ConsorError for a bad home
+        name or a store that cannot be opened.
+        """
+    def correct(
+        self, name: str, corrections: Mapping[str, str], *, store: Optional[StorePath] = None
+    ) -> Updated:
+        """A person's corrections of the home ``name``, as by ``consor home correct``: each
+        object of ``corrections`` (object name → receptacle name) is remembered in that
+        receptacle and nowhere else; corrections weigh most in the home's next
+        arrangements. A home never written is made. Returns ``home``, ``changed``
+        (memories written or removed) and ``evicted`` (memories dropped by the home's
+        limits). ``store`` is as for ``arrange``.
+
+        Raises ConsorError for a bad home name, no corrections, a name that is not a
+        string, an empty or over-long object or receptacle name, a store that cannot be
+        opened.
+        """
+    def forget(
+        self,
+        name: str,
+        *,
+        receptacle: Optional[str] = None,
+        object: Optional[str] = None,
+        store: Optional[StorePath] = None,
+    ) -> Forgotten:
+        """Forgets what the home ``name`` remembers, as by ``consor home forget``: all of
+        it, or only the ``receptacle`` and what it is remembered to hold, or only the
+        ``object``, wherever it is remembered. Returns ``home``, ``forgot`` (``"home"``,
+        ``"receptacle"`` or ``"object"``), ``name`` (the receptacle or object; None for
+        the home) and ``removed`` (memories removed). ``store`` is as for ``arrange``.
+
+        Raises HomeNotFoundError for a home never written, ConsorError for a bad home
+        name, both ``receptacle`` and ``object``, a store that cannot be opened.
         """
     def knowledge(self, names: Sequence[str]) -> List[KnowledgeEntry]:
         """What consor knows or infers about each name: the ``consor knowledge --json``
@@ -168,9 +294,16 @@ class Placer:
         Raises ConsorError for an empty or over-long name.
         """
 
-def arrange(scene: Scene, *, ask_below: Optional[float] = None) -> Arrangement:
-    """``Placer().arrange(scene, ask_below=...)`` with a default Placer (consor-evidence)
-    made on first use and shared by every later call."""
+def arrange(
+    scene: Scene,
+    *,
+    ask_below: Optional[float] = None,
+    home: Optional[str] = None,
+    store: Optional[StorePath] = None,
+) -> Arrangement:
+    """``Placer().arrange(scene, ask_below=..., home=..., store=...)`` with a default
+    Placer (consor-evidence) made on first use and shared by every later call, as are
+    the home stores it opens."""
 
 def knowledge(names: Sequence[str]) -> List[KnowledgeEntry]:
     """``Placer().knowledge(names)`` with the default Placer."""
