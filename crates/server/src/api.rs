@@ -1,11 +1,11 @@
 //! The routes, their request and answer types, and their errors.
 
-use crate::{metrics, openapi, page, AppState};
+use crate::{homes, metrics, openapi, page, AppState};
 use axum::error_handling::HandleErrorLayer;
 use axum::extract::{Request, State};
 use axum::http::{header, HeaderMap, Method, StatusCode, Uri};
 use axum::response::{IntoResponse, Response};
-use axum::routing::{get, post};
+use axum::routing::{delete, get, post};
 use axum::{Json, Router};
 use consor_knowledge::{user_text, Knowledge};
 use consor_scene::map::NotNull;
@@ -31,6 +31,9 @@ pub struct ApiError {
     pub column: Option<usize>,
     #[serde(skip)]
     status: StatusCode,
+    /// A 401's `WWW-Authenticate` challenge.
+    #[serde(skip)]
+    challenge: Option<String>,
 }
 
 impl ApiError {
@@ -41,6 +44,15 @@ impl ApiError {
             line: None,
             column: None,
             status,
+            challenge: None,
+        }
+    }
+
+    /// With a `WWW-Authenticate` challenge (a 401).
+    pub fn with_challenge(self, challenge: String) -> ApiError {
+        ApiError {
+            challenge: Some(challenge),
+            ..self
         }
     }
 
@@ -61,7 +73,17 @@ impl From<ServiceError> for ApiError {
 
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
-        (self.status, Json(self)).into_response()
+        let challenge = self
+            .challenge
+            .as_deref()
+            .and_then(|c| header::HeaderValue::from_str(c).ok());
+        let mut response = (self.status, Json(self)).into_response();
+        if let Some(challenge) = challenge {
+            response
+                .headers_mut()
+                .insert(header::WWW_AUTHENTICATE, challenge);
+        }
+        response
     }
 }
 
@@ -222,6 +244,20 @@ pub fn router(state: AppState) -> Router {
         .route("/v1/draw", post(draw))
         .route("/v1/health", get(health))
         .route("/v1/openapi.json", get(openapi::document))
+        .route(
+            "/v1/homes/{home}",
+            get(homes::show).delete(homes::forget_home),
+        )
+        .route("/v1/homes/{home}/arrange", post(homes::arrange))
+        .route("/v1/homes/{home}/corrections", post(homes::correct))
+        .route(
+            "/v1/homes/{home}/receptacles/{receptacle}",
+            delete(homes::forget_receptacle),
+        )
+        .route(
+            "/v1/homes/{home}/objects/{object}",
+            delete(homes::forget_object),
+        )
         .route("/", get(page::index))
         .route("/app.js", get(page::script))
         .route("/style.css", get(page::style))
@@ -314,6 +350,7 @@ fn parse<T: serde::de::DeserializeOwned>(body: &[u8], limits: Limits) -> Result<
             line: Some(line),
             column: Some(column),
             status: StatusCode::BAD_REQUEST,
+            challenge: None,
         }
     })?;
     // A scene inside the request stops being read where it passes a limit (422).
@@ -330,6 +367,7 @@ fn parse<T: serde::de::DeserializeOwned>(body: &[u8], limits: Limits) -> Result<
                 line: Some(e.line()),
                 column: Some(e.column().max(1)),
                 status: StatusCode::BAD_REQUEST,
+                challenge: None,
             },
             _ => ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, message),
         }
@@ -345,10 +383,10 @@ async fn read_json<T: serde::de::DeserializeOwned>(
 }
 
 /// A JSON route's answer.
-type Answer<T> = Result<Json<T>, ApiError>;
+pub(crate) type Answer<T> = Result<Json<T>, ApiError>;
 
 /// Reads a JSON request and answers it with `f` on the blocking pool ([`work`]).
-async fn answer<R, T>(
+pub(crate) async fn answer<R, T>(
     state: &AppState,
     request: Request,
     f: impl FnOnce(R) -> Result<T, ServiceError> + Send + 'static,
@@ -370,7 +408,7 @@ where
 }
 
 /// Runs CPU work on the blocking pool, one permit per scene placed at once.
-async fn work<T: Send + 'static>(
+pub(crate) async fn work<T: Send + 'static>(
     state: &AppState,
     f: impl FnOnce() -> Result<T, ServiceError> + Send + 'static,
 ) -> Result<T, ApiError> {
@@ -393,7 +431,7 @@ async fn work<T: Send + 'static>(
 /// them once.
 #[derive(utoipa::IntoResponses)]
 #[allow(dead_code)] // only the OpenAPI document is made from it
-enum RequestErrors {
+pub(crate) enum RequestErrors {
     #[response(status = 400, description = "Malformed JSON (line and column given)")]
     Malformed(ApiError),
     #[response(status = 408, description = "The request took longer than the timeout")]
@@ -431,7 +469,7 @@ pub async fn arrange(State(state): State<AppState>, request: Request) -> Answer<
 /// Refuses a request whose names new to the server would take more than `max` tokens
 /// to embed, before embedding any (embedding 500 new names of 200 characters took both
 /// cores for seconds): a lower bound first, then tokenizing only until `max` is passed.
-fn within_embedding_budget<'a>(
+pub(crate) fn within_embedding_budget<'a>(
     placer: &consor_service::Placer,
     names: impl Iterator<Item = &'a String>,
     max: usize,

@@ -4,6 +4,13 @@
 //!   `/v1/draw`, `/v1/health`, `/v1/openapi.json`), their errors (400 malformed JSON,
 //!   413 body too large, 422 a scene consor cannot take, 408 too slow, 503 busy) and
 //!   the web page's files at `/`;
+//! - [`homes`]: homes that remember, `/v1/homes/{home}` (`GET`, `DELETE`),
+//!   `/v1/homes/{home}/arrange`, `/v1/homes/{home}/corrections` and
+//!   `DELETE /v1/homes/{home}/receptacles/{receptacle}` and `.../objects/{object}`,
+//!   kept in a `consor_home::HomeStore` opened on the first home request; and who may
+//!   see a home: with a token file ([`homes::Tokens`]) a bearer token of the home or
+//!   `*` (401 without a known token, 403 with another home's), without one anyone but
+//!   only while the server listens on a loopback address (403 bound elsewhere);
 //! - [`metrics`]: `/metrics` in the Prometheus text format;
 //! - [`serve`]: the accept loop (header timeout, graceful shutdown on SIGINT/SIGTERM);
 //! - [`load`]: the load benchmark's clients, good and hostile.
@@ -11,6 +18,7 @@
 //! Every request is answered by `consor_service`, the library the CLI calls too.
 
 pub mod api;
+pub mod homes;
 pub mod load;
 pub mod metrics;
 pub mod openapi;
@@ -44,6 +52,8 @@ pub struct ServerConfig {
     /// (422 beyond, before any is embedded): what a request can cost, bounded before
     /// it is paid.
     pub max_new_tokens: usize,
+    /// Homes that remember: the store, each home's limits, the tokens.
+    pub homes: homes::HomesConfig,
 }
 
 impl Default for ServerConfig {
@@ -56,6 +66,7 @@ impl Default for ServerConfig {
             concurrency: 256,
             workers: std::thread::available_parallelism().map_or(2, |n| n.get()),
             max_new_tokens: 8192,
+            homes: homes::HomesConfig::default(),
         }
     }
 }
@@ -74,6 +85,14 @@ pub enum ServerError {
     /// A setting cannot work.
     #[error("{0}")]
     Config(String),
+    /// The token file cannot be read or holds a line it cannot take.
+    #[error("token file {}: {message}", path.display())]
+    TokenFile {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What is wrong (with the line's number).
+        message: String,
+    },
 }
 
 /// What every request handler shares.
@@ -87,6 +106,11 @@ pub struct AppState {
     pub metrics: Arc<metrics::Metrics>,
     /// One permit per scene placed at once.
     pub workers: Arc<tokio::sync::Semaphore>,
+    /// The homes' store, opened on the first home request.
+    pub homes: Arc<homes::HomeSlot>,
+    /// Whether the listener is bound to a loopback address (set by [`serve`]): without
+    /// a token file the home routes answer only then.
+    pub loopback: bool,
 }
 
 impl AppState {
@@ -105,8 +129,16 @@ impl AppState {
                 "the body limit must be at least 1 byte".into(),
             ));
         }
+        let home_limits = config.homes.limits;
+        if home_limits.receptacles == 0 || home_limits.objects == 0 || home_limits.bytes == 0 {
+            return Err(ServerError::Config(
+                "a home's limits (receptacles, objects, bytes) must be at least 1".into(),
+            ));
+        }
         Ok(AppState {
             placer: Arc::new(placer),
+            homes: Arc::new(homes::HomeSlot::new(&config.homes)),
+            loopback: false,
             workers: Arc::new(tokio::sync::Semaphore::new(config.workers)),
             config: Arc::new(config),
             metrics: Arc::new(metrics::Metrics::new()),
@@ -125,17 +157,19 @@ pub async fn bind(addr: &str) -> Result<TcpListener, ServerError> {
 }
 
 /// Serves `state` on `listener` until `shutdown` resolves, then stops accepting and
-/// lets the requests in flight finish (at most 10 s).
+/// lets the requests in flight finish (at most 10 s). Whether the listener is bound to
+/// a loopback address sets [`AppState::loopback`].
 ///
 /// The accept loop is our own (hyper-util's connection builder and graceful shutdown)
 /// rather than `axum::serve`, which sets no timeout for reading a request's headers:
 /// a client sending them a byte at a time would hold its connection forever.
 pub async fn serve(
     listener: TcpListener,
-    state: AppState,
+    mut state: AppState,
     shutdown: impl Future<Output = ()>,
 ) -> std::io::Result<()> {
     use hyper_util::rt::{TokioIo, TokioTimer};
+    state.loopback = homes::is_loopback(listener.local_addr()?.ip());
     let header_timeout = state.config.header_timeout;
     let app = router(state);
     let graceful = hyper_util::server::graceful::GracefulShutdown::new();

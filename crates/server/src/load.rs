@@ -342,12 +342,29 @@ impl Connection {
         path: &str,
         body: impl AsRef<[u8]>,
     ) -> Result<(u16, Bytes), String> {
+        let (status, _, body) = self.send_with_headers(method, path, &[], body).await?;
+        Ok((status, body))
+    }
+
+    /// [`Connection::send`] with more headers (`authorization`, …); the answer's
+    /// headers too.
+    pub async fn send_with_headers(
+        &mut self,
+        method: &str,
+        path: &str,
+        headers: &[(&str, &str)],
+        body: impl AsRef<[u8]>,
+    ) -> Result<(u16, hyper::HeaderMap, Bytes), String> {
         self.sender.ready().await.map_err(|e| e.to_string())?;
-        let request = hyper::Request::builder()
+        let mut request = hyper::Request::builder()
             .method(method)
             .uri(path)
             .header("host", self.addr.to_string())
-            .header("content-type", "application/json")
+            .header("content-type", "application/json");
+        for (name, value) in headers {
+            request = request.header(*name, *value);
+        }
+        let request = request
             .body(Full::new(Bytes::copy_from_slice(body.as_ref())))
             .map_err(|e| e.to_string())?;
         let response = self
@@ -356,13 +373,14 @@ impl Connection {
             .await
             .map_err(|e| e.to_string())?;
         let status = response.status().as_u16();
+        let headers = response.headers().clone();
         let body = response
             .into_body()
             .collect()
             .await
             .map_err(|e| e.to_string())?
             .to_bytes();
-        Ok((status, body))
+        Ok((status, headers, body))
     }
 }
 

@@ -1,6 +1,6 @@
 //! `/v1/openapi.json`, generated from the route annotations and types (utoipa).
 
-use crate::api;
+use crate::{api, homes};
 use axum::Json;
 use utoipa::OpenApi;
 
@@ -10,7 +10,19 @@ use utoipa::OpenApi;
         title = "consor",
         description = "Put objects away the way a household already organizes its things: the scene's placed objects say how; consor places the rest."
     ),
-    paths(api::arrange, api::knowledge, api::schemas, api::draw, api::health),
+    paths(
+        api::arrange,
+        api::knowledge,
+        api::schemas,
+        api::draw,
+        api::health,
+        homes::arrange,
+        homes::correct,
+        homes::show,
+        homes::forget_home,
+        homes::forget_receptacle,
+        homes::forget_object,
+    ),
     components(schemas(
         api::ApiError,
         api::ArrangeRequest,
@@ -25,9 +37,44 @@ use utoipa::OpenApi;
         consor_service::ContainerKey,
         consor_service::Limits,
         consor_service::SceneJson,
-    ))
+        consor_service::homes::HomeNote,
+        consor_service::homes::Corrections,
+        consor_service::homes::Updated,
+        consor_service::homes::HomeView,
+        consor_service::homes::ReceptacleView,
+        consor_service::homes::RememberedObject,
+        consor_service::homes::Forgotten,
+    )),
+    modifiers(&BearerToken),
+    tags(
+        (name = "consor", description = "Scenes, names and schemas"),
+        (name = "homes", description = "Homes that remember: with a token file, a bearer token of the home (or `*`); without one, on a loopback address only"),
+    )
 )]
 struct Document;
+
+/// The `bearer` security scheme of the home routes (`consor serve --token-file`).
+struct BearerToken;
+
+impl utoipa::Modify for BearerToken {
+    fn modify(&self, openapi: &mut utoipa::openapi::OpenApi) {
+        use utoipa::openapi::security::{HttpAuthScheme, HttpBuilder, SecurityScheme};
+        let components = openapi.components.get_or_insert_with(Default::default);
+        components.add_security_scheme(
+            "bearer",
+            SecurityScheme::Http(
+                HttpBuilder::new()
+                    .scheme(HttpAuthScheme::Bearer)
+                    .description(Some(
+                        "A token of the home's line in the server's --token-file (or of its \
+                         `*` line); without a token file the home routes need none but \
+                         answer only on a loopback address",
+                    ))
+                    .build(),
+            ),
+        );
+    }
+}
 
 /// The OpenAPI document.
 pub fn openapi() -> utoipa::openapi::OpenApi {

@@ -2,7 +2,8 @@
 
 mod common;
 
-use common::{error_of, request, start};
+use common::{error_of, request, request_with, start};
+use consor_server::homes::{HomesConfig, Tokens};
 use consor_server::ServerConfig;
 use serde_json::Value;
 use std::time::Duration;
@@ -284,8 +285,59 @@ async fn knowledge_schemas_health_metrics_openapi_and_page() {
         "/v1/schemas",
         "/v1/health",
         "/v1/draw",
+        "/v1/homes/{home}",
+        "/v1/homes/{home}/arrange",
+        "/v1/homes/{home}/corrections",
+        "/v1/homes/{home}/receptacles/{receptacle}",
+        "/v1/homes/{home}/objects/{object}",
     ] {
         assert!(doc["paths"].get(path).is_some(), "{path} missing");
+    }
+    // Every home route: the bearer scheme and its errors.
+    for (path, methods) in [
+        ("/v1/homes/{home}", &["get", "delete"][..]),
+        ("/v1/homes/{home}/arrange", &["post"]),
+        ("/v1/homes/{home}/corrections", &["post"]),
+        ("/v1/homes/{home}/receptacles/{receptacle}", &["delete"]),
+        ("/v1/homes/{home}/objects/{object}", &["delete"]),
+    ] {
+        for method in methods {
+            let op = &doc["paths"][path][method];
+            assert!(op["security"][0].get("bearer").is_some(), "{path} {method}");
+            for status in ["200", "401", "403", "422", "500"] {
+                assert!(
+                    op["responses"].get(status).is_some(),
+                    "{path} {method} {status}"
+                );
+            }
+            let others: &[&str] = if *method == "post" {
+                &["413", "400"]
+            } else {
+                &["404"]
+            };
+            for status in others {
+                assert!(
+                    op["responses"].get(*status).is_some(),
+                    "{path} {method} {status}"
+                );
+            }
+        }
+    }
+    assert_eq!(
+        doc["components"]["securitySchemes"]["bearer"]["scheme"],
+        "bearer"
+    );
+    for schema in [
+        "HomeView",
+        "Updated",
+        "Forgotten",
+        "Corrections",
+        "HomeNote",
+    ] {
+        assert!(
+            doc["components"]["schemas"].get(schema).is_some(),
+            "{schema}"
+        );
     }
     assert_eq!(
         doc["components"]["schemas"]["SceneJson"]["properties"]["scene"]["additionalProperties"]
@@ -420,4 +472,484 @@ async fn shutdown_stops_accepting_and_returns() {
         .unwrap()
         .unwrap();
     assert!(TcpStream::connect(server.addr).await.is_err());
+}
+
+/// A server whose homes are kept in a fresh store under `dir`, with `tokens` (a token
+/// file's text) if given.
+async fn home_server(dir: &tempfile::TempDir, tokens: Option<&str>) -> common::Running {
+    let tokens = tokens.map(|text| {
+        let path = dir.path().join("tokens");
+        std::fs::write(&path, text).unwrap();
+        Tokens::read(&path).unwrap()
+    });
+    start(ServerConfig {
+        homes: HomesConfig {
+            store: Some(dir.path().join("homes.sqlite")),
+            tokens,
+            ..HomesConfig::default()
+        },
+        ..ServerConfig::default()
+    })
+    .await
+}
+
+const FRIDGE: &str = r#"{"scene": {"fridge door": ["oat milk", "orange juice"], "pantry": ["rice", "spaghetti"], "table": ["almond milk"]}}"#;
+const FRIDGE_EMPTIED: &str = r#"{"scene": {"fridge door": [], "pantry": ["rice", "spaghetti"], "table": ["soy milk", "penne"]}}"#;
+
+fn json(body: &str) -> Value {
+    serde_json::from_str(body).unwrap_or_else(|e| panic!("{e}: {body}"))
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_home_remembers_an_emptied_receptacle_between_arrangements() {
+    let dir = tempfile::tempdir().unwrap();
+    let server = home_server(&dir, None).await;
+    let (status, body) = request(server.addr, "POST", "/v1/homes/flat-3/arrange", FRIDGE).await;
+    assert_eq!(status, 200, "{body}");
+    let first = json(&body);
+    assert_eq!(first["home"]["name"], "flat-3");
+    assert_eq!(first["home"]["recalled"], 0, "{first}");
+    assert_eq!(first["placements"][0]["container"], "fridge door");
+    // Today the fridge door is empty: what it held is remembered.
+    let (status, body) = request(
+        server.addr,
+        "POST",
+        "/v1/homes/flat-3/arrange",
+        FRIDGE_EMPTIED,
+    )
+    .await;
+    assert_eq!(status, 200, "{body}");
+    let second = json(&body);
+    assert!(second["home"]["recalled"].as_u64().unwrap() > 0, "{second}");
+    let soy = second["placements"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["object"] == "soy milk")
+        .unwrap();
+    assert_eq!(soy["container"], "fridge door", "{second}");
+    let remembered = soy["remembered"].as_str().unwrap();
+    assert!(
+        remembered.starts_with("remembered: the fridge door held the "),
+        "{remembered}"
+    );
+    // The plain route remembers nothing: the same scene finds the fridge door empty.
+    let (status, body) = request(server.addr, "POST", "/v1/arrange", FRIDGE_EMPTIED).await;
+    assert_eq!(status, 200, "{body}");
+    let plain = json(&body);
+    assert!(plain.get("home").is_none_or(Value::is_null), "{plain}");
+    // What the home remembers.
+    let (status, body) = request(server.addr, "GET", "/v1/homes/flat-3", "").await;
+    assert_eq!(status, 200, "{body}");
+    let view = json(&body);
+    assert_eq!(view["name"], "flat-3");
+    let door = view["receptacles"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["name"] == "fridge door")
+        .unwrap();
+    let objects: Vec<&str> = door["objects"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|o| o["object"].as_str().unwrap())
+        .collect();
+    for o in ["oat milk", "orange juice", "almond milk", "soy milk"] {
+        assert!(objects.contains(&o), "{o}: {door}");
+    }
+    // A home never written is 404, as JSON.
+    let (status, body) = request(server.addr, "GET", "/v1/homes/elsewhere", "").await;
+    assert_eq!(status, 404);
+    assert!(error_of(&body).contains("elsewhere"), "{body}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn corrections_show_in_the_home_and_what_is_forgotten_is_404_after() {
+    let dir = tempfile::tempdir().unwrap();
+    let server = home_server(&dir, None).await;
+    let (status, body) = request(server.addr, "POST", "/v1/homes/flat-3/arrange", FRIDGE).await;
+    assert_eq!(status, 200, "{body}");
+    let (status, body) = request(
+        server.addr,
+        "POST",
+        "/v1/homes/flat-3/corrections",
+        r#"{"corrections": {"almond milk": "pantry", "oat milk": "Fridge  Door"}}"#,
+    )
+    .await;
+    assert_eq!(status, 200, "{body}");
+    let updated = json(&body);
+    assert_eq!(updated["home"], "flat-3");
+    assert_eq!(updated["changed"], 2, "{updated}");
+    let (_, body) = request(server.addr, "GET", "/v1/homes/flat-3", "").await;
+    let view = json(&body);
+    let source_of = |view: &Value, receptacle: &str, object: &str| -> Option<String> {
+        view["receptacles"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["name"] == receptacle)?["objects"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|o| o["object"] == object)
+            .map(|o| o["source"].as_str().unwrap().to_string())
+    };
+    assert_eq!(
+        source_of(&view, "pantry", "almond milk").as_deref(),
+        Some("corrected"),
+        "{view}"
+    );
+    assert_eq!(
+        source_of(&view, "fridge door", "almond milk"),
+        None,
+        "{view}"
+    );
+    // What corrections cannot be.
+    for (body, want, says) in [
+        (r#"{"corrections": {}}"#, 422, "no corrections"),
+        (
+            r#"{"corrections": {"x": "y"}, "more": 1}"#,
+            422,
+            "unknown field",
+        ),
+        (r#"{"corrections": {"x": ""}}"#, 422, "empty"),
+        (r#"{"corrections": {"x": "y"}"#, 400, "malformed JSON"),
+        (r#"["x"]"#, 422, ""),
+    ] {
+        let (status, text) =
+            request(server.addr, "POST", "/v1/homes/flat-3/corrections", body).await;
+        assert_eq!(status, want, "{body}: {text}");
+        assert!(error_of(&text).contains(says), "{body}: {text}");
+    }
+    // Forget an object (percent-decoded), then it is gone.
+    let path = "/v1/homes/flat-3/objects/orange%20juice";
+    let (status, body) = request(server.addr, "DELETE", path, "").await;
+    assert_eq!(status, 200, "{body}");
+    let forgotten = json(&body);
+    assert_eq!(
+        (
+            &forgotten["forgot"],
+            &forgotten["name"],
+            &forgotten["removed"]
+        ),
+        (
+            &Value::from("object"),
+            &Value::from("orange juice"),
+            &Value::from(1)
+        )
+    );
+    let (status, body) = request(server.addr, "DELETE", path, "").await;
+    assert_eq!(status, 404, "{body}");
+    assert!(error_of(&body).contains("orange juice"), "{body}");
+    // A receptacle, matched whatever its case.
+    let path = "/v1/homes/flat-3/receptacles/Fridge%20Door";
+    let (status, body) = request(server.addr, "DELETE", path, "").await;
+    assert_eq!(status, 200, "{body}");
+    assert_eq!(json(&body)["forgot"], "receptacle");
+    let (status, _) = request(server.addr, "DELETE", path, "").await;
+    assert_eq!(status, 404);
+    let (_, body) = request(server.addr, "GET", "/v1/homes/flat-3", "").await;
+    let view = json(&body);
+    assert!(
+        view["receptacles"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|r| r["name"] != "fridge door"),
+        "{view}"
+    );
+    // A name the store does not take is 422, not 404.
+    let long = format!("/v1/homes/flat-3/objects/{}", "x".repeat(300));
+    let (status, body) = request(server.addr, "DELETE", &long, "").await;
+    assert_eq!(status, 422, "{body}");
+    // The whole home.
+    let (status, body) = request(server.addr, "DELETE", "/v1/homes/flat-3", "").await;
+    assert_eq!(status, 200, "{body}");
+    let forgotten = json(&body);
+    assert_eq!(forgotten["forgot"], "home");
+    assert!(forgotten["name"].is_null());
+    for (method, path) in [
+        ("GET", "/v1/homes/flat-3"),
+        ("DELETE", "/v1/homes/flat-3"),
+        ("DELETE", "/v1/homes/flat-3/objects/rice"),
+        ("DELETE", "/v1/homes/flat-3/receptacles/pantry"),
+    ] {
+        let (status, body) = request(server.addr, method, path, "").await;
+        assert_eq!(status, 404, "{method} {path}: {body}");
+        assert!(error_of(&body).contains("flat-3"), "{body}");
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn home_names_are_checked_before_the_body_and_bodies_keep_their_limits() {
+    let dir = tempfile::tempdir().unwrap();
+    let server = start(ServerConfig {
+        max_body_bytes: 1000,
+        homes: HomesConfig {
+            store: Some(dir.path().join("homes.sqlite")),
+            ..HomesConfig::default()
+        },
+        ..ServerConfig::default()
+    })
+    .await;
+    for name in ["-flat", "flat%203", "fl%C3%A4t", &"h".repeat(65), "a%2Fb"] {
+        let path = format!("/v1/homes/{name}");
+        let (status, body) = request(server.addr, "GET", &path, "").await;
+        assert_eq!(status, 422, "{path}: {body}");
+        assert!(error_of(&body).contains("home name"), "{body}");
+        // before the body is read: a body over the limit is not what is refused
+        let path = format!("/v1/homes/{name}/arrange");
+        let (status, body) = request(server.addr, "POST", &path, "x".repeat(5000)).await;
+        assert_eq!(status, 422, "{path}: {body}");
+    }
+    // Not UTF-8 once decoded.
+    let (status, body) = request(server.addr, "GET", "/v1/homes/%FF", "").await;
+    assert_eq!(status, 422, "{body}");
+    let big = format!(
+        "{{\"scene\": {{\"a\": [\"{}\"], \"table\": [\"y\"]}}}}",
+        "x".repeat(2000)
+    );
+    for path in ["/v1/homes/flat-3/arrange", "/v1/homes/flat-3/corrections"] {
+        let (status, body) = request(server.addr, "POST", path, &big).await;
+        assert_eq!(status, 413, "{path}: {body}");
+    }
+    // Scene limits are the plain route's.
+    let (status, body) = request(
+        server.addr,
+        "POST",
+        "/v1/homes/flat-3/arrange",
+        r#"{"scene": {"1": ["x"], "table": ["y"]}}"#,
+    )
+    .await;
+    assert_eq!(status, 422, "{body}");
+    let (status, body) = request(server.addr, "POST", "/v1/homes/flat-3/arrange", KITCHEN).await;
+    assert_eq!(status, 200, "{body}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn tokens_let_each_home_see_only_itself_and_an_admin_every_home() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b, admin) = (
+        "a-token-of-flat-a-0123456789",
+        "b-token-of-flat-b-0123456789",
+        "an-admin-token-0123456789abcdef",
+    );
+    let file = format!(
+        "# who may see which home\n\nflat-a {a}\nflat-b   {b}   # the upstairs flat\n* {admin}\n"
+    );
+    let server = home_server(&dir, Some(&file)).await;
+    let bearer = |t: &str| format!("Bearer {t}");
+    let send =
+        |method: &'static str, path: &'static str, auth: Option<String>, body: &'static str| {
+            let addr = server.addr;
+            async move {
+                let headers: Vec<(&str, &str)> = auth
+                    .as_deref()
+                    .map(|v| vec![("authorization", v)])
+                    .unwrap_or_default();
+                request_with(addr, method, path, &headers, body).await
+            }
+        };
+    // Each home's own token writes and reads it.
+    for (home, token) in [("flat-a", a), ("flat-b", b)] {
+        let path: &'static str = Box::leak(format!("/v1/homes/{home}/arrange").into_boxed_str());
+        let (status, _, body) = send("POST", path, Some(bearer(token)), FRIDGE).await;
+        assert_eq!(status, 200, "{home}: {body}");
+    }
+    let routes: [(&str, &str, &str); 6] = [
+        ("GET", "/v1/homes/flat-b", ""),
+        ("POST", "/v1/homes/flat-b/arrange", FRIDGE),
+        (
+            "POST",
+            "/v1/homes/flat-b/corrections",
+            r#"{"corrections": {"x": "y"}}"#,
+        ),
+        ("DELETE", "/v1/homes/flat-b/objects/rice", ""),
+        ("DELETE", "/v1/homes/flat-b/receptacles/pantry", ""),
+        ("DELETE", "/v1/homes/flat-b", ""),
+    ];
+    for (method, path, body) in routes {
+        // another home's token: 403
+        let (status, _, text) = send(method, path, Some(bearer(a)), body).await;
+        assert_eq!(status, 403, "{method} {path}: {text}");
+        assert!(error_of(&text).contains("flat-b"), "{text}");
+        // none, malformed or unknown: 401 with the challenge
+        for auth in [
+            None,
+            Some(a.to_string()),
+            Some("Basic Zm9vOmJhcg==".to_string()),
+            Some("Bearer".to_string()),
+            Some("Bearer two words".to_string()),
+            Some(bearer("not-a-token-of-this-server")),
+            Some(bearer(&a.to_uppercase())),
+        ] {
+            let (status, headers, text) = send(method, path, auth.clone(), body).await;
+            assert_eq!(status, 401, "{method} {path} {auth:?}: {text}");
+            let challenge = headers["www-authenticate"].to_str().unwrap();
+            assert!(challenge.starts_with("Bearer"), "{challenge}");
+            error_of(&text);
+        }
+    }
+    // The scheme's case does not matter.
+    let (status, _, body) = send("GET", "/v1/homes/flat-a", Some(format!("bearer {a}")), "").await;
+    assert_eq!(status, 200, "{body}");
+    // 403 before the name is checked and before the body is read.
+    let (status, _, _) = send("GET", "/v1/homes/-bad", Some(bearer(a)), "").await;
+    assert_eq!(status, 403);
+    let (status, _, _) = send("GET", "/v1/homes/-bad", None, "").await;
+    assert_eq!(status, 401);
+    let (status, _, _) = send("POST", "/v1/homes/flat-b/arrange", Some(bearer(a)), "{").await;
+    assert_eq!(status, 403);
+    // The admin token sees both homes; a bad name is 422 for it.
+    for path in ["/v1/homes/flat-a", "/v1/homes/flat-b"] {
+        let (status, _, body) = send("GET", path, Some(bearer(admin)), "").await;
+        assert_eq!(status, 200, "{path}: {body}");
+    }
+    let (status, _, body) = send("GET", "/v1/homes/-bad", Some(bearer(admin)), "").await;
+    assert_eq!(status, 422, "{body}");
+    let (status, _, body) = send("DELETE", "/v1/homes/flat-b", Some(bearer(admin)), "").await;
+    assert_eq!(status, 200, "{body}");
+    let (status, _, _) = send("GET", "/v1/homes/flat-b", Some(bearer(b)), "").await;
+    assert_eq!(status, 404);
+    // Routes beside the homes stay open.
+    let (status, _) = request(server.addr, "POST", "/v1/arrange", KITCHEN).await;
+    assert_eq!(status, 200);
+    // After all that, flat-a still answers, and remembers.
+    let (status, _, body) = send(
+        "POST",
+        "/v1/homes/flat-a/arrange",
+        Some(bearer(a)),
+        FRIDGE_EMPTIED,
+    )
+    .await;
+    assert_eq!(status, 200, "{body}");
+    assert!(
+        json(&body)["home"]["recalled"].as_u64().unwrap() > 0,
+        "{body}"
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn home_routes_are_off_beyond_loopback_without_a_token_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let server = common::start_on(
+        ServerConfig {
+            homes: HomesConfig {
+                store: Some(dir.path().join("homes.sqlite")),
+                ..HomesConfig::default()
+            },
+            ..ServerConfig::default()
+        },
+        "0.0.0.0:0",
+    )
+    .await;
+    for (method, path, body) in [
+        ("GET", "/v1/homes/flat-a", ""),
+        ("POST", "/v1/homes/flat-a/arrange", FRIDGE),
+        ("DELETE", "/v1/homes/flat-a", ""),
+    ] {
+        let (status, text) = request(server.addr, method, path, body).await;
+        assert_eq!(status, 403, "{path}: {text}");
+        assert!(error_of(&text).contains("--token-file"), "{text}");
+    }
+    assert!(
+        !dir.path().join("homes.sqlite").exists(),
+        "the store is never opened"
+    );
+    let (status, _) = request(server.addr, "POST", "/v1/arrange", KITCHEN).await;
+    assert_eq!(status, 200);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_store_that_cannot_open_is_500_and_the_server_keeps_serving() {
+    let dir = tempfile::tempdir().unwrap();
+    // A folder where the store's file should be.
+    let server = start(ServerConfig {
+        homes: HomesConfig {
+            store: Some(dir.path().to_path_buf()),
+            ..HomesConfig::default()
+        },
+        ..ServerConfig::default()
+    })
+    .await;
+    let (status, body) = request(server.addr, "POST", "/v1/homes/flat-a/arrange", FRIDGE).await;
+    assert_eq!(status, 500, "{body}");
+    assert!(error_of(&body).contains("home store"), "{body}");
+    let (status, _) = request(server.addr, "GET", "/v1/homes/flat-a", "").await;
+    assert_eq!(status, 500);
+    let (status, _) = request(server.addr, "POST", "/v1/arrange", KITCHEN).await;
+    assert_eq!(status, 200);
+}
+
+#[test]
+fn token_files_are_read_line_by_line() {
+    let tokens =
+        Tokens::parse("# comment\n\n  \nflat-a 0123456789abcdef\n* 0123456789abcdef0123 # admin\n")
+            .unwrap();
+    assert_eq!(tokens.len(), 2);
+    use consor_server::homes::Grant;
+    assert_eq!(
+        tokens.grant(b"0123456789abcdef", Some("flat-a")),
+        Grant::Granted
+    );
+    assert_eq!(
+        tokens.grant(b"0123456789abcdef", Some("flat-b")),
+        Grant::OtherHomes
+    );
+    assert_eq!(
+        tokens.grant(b"0123456789abcdef0123", Some("any")),
+        Grant::Granted
+    );
+    assert_eq!(
+        tokens.grant(b"0123456789abcdeX", Some("flat-a")),
+        Grant::Unknown
+    );
+    // The token never shows in what is printed of the configuration.
+    assert!(!format!("{tokens:?}").contains("0123456789abcdef"));
+    for (text, says) in [
+        (
+            "flat-a 0123456789abcdef\nflat-b\n",
+            "line 2: expected `HOME TOKEN`",
+        ),
+        (
+            "flat-a 0123456789abcdef extra\n",
+            "line 1: expected `HOME TOKEN`",
+        ),
+        (
+            "\n\nflat-a short\n",
+            "line 3: the token is 5 characters long; at least 16",
+        ),
+        (
+            "-flat 0123456789abcdef\n",
+            "line 1: home name \"-flat\" starts with",
+        ),
+        (
+            "flat-a 0123456789abcdef#x\n",
+            "line 1: a token may hold only",
+        ),
+        (
+            "flat-a 0123456789=abcdef\n",
+            "line 1: a token may hold only",
+        ),
+        ("# nothing\n", "no `HOME TOKEN` line"),
+        ("", "no `HOME TOKEN` line"),
+    ] {
+        let e = Tokens::parse(text).unwrap_err();
+        assert!(e.contains(says), "{text:?}: {e}");
+        assert!(!e.contains("0123456789"), "the token is shown: {e}");
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("tokens");
+    std::fs::write(
+        &path,
+        b"flat-a 0123456789abcdef\nflat-b \xFF0123456789abcdef\n",
+    )
+    .unwrap();
+    let e = Tokens::read(&path).unwrap_err().to_string();
+    assert!(e.contains("line 2") && e.contains("UTF-8"), "{e}");
+    let e = Tokens::read(&dir.path().join("none"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("none"), "{e}");
 }

@@ -3,7 +3,7 @@
 //! --home`, `consor home`, the `/v1/homes` routes and Python; the memory is kept by
 //! [`consor_home::HomeStore`], the placement is `consor_evidence::memory`'s.
 
-use crate::placer::{Engine, ToExplain};
+use crate::placer::ToExplain;
 use crate::{Arrangement, Placer, ServiceError};
 use consor_home::{HomeError, HomeName, HomeStore, HomeSummary, Limits};
 use consor_scene::memory::{Remembered, Source};
@@ -183,12 +183,7 @@ impl Placer {
         now: i64,
     ) -> Result<Arrangement, ServiceError> {
         self.check(initial, ask_below)?;
-        let Engine::Evidence {
-            affinity,
-            weights,
-            memory,
-        } = &self.engine
-        else {
+        let Some((affinity, weights, memory)) = self.engine.evidence() else {
             return Err(ServiceError::Unprocessable(
                 "a home's memory is read by consor-evidence only; arrange with it (the \
                  default) or without a home"
@@ -367,6 +362,46 @@ pub fn forget(
         name,
         removed,
     }))
+}
+
+/// Whether `home` remembers `what`: the home at all, a receptacle of it (an empty one
+/// too) or an object in any of its receptacles, names matched by
+/// [`consor_home::name_key`].
+pub fn remembers(store: &HomeStore, home: &HomeName, what: &Forget) -> Result<bool, ServiceError> {
+    let Some(summary) = store.summary(home)? else {
+        return Ok(false);
+    };
+    Ok(match what {
+        Forget::Home => true,
+        Forget::Receptacle(r) => {
+            let key = consor_home::name_key(r);
+            summary
+                .receptacles
+                .iter()
+                .any(|x| consor_home::name_key(&x.name) == key)
+        }
+        Forget::Object(o) => {
+            let key = consor_home::name_key(o);
+            summary
+                .receptacles
+                .iter()
+                .flat_map(|r| &r.objects)
+                .any(|m| consor_home::name_key(&m.object) == key)
+        }
+    })
+}
+
+/// [`forget`], but `None` also when the home does not remember the receptacle or
+/// object (`DELETE /v1/homes/...` answers 404 then). The names are checked either way
+/// (a name the store does not accept is [`ServiceError::Unprocessable`]).
+pub fn forget_remembered(
+    store: &HomeStore,
+    home: &HomeName,
+    what: &Forget,
+) -> Result<Option<Forgotten>, ServiceError> {
+    let known = remembers(store, home, what)?;
+    let forgotten = forget(store, home, what)?;
+    Ok(forgotten.filter(|_| known))
 }
 
 /// A scene's receptacles as the view a home remembers.

@@ -232,6 +232,27 @@ pub(crate) enum Engine {
     Benchmark(consor_model::Model),
 }
 
+impl Engine {
+    /// The evidence placement's parts, when it is the engine.
+    pub(crate) fn evidence(
+        &self,
+    ) -> Option<(
+        &ReceptacleAffinity,
+        &consor_evidence::Weights,
+        &consor_evidence::memory::MemoryWeights,
+    )> {
+        match self {
+            Engine::Evidence {
+                affinity,
+                weights,
+                memory,
+            } => Some((affinity, weights, memory)),
+            #[cfg(feature = "networks")]
+            _ => None,
+        }
+    }
+}
+
 /// A loaded model with the knowledge it needs: built once, shared by every request
 /// (it is `Sync`; names described once are cached).
 pub struct Placer {

@@ -2,9 +2,11 @@
 
 use super::models::service_failure;
 use crate::{bad_input, Failure};
+use consor_server::homes::{HomesConfig, Tokens};
 use consor_server::{AppState, ServerConfig};
 use consor_service::{Limits, ModelChoice, Placer};
 use std::io::Write;
+use std::path::PathBuf;
 use std::time::Duration;
 
 /// Arguments of `consor serve`.
@@ -40,6 +42,26 @@ pub struct Args {
     /// beyond, refused before embedding any).
     #[arg(long, default_value_t = ServerConfig::default().max_new_tokens)]
     max_new_tokens: usize,
+    /// The home store of the `/v1/homes` routes (default: `$CONSOR_DATA/homes.sqlite`,
+    /// else the XDG data folder's `consor/homes.sqlite`), opened on the first home
+    /// request.
+    #[arg(long, value_name = "PATH")]
+    store: Option<PathBuf>,
+    /// Who may see which home: lines of `HOME TOKEN` (`*` as HOME: every home; `#`
+    /// comments), tokens of at least 16 characters; home requests then need
+    /// `Authorization: Bearer TOKEN`. Without it the home routes answer only on a
+    /// loopback address.
+    #[arg(long, value_name = "FILE")]
+    token_file: Option<PathBuf>,
+    /// Most receptacles one home remembers (the least recently seen go first).
+    #[arg(long, default_value_t = consor_home::Limits::default().receptacles)]
+    home_max_receptacles: usize,
+    /// Most objects one home remembers, over all its receptacles (the oldest go first).
+    #[arg(long, default_value_t = consor_home::Limits::default().objects)]
+    home_max_objects: usize,
+    /// Most bytes of names one home keeps (the oldest memories go first).
+    #[arg(long, default_value_t = consor_home::Limits::default().bytes)]
+    home_max_bytes: usize,
 }
 
 /// Runs the command until SIGINT or SIGTERM.
@@ -48,6 +70,19 @@ pub fn run(args: Args) -> Result<(), Failure> {
         max_objects: args.max_objects,
         max_receptacles: args.max_receptacles,
     };
+    let tokens = match &args.token_file {
+        Some(path) => Some(Tokens::read(path).map_err(bad_input)?),
+        None => None,
+    };
+    let homes = HomesConfig {
+        store: args.store.clone(),
+        limits: consor_home::Limits {
+            receptacles: args.home_max_receptacles,
+            objects: args.home_max_objects,
+            bytes: args.home_max_bytes,
+        },
+        tokens,
+    };
     let config = ServerConfig {
         limits,
         max_body_bytes: args.max_body_bytes,
@@ -55,6 +90,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
         concurrency: args.concurrency,
         workers: args.workers,
         max_new_tokens: args.max_new_tokens,
+        homes,
         ..ServerConfig::default()
     };
     let choice = ModelChoice::parse(&args.model).map_err(service_failure)?;
@@ -70,6 +106,20 @@ pub fn run(args: Args) -> Result<(), Failure> {
             "consor serve: listening on http://{addr} ({}); Ctrl-C stops",
             state.placer.method()
         );
+        let tokens = state.config.homes.tokens.as_ref();
+        if let (Some(tokens), Some(path)) = (tokens, &args.token_file) {
+            println!(
+                "consor serve: the /v1/homes routes need a bearer token ({} lines of {})",
+                tokens.len(),
+                path.display()
+            );
+        } else if !consor_server::homes::is_loopback(addr.ip()) {
+            eprintln!(
+                "consor serve: note: {addr} is not a loopback address and there is no \
+                 --token-file, so the /v1/homes routes answer 403; give `--token-file FILE` \
+                 (lines of `HOME TOKEN`) to serve homes here"
+            );
+        }
         std::io::stdout().flush()?;
         consor_server::serve(listener, state, consor_server::shutdown_signal()).await?;
         eprintln!("consor serve: stopped");

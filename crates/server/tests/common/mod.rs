@@ -16,14 +16,21 @@ pub struct Running {
 
 /// Starts the default method (consor-evidence) behind `config`.
 pub async fn start(config: ServerConfig) -> Running {
+    start_on(config, "127.0.0.1:0").await
+}
+
+/// [`start`] on `bind` (`0.0.0.0:0`: every address); the address returned is on
+/// 127.0.0.1.
+pub async fn start_on(config: ServerConfig, bind: &str) -> Running {
     let placer = tokio::task::spawn_blocking(move || {
         Placer::load(&ModelChoice::Evidence, true, Limits::default()).expect("the default method")
     })
     .await
     .unwrap();
     let state = AppState::new(placer, config).unwrap();
-    let listener = consor_server::bind("127.0.0.1:0").await.unwrap();
-    let addr = listener.local_addr().unwrap();
+    let listener = consor_server::bind(bind).await.unwrap();
+    let port = listener.local_addr().unwrap().port();
+    let addr = SocketAddr::from(([127, 0, 0, 1], port));
     let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
     let done = tokio::spawn(consor_server::serve(listener, state, async {
         let _ = stopped.await;
@@ -45,6 +52,27 @@ pub async fn request(
     let mut connection = Connection::open(addr).await.unwrap();
     let (status, bytes) = connection.send(method, path, body).await.unwrap();
     (status, String::from_utf8_lossy(&bytes).into_owned())
+}
+
+/// One request with more headers on a fresh connection: status, headers and body
+/// text.
+pub async fn request_with(
+    addr: SocketAddr,
+    method: &str,
+    path: &str,
+    headers: &[(&str, &str)],
+    body: impl AsRef<[u8]>,
+) -> (u16, hyper::HeaderMap, String) {
+    let mut connection = Connection::open(addr).await.unwrap();
+    let (status, headers, bytes) = connection
+        .send_with_headers(method, path, headers, body)
+        .await
+        .unwrap();
+    (
+        status,
+        headers,
+        String::from_utf8_lossy(&bytes).into_owned(),
+    )
 }
 
 /// The `error` field of an error answer (fails the test when it is not one).
