@@ -210,7 +210,7 @@ pub fn fit_memory(groups: &[Group<MemoryCase>], non_positive: &[usize]) -> (Memo
     };
     let mut free: Vec<usize> = (0..N_MEMORY).collect();
     loop {
-        let (w, objective, _) = solver.maximize(vec![0.0; N_MEMORY], &free, &evaluate);
+        let (w, objective, _) = solver.maximize(vec![0.0; N_MEMORY], &free, evaluate);
         let positive: Vec<usize> = non_positive
             .iter()
             .copied()

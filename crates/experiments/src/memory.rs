@@ -261,8 +261,8 @@ impl Simulation<'_, '_> {
             .filter_map(|((o, _, _), answer)| Some((o.clone(), answer.first()?.clone())))
             .collect();
         for home in [&corrected, &uncorrected] {
-            self.store.record_view(&home, &view(&s.scene), START)?;
-            self.store.record_placements(&home, &placements, START)?;
+            self.store.record_view(home, &view(&s.scene), START)?;
+            self.store.record_placements(home, &placements, START)?;
         }
         self.store
             .record_corrections(&corrected, &corrections, START)?;
