@@ -442,24 +442,27 @@ pub fn choices(weights: &Weights, features: &SceneFeatures) -> Vec<Choice> {
 
 /// Raw choices recalibrated by the weights' [`Calibration`].
 fn calibrated(weights: &Weights, features: &SceneFeatures, raw: Vec<Choice>) -> Vec<Choice> {
-    let places = place_count(features);
     raw.into_iter()
-        .map(|c| {
-            let empty = features.objects[0][c.receptacle][Feature::Holds] == 0.0;
-            let p = weights.calibration.apply(c.score, places, empty);
-            let rest = if c.score < 1.0 {
-                (1.0 - p) / (1.0 - c.score)
-            } else {
-                0.0
-            };
-            Choice {
-                receptacle: c.receptacle,
-                score: p,
-                runner_up: c.runner_up.map(|(r, q)| (r, (q * rest).min(1.0 - p))),
-                because: None,
-            }
-        })
+        .map(|c| recalibrated(&weights.calibration, features, c))
         .collect()
+}
+
+/// One raw choice recalibrated by `calibration` (the runner-up's probability scaled
+/// with the rest).
+fn recalibrated(calibration: &Calibration, features: &SceneFeatures, c: Choice) -> Choice {
+    let empty = features.objects[0][c.receptacle][Feature::Holds] == 0.0;
+    let p = calibration.apply(c.score, place_count(features), empty);
+    let rest = if c.score < 1.0 {
+        (1.0 - p) / (1.0 - c.score)
+    } else {
+        0.0
+    };
+    Choice {
+        receptacle: c.receptacle,
+        score: p,
+        runner_up: c.runner_up.map(|(r, q)| (r, (q * rest).min(1.0 - p))),
+        because: None,
+    }
 }
 
 /// The scene's number of distinct places.

@@ -14,7 +14,10 @@
 //! (`consor eval-memory`). With nothing remembered every memory feature is 0 and the
 //! recalled scene is today's: placement is exactly what it is without a home.
 
-use crate::{raw_choices_with, EvidenceError, EvidencePlacer, Placement, SceneFeatures};
+use crate::{
+    raw_choices_with, recalibrated, Calibration, EvidenceError, EvidencePlacer, Placement,
+    SceneFeatures,
+};
 use consor_knowledge::open::EmbeddingModel;
 use consor_scene::memory::{name_key, Remembered, Source};
 use consor_scene::placing::Choice;
@@ -247,6 +250,11 @@ pub struct MemoryWeights {
     pub fitted_on: Vec<String>,
     /// The command that fitted them.
     pub command: String,
+    /// How the probability of a placement into the receptacle the table object was
+    /// seen in or corrected to is recalibrated (fitted on out-of-fold placements of simulated days);
+    /// every other placement keeps the evidence weights' recalibration.
+    #[serde(default)]
+    pub calibration: Option<Calibration>,
 }
 
 const SHIPPED_MPNET: &str = include_str!("../../../data/memory-weights-mpnet.json");
@@ -264,6 +272,7 @@ impl MemoryWeights {
             embedding: embedding.name().to_string(),
             fitted_on: Vec::new(),
             command: String::new(),
+            calibration: None,
         }
     }
 
@@ -356,7 +365,13 @@ impl EvidencePlacer<'_> {
         let recall = Recall::of(scene, memory)?;
         let features = self.features(&recall.scene, self.leave_own_category_out)?;
         let memory_features = recall.features(now);
-        let choices = remembering_choices(self.weights, &features, &memory_features, &w);
+        let choices = remembering_choices(
+            self.weights,
+            &features,
+            &memory_features,
+            &w,
+            weights.calibration.as_ref(),
+        );
         let rests_on = choices
             .iter()
             .enumerate()
@@ -373,19 +388,36 @@ impl EvidencePlacer<'_> {
     }
 }
 
-/// Recalibrated choices with the memory features' logits added.
+/// Recalibrated choices with the memory features' logits added: a placement into the
+/// table object's own remembered receptacle by `own` (when given), the others by the
+/// evidence weights' recalibration.
 pub fn remembering_choices(
     weights: &crate::Weights,
     features: &SceneFeatures,
     memory: &[Vec<MemoryFeatures>],
     w: &MemoryFeatures,
+    own: Option<&Calibration>,
 ) -> Vec<Choice> {
     let extra = memory_logits(memory, w);
-    crate::calibrated(
-        weights,
-        features,
-        raw_choices_with(weights, features, Some(&extra)),
-    )
+    raw_choices_with(weights, features, Some(&extra))
+        .into_iter()
+        .enumerate()
+        .map(|(t, c)| {
+            let calibration = match own {
+                Some(own) if is_own(&memory[t][c.receptacle]) => own,
+                _ => &weights.calibration,
+            };
+            recalibrated(calibration, features, c)
+        })
+        .collect()
+}
+
+/// Whether a pair's memory features say the table object itself was seen there or
+/// put there by a person (consor's own placements keep the evidence recalibration).
+pub fn is_own(g: &MemoryFeatures) -> bool {
+    [MemoryFeature::SeenHere, MemoryFeature::CorrectedHere]
+        .iter()
+        .any(|f| g[f.index()] != 0.0)
 }
 
 /// `w · g` for every (table object, receptacle).

@@ -320,7 +320,10 @@ const NOW: i64 = 1_900_000_000;
 fn place_remembering(
     text: &str,
     memory: &[consor_scene::memory::Remembered],
-) -> (Vec<(String, String)>, consor_evidence::memory::HomePlacement) {
+) -> (
+    Vec<(String, String)>,
+    consor_evidence::memory::HomePlacement,
+) {
     let scene = parse_named_scene(text, "test").unwrap();
     let weights = Weights::shipped(vocabulary().model()).unwrap();
     let memory_weights =
@@ -361,10 +364,19 @@ fn an_emptied_receptacle_takes_what_it_was_seen_holding() {
     assert_eq!(to("antiseptic cream"), "bin A", "{placed:?}");
     assert_eq!(to("allen key"), "bin B", "{placed:?}");
     assert_eq!(to("watercolour paints"), "bin C", "{placed:?}");
-    let t = home.recall.scene.table().iter().position(|o| o == "antiseptic cream");
+    let t = home
+        .recall
+        .scene
+        .table()
+        .iter()
+        .position(|o| o == "antiseptic cream");
     let rests = home.rests_on[t.unwrap()].as_ref().expect("rests on memory");
     assert_eq!(rests.receptacle, "bin A");
-    assert!(home.rests_on[1].is_none(), "bin B is in view: {:?}", home.rests_on);
+    assert!(
+        home.rests_on[1].is_none(),
+        "bin B is in view: {:?}",
+        home.rests_on
+    );
 }
 
 #[test]

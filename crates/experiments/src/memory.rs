@@ -19,18 +19,20 @@
 //!   the table: today's view wins when it goes where today's view showed it.
 //!
 //! The evidence weights are the shipped ones and stay fixed; only the memory weights
-//! are fitted ([`consor_evidence::fit::fit_memory`]), out of fold as in
+//! are fitted ([`consor_evidence::fit::fit_memory`]), with the recalibration of a
+//! placement into the object's own remembered receptacle, out of fold as in
 //! [`crate::evidence`] (scene `i` in fold `i mod 5`, all files together), one group a
 //! (file, setting).
 
 use crate::evidence::FOLDS;
 use crate::{ExperimentError, Observer};
 use consor_eval::household::{self, Scenario};
-use consor_evidence::fit::{self, Group, MemoryCase};
+use consor_evidence::fit::{self, Group, MemoryCase, Outcome};
 use consor_evidence::memory::{
-    remembering_choices, MemoryFeature, MemoryFeatures, MemoryWeights, Recall, DAY, N_MEMORY,
+    is_own, memory_logits, remembering_choices, MemoryFeature, MemoryFeatures, MemoryWeights,
+    Recall, DAY, N_MEMORY,
 };
-use consor_evidence::{Choice, EvidencePlacer, SceneFeatures, Weights};
+use consor_evidence::{Calibration, Choice, EvidencePlacer, Feature, SceneFeatures, Weights};
 use consor_home::{HomeName, HomeStore};
 use consor_knowledge::open::Vocabulary;
 use consor_knowledge::receptacle_affinity::ReceptacleAffinity;
@@ -453,15 +455,60 @@ pub fn fit_all(files: &[MemoryFile], weights: &Weights) -> MemoryFeatures {
     fit::fit_memory(&groups(files, weights, |_| true), &non_positive()).0
 }
 
-/// Every file's rows, each day placed with memory weights fitted without its fold.
+/// The placements into the table object's own remembered receptacle, before
+/// recalibration, of the remembering days `keep` takes: one group per file, each day
+/// placed with the memory weights of its fold.
+fn own_outcomes(
+    files: &[MemoryFile],
+    weights: &Weights,
+    per_fold: &[MemoryFeatures],
+    keep: impl Fn(usize) -> bool,
+) -> Vec<Group<Outcome>> {
+    files
+        .iter()
+        .map(|f| {
+            let mut items = Vec::new();
+            for d in f
+                .days
+                .iter()
+                .filter(|d| d.memory != Memory::None && keep(d.origin))
+            {
+                let extra = memory_logits(&d.remembered, &per_fold[d.origin % FOLDS]);
+                let raw = consor_evidence::raw_choices_with(weights, &d.features, Some(&extra));
+                let places = consor_evidence::place_count(&d.features);
+                let receptacles = d.scenario.scene.receptacles();
+                for (t, (c, answer)) in raw.iter().zip(&d.scenario.answers).enumerate() {
+                    if !is_own(&d.remembered[t][c.receptacle]) {
+                        continue;
+                    }
+                    items.push(Outcome {
+                        probability: c.score,
+                        right: answer.contains(&receptacles[c.receptacle].name),
+                        places,
+                        empty: d.features.objects[0][c.receptacle][Feature::Holds] == 0.0,
+                    });
+                }
+            }
+            Group { share: 1.0, items }
+        })
+        .collect()
+}
+
+/// Every file's rows, each day placed with memory weights and the own-memory
+/// recalibration fitted without its fold, and the recalibration fitted on every
+/// out-of-fold placement (the one to ship).
 pub fn cross_validate(
     files: &[MemoryFile],
     weights: &Weights,
-) -> Result<Vec<MemoryScores>, ExperimentError> {
+) -> Result<(Vec<MemoryScores>, Calibration), ExperimentError> {
     let per_fold: Vec<MemoryFeatures> = (0..FOLDS)
         .map(|k| fit::fit_memory(&groups(files, weights, |i| i % FOLDS != k), &non_positive()).0)
         .collect();
-    files
+    let calibrations: Vec<Calibration> = (0..FOLDS)
+        .map(|k| fit::fit_calibration(&own_outcomes(files, weights, &per_fold, |i| i % FOLDS != k)))
+        .collect();
+    let shipped = fit::fit_calibration(&own_outcomes(files, weights, &per_fold, |_| true));
+    let scores = files
         .iter()
         .map(|f| {
             let mut keys: Vec<(Setting, Memory)> =
@@ -484,6 +531,7 @@ pub fn cross_validate(
                                 &d.features,
                                 &d.remembered,
                                 &per_fold[d.origin % FOLDS],
+                                Some(&calibrations[d.origin % FOLDS]),
                             )
                         })
                         .collect();
@@ -496,7 +544,8 @@ pub fn cross_validate(
                 stale_recalled: f.stale_recalled,
             })
         })
-        .collect()
+        .collect::<Result<_, ExperimentError>>()?;
+    Ok((scores, shipped))
 }
 
 fn score(
@@ -538,15 +587,25 @@ fn score(
     })
 }
 
-/// The memory weights to ship, rounded to four decimals, with their provenance.
+/// The memory weights and own-memory recalibration to ship, rounded to four decimals,
+/// with their provenance.
 pub fn to_ship(
     files: &[MemoryFile],
     fitted: &MemoryFeatures,
+    calibration: &Calibration,
     weights: &Weights,
     command: String,
 ) -> MemoryWeights {
-    let rounded: MemoryFeatures = std::array::from_fn(|i| (fitted[i] * 1e4).round() / 1e4);
+    let round = |x: f64| (x * 1e4).round() / 1e4;
+    let rounded: MemoryFeatures = std::array::from_fn(|i| round(fitted[i]));
     let mut w = MemoryWeights::from_vector(&rounded, weights.embedding);
+    w.calibration = Some(Calibration {
+        slope: round(calibration.slope),
+        offset: round(calibration.offset),
+        per_log_places: round(calibration.per_log_places),
+        if_empty: round(calibration.if_empty),
+        slope_per_log_places: round(calibration.slope_per_log_places),
+    });
     w.fitted_on = files.iter().map(|f| f.name.clone()).collect();
     w.command = command;
     w

@@ -6,6 +6,7 @@
 mod common;
 
 use common::{request, start};
+use consor_server::homes::HomesConfig;
 use consor_server::ServerConfig;
 use fantoccini::{Client, ClientBuilder, Locator};
 use serde_json::{json, Value};
@@ -137,6 +138,65 @@ async fn shown_placements(c: &Client) -> BTreeMap<String, (String, String)> {
         out.insert(object, (bin.as_str().unwrap().to_string(), title));
     }
     out
+}
+
+/// Waits until the script `condition` (a JavaScript expression) is true on the page.
+async fn wait_until(c: &Client, condition: &str) {
+    let script = format!("return !!({condition});");
+    for _ in 0..400 {
+        if c.execute(&script, vec![]).await.unwrap() == Value::Bool(true) {
+            return;
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    panic!("the page never came to {condition}");
+}
+
+/// The text of the element with this id.
+async fn text_of(c: &Client, id: &str) -> String {
+    c.find(Locator::Id(id)).await.unwrap().text().await.unwrap()
+}
+
+/// What the memory panel shows: receptacle → object → source.
+async fn shown_memory(c: &Client) -> BTreeMap<String, BTreeMap<String, String>> {
+    let shown = c
+        .execute(
+            "return [...document.querySelectorAll('#memory-list .memory-receptacle')].map(r => \
+             [r.dataset.receptacle, Object.fromEntries([...r.querySelectorAll('.memory-object')] \
+             .map(o => [o.dataset.object, o.dataset.source]))]);",
+            vec![],
+        )
+        .await
+        .unwrap();
+    let pairs: Vec<(String, BTreeMap<String, String>)> = serde_json::from_value(shown).unwrap();
+    pairs.into_iter().collect()
+}
+
+/// What the store remembers of `home`, over HTTP, in [`shown_memory`]'s shape.
+async fn remembered(
+    addr: std::net::SocketAddr,
+    home: &str,
+) -> BTreeMap<String, BTreeMap<String, String>> {
+    let (status, body) = request(addr, "GET", &format!("/v1/homes/{home}"), "").await;
+    assert_eq!(status, 200, "{body}");
+    let view: Value = serde_json::from_str(&body).unwrap();
+    view["receptacles"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| {
+            let objects = r["objects"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|o| {
+                    let name = o["object"].as_str().unwrap().to_string();
+                    (name, o["source"].as_str().unwrap().to_string())
+                })
+                .collect();
+            (r["name"].as_str().unwrap().to_string(), objects)
+        })
+        .collect()
 }
 
 fn artefact(name: &str) -> PathBuf {
@@ -298,5 +358,215 @@ async fn the_page_says_what_is_wrong() {
         error.text().await.unwrap(),
         "the scene holds more than 3 objects; at most 3 are taken"
     );
+    // A home route's refusal shows in the same place (the name is read before the body).
+    type_into(&c, "#home-name", "my flat").await;
+    click(&c, "put-away").await;
+    wait_until(
+        &c,
+        "document.getElementById('error').textContent.includes('has the character')",
+    )
+    .await;
+    let said = error.text().await.unwrap();
+    assert!(said.starts_with("home name \"my flat\""), "{said}");
+    c.close().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_home_remembers_what_the_page_put_away_and_what_a_person_corrected() {
+    let store = tempfile::tempdir().unwrap();
+    let server = start(ServerConfig {
+        homes: HomesConfig {
+            store: Some(store.path().join("homes.sqlite")),
+            ..HomesConfig::default()
+        },
+        ..ServerConfig::default()
+    })
+    .await;
+    let (_driver, c) = browser().await;
+    c.goto(&format!("http://{}/", server.addr)).await.unwrap();
+    // A home never written: the panel says so (a 404 is not an error to show).
+    type_into(&c, "#home-name", "flat-3\t").await;
+    wait_until(
+        &c,
+        "document.getElementById('memory-status').textContent.includes('Nothing is remembered of flat-3')",
+    )
+    .await;
+    assert!(c
+        .find(Locator::Id("error"))
+        .await
+        .unwrap()
+        .attr("hidden")
+        .await
+        .unwrap()
+        .is_some());
+
+    add_bin(&c, "fridge door").await;
+    add_bin(&c, "pantry").await;
+    add_object(&c, "oat milk", "fridge door").await;
+    add_object(&c, "orange juice", "fridge door").await;
+    add_object(&c, "rice", "pantry").await;
+    add_object(&c, "spaghetti", "pantry").await;
+    add_object(&c, "almond milk", "").await;
+    add_object(&c, "penne", "").await;
+    type_into(&c, "#ask-below", "0").await;
+    put_away(&c, "#memory-list .memory-object[data-source=\"placed\"]").await;
+    assert!(
+        text_of(&c, "status")
+            .await
+            .starts_with("2 put away. flat-3 recalled 0 memories"),
+        "{}",
+        text_of(&c, "status").await
+    );
+    // The panel lists what the home saw and what consor put away, as the store says.
+    let shown = shown_memory(&c).await;
+    assert_eq!(shown, remembered(server.addr, "flat-3").await);
+    assert_eq!(shown["fridge door"]["oat milk"], "seen", "{shown:?}");
+    assert_eq!(shown["pantry"]["rice"], "seen", "{shown:?}");
+    assert_eq!(
+        shown.values().map(BTreeMap::len).sum::<usize>(),
+        6,
+        "{shown:?}"
+    );
+
+    // One click corrects a placement to another receptacle of the scene.
+    let first = c
+        .find(Locator::Css("#explanations li.placement"))
+        .await
+        .unwrap();
+    let object = first.attr("data-object").await.unwrap().unwrap();
+    let placed_in = first.attr("data-container").await.unwrap().unwrap();
+    let other = if placed_in == "pantry" {
+        "fridge door"
+    } else {
+        "pantry"
+    };
+    assert_eq!(shown[&placed_in][&object], "placed", "{shown:?}");
+    first
+        .find(Locator::Css(&format!(
+            "button.correct[data-receptacle=\"{other}\"]"
+        )))
+        .await
+        .unwrap()
+        .click()
+        .await
+        .unwrap();
+    c.wait()
+        .at_most(Duration::from_secs(20))
+        .for_element(Locator::Css(&format!(
+            "#memory-list .memory-receptacle[data-receptacle=\"{other}\"] \
+             .memory-object[data-object=\"{object}\"][data-source=\"corrected\"]"
+        )))
+        .await
+        .unwrap();
+    let corrected = c
+        .find(Locator::Css(&format!(
+            "#explanations li.corrected[data-object=\"{object}\"]"
+        )))
+        .await
+        .unwrap();
+    assert_eq!(
+        corrected.attr("data-corrected").await.unwrap().as_deref(),
+        Some(other)
+    );
+    assert!(c
+        .find(Locator::Css(&format!(
+            ".bin[data-bin=\"{other}\"] .item[data-object=\"{object}\"]"
+        )))
+        .await
+        .is_ok());
+    let shown = shown_memory(&c).await;
+    assert_eq!(shown, remembered(server.addr, "flat-3").await);
+    assert_eq!(shown[other][&object], "corrected");
+
+    // Today the fridge door is empty: what it held is remembered, and said.
+    click(&c, "clear").await;
+    add_bin(&c, "fridge door").await;
+    add_bin(&c, "pantry").await;
+    add_object(&c, "rice", "pantry").await;
+    add_object(&c, "spaghetti", "pantry").await;
+    add_object(&c, "soy milk", "").await;
+    put_away(&c, "#explanations li.placement").await;
+    let texts = c
+        .find_all(Locator::Css("#explanations .remembered"))
+        .await
+        .unwrap();
+    assert!(!texts.is_empty(), "a placement rests on a memory");
+    for t in texts {
+        let text = t.text().await.unwrap();
+        assert!(text.starts_with("remembered: "), "{text}");
+    }
+    wait_until(
+        &c,
+        "document.querySelector('#memory-list .memory-object[data-object=\"soy milk\"]')",
+    )
+    .await;
+    assert_eq!(
+        shown_memory(&c).await,
+        remembered(server.addr, "flat-3").await
+    );
+    // The artefact shows the results and the memory panel.
+    c.execute(
+        "document.getElementById('go-title').scrollIntoView();",
+        vec![],
+    )
+    .await
+    .unwrap();
+    std::fs::write(artefact("web-page-home.png"), c.screenshot().await.unwrap()).unwrap();
+    c.set_window_size(390, 844).await.unwrap();
+    let fits = c
+        .execute(
+            "return document.documentElement.scrollWidth <= window.innerWidth;",
+            vec![],
+        )
+        .await
+        .unwrap();
+    assert_eq!(fits, Value::Bool(true), "the memory panel fits a phone");
+
+    // Forget one object (no confirm), then the whole home (confirmed).
+    c.find(Locator::Css(
+        "#memory-list .memory-object[data-object=\"spaghetti\"] button.forget",
+    ))
+    .await
+    .unwrap()
+    .click()
+    .await
+    .unwrap();
+    wait_until(
+        &c,
+        "!document.querySelector('#memory-list .memory-object[data-object=\"spaghetti\"]') && \
+         document.getElementById('memory-status').textContent.startsWith('Forgot the spaghetti')",
+    )
+    .await;
+    assert!(!remembered(server.addr, "flat-3")
+        .await
+        .values()
+        .any(|objects| objects.contains_key("spaghetti")));
+    click(&c, "forget-home").await;
+    assert!(c
+        .get_alert_text()
+        .await
+        .unwrap()
+        .starts_with("Forget flat-3 and everything it remembers?"));
+    c.accept_alert().await.unwrap();
+    wait_until(
+        &c,
+        "document.getElementById('memory-status').textContent.includes('Nothing is remembered of flat-3')",
+    )
+    .await;
+    assert!(c
+        .find_all(Locator::Css("#memory-list .memory-receptacle"))
+        .await
+        .unwrap()
+        .is_empty());
+    assert!(c
+        .find(Locator::Id("forget-home"))
+        .await
+        .unwrap()
+        .attr("hidden")
+        .await
+        .unwrap()
+        .is_some());
+    let (status, _) = request(server.addr, "GET", "/v1/homes/flat-3", "").await;
+    assert_eq!(status, 404);
     c.close().await.unwrap();
 }

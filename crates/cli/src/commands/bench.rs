@@ -46,6 +46,12 @@ pub struct Args {
     /// With --serve: skip the phase with hostile clients.
     #[arg(long, requires = "serve")]
     quiet_only: bool,
+    /// With --serve: arrange in homes that remember instead, this many (`home-0000`…,
+    /// 100 receptacles each, filled first in a fresh store in a temporary folder, a
+    /// token each): the good clients post to `/v1/homes/{home}/arrange`, and four more
+    /// hostile kinds aim at the home routes. 0: `/v1/arrange`, no homes.
+    #[arg(long, default_value_t = 0, requires = "serve")]
+    homes: usize,
 }
 
 /// Runs the command.
@@ -57,9 +63,12 @@ pub fn run(args: Args) -> Result<(), Failure> {
                 requests: args.requests,
                 hostile: if args.quiet_only {
                     Vec::new()
+                } else if args.homes > 0 {
+                    [HostileKind::ALL.as_slice(), &HostileKind::HOMES].concat()
                 } else {
                     HostileKind::ALL.to_vec()
                 },
+                homes: args.homes,
                 ..Default::default()
             },
             args.json,

@@ -1,11 +1,14 @@
 //! `consor bench --serve`: starts `consor serve` as a child process on a free loopback
-//! port, drives it with `consor_server::load` and prints what was measured.
+//! port, drives it with `consor_server::load` and prints what was measured. With
+//! `--homes N`, first fills a fresh store with N homes in a temporary folder and
+//! writes their token file, and the child serves them.
 
 use crate::{bad_input, Failure};
 use consor_server::load::{LoadConfig, LoadReport, Phase};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::{BufRead, BufReader, IsTerminal};
 use std::net::SocketAddr;
+use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
@@ -14,6 +17,67 @@ use std::time::{Duration, Instant};
 /// The goal the issue sets for the good clients' p99 without hostile ones.
 const P99_GOAL_MS: f64 = 25.0;
 
+/// Homes filled for the child server.
+struct Filled {
+    /// The temporary folder of the store and the token file, removed when dropped.
+    _dir: tempfile::TempDir,
+    store: PathBuf,
+    tokens: PathBuf,
+    /// Objects recorded.
+    objects: usize,
+    seconds: f64,
+    /// The store on disk once filled (closed).
+    bytes: u64,
+}
+
+/// Homes filled in a batch, between updates of the progress bar.
+const FILL_BATCH: usize = 25;
+
+/// Fills a fresh store with `homes` homes ([`consor_server::load::fill_homes`]) and
+/// writes their token file, in a new temporary folder.
+fn fill(homes: usize, progress: bool) -> Result<Filled, Failure> {
+    use consor_server::load;
+    let dir = tempfile::Builder::new()
+        .prefix("consor-bench-homes")
+        .tempdir()?;
+    let store_path = dir.path().join("homes.sqlite");
+    let tokens = dir.path().join("tokens");
+    std::fs::write(&tokens, load::token_file(homes))?;
+    let bar = progress.then(|| {
+        let bar = ProgressBar::new(homes as u64);
+        bar.set_style(
+            ProgressStyle::with_template("{bar:40} {pos}/{len} homes filled ({eta} left)")
+                .expect("a valid template"),
+        );
+        bar
+    });
+    let started = Instant::now();
+    let store = consor_home::HomeStore::open(&store_path).map_err(|e| anyhow::anyhow!(e))?;
+    let mut objects = 0;
+    for first in (0..homes).step_by(FILL_BATCH) {
+        let batch = first..(first + FILL_BATCH).min(homes);
+        objects +=
+            load::fill_homes(&store, batch.clone(), homes).map_err(|e| anyhow::anyhow!(e))?;
+        if let Some(b) = &bar {
+            b.set_position(batch.end as u64);
+        }
+    }
+    // Closed, the write-ahead log checkpointed into the file.
+    drop(store);
+    let seconds = started.elapsed().as_secs_f64();
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    Ok(Filled {
+        bytes: load::store_bytes(&store_path),
+        _dir: dir,
+        store: store_path,
+        tokens,
+        objects,
+        seconds,
+    })
+}
+
 /// Runs the benchmark.
 pub fn run(config: &LoadConfig, json: bool) -> Result<(), Failure> {
     if config.clients == 0 || config.requests == 0 {
@@ -21,17 +85,44 @@ pub fn run(config: &LoadConfig, json: bool) -> Result<(), Failure> {
             "--clients and --requests must be at least 1"
         )));
     }
+    let progress = std::io::stderr().is_terminal() && !json;
+    let filled = match config.homes {
+        0 => None,
+        n => Some(fill(n, progress)?),
+    };
+    if let (Some(f), false) = (&filled, json) {
+        println!(
+            "filled {} homes × {} receptacles ({} objects) in {:.1} s: the store is {:.1} MiB on disk",
+            config.homes,
+            consor_server::load::RECEPTACLES_PER_HOME,
+            f.objects,
+            f.seconds,
+            f.bytes as f64 / (1 << 20) as f64
+        );
+    }
     let exe = std::env::current_exe()?;
-    let mut child = Command::new(exe)
-        .args(["serve", "--addr", "127.0.0.1:0"])
+    let mut command = Command::new(exe);
+    command.args(["serve", "--addr", "127.0.0.1:0"]);
+    if let Some(f) = &filled {
+        command
+            .arg("--store")
+            .arg(&f.store)
+            .arg("--token-file")
+            .arg(&f.tokens);
+    }
+    let mut child = command
         .stdout(Stdio::piped())
         .stderr(Stdio::inherit())
         .spawn()?;
     let pid = child.id();
     let mut line = String::new();
-    BufReader::new(child.stdout.take().expect("piped"))
+    let mut stdout = BufReader::new(child.stdout.take().expect("piped"));
+    stdout
         .read_line(&mut line)
         .map_err(|e| anyhow::anyhow!("consor serve did not start: {e}"))?;
+    // What else it prints (with a token file, a second line) is read and dropped: a
+    // closed pipe would end it with SIGPIPE.
+    std::thread::spawn(move || std::io::copy(&mut stdout, &mut std::io::sink()));
     let addr: SocketAddr = line
         .split("http://")
         .nth(1)
@@ -86,9 +177,18 @@ pub fn run(config: &LoadConfig, json: bool) -> Result<(), Failure> {
         v["shutdown_ms"] = serde_json::json!(stop_ms);
         v["shutdown_exit_code"] = serde_json::json!(exit.code());
         v["cores"] = serde_json::json!(std::thread::available_parallelism().map_or(0, |n| n.get()));
+        if let Some(f) = &filled {
+            v["fill_seconds"] = serde_json::json!(f.seconds);
+            v["fill_objects"] = serde_json::json!(f.objects);
+            v["store_bytes"] = serde_json::json!(f.bytes);
+            v["store_bytes_at_end"] = serde_json::json!(consor_server::load::store_bytes(&f.store));
+        }
         println!("{v}");
     } else {
-        print_report(&report, config, stop_ms, exit.code());
+        let store = filled
+            .as_ref()
+            .map(|f| (f.bytes, consor_server::load::store_bytes(&f.store)));
+        print_report(&report, config, stop_ms, exit.code(), store);
     }
     Ok(())
 }
@@ -106,12 +206,39 @@ fn phase_line(name: &str, p: &Phase) -> String {
     )
 }
 
-fn print_report(r: &LoadReport, config: &LoadConfig, stop_ms: f64, exit: Option<i32>) {
+/// `bytes` in MiB.
+fn mib(bytes: u64) -> f64 {
+    bytes as f64 / (1 << 20) as f64
+}
+
+/// The report; `store`: with homes, the store's bytes on disk once filled and at the
+/// end.
+fn print_report(
+    r: &LoadReport,
+    config: &LoadConfig,
+    stop_ms: f64,
+    exit: Option<i32>,
+    store: Option<(u64, u64)>,
+) {
     let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
-    println!(
-        "consor serve on 127.0.0.1 ({cores} cores), {} good clients, {}-object scenes:\n",
-        config.clients, r.objects_per_scene
-    );
+    if r.homes == 0 {
+        println!(
+            "consor serve on 127.0.0.1 ({cores} cores), {} good clients, {}-object scenes:\n",
+            config.clients, r.objects_per_scene
+        );
+    } else {
+        println!(
+            "consor serve on 127.0.0.1 ({cores} cores), {} good clients, {}-object scenes, \
+             home requests: POST {} with the home's bearer token, {} homes × {} receptacles \
+             (store {:.1} MiB on disk):\n",
+            config.clients,
+            r.objects_per_scene,
+            r.good_route,
+            r.homes,
+            r.receptacles_per_home,
+            store.map_or(f64::NAN, |(filled, _)| mib(filled))
+        );
+    }
     println!("{}", phase_line("quiet", &r.quiet));
     let verdict = |ok: bool| if ok { "met" } else { "NOT met" };
     if let Some(a) = &r.under_attack {
@@ -129,8 +256,40 @@ fn print_report(r: &LoadReport, config: &LoadConfig, stop_ms: f64, exit: Option<
         r.quiet.errors + r.under_attack.as_ref().map_or(0, |a| a.errors),
         verdict(r.quiet.errors + r.under_attack.as_ref().map_or(0, |a| a.errors) == 0)
     );
+    if r.homes > 0 {
+        println!(
+            "  home arrange p99 {:.2} ms with {} homes × {} receptacles (goal ≤ {P99_GOAL_MS} ms: {})",
+            r.quiet.p99_ms,
+            r.homes,
+            r.receptacles_per_home,
+            verdict(r.quiet.p99_ms <= P99_GOAL_MS)
+        );
+        if let Some(a) = &r.under_attack {
+            println!(
+                "  home arrange p99 beside hostile clients {:.2} ms against 2 × quiet {:.2} ms = {:.2} ms (goal ≤ 2×: {})",
+                a.p99_ms,
+                r.quiet.p99_ms,
+                2.0 * r.quiet.p99_ms,
+                verdict(a.p99_ms <= 2.0 * r.quiet.p99_ms)
+            );
+        }
+        match r.recalled_per_request {
+            Some(n) => println!(
+                "  recall added {n:.1} remembered objects to a scene (mean of {} answers after the warm-up)",
+                consor_server::load::RECALL_SAMPLE
+            ),
+            None => println!("  recall: NOT read (a sampled answer was not a 200 with `home.recalled`)"),
+        }
+    }
     if !r.hostile.is_empty() {
         println!("\n  hostile clients (each must get a 4xx or be cut):");
+        let width = r
+            .hostile
+            .iter()
+            .map(|h| h.kind.chars().count())
+            .max()
+            .unwrap_or(0)
+            .max(28);
         for h in &r.hostile {
             let answered: Vec<String> = h
                 .answered
@@ -138,7 +297,7 @@ fn print_report(r: &LoadReport, config: &LoadConfig, stop_ms: f64, exit: Option<
                 .map(|(s, n)| format!("{n}× {s}"))
                 .collect();
             println!(
-                "    {:<28} {:>4} attempts: {}{} cut — {}",
+                "    {:<width$} {:>4} attempts: {}{} cut — {}",
                 h.kind,
                 h.attempts,
                 if answered.is_empty() {
@@ -147,10 +306,13 @@ fn print_report(r: &LoadReport, config: &LoadConfig, stop_ms: f64, exit: Option<
                     format!("{}, ", answered.join(", "))
                 },
                 h.cut,
-                if h.refused_every_time() {
-                    "refused every time"
-                } else {
-                    "SOME ANSWERED NOT 4xx"
+                match h.expected {
+                    _ if !h.refused_every_time() => "SOME ANSWERED NOT 4xx".to_string(),
+                    Some(e) if h.got_expected_every_time() => {
+                        format!("refused every time, each with the {e} expected")
+                    }
+                    Some(e) => format!("refused every time, but NOT ALWAYS the {e} expected"),
+                    None => "refused every time".to_string(),
                 }
             );
         }
@@ -171,6 +333,13 @@ fn print_report(r: &LoadReport, config: &LoadConfig, stop_ms: f64, exit: Option<
             100.0 * (m.after_quiet_mib / m.after_warm_up_mib - 1.0),
             m.at_end_mib,
             m.peak_mib
+        );
+    }
+    if let Some((filled, at_end)) = store {
+        println!(
+            "  home store on disk: {:.1} MiB once filled, {:.1} MiB at the end",
+            mib(filled),
+            mib(at_end)
         );
     }
     println!(

@@ -60,7 +60,8 @@ pub fn run(args: Args) -> Result<(), Failure> {
         &Progress::new("scenes"),
     )
     .map_err(experiment_failure)?;
-    let scores = memory::cross_validate(&days, &weights).map_err(experiment_failure)?;
+    let (scores, calibration) =
+        memory::cross_validate(&days, &weights).map_err(experiment_failure)?;
     let fitted = memory::fit_all(&days, &weights);
     let command = format!(
         "consor eval-memory --embedding {} {}",
@@ -71,7 +72,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
             .collect::<Vec<_>>()
             .join(" ")
     );
-    let shipped = memory::to_ship(&days, &fitted, &weights, command);
+    let shipped = memory::to_ship(&days, &fitted, &calibration, &weights, command);
     if let Some(out) = &args.out {
         consor_dataset::write_atomic(out, shipped.to_json().as_bytes())?;
     }
@@ -85,6 +86,12 @@ pub fn run(args: Args) -> Result<(), Failure> {
     for (f, w) in MemoryFeature::ALL.iter().zip(vector) {
         println!("  {w:>9.3}  {}", f.id());
     }
+    let c = &calibration;
+    println!(
+        "  own-memory recalibration: slope {:.3} + {:.3} per log place, offset {:.3}, per log \
+         place {:.3}, if empty {:.3}",
+        c.slope, c.slope_per_log_places, c.offset, c.per_log_places, c.if_empty
+    );
     println!(
         "\ncross-validated ({} folds of every file's scenes):",
         consor_experiments::evidence::FOLDS
