@@ -1407,3 +1407,112 @@ fn eval_on_household_scenarios_defaults_to_the_shipped_default() {
     assert!(out.starts_with("consor-evidence ("), "{out}");
     assert!(out.contains("100.0 %"), "{out}");
 }
+
+// ------------------------------------------------------------------ homes that remember
+
+#[test]
+fn a_home_remembers_an_emptied_shelf_a_correction_and_forgets_on_request() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = dir.path().join("homes.sqlite");
+    let store = store.to_str().unwrap();
+    let root = env!("CARGO_MANIFEST_DIR");
+    let monday = format!("{root}/../../examples/home-fridge-monday.json");
+    let tuesday = format!("{root}/../../examples/home-fridge-tuesday.json");
+    let home = ["--home", "fridge-robot", "--store", store, "--json"];
+    let first: Value = serde_json::from_str(&ok(
+        &[&["arrange", monday.as_str()], &home[..]].concat(),
+        None,
+    ))
+    .unwrap();
+    assert_eq!(first["home"]["name"], "fridge-robot");
+    assert_eq!(first["home"]["recalled"], 0, "a new home remembers nothing");
+    ok(
+        &[
+            "home",
+            "correct",
+            "fridge-robot",
+            "oat milk",
+            "door shelf",
+            "--store",
+            store,
+        ],
+        None,
+    );
+    // The door shelf is empty on Tuesday: without the home the oat milk goes elsewhere.
+    let alone: Value =
+        serde_json::from_str(&ok(&["arrange", tuesday.as_str(), "--json"], None)).unwrap();
+    assert!(alone.get("home").is_none());
+    let goes = |v: &Value, object: &str| {
+        v["placements"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|p| p["object"] == object)
+            .unwrap()
+            .clone()
+    };
+    assert_ne!(goes(&alone, "oat milk")["container"], "door shelf");
+    let second: Value = serde_json::from_str(&ok(
+        &[&["arrange", tuesday.as_str()], &home[..]].concat(),
+        None,
+    ))
+    .unwrap();
+    let oat = goes(&second, "oat milk");
+    assert_eq!(oat["container"], "door shelf");
+    let remembered = oat["remembered"].as_str().unwrap();
+    assert!(
+        remembered.starts_with("remembered: a person said the oat milk goes in the door shelf on "),
+        "{remembered}"
+    );
+    assert!(second["home"]["recalled"].as_u64().unwrap() > 0);
+    // What the home shows agrees.
+    let shown: Value = serde_json::from_str(&ok(
+        &["home", "show", "fridge-robot", "--json", "--store", store],
+        None,
+    ))
+    .unwrap();
+    let door = shown["receptacles"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["name"] == "door shelf")
+        .unwrap();
+    let sources: Vec<(&str, &str)> = door["objects"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|o| (o["object"].as_str().unwrap(), o["source"].as_str().unwrap()))
+        .collect();
+    assert!(sources.contains(&("oat milk", "corrected")), "{sources:?}");
+    assert!(sources.contains(&("ketchup", "seen")), "{sources:?}");
+    // Forgetting: an object, then the whole home.
+    let text = ok(
+        &[
+            "home",
+            "forget",
+            "fridge-robot",
+            "--object",
+            "oat milk",
+            "--store",
+            store,
+        ],
+        None,
+    );
+    assert!(text.contains("forgot object oat milk"), "{text}");
+    ok(&["home", "forget", "fridge-robot", "--store", store], None);
+    let e = bad_input(&["home", "show", "fridge-robot", "--store", store], None);
+    assert!(e.contains("no home is called fridge-robot"), "{e}");
+    // A bad home name is refused before anything is written.
+    let e = bad_input(
+        &[
+            "arrange",
+            monday.as_str(),
+            "--home",
+            "my kitchen",
+            "--store",
+            store,
+        ],
+        None,
+    );
+    assert!(e.contains("my kitchen"), "{e}");
+}
