@@ -450,10 +450,19 @@ pub async fn correct(
     path: HomePath,
     request: Request,
 ) -> Answer<Updated> {
+    let placer = state.placer.clone();
     let slot = state.homes.clone();
+    let max = state.config.max_new_tokens;
     let home = path.home;
     api::answer(&state, request, move |c: Corrections| {
-        homes::correct(&*slot.store()?, &home, &c, homes::now())
+        // The names are embedded now, within this request's budget, so that the home's
+        // next arrangement or GET does not pay for names this request brought.
+        let names: Vec<&String> = c.corrections.iter().flat_map(|(o, r)| [o, r]).collect();
+        api::within_embedding_budget(&placer, names.iter().copied(), max)?;
+        let updated = homes::correct(&*slot.store()?, &home, &c, homes::now())?;
+        let names: Vec<&str> = names.iter().map(|n| n.trim()).collect();
+        placer.vocabulary().embed_by_name(&names)?;
+        Ok(updated)
     })
     .await
 }
