@@ -21,14 +21,7 @@ fn affinity() -> &'static ReceptacleAffinity {
 /// Where each table object goes (receptacle names), with its probability.
 fn place(text: &str) -> Vec<(String, String, f64)> {
     let scene = parse_named_scene(text, "test").unwrap();
-    let weights = Weights::shipped(vocabulary().model()).unwrap();
-    let placer = EvidencePlacer {
-        vocabulary: vocabulary(),
-        affinity: affinity(),
-        weights: &weights,
-        leave_own_category_out: false,
-    };
-    let placed = placer.place_with_rules(&scene).unwrap();
+    let placed = with_placer(|p| p.place_with_rules(&scene).unwrap());
     scene
         .table()
         .iter()
@@ -45,6 +38,17 @@ fn place(text: &str) -> Vec<(String, String, f64)> {
             )
         })
         .collect()
+}
+
+/// `f` of the evidence placement with the shipped weights.
+fn with_placer<T>(f: impl FnOnce(&EvidencePlacer) -> T) -> T {
+    let weights = Weights::shipped(vocabulary().model()).unwrap();
+    f(&EvidencePlacer {
+        vocabulary: vocabulary(),
+        affinity: affinity(),
+        weights: &weights,
+        leave_own_category_out: false,
+    })
 }
 
 fn to<'a>(placed: &'a [(String, String, f64)], object: &str) -> &'a str {
@@ -325,18 +329,12 @@ fn place_remembering(
     consor_evidence::memory::HomePlacement,
 ) {
     let scene = parse_named_scene(text, "test").unwrap();
-    let weights = Weights::shipped(vocabulary().model()).unwrap();
     let memory_weights =
         consor_evidence::memory::MemoryWeights::shipped(vocabulary().model()).unwrap();
-    let placer = EvidencePlacer {
-        vocabulary: vocabulary(),
-        affinity: affinity(),
-        weights: &weights,
-        leave_own_category_out: false,
-    };
-    let placed = placer
-        .place_remembering(&scene, memory, NOW, &memory_weights)
-        .unwrap();
+    let placed = with_placer(|p| {
+        p.place_remembering(&scene, memory, NOW, &memory_weights)
+            .unwrap()
+    });
     let names = scene
         .table()
         .iter()
@@ -387,14 +385,7 @@ fn with_nothing_remembered_placement_is_exactly_what_it_is_without_a_home() {
         "spice rack": [],
         "table": ["butter knife", "quinoa", "paprika"]}}"#;
     let scene = parse_named_scene(text, "test").unwrap();
-    let weights = Weights::shipped(vocabulary().model()).unwrap();
-    let placer = EvidencePlacer {
-        vocabulary: vocabulary(),
-        affinity: affinity(),
-        weights: &weights,
-        leave_own_category_out: false,
-    };
-    let alone = placer.place_with_rules(&scene).unwrap();
+    let alone = with_placer(|p| p.place_with_rules(&scene).unwrap());
     let (_, home) = place_remembering(text, &[]);
     assert_eq!(home.placement.choices, alone.choices);
     assert_eq!(home.placement.rules, alone.rules);

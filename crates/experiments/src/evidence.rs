@@ -209,6 +209,19 @@ pub struct FileScores {
 type Placed = Vec<Vec<Vec<Choice>>>;
 
 fn score_choices(file: &DevFile, choices: &[Vec<Choice>]) -> Result<FileScores, ExperimentError> {
+    let (scores, calibration) = scored(&file.scenarios, choices)?;
+    Ok(FileScores {
+        file: file.name.clone(),
+        scores,
+        calibration,
+    })
+}
+
+/// The accuracy and calibration of each scenario's choices.
+pub(crate) fn scored(
+    scenarios: &[Scenario],
+    choices: &[Vec<Choice>],
+) -> Result<(HouseholdScores, Calibration), ExperimentError> {
     let placed: Vec<Vec<usize>> = choices
         .iter()
         .map(|c| c.iter().map(|c| c.receptacle).collect())
@@ -217,15 +230,10 @@ fn score_choices(file: &DevFile, choices: &[Vec<Choice>]) -> Result<FileScores, 
         .iter()
         .map(|c| c.iter().map(|c| (c.receptacle, c.score)).collect())
         .collect();
-    Ok(FileScores {
-        file: file.name.clone(),
-        scores: household::score(&file.scenarios, &placed)?,
-        calibration: household::calibration(
-            &file.scenarios,
-            &probabilities,
-            crate::household::CONFIDENT,
-        )?,
-    })
+    Ok((
+        household::score(scenarios, &placed)?,
+        household::calibration(scenarios, &probabilities, crate::household::CONFIDENT)?,
+    ))
 }
 
 /// Every scene placed by weights fitted without its fold (raw probabilities).

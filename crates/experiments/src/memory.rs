@@ -555,34 +555,23 @@ fn score(
     choices: &[Vec<Choice>],
 ) -> Result<SettingScores, ExperimentError> {
     let scenarios: Vec<Scenario> = days.iter().map(|d| d.scenario.clone()).collect();
-    let placed: Vec<Vec<usize>> = choices
-        .iter()
-        .map(|c| c.iter().map(|c| c.receptacle).collect())
-        .collect();
-    let probabilities: Vec<Vec<(usize, f64)>> = choices
-        .iter()
-        .map(|c| c.iter().map(|c| (c.receptacle, c.score)).collect())
-        .collect();
     let wins = (setting == Setting::MovedBack).then(|| {
         let won = days
             .iter()
-            .zip(&placed)
-            .filter(|(d, p)| {
-                let r = &d.scenario.scene.receptacles()[p[0]].name;
+            .zip(choices)
+            .filter(|(d, c)| {
+                let r = &d.scenario.scene.receptacles()[c[0].receptacle].name;
                 d.scenario.answers[0].contains(r)
             })
             .count();
         (won, days.len())
     });
+    let (scores, calibration) = crate::evidence::scored(&scenarios, choices)?;
     Ok(SettingScores {
         setting,
         memory,
-        scores: household::score(&scenarios, &placed)?,
-        calibration: household::calibration(
-            &scenarios,
-            &probabilities,
-            crate::household::CONFIDENT,
-        )?,
+        scores,
+        calibration,
         todays_view_wins: wins,
     })
 }

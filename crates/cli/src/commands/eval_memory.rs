@@ -2,10 +2,9 @@
 //! scenario files, and the memory weights' fit (`consor_experiments::memory`).
 
 use crate::progress::{note_embedding, Progress};
-use crate::{bad_input, experiment_failure, Failure};
+use crate::{experiment_failure, Failure};
 use consor_evidence::memory::MemoryFeature;
 use consor_evidence::Weights;
-use consor_experiments::household::read_household;
 use consor_experiments::memory::{self, Memory, MemoryScores};
 use consor_knowledge::open::{choose_embedding, EmbeddingModel, Vocabulary};
 use consor_knowledge::receptacle_affinity::ReceptacleAffinity;
@@ -36,22 +35,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     let vocabulary = Vocabulary::new()?;
     let affinity = ReceptacleAffinity::builtin(&vocabulary)?;
     let weights = Weights::shipped(vocabulary.model())?;
-    let mut files = Vec::new();
-    for path in &args.data {
-        let scenarios = read_household(path)
-            .map_err(experiment_failure)?
-            .ok_or_else(|| {
-                bad_input(anyhow::anyhow!(
-                    "{} holds no household scenarios (JSON Lines records with an \"answer\")",
-                    path.display()
-                ))
-            })?;
-        let name = path.file_name().map_or_else(
-            || path.display().to_string(),
-            |n| n.to_string_lossy().into_owned(),
-        );
-        files.push((name, scenarios));
-    }
+    let files = super::fit_evidence::read_dev_files(&args.data)?;
     let days = memory::simulate(
         &vocabulary,
         &affinity,

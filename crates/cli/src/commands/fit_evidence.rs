@@ -38,22 +38,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     note_embedding();
     let vocabulary = Vocabulary::new()?;
     let affinity = ReceptacleAffinity::builtin(&vocabulary)?;
-    let mut files = Vec::new();
-    for path in &args.data {
-        let scenarios = read_household(path)
-            .map_err(experiment_failure)?
-            .ok_or_else(|| {
-                bad_input(anyhow::anyhow!(
-                    "{} holds no household scenarios (JSON Lines records with an \"answer\")",
-                    path.display()
-                ))
-            })?;
-        let name = path.file_name().map_or_else(
-            || path.display().to_string(),
-            |n| n.to_string_lossy().into_owned(),
-        );
-        files.push((name, scenarios));
-    }
+    let files = read_dev_files(&args.data)?;
     let prepared = evidence::prepare(&vocabulary, &affinity, files, &Progress::new("scenes"))
         .map_err(experiment_failure)?;
     let all = FeatureMask::ALL;
@@ -116,6 +101,29 @@ pub fn run(args: Args) -> Result<(), Failure> {
         println!("\nwrote {}", out.display());
     }
     Ok(())
+}
+
+/// Household scenario files, each with its name in tables (its file name).
+pub fn read_dev_files(
+    paths: &[PathBuf],
+) -> Result<Vec<(String, Vec<consor_eval::household::Scenario>)>, Failure> {
+    let mut files = Vec::new();
+    for path in paths {
+        let scenarios = read_household(path)
+            .map_err(experiment_failure)?
+            .ok_or_else(|| {
+                bad_input(anyhow::anyhow!(
+                    "{} holds no household scenarios (JSON Lines records with an \"answer\")",
+                    path.display()
+                ))
+            })?;
+        let name = path.file_name().map_or_else(
+            || path.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
+        files.push((name, scenarios));
+    }
+    Ok(files)
 }
 
 fn print_scores(files: &[FileScores]) {
