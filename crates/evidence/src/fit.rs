@@ -151,8 +151,13 @@ pub struct MemoryCase {
 
 /// Fits the memory features' weights beside fixed evidence logits (the same
 /// objective, ridge and solver as [`fit`]). Weights at `non_positive` may only lower a
-/// placement: one the fit makes positive is held at 0 and the rest fitted again.
-pub fn fit_memory(groups: &[Group<MemoryCase>], non_positive: &[usize]) -> (MemoryFeatures, f64) {
+/// placement and those at `non_negative` only raise one: one the fit gives the wrong
+/// sign is held at 0 and the rest fitted again.
+pub fn fit_memory(
+    groups: &[Group<MemoryCase>],
+    non_positive: &[usize],
+    non_negative: &[usize],
+) -> (MemoryFeatures, f64) {
     let used = used(groups);
     let evaluate = |w: &[f64]| {
         let mut value = 0.0;
@@ -211,15 +216,17 @@ pub fn fit_memory(groups: &[Group<MemoryCase>], non_positive: &[usize]) -> (Memo
     let mut free: Vec<usize> = (0..N_MEMORY).collect();
     loop {
         let (w, objective, _) = solver.maximize(vec![0.0; N_MEMORY], &free, evaluate);
-        let positive: Vec<usize> = non_positive
+        let wrong: Vec<usize> = non_positive
             .iter()
+            .filter(|i| w[**i] > 0.0)
+            .chain(non_negative.iter().filter(|i| w[**i] < 0.0))
             .copied()
-            .filter(|i| free.contains(i) && w[*i] > 0.0)
+            .filter(|i| free.contains(i))
             .collect();
-        if positive.is_empty() {
+        if wrong.is_empty() {
             return (std::array::from_fn(|i| w[i]), objective);
         }
-        free.retain(|i| !positive.contains(i));
+        free.retain(|i| !wrong.contains(i));
     }
 }
 

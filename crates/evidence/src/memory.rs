@@ -31,13 +31,15 @@ pub const DAY: f64 = 86_400.0;
 /// One memory feature of a (table object, receptacle) pair.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum MemoryFeature {
-    /// The object itself was seen in the receptacle (1, else 0).
-    SeenHere,
-    /// [`MemoryFeature::SeenHere`] times ln(1 + its age in days).
-    SeenHereByAge,
+    /// The object itself was seen in the receptacle or put there by a person (1, else
+    /// 0).
+    KnownHere,
+    /// [`MemoryFeature::KnownHere`] times ln(1 + its age in days).
+    KnownHereByAge,
     /// consor placed the object in the receptacle: its probability then.
     PlacedHere,
-    /// A person said the object goes in the receptacle (1, else 0).
+    /// A person said the object goes in the receptacle (1, else 0), beside
+    /// [`MemoryFeature::KnownHere`]: what a correction adds to a sighting.
     CorrectedHere,
     /// The share of the receptacle's examples that are remembered, not seen today.
     RecalledShare,
@@ -55,8 +57,8 @@ pub const N_MEMORY: usize = MemoryFeature::ALL.len();
 impl MemoryFeature {
     /// Every memory feature, in vector order.
     pub const ALL: [MemoryFeature; 8] = [
-        MemoryFeature::SeenHere,
-        MemoryFeature::SeenHereByAge,
+        MemoryFeature::KnownHere,
+        MemoryFeature::KnownHereByAge,
         MemoryFeature::PlacedHere,
         MemoryFeature::CorrectedHere,
         MemoryFeature::RecalledShare,
@@ -68,8 +70,8 @@ impl MemoryFeature {
     /// Its stable id in weights files.
     pub fn id(self) -> &'static str {
         match self {
-            MemoryFeature::SeenHere => "seen_here",
-            MemoryFeature::SeenHereByAge => "seen_here_by_age",
+            MemoryFeature::KnownHere => "known_here",
+            MemoryFeature::KnownHereByAge => "known_here_by_age",
             MemoryFeature::PlacedHere => "placed_here",
             MemoryFeature::CorrectedHere => "corrected_here",
             MemoryFeature::RecalledShare => "recalled_share",
@@ -82,7 +84,11 @@ impl MemoryFeature {
     /// The features whose weights may only lower a placement: a memory counts less the
     /// older it is (the development scenes have no time in them to fit that from).
     pub const OLDER_COUNTS_LESS: [MemoryFeature; 2] =
-        [MemoryFeature::SeenHereByAge, MemoryFeature::RecalledByAge];
+        [MemoryFeature::KnownHereByAge, MemoryFeature::RecalledByAge];
+
+    /// The features whose weights may only raise a placement: a person's word counts
+    /// at least as much as a sighting.
+    pub const CORRECTIONS_COUNT_MORE: [MemoryFeature; 1] = [MemoryFeature::CorrectedHere];
 
     /// Its position in a [`MemoryFeatures`] vector.
     pub fn index(self) -> usize {
@@ -208,15 +214,14 @@ impl Recall {
                         let mut f = *share;
                         if let Some(m) = own {
                             let at = |x: MemoryFeature| x.index();
-                            match m.source {
-                                Source::Seen => {
-                                    f[at(MemoryFeature::SeenHere)] = 1.0;
-                                    f[at(MemoryFeature::SeenHereByAge)] = age(m);
-                                }
-                                Source::Placed => {
-                                    f[at(MemoryFeature::PlacedHere)] = m.probability.unwrap_or(0.5)
-                                }
-                                Source::Corrected => f[at(MemoryFeature::CorrectedHere)] = 1.0,
+                            if m.source == Source::Placed {
+                                f[at(MemoryFeature::PlacedHere)] = m.probability.unwrap_or(0.5);
+                            } else {
+                                f[at(MemoryFeature::KnownHere)] = 1.0;
+                                f[at(MemoryFeature::KnownHereByAge)] = age(m);
+                            }
+                            if m.source == Source::Corrected {
+                                f[at(MemoryFeature::CorrectedHere)] = 1.0;
                             }
                         }
                         f
@@ -415,9 +420,7 @@ pub fn remembering_choices(
 /// Whether a pair's memory features say the table object itself was seen there or
 /// put there by a person (consor's own placements keep the evidence recalibration).
 pub fn is_own(g: &MemoryFeatures) -> bool {
-    [MemoryFeature::SeenHere, MemoryFeature::CorrectedHere]
-        .iter()
-        .any(|f| g[f.index()] != 0.0)
+    g[MemoryFeature::KnownHere.index()] != 0.0
 }
 
 /// `w · g` for every (table object, receptacle).

@@ -442,17 +442,21 @@ fn groups(
     out
 }
 
-/// The memory weights that may only lower a placement (the age terms).
-fn non_positive() -> Vec<usize> {
-    MemoryFeature::OLDER_COUNTS_LESS
-        .iter()
-        .map(|f| f.index())
-        .collect()
+/// The memory weights fitted on `groups`: the age terms may only lower a placement,
+/// what a correction adds to a sighting only raise one.
+fn fit_signed(groups: &[Group<MemoryCase>]) -> MemoryFeatures {
+    let indices = |fs: &[MemoryFeature]| fs.iter().map(|f| f.index()).collect::<Vec<_>>();
+    fit::fit_memory(
+        groups,
+        &indices(&MemoryFeature::OLDER_COUNTS_LESS),
+        &indices(&MemoryFeature::CORRECTIONS_COUNT_MORE),
+    )
+    .0
 }
 
 /// The memory weights fitted on every simulated day.
 pub fn fit_all(files: &[MemoryFile], weights: &Weights) -> MemoryFeatures {
-    fit::fit_memory(&groups(files, weights, |_| true), &non_positive()).0
+    fit_signed(&groups(files, weights, |_| true))
 }
 
 /// The placements into the table object's own remembered receptacle, before
@@ -502,7 +506,7 @@ pub fn cross_validate(
     weights: &Weights,
 ) -> Result<(Vec<MemoryScores>, Calibration), ExperimentError> {
     let per_fold: Vec<MemoryFeatures> = (0..FOLDS)
-        .map(|k| fit::fit_memory(&groups(files, weights, |i| i % FOLDS != k), &non_positive()).0)
+        .map(|k| fit_signed(&groups(files, weights, |i| i % FOLDS != k)))
         .collect();
     let calibrations: Vec<Calibration> = (0..FOLDS)
         .map(|k| fit::fit_calibration(&own_outcomes(files, weights, &per_fold, |i| i % FOLDS != k)))
