@@ -2,13 +2,21 @@
 //! keep-alive connections, and hostile ones (10 MB bodies, 10,000-object scenes,
 //! truncated JSON, a client that sends a byte a second), against a server on
 //! loopback, with the server's resident memory sampled from `/proc`.
+//!
+//! With homes ([`LoadConfig::homes`]), the good clients arrange in homes that
+//! remember instead (`/v1/homes/{home}/arrange`, each home's bearer token): the homes
+//! of [`fill_homes`] (100 receptacles each) and the tokens of [`token_file`]; and four
+//! more hostile kinds aim at the home routes ([`HostileKind::HOMES`]).
 
+use consor_home::{HomeError, HomeName, HomeStore};
 use http_body_util::{BodyExt, Full};
 use hyper::body::Bytes;
 use hyper_util::rt::TokioIo;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::net::SocketAddr;
+use std::ops::Range;
+use std::path::Path;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -28,6 +36,13 @@ pub struct LoadConfig {
     /// The hostile clients of a second phase beside the good ones, one of each kind;
     /// none: no second phase.
     pub hostile: Vec<HostileKind>,
+    /// Homes the good clients arrange in, `home-0000`… as [`fill_homes`] fills them
+    /// and [`token_file`] gives their tokens (the server's `--token-file`); 0: they
+    /// arrange with `/v1/arrange`, no home.
+    pub homes: usize,
+    /// Requests of the warm-up before the quiet phase; `None`: every scene once, then
+    /// 1,000 more.
+    pub warm_up: Option<usize>,
 }
 
 /// A kind of hostile client: what it sends, repeated, 50 ms apart.
@@ -46,6 +61,16 @@ pub enum HostileKind {
     /// 500 objects, every name new to the server and 200 characters long: the
     /// embedding cost.
     NewLongNames,
+    /// A home arrangement with another home's token (403). With homes only.
+    OtherHomesToken,
+    /// A home arrangement without a token (401). With homes only.
+    NoToken,
+    /// A 2 MiB body to a home route, with the home's token (413). With homes only.
+    OversizedHomeBody,
+    /// Home names that are not ones (`../etc` percent-encoded, 300 characters, a
+    /// space), in turn, with the `*` token so that the name is what is refused (422; a
+    /// home's own token gets 403 for any other name). With homes only.
+    MalformedHomeNames,
 }
 
 impl HostileKind {
@@ -59,6 +84,15 @@ impl HostileKind {
         HostileKind::NewLongNames,
     ];
 
+    /// The kinds aimed at the home routes, in the order the report lists them (after
+    /// [`HostileKind::ALL`]); they need [`LoadConfig::homes`].
+    pub const HOMES: [HostileKind; 4] = [
+        HostileKind::OtherHomesToken,
+        HostileKind::NoToken,
+        HostileKind::OversizedHomeBody,
+        HostileKind::MalformedHomeNames,
+    ];
+
     /// What the report calls it.
     pub fn label(self) -> &'static str {
         match self {
@@ -68,6 +102,27 @@ impl HostileKind {
             HostileKind::TruncatedJson => "truncated JSON",
             HostileKind::OneByteASecond => "one byte a second",
             HostileKind::NewLongNames => "500 new 200-character names",
+            HostileKind::OtherHomesToken => "home: another home's token",
+            HostileKind::NoToken => "home: no token",
+            HostileKind::OversizedHomeBody => "home: 2 MiB body",
+            HostileKind::MalformedHomeNames => "home: malformed home names",
+        }
+    }
+
+    /// Whether it aims at the home routes (and needs homes).
+    pub fn is_home(self) -> bool {
+        HostileKind::HOMES.contains(&self)
+    }
+
+    /// The status every attempt of a home kind should get; `None` for the others
+    /// (several are right: a 4xx, or the connection cut).
+    pub fn expected_status(self) -> Option<u16> {
+        match self {
+            HostileKind::OtherHomesToken => Some(403),
+            HostileKind::NoToken => Some(401),
+            HostileKind::OversizedHomeBody => Some(413),
+            HostileKind::MalformedHomeNames => Some(422),
+            _ => None,
         }
     }
 }
@@ -79,6 +134,8 @@ impl Default for LoadConfig {
             requests: 20_000,
             phase_limit: Duration::from_secs(180),
             hostile: HostileKind::ALL.to_vec(),
+            homes: 0,
+            warm_up: None,
         }
     }
 }
@@ -97,6 +154,9 @@ pub enum LoadError {
     /// Only loopback is measured.
     #[error("the load benchmark runs against 127.0.0.1 only, not {0}")]
     NotLoopback(SocketAddr),
+    /// A hostile kind aimed at the home routes without homes.
+    #[error("the hostile kind {0:?} aims at the home routes: it needs homes (LoadConfig::homes)")]
+    NoHomes(&'static str),
 }
 
 /// The good clients' figures for one phase.
@@ -132,12 +192,22 @@ pub struct Hostile {
     /// Connections the server closed without an answer (timeouts, a body refused while
     /// being sent).
     pub cut: usize,
+    /// The one status every attempt should get, for the kinds that have one
+    /// ([`HostileKind::expected_status`]).
+    pub expected: Option<u16>,
 }
 
 impl Hostile {
     /// Whether every attempt got a 4xx or was cut.
     pub fn refused_every_time(&self) -> bool {
         self.answered.keys().all(|s| (400..500).contains(s))
+    }
+
+    /// Whether every attempt got [`Hostile::expected`] (true for a kind without one).
+    pub fn got_expected_every_time(&self) -> bool {
+        self.expected.is_none_or(|e| {
+            self.cut == 0 && self.answered.keys().all(|&s| s == e) && self.attempts > 0
+        })
     }
 }
 
@@ -183,7 +253,21 @@ pub struct LoadReport {
     pub healthy_after: bool,
     /// Objects per scene.
     pub objects_per_scene: usize,
+    /// The route the good clients post to: `/v1/arrange`, or
+    /// `/v1/homes/{home}/arrange` with homes.
+    pub good_route: String,
+    /// Homes the good clients arrange in (0: none, `/v1/arrange`).
+    pub homes: usize,
+    /// Receptacles each home was filled with (0 without homes).
+    pub receptacles_per_home: usize,
+    /// With homes: the remembered objects recall added to a scene (the answers'
+    /// `home.recalled`), the mean over [`RECALL_SAMPLE`] answers after the warm-up.
+    pub recalled_per_request: Option<f64>,
 }
+
+/// Home answers read for [`LoadReport::recalled_per_request`], one at a time after the
+/// warm-up (not timed).
+pub const RECALL_SAMPLE: usize = 20;
 
 const ROOMS: &[(&str, &[&str])] = &[
     (
@@ -279,41 +363,250 @@ const ROOMS: &[(&str, &[&str])] = &[
 /// `n` request bodies, each a scene of 3 receptacles holding 7 objects with 3 more on
 /// the table (10 objects), drawn with a fixed seed.
 pub fn scenes(n: usize) -> Vec<String> {
-    use rand::{Rng, SeedableRng};
+    use rand::SeedableRng;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x5eed_c0de);
-    let mut next = |m: usize| rng.gen_range(0..m);
     (0..n)
-        .map(|_| {
-            let mut rooms: Vec<usize> = Vec::new();
-            while rooms.len() < 3 {
-                let r = next(ROOMS.len());
-                if !rooms.contains(&r) {
-                    rooms.push(r);
-                }
-            }
-            let mut picked: Vec<Vec<&str>> = vec![Vec::new(); 3];
-            let mut table = Vec::new();
-            for i in 0..10 {
-                let which = i % 3;
-                let items = ROOMS[rooms[which]].1;
-                let mut o = items[next(items.len())];
-                while picked[which].contains(&o) || table.contains(&o) {
-                    o = items[next(items.len())];
-                }
-                if i < 7 {
-                    picked[which].push(o);
-                } else {
-                    table.push(o);
-                }
-            }
-            let mut scene = serde_json::Map::new();
-            for (which, &r) in rooms.iter().enumerate() {
-                scene.insert(ROOMS[r].0.to_string(), serde_json::json!(picked[which]));
-            }
-            scene.insert("table".to_string(), serde_json::json!(table));
-            serde_json::json!({ "scene": scene }).to_string()
+        .map(|_| scene_body(&mut rng, |_, r| ROOMS[r].0.to_string()))
+        .collect()
+}
+
+/// One scene of [`scenes`]: 3 rooms, 7 of their objects in them and 3 on the table,
+/// each receptacle named by `name` (its room) once every object is drawn.
+fn scene_body(
+    rng: &mut rand_chacha::ChaCha8Rng,
+    mut name: impl FnMut(&mut rand_chacha::ChaCha8Rng, usize) -> String,
+) -> String {
+    use rand::Rng;
+    let mut rooms: Vec<usize> = Vec::new();
+    while rooms.len() < 3 {
+        let r = rng.gen_range(0..ROOMS.len());
+        if !rooms.contains(&r) {
+            rooms.push(r);
+        }
+    }
+    let mut picked: Vec<Vec<&str>> = vec![Vec::new(); 3];
+    let mut table = Vec::new();
+    for i in 0..10 {
+        let which = i % 3;
+        let items = ROOMS[rooms[which]].1;
+        let mut o = items[rng.gen_range(0..items.len())];
+        while picked[which].contains(&o) || table.contains(&o) {
+            o = items[rng.gen_range(0..items.len())];
+        }
+        if i < 7 {
+            picked[which].push(o);
+        } else {
+            table.push(o);
+        }
+    }
+    let mut scene = serde_json::Map::new();
+    for (which, &r) in rooms.iter().enumerate() {
+        scene.insert(name(rng, r), serde_json::json!(picked[which]));
+    }
+    scene.insert("table".to_string(), serde_json::json!(table));
+    serde_json::json!({ "scene": scene }).to_string()
+}
+
+/// Receptacles of each home [`fill_homes`] fills.
+pub const RECEPTACLES_PER_HOME: usize = 100;
+
+/// The time [`fill_homes`] records its views at (2025-01-01, Unix seconds).
+pub const FILL_AT: i64 = 1_735_689_600;
+
+/// How many of a home's receptacles are of room `r`: the 100 shared out over the
+/// rooms, the first ones one more.
+fn receptacles_of_room(r: usize) -> usize {
+    RECEPTACLES_PER_HOME / ROOMS.len() + usize::from(r < RECEPTACLES_PER_HOME % ROOMS.len())
+}
+
+/// The receptacles every home has, with their rooms: `pantry 1` … `pantry 15`,
+/// `fridge shelf 1` …, 100 names in all.
+pub fn home_receptacles() -> Vec<(usize, String)> {
+    (0..ROOMS.len())
+        .flat_map(|r| (1..=receptacles_of_room(r)).map(move |k| (r, format!("{} {k}", ROOMS[r].0))))
+        .collect()
+}
+
+/// Home `i` of `homes`: `home-0000` … (four digits, more past 10,000 homes).
+pub fn home_name(i: usize, homes: usize) -> String {
+    let width = homes.saturating_sub(1).max(1).to_string().len().max(4);
+    format!("home-{i:0width$}")
+}
+
+/// 32 hexadecimal digits of SHA-256 of `seed`: a token.
+fn token_of(seed: &str) -> String {
+    use sha2::{Digest, Sha256};
+    Sha256::digest(seed.as_bytes())[..16]
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// The bearer token of home `i` of `homes` in [`token_file`], derived from its name.
+pub fn home_token(i: usize, homes: usize) -> String {
+    token_of(&format!("consor bench token of {}", home_name(i, homes)))
+}
+
+/// The `*` token of [`token_file`] (every home): the malformed-name client's.
+pub fn admin_token() -> String {
+    token_of("consor bench token of every home")
+}
+
+/// The token file of `homes` homes: one `HOME TOKEN` line a home, then one `*` line.
+pub fn token_file(homes: usize) -> String {
+    let mut text = String::from("# consor bench --serve --homes: HOME TOKEN\n");
+    for i in 0..homes {
+        text.push_str(&format!(
+            "{} {}\n",
+            home_name(i, homes),
+            home_token(i, homes)
+        ));
+    }
+    text.push_str(&format!(
+        "* {}   # the malformed-name client's\n",
+        admin_token()
+    ));
+    text
+}
+
+/// What tells apart the copies of an item in one home, by the number of the
+/// receptacle of its room that holds it (the first: none, the item's own name).
+const COPIES: [&str; 15] = [
+    "", "spare", "old", "new", "small", "large", "open", "sealed", "travel", "extra", "backup",
+    "cheap", "fancy", "shared", "guest",
+];
+
+/// Home `i`'s view as [`fill_homes`] records it: each of [`home_receptacles`] holding
+/// 5 to 10 distinct items of its room (as many as the room has, if fewer), one in
+/// twenty empty; drawn with a seed of the home's number. An item is named for the
+/// receptacle's number in its room (`rice` in `pantry 1`, `spare rice` in `pantry 2`,
+/// …), so that no object of a home is in two receptacles: a view of some moves no
+/// others.
+pub fn home_view(i: usize) -> Vec<(String, Vec<String>)> {
+    use rand::seq::SliceRandom;
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x40e5_f111 ^ i as u64);
+    let mut number = [0usize; ROOMS.len()];
+    home_receptacles()
+        .into_iter()
+        .map(|(r, name)| {
+            let copy = COPIES[number[r] % COPIES.len()];
+            number[r] += 1;
+            let items = ROOMS[r].1;
+            let held = if rng.gen_range(0..20) == 0 {
+                Vec::new()
+            } else {
+                let k = rng.gen_range(5..=10).min(items.len());
+                items
+                    .choose_multiple(&mut rng, k)
+                    .map(|o| match copy {
+                        "" => o.to_string(),
+                        c => format!("{c} {o}"),
+                    })
+                    .collect()
+            };
+            (name, held)
         })
         .collect()
+}
+
+/// Records the views of homes `which` (of `homes`) in `store`, one
+/// [`HomeStore::record_view`] a home at [`FILL_AT`]; the objects recorded.
+pub fn fill_homes(
+    store: &HomeStore,
+    which: Range<usize>,
+    homes: usize,
+) -> Result<usize, HomeError> {
+    let mut rows = 0;
+    for i in which {
+        let name = HomeName::new(&home_name(i, homes))?;
+        rows += store.record_view(&name, &home_view(i), FILL_AT)?.rows;
+    }
+    Ok(rows)
+}
+
+/// The bytes a SQLite store takes on disk: its file, its write-ahead log and its
+/// shared-memory file.
+pub fn store_bytes(path: &Path) -> u64 {
+    ["", "-wal", "-shm"]
+        .iter()
+        .filter_map(|suffix| {
+            let mut p = path.as_os_str().to_os_string();
+            p.push(suffix);
+            std::fs::metadata(p).ok().map(|m| m.len())
+        })
+        .sum()
+}
+
+/// `n` request bodies for the home clients: scenes as [`scenes`] draws them (another
+/// seed), each receptacle one of the homes' receptacles of its room.
+pub fn home_scenes(n: usize) -> Vec<String> {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x40e5_c0de);
+    (0..n)
+        .map(|_| {
+            scene_body(&mut rng, |rng, r| {
+                format!(
+                    "{} {}",
+                    ROOMS[r].0,
+                    1 + rng.gen_range(0..receptacles_of_room(r))
+                )
+            })
+        })
+        .collect()
+}
+
+/// What the good clients send: request `i`'s route, `Authorization` and body.
+enum Good {
+    /// `/v1/arrange`, the scenes in turn.
+    Arrange(Vec<String>),
+    /// `/v1/homes/{home}/arrange`: the homes in turn, each with its token, each time
+    /// the next scene of the home's last.
+    Homes {
+        paths: Vec<String>,
+        authorization: Vec<String>,
+        bodies: Vec<String>,
+    },
+}
+
+impl Good {
+    fn new(homes: usize) -> Good {
+        if homes == 0 {
+            return Good::Arrange(scenes(200));
+        }
+        Good::Homes {
+            paths: (0..homes)
+                .map(|i| format!("/v1/homes/{}/arrange", home_name(i, homes)))
+                .collect(),
+            authorization: (0..homes)
+                .map(|i| format!("Bearer {}", home_token(i, homes)))
+                .collect(),
+            bodies: home_scenes(200),
+        }
+    }
+
+    /// The scenes it sends.
+    fn scenes(&self) -> usize {
+        match self {
+            Good::Arrange(bodies) => bodies.len(),
+            Good::Homes { bodies, .. } => bodies.len(),
+        }
+    }
+
+    fn request(&self, i: usize) -> (&str, Option<&str>, &str) {
+        match self {
+            Good::Arrange(bodies) => ("/v1/arrange", None, &bodies[i % bodies.len()]),
+            Good::Homes {
+                paths,
+                authorization,
+                bodies,
+            } => {
+                let home = i % paths.len();
+                let body = &bodies[(i + i / paths.len()) % bodies.len()];
+                (&paths[home], Some(&authorization[home]), body)
+            }
+        }
+    }
 }
 
 /// A keep-alive HTTP/1.1 connection to the server (the good clients', and the tests').
@@ -392,11 +685,13 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
     sorted[i]
 }
 
-/// `requests` arrange requests from `clients` connections; `done` counts them.
+/// `requests` arrange requests from `clients` connections, requests `first`… of
+/// `good`; `done` counts them.
 async fn phase(
     addr: SocketAddr,
-    bodies: Arc<Vec<String>>,
+    good: Arc<Good>,
     config: &LoadConfig,
+    first: usize,
     done: Arc<AtomicUsize>,
 ) -> Phase {
     let start = Instant::now();
@@ -404,7 +699,7 @@ async fn phase(
     let next = Arc::new(AtomicUsize::new(0));
     let mut tasks = Vec::new();
     for _ in 0..config.clients {
-        let (bodies, next, done) = (bodies.clone(), next.clone(), done.clone());
+        let (good, next, done) = (good.clone(), next.clone(), done.clone());
         let total = config.requests;
         tasks.push(tokio::spawn(async move {
             let mut latencies = Vec::new();
@@ -423,12 +718,18 @@ async fn phase(
                     done.fetch_add(1, Ordering::Relaxed);
                     continue;
                 };
+                let (path, authorization, body) = good.request(first + i);
+                let header;
+                let headers: &[(&str, &str)] = match authorization {
+                    Some(a) => {
+                        header = [("authorization", a)];
+                        &header
+                    }
+                    None => &[],
+                };
                 let t = Instant::now();
-                match c
-                    .send("POST", "/v1/arrange", &bodies[i % bodies.len()])
-                    .await
-                {
-                    Ok((200, _)) => latencies.push(t.elapsed().as_secs_f64() * 1e3),
+                match c.send_with_headers("POST", path, headers, body).await {
+                    Ok((200, _, _)) => latencies.push(t.elapsed().as_secs_f64() * 1e3),
                     Ok(_) => errors += 1,
                     Err(_) => {
                         errors += 1;
@@ -517,11 +818,29 @@ async fn whole(addr: SocketAddr, head: String, body: &str) -> Option<u16> {
     .await
 }
 
-/// One hostile kind, repeated until `stop`.
+/// The head of a `POST` to `path` with a body of `len` bytes (and a bearer token),
+/// the connection closed after it.
+fn post_head(addr: SocketAddr, path: &str, token: Option<&str>, len: usize) -> String {
+    let authorization = token.map_or(String::new(), |t| format!("authorization: Bearer {t}\r\n"));
+    format!("POST {path} HTTP/1.1\r\nhost: {addr}\r\ncontent-type: application/json\r\ncontent-length: {len}\r\n{authorization}connection: close\r\n\r\n")
+}
+
+/// The path segments of [`HostileKind::MalformedHomeNames`], in turn: `../etc`
+/// percent-encoded, 300 characters, a space.
+fn malformed_home_names() -> [String; 3] {
+    [
+        "%2E%2E%2Fetc".to_string(),
+        "h".repeat(300),
+        "my%20home".to_string(),
+    ]
+}
+
+/// One hostile kind, repeated until `stop`; a home kind among `homes` homes.
 fn hostile(
     addr: SocketAddr,
     kind: HostileKind,
     stop: Arc<AtomicBool>,
+    homes: usize,
 ) -> tokio::task::JoinHandle<Hostile> {
     tokio::spawn(async move {
         let mut report = Hostile {
@@ -529,6 +848,7 @@ fn hostile(
             attempts: 0,
             answered: BTreeMap::new(),
             cut: 0,
+            expected: kind.expected_status(),
         };
         // The one fixed body the kinds that repeat a body send, made once.
         let fixed: String = match kind {
@@ -547,8 +867,13 @@ fn hostile(
                 body.push_str("\"table\": [\"cup\"]}}");
                 body
             }
+            // A scene a home would take: only who asks, or the home's name, is wrong.
+            HostileKind::OtherHomesToken
+            | HostileKind::NoToken
+            | HostileKind::MalformedHomeNames => home_scenes(1).remove(0),
             _ => String::new(),
         };
+        let home_path = |i: usize| format!("/v1/homes/{}/arrange", home_name(i, homes));
         while !stop.load(Ordering::Relaxed) {
             let post = |len: usize| {
                 format!("POST /v1/arrange HTTP/1.1\r\nhost: {addr}\r\ncontent-type: application/json\r\ncontent-length: {len}\r\nconnection: close\r\n\r\n")
@@ -586,6 +911,31 @@ fn hostile(
                 HostileKind::OneByteASecond => {
                     let body = vec![b' '; 200];
                     raw_attempt(addr, post(body.len()), body, 1, Duration::from_secs(1)).await
+                }
+                // home a's token at the next home (past the last: a home no token names)
+                HostileKind::OtherHomesToken => {
+                    let a = report.attempts % homes.max(1);
+                    let token = home_token(a, homes);
+                    let head = post_head(addr, &home_path(a + 1), Some(&token), fixed.len());
+                    whole(addr, head, &fixed).await
+                }
+                HostileKind::NoToken => {
+                    let path = home_path(report.attempts % homes.max(1));
+                    whole(addr, post_head(addr, &path, None, fixed.len()), &fixed).await
+                }
+                HostileKind::OversizedHomeBody => {
+                    let a = report.attempts % homes.max(1);
+                    let body = vec![b' '; 2 << 20];
+                    let token = home_token(a, homes);
+                    let head = post_head(addr, &home_path(a), Some(&token), body.len());
+                    raw_attempt(addr, head, body, 64 << 10, Duration::ZERO).await
+                }
+                HostileKind::MalformedHomeNames => {
+                    let names = malformed_home_names();
+                    let name = &names[report.attempts % names.len()];
+                    let path = format!("/v1/homes/{name}/arrange");
+                    let head = post_head(addr, &path, Some(&admin_token()), fixed.len());
+                    whole(addr, head, &fixed).await
                 }
             };
             report.attempts += 1;
@@ -637,7 +987,12 @@ pub async fn run(
         .send("GET", "/v1/health", "")
         .await
         .map_err(|reason| LoadError::Unreachable { addr, reason })?;
-    let bodies = Arc::new(scenes(200));
+    if config.homes == 0 {
+        if let Some(k) = config.hostile.iter().find(|k| k.is_home()) {
+            return Err(LoadError::NoHomes(k.label()));
+        }
+    }
+    let good = Arc::new(Good::new(config.homes));
     let peak = Arc::new(Mutex::new(0f64));
     let sampling = Arc::new(AtomicBool::new(true));
     if let Some(pid) = pid {
@@ -654,13 +1009,30 @@ pub async fn run(
     }
     // Warm-up: every scene once (names described and cached), then a short run.
     let warm = LoadConfig {
-        requests: bodies.len() + 1000,
+        requests: config.warm_up.unwrap_or(good.scenes() + 1000),
         ..config.clone()
     };
-    phase(addr, bodies.clone(), &warm, Arc::new(AtomicUsize::new(0))).await;
+    phase(addr, good.clone(), &warm, 0, Arc::new(AtomicUsize::new(0))).await;
+    // With homes, each phase goes on from the requests before it (the arrange scenes
+    // start again at the first, as they always did).
+    let mut first = match *good {
+        Good::Arrange(_) => 0,
+        Good::Homes { .. } => warm.requests,
+    };
+    let recalled_per_request = match *good {
+        Good::Arrange(_) => None,
+        Good::Homes { .. } => {
+            let r = recalled(addr, &good, first).await;
+            first += RECALL_SAMPLE;
+            r
+        }
+    };
     let after_warm_up = pid.and_then(rss_mib);
     let cpu_before_quiet = pid.and_then(cpu_seconds);
-    let quiet = phase(addr, bodies.clone(), config, done.clone()).await;
+    let quiet = phase(addr, good.clone(), config, first, done.clone()).await;
+    if let Good::Homes { .. } = *good {
+        first += config.requests;
+    }
     let after_quiet = pid.and_then(rss_mib);
     let cpu_after_quiet = pid.and_then(cpu_seconds);
     let (under_attack, hostiles) = if !config.hostile.is_empty() {
@@ -668,9 +1040,9 @@ pub async fn run(
         let tasks: Vec<_> = config
             .hostile
             .iter()
-            .map(|&k| hostile(addr, k, stop.clone()))
+            .map(|&k| hostile(addr, k, stop.clone(), config.homes))
             .collect();
-        let good = phase(addr, bodies.clone(), config, done).await;
+        let good = phase(addr, good.clone(), config, first, done).await;
         stop.store(true, Ordering::Relaxed);
         let mut reports = Vec::new();
         for t in tasks {
@@ -721,5 +1093,41 @@ pub async fn run(
         cpu,
         healthy_after,
         objects_per_scene: 10,
+        good_route: match *good {
+            Good::Arrange(_) => "/v1/arrange",
+            Good::Homes { .. } => "/v1/homes/{home}/arrange",
+        }
+        .to_string(),
+        homes: config.homes,
+        receptacles_per_home: if config.homes > 0 {
+            RECEPTACLES_PER_HOME
+        } else {
+            0
+        },
+        recalled_per_request,
     })
+}
+
+/// The mean `home.recalled` of [`RECALL_SAMPLE`] home answers, requests `first`… of
+/// `good` one at a time; `None` if one was not a 200 with it.
+async fn recalled(addr: SocketAddr, good: &Good, first: usize) -> Option<f64> {
+    let mut connection = Connection::open(addr).await.ok()?;
+    let mut sum = 0.0;
+    for i in first..first + RECALL_SAMPLE {
+        let (path, authorization, body) = good.request(i);
+        let headers: Vec<(&str, &str)> = authorization
+            .map(|a| ("authorization", a))
+            .into_iter()
+            .collect();
+        let (status, _, answer) = connection
+            .send_with_headers("POST", path, &headers, body)
+            .await
+            .ok()?;
+        if status != 200 {
+            return None;
+        }
+        let v: serde_json::Value = serde_json::from_slice(&answer).ok()?;
+        sum += v["home"]["recalled"].as_f64()?;
+    }
+    Some(sum / RECALL_SAMPLE as f64)
 }
