@@ -47,6 +47,9 @@ impl DiskCache {
         connection.busy_timeout(std::time::Duration::from_secs(5))?;
         connection.pragma_update(None, "journal_mode", "WAL")?;
         connection.pragma_update(None, "synchronous", "NORMAL")?;
+        // Pages read from the mapped file, not a system call each (lookups of many new
+        // names were mostly pread).
+        connection.pragma_update(None, "mmap_size", 256i64 << 20)?;
         let version: i64 = connection.pragma_query_value(None, "user_version", |r| r.get(0))?;
         if version != SCHEMA_VERSION {
             // An older or newer layout: start again (it is only a cache).
@@ -72,8 +75,13 @@ impl DiskCache {
     pub fn get(&self, names: &[&str]) -> HashMap<String, Arc<[f32]>> {
         let connection = self.connection.lock().unwrap_or_else(|p| p.into_inner());
         let mut out = HashMap::new();
-        let Ok(mut statement) = connection
-            .prepare_cached("SELECT vector FROM embeddings WHERE model = ?1 AND name = ?2")
+        // One read transaction for every name: one lock and one snapshot, not one a name
+        // (500 lookups otherwise took milliseconds, mostly file locking).
+        let Ok(snapshot) = connection.unchecked_transaction() else {
+            return out;
+        };
+        let Ok(mut statement) =
+            snapshot.prepare_cached("SELECT vector FROM embeddings WHERE model = ?1 AND name = ?2")
         else {
             return out;
         };

@@ -745,7 +745,23 @@ pub fn within_deadline<T>(deadline: std::time::Instant, f: impl FnOnce() -> T) -
     f()
 }
 
-/// Cosine similarity of two unit vectors (their dot product).
+/// Cosine similarity of two unit vectors (their dot product, over the shorter's
+/// length).
 pub fn cosine(a: &[f32], b: &[f32]) -> f32 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    // Eight running sums, not one: the compiler may not reorder one float sum, and
+    // eight independent ones fill SIMD lanes (several times faster at 384 and 768
+    // dimensions, where most of a placement's time went).
+    const LANES: usize = 8;
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut sums = [0f32; LANES];
+    let (whole_a, rest_a) = a.split_at(n - n % LANES);
+    let (whole_b, rest_b) = b.split_at(n - n % LANES);
+    for (x, y) in whole_a.chunks_exact(LANES).zip(whole_b.chunks_exact(LANES)) {
+        for lane in 0..LANES {
+            sums[lane] += x[lane] * y[lane];
+        }
+    }
+    let rest: f32 = rest_a.iter().zip(rest_b).map(|(x, y)| x * y).sum();
+    sums.iter().sum::<f32>() + rest
 }

@@ -282,3 +282,32 @@ proptest::proptest! {
         }
     }
 }
+
+#[test]
+fn cosine_is_the_dot_product_over_the_shorter_vector() {
+    // Lengths around the eight running sums: none, fewer, a multiple, a remainder.
+    for n in [0usize, 1, 7, 8, 9, 384, 385, 768] {
+        let a: Vec<f32> = (0..n)
+            .map(|i| ((i * 7919) % 101) as f32 / 50.0 - 1.0)
+            .collect();
+        let b: Vec<f32> = (0..n)
+            .map(|i| ((i * 104_729) % 89) as f32 / 44.0 - 1.0)
+            .collect();
+        let exact: f64 = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| f64::from(*x) * f64::from(*y))
+            .sum();
+        let got = f64::from(cosine(&a, &b));
+        assert!(
+            (got - exact).abs() <= 1e-4 * (1.0 + exact.abs()),
+            "{n}: {got} against {exact}"
+        );
+        // a longer second vector counts only as far as the first
+        let mut longer = b.clone();
+        longer.extend([5.0, -3.0]);
+        assert_eq!(cosine(&a, &longer), cosine(&a, &b), "{n}");
+        assert_eq!(cosine(&longer, &a), cosine(&a, &b), "{n}");
+    }
+    assert_eq!(cosine(&[0.6, 0.8], &[0.6, 0.8]), 1.0);
+}

@@ -255,6 +255,43 @@ impl HomeStore {
         Ok(remembered)
     }
 
+    /// The rows of `home` in any of `receptacles` or of any of `objects` (names,
+    /// matched by key), in [`HomeStore::remembered`]'s order: what a scene with those
+    /// receptacles and objects in view can use, without reading the rest of the home.
+    pub fn remembered_about(
+        &self,
+        home: &HomeName,
+        receptacles: &[&str],
+        objects: &[&str],
+    ) -> Result<Vec<Remembered>, HomeError> {
+        // Keys as JSON arrays, read by json_each: one statement (and one cached plan)
+        // for any number of names; each half of the union reads its own index.
+        let keys = |names: &[&str]| {
+            serde_json::to_string(&names.iter().map(|n| name_key(n)).collect::<Vec<_>>())
+                .unwrap_or_else(|_| "[]".into())
+        };
+        let connection = self.connection();
+        let Some(id) = home_id(&connection, home)? else {
+            return Ok(Vec::new());
+        };
+        let mut rows = connection.prepare_cached(
+            "SELECT object, receptacle, source, probability, at, receptacle_key, object_key
+             FROM memories
+             WHERE home_id = ?1 AND receptacle_key IN (SELECT value FROM json_each(?2))
+             UNION
+             SELECT object, receptacle, source, probability, at, receptacle_key, object_key
+             FROM memories
+             WHERE home_id = ?1 AND object_key IN (SELECT value FROM json_each(?3))
+             ORDER BY receptacle_key, object_key",
+        )?;
+        let remembered = rows
+            .query_map(params![id, keys(receptacles), keys(objects)], |r| {
+                remembered_row(r, 0)
+            })?
+            .collect::<rusqlite::Result<_>>()?;
+        Ok(remembered)
+    }
+
     /// What `home` remembers, receptacle by receptacle, with its bookkeeping; `None`
     /// for a home never written.
     pub fn summary(&self, home: &HomeName) -> Result<Option<HomeSummary>, HomeError> {

@@ -195,6 +195,62 @@ fn empty_receptacles_and_objects_out_of_view_stay_remembered() {
 }
 
 #[test]
+fn a_scene_reads_only_the_rows_of_its_receptacles_and_objects() {
+    let store = HomeStore::in_memory().unwrap();
+    let h = home("flat");
+    store
+        .record_view(
+            &h,
+            &view(&[
+                ("rack", &["plate", "bowl"]),
+                ("Top Shelf", &["book", "lamp"]),
+                ("desk", &["pen"]),
+            ]),
+            100,
+        )
+        .unwrap();
+    store
+        .record_view(&home("other"), &view(&[("rack", &["cup"])]), 100)
+        .unwrap();
+    let about = |receptacles: &[&str], objects: &[&str]| -> Vec<(String, String)> {
+        store
+            .remembered_about(&h, receptacles, objects)
+            .unwrap()
+            .into_iter()
+            .map(|m| (m.object, m.receptacle))
+            .collect()
+    };
+    let pair = |o: &str, r: &str| (o.to_string(), r.to_string());
+    // by receptacle (matched by key), and by object wherever it is
+    assert_eq!(
+        about(&["top  shelf"], &["PEN"]),
+        vec![
+            pair("pen", "desk"),
+            pair("book", "Top Shelf"),
+            pair("lamp", "Top Shelf")
+        ]
+    );
+    assert_eq!(
+        about(&["rack"], &[]),
+        vec![pair("bowl", "rack"), pair("plate", "rack")]
+    );
+    assert_eq!(about(&["garage"], &["hammer"]), vec![]);
+    assert_eq!(about(&[], &[]), vec![]);
+    assert!(store
+        .remembered_about(&home("nobody"), &["rack"], &["cup"])
+        .unwrap()
+        .is_empty());
+    // the same rows as the whole home's, in its order
+    let all: Vec<(String, String)> = store
+        .remembered(&h)
+        .unwrap()
+        .into_iter()
+        .map(|m| (m.object, m.receptacle))
+        .collect();
+    assert_eq!(about(&["rack", "desk", "top shelf"], &[]), all);
+}
+
+#[test]
 fn an_object_may_be_remembered_in_several_receptacles() {
     let store = HomeStore::in_memory().unwrap();
     let h = home("flat");

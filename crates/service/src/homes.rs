@@ -197,7 +197,19 @@ impl Placer {
                     .into(),
             ));
         }
-        let remembered = store.remembered(home)?;
+        // What the scene can use: its receptacles' rows, and where the objects in view
+        // were remembered before (today's view overrides those).
+        let receptacles: Vec<&str> = initial
+            .receptacles()
+            .iter()
+            .map(|r| r.name.as_str())
+            .collect();
+        let in_view: Vec<&str> = initial
+            .receptacles()
+            .iter()
+            .flat_map(|r| r.objects.iter().map(String::as_str))
+            .collect();
+        let remembered = store.remembered_about(home, &receptacles, &in_view)?;
         let placer = consor_evidence::EvidencePlacer {
             vocabulary: &self.vocabulary,
             affinity,
