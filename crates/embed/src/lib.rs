@@ -750,7 +750,9 @@ pub fn within_deadline<T>(deadline: std::time::Instant, f: impl FnOnce() -> T) -
 pub fn cosine(a: &[f32], b: &[f32]) -> f32 {
     // Eight running sums, not one: the compiler may not reorder one float sum, and
     // eight independent ones fill SIMD lanes (several times faster at 384 and 768
-    // dimensions, where most of a placement's time went).
+    // dimensions, where most of a placement's time went). Hand-written: candle's dot
+    // products work on tensors (an allocation a pair), and the slice crates for it
+    // are young one-author ones or C bindings, for ten lines.
     const LANES: usize = 8;
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);

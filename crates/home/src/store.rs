@@ -265,10 +265,11 @@ impl HomeStore {
         objects: &[&str],
     ) -> Result<Vec<Remembered>, HomeError> {
         // Keys as JSON arrays, read by json_each: one statement (and one cached plan)
-        // for any number of names; each half of the union reads its own index.
+        // for any number of names; each half of the union reads its own index, and the
+        // keys are selected because a union orders only by its result columns.
         let keys = |names: &[&str]| {
-            serde_json::to_string(&names.iter().map(|n| name_key(n)).collect::<Vec<_>>())
-                .unwrap_or_else(|_| "[]".into())
+            serde_json::Value::from(names.iter().map(|n| name_key(n)).collect::<Vec<_>>())
+                .to_string()
         };
         let connection = self.connection();
         let Some(id) = home_id(&connection, home)? else {

@@ -52,6 +52,22 @@ fn rows(store: &HomeStore, name: &HomeName) -> Vec<(String, String, Source)> {
         .collect()
 }
 
+/// A store in memory whose home "flat" has seen `receptacles` once, at time 100.
+fn flat_seeing(receptacles: &[(&str, &[&str])]) -> (HomeStore, HomeName) {
+    let store = HomeStore::in_memory().unwrap();
+    let h = home("flat");
+    store.record_view(&h, &view(receptacles), 100).unwrap();
+    (store, h)
+}
+
+/// (object, receptacle) of each remembered row, in order.
+fn places(remembered: Vec<Remembered>) -> Vec<(String, String)> {
+    remembered
+        .into_iter()
+        .map(|m| (m.object, m.receptacle))
+        .collect()
+}
+
 fn row(object: &str, receptacle: &str, source: Source) -> (String, String, Source) {
     (object.to_string(), receptacle.to_string(), source)
 }
@@ -196,29 +212,16 @@ fn empty_receptacles_and_objects_out_of_view_stay_remembered() {
 
 #[test]
 fn a_scene_reads_only_the_rows_of_its_receptacles_and_objects() {
-    let store = HomeStore::in_memory().unwrap();
-    let h = home("flat");
-    store
-        .record_view(
-            &h,
-            &view(&[
-                ("rack", &["plate", "bowl"]),
-                ("Top Shelf", &["book", "lamp"]),
-                ("desk", &["pen"]),
-            ]),
-            100,
-        )
-        .unwrap();
+    let (store, h) = flat_seeing(&[
+        ("rack", &["plate", "bowl"]),
+        ("Top Shelf", &["book", "lamp"]),
+        ("desk", &["pen"]),
+    ]);
     store
         .record_view(&home("other"), &view(&[("rack", &["cup"])]), 100)
         .unwrap();
-    let about = |receptacles: &[&str], objects: &[&str]| -> Vec<(String, String)> {
-        store
-            .remembered_about(&h, receptacles, objects)
-            .unwrap()
-            .into_iter()
-            .map(|m| (m.object, m.receptacle))
-            .collect()
+    let about = |receptacles: &[&str], objects: &[&str]| {
+        places(store.remembered_about(&h, receptacles, objects).unwrap())
     };
     let pair = |o: &str, r: &str| (o.to_string(), r.to_string());
     // by receptacle (matched by key), and by object wherever it is
@@ -241,12 +244,7 @@ fn a_scene_reads_only_the_rows_of_its_receptacles_and_objects() {
         .unwrap()
         .is_empty());
     // the same rows as the whole home's, in its order
-    let all: Vec<(String, String)> = store
-        .remembered(&h)
-        .unwrap()
-        .into_iter()
-        .map(|m| (m.object, m.receptacle))
-        .collect();
+    let all = places(store.remembered(&h).unwrap());
     assert_eq!(about(&["rack", "desk", "top shelf"], &[]), all);
 }
 
@@ -644,19 +642,11 @@ fn homes_never_share_memories() {
 
 #[test]
 fn forgetting_a_home_a_receptacle_or_an_object() {
-    let store = HomeStore::in_memory().unwrap();
-    let h = home("flat");
-    store
-        .record_view(
-            &h,
-            &view(&[
-                ("shelf", &["mug", "book"]),
-                ("desk", &["mug", "pen"]),
-                ("bin", &[]),
-            ]),
-            100,
-        )
-        .unwrap();
+    let (store, h) = flat_seeing(&[
+        ("shelf", &["mug", "book"]),
+        ("desk", &["mug", "pen"]),
+        ("bin", &[]),
+    ]);
     assert_eq!(store.forget_object(&h, " MUG ").unwrap(), 2);
     assert_eq!(
         rows(&store, &h),
