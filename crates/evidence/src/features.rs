@@ -26,8 +26,12 @@ pub enum Feature {
     VotesEmpty,
     /// The word or label rule the examples share ([`crate::hypotheses`]).
     WordRule,
-    /// The property rule the examples share, less a contradicted one.
+    /// The property rule the examples share, less a contradicted one (the kind of
+    /// thing left out: [`Feature::KindRule`]).
     PropertyRule,
+    /// The kind of thing the examples share ("drinks", "fruit"), less a contradicted
+    /// one.
+    KindRule,
     /// How well the object fits the purpose an empty receptacle's name states.
     Purpose,
     /// [`Feature::NameEmpty`] times the log of the scene's number of places.
@@ -40,6 +44,17 @@ pub enum Feature {
     NameHeldByPlaces,
     /// [`Feature::VotesHeld`] times the log of the scene's number of places.
     VotesHeldByPlaces,
+    /// Empty receptacle whose name states a purpose the property lexicon knows
+    /// ("compost bin": spoiled things): 1, else 0 (a plain place: furniture, a floor,
+    /// "bin 3").
+    EmptyWithPurpose,
+    /// Empty receptacle: how well the examples elsewhere already cover the object (its
+    /// best [`Feature::TopTwo`] over the receptacles with examples; 0 with none).
+    EmptyCoveredByExamples,
+    /// Empty receptacle: how well the examples' rules elsewhere already cover the
+    /// object (its best word, property or attribute rule fit over the receptacles with
+    /// examples, at least 0).
+    EmptyCoveredByRules,
 }
 
 /// Number of features.
@@ -47,7 +62,7 @@ pub const N_FEATURES: usize = Feature::ALL.len();
 
 impl Feature {
     /// Every feature, in the order of a [`Features`] vector.
-    pub const ALL: [Feature; 16] = [
+    pub const ALL: [Feature; 20] = [
         Feature::Holds,
         Feature::TopTwo,
         Feature::Contrast,
@@ -58,17 +73,32 @@ impl Feature {
         Feature::VotesEmpty,
         Feature::WordRule,
         Feature::PropertyRule,
+        Feature::KindRule,
         Feature::Purpose,
         Feature::NameEmptyByPlaces,
         Feature::VotesEmptyByPlaces,
         Feature::HoldsByPlaces,
         Feature::NameHeldByPlaces,
         Feature::VotesHeldByPlaces,
+        Feature::EmptyWithPurpose,
+        Feature::EmptyCoveredByExamples,
+        Feature::EmptyCoveredByRules,
+    ];
+
+    /// What an empty receptacle competes against: how well the examples elsewhere and
+    /// their rules already cover the object.
+    pub const COVERED: [Feature; 2] = [
+        Feature::EmptyCoveredByExamples,
+        Feature::EmptyCoveredByRules,
     ];
 
     /// The features the rule hypotheses add ([`crate::hypotheses`]).
-    pub const HYPOTHESES: [Feature; 3] =
-        [Feature::WordRule, Feature::PropertyRule, Feature::Purpose];
+    pub const HYPOTHESES: [Feature; 4] = [
+        Feature::WordRule,
+        Feature::PropertyRule,
+        Feature::KindRule,
+        Feature::Purpose,
+    ];
 
     /// The prior's terms that grow with the scene's number of places.
     pub const BY_PLACES: [Feature; 5] = [
@@ -97,12 +127,16 @@ impl Feature {
             Feature::VotesEmpty => "votes_empty",
             Feature::WordRule => "word_rule",
             Feature::PropertyRule => "property_rule",
+            Feature::KindRule => "kind_rule",
             Feature::Purpose => "purpose",
             Feature::NameEmptyByPlaces => "name_empty_by_places",
             Feature::VotesEmptyByPlaces => "votes_empty_by_places",
             Feature::HoldsByPlaces => "holds_by_places",
             Feature::NameHeldByPlaces => "name_held_by_places",
             Feature::VotesHeldByPlaces => "votes_held_by_places",
+            Feature::EmptyWithPurpose => "empty_with_purpose",
+            Feature::EmptyCoveredByExamples => "empty_covered_by_examples",
+            Feature::EmptyCoveredByRules => "empty_covered_by_rules",
         }
     }
 
@@ -124,6 +158,7 @@ impl Feature {
             Feature::VotesEmpty => "crowd votes, empty receptacle",
             Feature::WordRule => "shared word or label rule (hypotheses)",
             Feature::PropertyRule => "property rule, less a contradicted one (hypotheses)",
+            Feature::KindRule => "kind of thing rule, less a contradicted one (hypotheses)",
             Feature::Purpose => "empty receptacle's purpose by its name",
             Feature::NameEmptyByPlaces => {
                 "receptacle name cosine, empty receptacle, times the log of the scene's places"
@@ -138,6 +173,13 @@ impl Feature {
             }
             Feature::VotesHeldByPlaces => {
                 "crowd votes, receptacle with examples, times the log of the scene's places"
+            }
+            Feature::EmptyWithPurpose => "empty receptacle whose name states a purpose",
+            Feature::EmptyCoveredByExamples => {
+                "empty receptacle: the examples elsewhere already cover the object (best top two)"
+            }
+            Feature::EmptyCoveredByRules => {
+                "empty receptacle: the examples' rules elsewhere already cover the object"
             }
         }
     }

@@ -135,15 +135,23 @@ pub fn facts(d: &Description) -> Vec<(Fact, f64)> {
 pub enum Family {
     /// Words and labels of the names.
     Word,
-    /// Property values.
+    /// Property values other than the kind of thing.
     Property,
+    /// The kind of thing ([`Property::Kind`]).
+    Kind,
 }
 
 impl Fact {
+    /// Whether it is the kind of thing a name is ([`Property::Kind`]).
+    pub fn is_kind(&self) -> bool {
+        matches!(self, Fact::Property(Property::Kind, _))
+    }
+
     /// Its family.
     pub fn family(&self) -> Family {
         match self {
             Fact::Word(_) => Family::Word,
+            Fact::Property(Property::Kind, _) => Family::Kind,
             Fact::Property(..) => Family::Property,
         }
     }
@@ -255,11 +263,12 @@ pub fn fit(h: &Hypotheses, facts: &[(Fact, f64)], family: Family) -> f64 {
         .filter(|(f, _)| f.family() == family)
         .filter_map(|(f, c)| h.rules.get(f).map(|s| s * c))
         .fold(0.0, f64::max);
-    if family != Family::Property {
+    if family == Family::Word {
         return fits;
     }
     let contradicts = facts
         .iter()
+        .filter(|(f, _)| f.family() == family)
         .filter_map(|(f, c)| match f {
             Fact::Property(p, v) => h
                 .by_property
@@ -300,14 +309,15 @@ pub fn fit_purpose(h: &Hypotheses, d: &Description, facts: &[(Fact, f64)]) -> f6
 }
 
 /// The rule that best describes a receptacle, when one separates its objects
-/// cleanly: a property value or a label shared by all of at least two examples and
-/// by none elsewhere.
+/// cleanly: the kind of thing all its examples are and no other receptacle's are (even
+/// of one example), else a property value or a label shared by all of at least two
+/// examples and by none elsewhere.
 pub fn decisive(h: &Hypotheses, examples: usize) -> Option<Fact> {
-    if examples < 2 {
+    if examples == 0 {
         return None;
     }
     let perfect = examples as f64 / (examples as f64 + 1.0) - 1e-9;
-    let mut clean: Vec<(&Fact, f64)> = h
+    let mut clean: Vec<&Fact> = h
         .rules
         .iter()
         .filter(|(_, s)| **s >= perfect)
@@ -315,10 +325,16 @@ pub fn decisive(h: &Hypotheses, examples: usize) -> Option<Fact> {
             Fact::Word(w) => is_size_label(w),
             _ => true,
         })
-        .map(|(f, s)| (f, *s))
+        .map(|(f, _)| f)
         .collect();
-    clean.sort_by(|a, b| a.0.cmp(b.0));
-    clean.first().map(|(f, _)| (*f).clone())
+    clean.sort();
+    if let Some(kind) = clean.iter().find(|f| f.is_kind()) {
+        return Some((*kind).clone());
+    }
+    if examples < 2 {
+        return None;
+    }
+    clean.first().map(|f| (*f).clone())
 }
 
 /// The purpose an empty receptacle's name states, in words.

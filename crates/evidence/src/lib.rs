@@ -144,10 +144,9 @@ impl EvidencePlacer<'_> {
         let vector = |n: &str| &by_name[n][..];
         let dim = by_name.values().next().map_or(0, |v| v.len());
         let centroids = Centroids::of(receptacles, vector, dim);
-        let mut rules = rules::rules(self.vocabulary, scene)?;
         let facts = SceneFacts::of(self.vocabulary, scene)?;
         let hypotheses = facts.hypotheses(receptacles);
-        describe_decisive_rules(&mut rules, &hypotheses, receptacles);
+        let rules = decided_rules(self.vocabulary, scene, &hypotheses)?;
         let places = self.places(receptacles);
         let log_places = (place_count_of(&places).max(1) as f64).ln();
         let mut objects = Vec::with_capacity(scene.table().len());
@@ -198,7 +197,7 @@ impl EvidencePlacer<'_> {
                     }
                 })
                 .collect();
-            objects.push(row);
+            objects.push(covered(row));
         }
         Ok(SceneFeatures {
             objects,
@@ -349,6 +348,25 @@ struct Examples<'e> {
     hypotheses: &'e hypotheses::Hypotheses,
 }
 
+/// An object's row with each empty receptacle told how well the receptacles with
+/// examples, and their rules, already cover the object ([`Feature::COVERED`]).
+fn covered(mut row: Vec<Features>) -> Vec<Features> {
+    use Feature::*;
+    let held = row.iter().filter(|f| f[Holds] == 1.0);
+    let (examples, rules) = held.fold((0.0f64, 0.0f64), |(e, r), f| {
+        let rule = f[WordRule]
+            .max(f[PropertyRule])
+            .max(f[KindRule])
+            .max(f[AttributeRule]);
+        (e.max(f[TopTwo]), r.max(rule))
+    });
+    for f in row.iter_mut().filter(|f| f[Holds] == 0.0) {
+        f[EmptyCoveredByExamples] = examples;
+        f[EmptyCoveredByRules] = rules;
+    }
+    row
+}
+
 /// The features of an object against an empty receptacle: its prior and purpose.
 fn empty_features(pair: &Pair, hypotheses: &hypotheses::Hypotheses, prior: Prior) -> Features {
     use Feature::*;
@@ -358,6 +376,11 @@ fn empty_features(pair: &Pair, hypotheses: &hypotheses::Hypotheses, prior: Prior
     f[NameEmptyByPlaces] = prior.name * prior.log_places;
     f[VotesEmptyByPlaces] = prior.votes * prior.log_places;
     f[Purpose] = hypotheses::fit_purpose(hypotheses, pair.description, pair.facts);
+    f[EmptyWithPurpose] = if hypotheses.purposes.is_empty() {
+        0.0
+    } else {
+        1.0
+    };
     f
 }
 
@@ -377,6 +400,7 @@ fn held_features<'v>(
         pair.facts,
         hypotheses::Family::Property,
     );
+    f[KindRule] = hypotheses::fit(examples.hypotheses, pair.facts, hypotheses::Family::Kind);
     let mut sims: Vec<f64> = examples
         .receptacle
         .objects
@@ -406,8 +430,32 @@ fn held_features<'v>(
     f
 }
 
+/// Each receptacle's rule as placement shows it (`None` when empty and its name states
+/// no purpose): what [`rules::rules`] reads off the examples, with the kind or property
+/// that separates them cleanly in its place. Every answer shows this one rule for a
+/// receptacle, in a scene and in a home's memory alike.
+pub fn scene_rules(
+    vocabulary: &Vocabulary,
+    scene: &NamedScene,
+) -> Result<Vec<Option<Rule>>, EvidenceError> {
+    let facts = SceneFacts::of(vocabulary, scene)?;
+    let hypotheses = facts.hypotheses(scene.receptacles());
+    decided_rules(vocabulary, scene, &hypotheses)
+}
+
+fn decided_rules(
+    vocabulary: &Vocabulary,
+    scene: &NamedScene,
+    hypotheses: &[hypotheses::Hypotheses],
+) -> Result<Vec<Option<Rule>>, EvidenceError> {
+    let mut rules = rules::rules(vocabulary, scene)?;
+    describe_decisive_rules(&mut rules, hypotheses, scene.receptacles());
+    Ok(rules)
+}
+
 /// Replaces a receptacle's rule by the hypothesis that separates its examples cleanly
-/// (a property value or a size label), and gives an empty receptacle the purpose its
+/// (the kind of thing they are; else, unless WordNet already names their kind, a
+/// property value or a size label), and gives an empty receptacle the purpose its
 /// name states.
 fn describe_decisive_rules(
     rules: &mut [Option<Rule>],
@@ -420,15 +468,26 @@ fn describe_decisive_rules(
                 *rule = Some(Rule {
                     attribute: None,
                     description: p,
+                    fact: None,
+                    kind_of_thing: false,
                 });
             }
-        } else if let Some(fact) = hypotheses::decisive(h, r.objects.len()) {
-            let attribute = rule.as_ref().and_then(|x| x.attribute);
-            *rule = Some(Rule {
-                attribute,
-                description: fact.describe(),
-            });
+            continue;
         }
+        let Some(fact) = hypotheses::decisive(h, r.objects.len()) else {
+            continue;
+        };
+        let named_kind = rule.as_ref().is_some_and(|x| x.kind_of_thing);
+        if named_kind && !fact.is_kind() {
+            continue;
+        }
+        let attribute = rule.as_ref().and_then(|x| x.attribute);
+        *rule = Some(Rule {
+            attribute,
+            description: fact.describe(),
+            kind_of_thing: fact.is_kind(),
+            fact: Some(fact),
+        });
     }
 }
 

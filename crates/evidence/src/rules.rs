@@ -7,9 +7,10 @@
 //! one value, no two receptacles share a value, and at least half of all placed
 //! objects state one. Otherwise a receptacle's rule is its kind of thing: the most
 //! specific WordNet hypernym its objects share and no other receptacle's objects all
-//! fall under, else a word they all share, else the retail section (known or
-//! inferred) they share and no other receptacle's objects all fall in, else "things
-//! like …".
+//! fall under, else a word they all share, else the retail section of known objects
+//! they share and no other receptacle's objects all fall in, else "things like …".
+//! [`crate::EvidencePlacer`] then puts the kind of thing the examples share and no
+//! other receptacle's do ([`crate::hypotheses::decisive`]) in its place.
 
 use crate::attributes::{self, Dimension};
 use consor_knowledge::open::Vocabulary;
@@ -26,6 +27,14 @@ pub struct Rule {
     pub attribute: Option<(Dimension, &'static str)>,
     /// The rule in words, e.g. "dark-coloured things" or "kinds of spice (WordNet)".
     pub description: String,
+    /// The fact of the names the rule is, when it is one (a kind, a property value, a
+    /// label): what a placement's reason is checked against.
+    #[serde(skip)]
+    pub fact: Option<crate::hypotheses::Fact>,
+    /// Whether it names the kind of thing the examples are (a WordNet hypernym or a
+    /// kind of the lexicon), which a property only replaces when no kind separates.
+    #[serde(skip)]
+    pub kind_of_thing: bool,
 }
 
 /// The attribute the scene's placed objects are sorted by, and each receptacle's value
@@ -79,6 +88,8 @@ pub fn rules(
                 Some(v) => Some(Rule {
                     attribute: Some((d, v)),
                     description: d.describe(v),
+                    fact: None,
+                    kind_of_thing: false,
                 }),
                 None => kind,
             })
@@ -112,6 +123,18 @@ fn kind_rules(
                 .take_while(|&k| paths[1..].iter().all(|p| p.get(k) == first.get(k)))
                 .count();
             first[..depth].to_vec()
+        })
+        .collect();
+    // Whether every object of each receptacle is a known object (its section is the
+    // knowledge's own, not inferred).
+    let mut known_objects = described.iter().map(|d| d.known.is_some());
+    let known: Vec<bool> = scene
+        .receptacles()
+        .iter()
+        .map(|r| {
+            r.objects
+                .iter()
+                .fold(true, |all, _| all & known_objects.next().unwrap_or(false))
         })
         .collect();
     let mut paths = described
@@ -152,6 +175,8 @@ fn kind_rules(
                     return Some(Rule {
                         attribute: None,
                         description: format!("kinds of {} (WordNet)", lemma(s)),
+                        fact: None,
+                        kind_of_thing: true,
                     });
                 }
                 let first = content_words(&r.objects[0]);
@@ -162,10 +187,16 @@ fn kind_rules(
                     return Some(Rule {
                         attribute: None,
                         description: format!("things that say \u{201c}{w}\u{201d}"),
+                        fact: None,
+                        kind_of_thing: false,
                     });
                 }
                 let shelf = &shelves[i];
+                // A section inferred from the nearest known objects is often wrong for
+                // the name (rice read as fresh vegetables): only known objects' own
+                // sections are shown.
                 let distinct = !shelf.is_empty()
+                    && known[i]
                     && shelves.iter().enumerate().all(|(j, other)| {
                         j == i
                             || scene.receptacles()[j].objects.is_empty()
@@ -174,7 +205,9 @@ fn kind_rules(
                 if distinct {
                     return Some(Rule {
                         attribute: None,
-                        description: format!("the shop section {} (inferred)", shelf.join(" > ")),
+                        description: format!("the shop section {}", shelf.join(" > ")),
+                        fact: None,
+                        kind_of_thing: false,
                     });
                 }
             }
@@ -182,6 +215,8 @@ fn kind_rules(
             Some(Rule {
                 attribute: None,
                 description: format!("things like {}", shown.join(" and ")),
+                fact: None,
+                kind_of_thing: false,
             })
         })
         .collect())

@@ -12,6 +12,7 @@
 //! A second check fits on the other files and places one ([`leave_one_file_out`]): the
 //! transfer to a kind of home the weights never saw.
 
+use crate::distractors;
 use crate::{ExperimentError, Observer};
 use consor_eval::household::{self, Calibration, HouseholdScores, Scenario};
 use consor_evidence::fit::{self, Case, Group, Outcome};
@@ -30,7 +31,47 @@ pub const FOLDS: usize = 5;
 /// household-dev / household-written / Housekeep val), they lowered Housekeep by
 /// more than a point: share 0 → 91.7 / 85.6 / 53.9 %, 0.2 → 91.8 / 86.7 / 47.9 %,
 /// half of their file's → 91.8 / 86.2 / 50.2 %.
-const COPIES_SHARE: f64 = 0.0;
+const EMPTIED_SHARE: f64 = 0.0;
+
+/// The share of its file's one share that a household file's copies with plain places
+/// added ([`distractors::FIT_NAMES`]) take in the fit; the file itself keeps the rest.
+/// Chosen on the five development files by `consor fit-evidence` (out of fold; the
+/// runs had one more empty-receptacle feature, since removed for adding nothing): share
+/// 0 → household-dev / household-written / storing-groceries lose 7.8 / 8.2 / 10.6
+/// points with two evaluation-named places added, household-properties 84.0 %, Housekeep
+/// val 13.8 % left out of the fit; 0.2 → 0.0 / 0.8 / 0.9 points, 82.1 %, 41.3 %; 0.5 →
+/// 0.0 / 0.4 / 0.0 points, 81.7 %, 41.3 %. No share kept household-properties' 84 %:
+/// its 16 named empty receptacles lose to what the plain places teach.
+const DISTRACTOR_SHARE: f64 = 0.5;
+
+/// Plain places added to each scene of a distractor copy.
+pub const DISTRACTORS: usize = 2;
+
+/// What a [`DevFile`] is: a given file, or copies made from one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Copies {
+    /// The file itself.
+    None,
+    /// One receptacle emptied (measured only).
+    Emptied,
+    /// [`DISTRACTORS`] plain places added, named from [`distractors::FIT_NAMES`] (fitted on).
+    FitPlaces,
+    /// [`DISTRACTORS`] plain places added, named from [`distractors::EVALUATION_NAMES`]
+    /// (measured only: what `consor eval --distractors 2` measures, out of fold).
+    EvaluationPlaces,
+}
+
+impl Copies {
+    /// Its share of the fit, in a file whose own share is 1.
+    fn share(self, has_fit_places: bool) -> f64 {
+        match self {
+            Copies::None if has_fit_places => 1.0 - DISTRACTOR_SHARE,
+            Copies::None => 1.0,
+            Copies::Emptied | Copies::EvaluationPlaces => EMPTIED_SHARE,
+            Copies::FitPlaces => DISTRACTOR_SHARE,
+        }
+    }
+}
 
 /// A development file with its scenes' features.
 pub struct DevFile {
@@ -45,8 +86,8 @@ pub struct DevFile {
     pub origins: Vec<usize>,
     /// Which of the given files it is or was made from.
     pub source: usize,
-    /// Whether it is copies made from that file rather than the file itself.
-    pub copies: bool,
+    /// Whether it is that file or copies made from it, and which.
+    pub copies: Copies,
     /// The embedding its features were computed with.
     pub embedding: EmbeddingModel,
 }
@@ -57,11 +98,7 @@ pub struct DevFile {
 /// homes has an empty shelf, real ones do. The table and the answers stay the same,
 /// so the emptied receptacle's objects must go in by its name or by elimination.
 fn emptied(scenarios: &[Scenario]) -> Option<(Vec<Scenario>, Vec<usize>)> {
-    let household = scenarios.iter().all(|s| {
-        s.scene.receptacles().iter().all(|r| !r.objects.is_empty())
-            && s.answers.iter().all(|a| a.len() == 1)
-    });
-    if !household {
+    if !distractors::applies(scenarios) {
         return None;
     }
     let mut out = Vec::new();
@@ -104,16 +141,42 @@ pub fn prepare(
     let mut sets = Vec::new();
     for (source, (name, scenarios)) in files.into_iter().enumerate() {
         let copies = emptied(&scenarios);
-        let origins = (0..scenarios.len()).collect();
-        sets.push((name.clone(), scenarios, origins, source, false));
+        let origins: Vec<usize> = (0..scenarios.len()).collect();
+        let plain = distractors::applies(&scenarios).then(|| {
+            [
+                (Copies::FitPlaces, &distractors::FIT_NAMES[..], "fit names"),
+                (
+                    Copies::EvaluationPlaces,
+                    &distractors::EVALUATION_NAMES[..],
+                    "evaluation names",
+                ),
+            ]
+            .map(|(kind, names, said)| {
+                (
+                    format!("{name}, +{DISTRACTORS} plain places ({said})"),
+                    distractors::added(&scenarios, DISTRACTORS, names),
+                    kind,
+                )
+            })
+        });
+        sets.push((
+            name.clone(),
+            scenarios,
+            origins.clone(),
+            source,
+            Copies::None,
+        ));
         if let Some((copies, origins)) = copies {
             sets.push((
                 format!("{name}, a receptacle emptied"),
                 copies,
                 origins,
                 source,
-                true,
+                Copies::Emptied,
             ));
+        }
+        for (label, scenes, kind) in plain.into_iter().flatten() {
+            sets.push((label, scenes, origins.clone(), source, kind));
         }
     }
     let total: usize = sets.iter().map(|f| f.1.len()).sum();
@@ -384,9 +447,14 @@ pub fn fit_all(files: &[DevFile], mask: &FeatureMask) -> fit::Fitted {
 fn grouped<T>(files: &[DevFile], items: impl Fn(&DevFile) -> Vec<T>) -> Vec<Group<T>> {
     files
         .iter()
-        .map(|f| Group {
-            share: if f.copies { COPIES_SHARE } else { 1.0 },
-            items: items(f),
+        .map(|f| {
+            let has_fit_places = files
+                .iter()
+                .any(|g| g.source == f.source && g.copies == Copies::FitPlaces);
+            Group {
+                share: f.copies.share(has_fit_places),
+                items: items(f),
+            }
         })
         .collect()
 }

@@ -34,6 +34,80 @@ pub struct HouseholdEvaluation {
     pub scores: HouseholdScores,
     /// Calibration of the placements' probabilities (methods that give them).
     pub calibration: Option<Calibration>,
+    /// Each scenario's chosen receptacles, in table order.
+    #[serde(skip)]
+    pub placed: Vec<Vec<usize>>,
+}
+
+/// A method's scores on household scenarios as given and with plain empty places added
+/// to every scene ([`crate::distractors`]).
+#[derive(Debug, Serialize)]
+pub struct DistractorEvaluation {
+    /// On the scenarios as given.
+    pub given: HouseholdEvaluation,
+    /// With the places added.
+    pub with_places: HouseholdEvaluation,
+    /// Places added to each scene.
+    pub places: usize,
+    /// The names they were given, in turn.
+    pub names: Vec<&'static str>,
+    /// Table objects that went to an added place, of all, overall.
+    pub sent_to_added: SentToAdded,
+    /// The same per tag.
+    pub sent_to_added_per_tag: std::collections::BTreeMap<String, SentToAdded>,
+}
+
+/// Table objects that went to an added place.
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct SentToAdded {
+    /// Objects placed in an added place.
+    pub sent: usize,
+    /// All objects placed.
+    pub objects: usize,
+}
+
+/// [`evaluate_household`] on the scenarios as given and with `places` plain empty
+/// places added to each scene (named from [`crate::distractors::EVALUATION_NAMES`]).
+pub fn evaluate_with_distractors(
+    method: MethodName,
+    model: Option<&Path>,
+    scenarios: &[Scenario],
+    places: usize,
+    source: &str,
+    observer: &dyn Observer,
+) -> Result<DistractorEvaluation, ExperimentError> {
+    use crate::distractors::{added, sent_to_added, EVALUATION_NAMES};
+    let given = evaluate_household(method, model, scenarios, source, observer)?;
+    let copies = added(scenarios, places, &EVALUATION_NAMES);
+    let with_places = evaluate_household(method, model, &copies, source, observer)?;
+    let originals: Vec<usize> = scenarios
+        .iter()
+        .map(|s| s.scene.receptacles().len())
+        .collect();
+    let count = |keep: &dyn Fn(&Scenario) -> bool| {
+        let (o, p): (Vec<usize>, Vec<Vec<usize>>) = scenarios
+            .iter()
+            .zip(&originals)
+            .zip(&with_places.placed)
+            .filter(|((s, _), _)| keep(s))
+            .map(|((_, n), p)| (*n, p.clone()))
+            .unzip();
+        let (sent, objects) = sent_to_added(&o, &p);
+        SentToAdded { sent, objects }
+    };
+    let tags: std::collections::BTreeSet<&String> =
+        scenarios.iter().flat_map(|s| &s.tags).collect();
+    Ok(DistractorEvaluation {
+        sent_to_added: count(&|_| true),
+        sent_to_added_per_tag: tags
+            .into_iter()
+            .map(|t| (t.clone(), count(&|s: &Scenario| s.tags.contains(t))))
+            .collect(),
+        given,
+        with_places,
+        places,
+        names: EVALUATION_NAMES.to_vec(),
+    })
 }
 
 /// The scenarios of a file that holds household scenarios (a `.jsonl` file whose first
@@ -161,5 +235,6 @@ pub fn evaluate_household(
         embedding: vocabulary.model().name(),
         scores,
         calibration,
+        placed,
     })
 }

@@ -14,11 +14,13 @@
 //! Long work reports to an [`Observer`]; nothing here prints.
 
 pub mod compare;
+pub mod distractors;
 pub mod evidence;
 pub mod household;
 pub mod memory;
 pub mod methods;
 pub mod report;
+pub mod rule_agreement;
 
 use consor_dataset::Example;
 use consor_model::train::TrainEvent;

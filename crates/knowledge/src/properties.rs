@@ -81,11 +81,14 @@ pub enum Property {
     Genre,
     /// A real or a mythical creature.
     Reality,
+    /// What sort of household thing it is, as a cupboard is sorted: drinks, snacks,
+    /// fruit, cleaning supplies, dishes, toys, …
+    Kind,
 }
 
 impl Property {
     /// Every property, in display order.
-    pub const ALL: [Property; 30] = [
+    pub const ALL: [Property; 31] = [
         Property::Size,
         Property::Weight,
         Property::Shape,
@@ -116,6 +119,7 @@ impl Property {
         Property::Disposability,
         Property::Genre,
         Property::Reality,
+        Property::Kind,
     ];
 
     /// The property's name in the lexicon and in JSON.
@@ -151,6 +155,7 @@ impl Property {
             Property::Disposability => "disposability",
             Property::Genre => "genre",
             Property::Reality => "reality",
+            Property::Kind => "kind",
         }
     }
 
@@ -175,6 +180,8 @@ impl Property {
             Property::Diet if value == "animal product" => "animal products".into(),
             Property::Gluten => format!("{value} foods"),
             Property::Reality => format!("{value} creatures"),
+            // Its values are said as a person names the group ("drinks", "fruit").
+            Property::Kind => value.to_string(),
             _ => format!("{value} things"),
         }
     }
@@ -394,7 +401,8 @@ impl PropertyLexicon {
     }
 
     /// The values found in `words` from `sources`, one per property: the most trusted
-    /// source first, then the longest phrase, then the earliest: a modifier names a
+    /// source first, then the longest phrase, then the earliest (for [`Property::Kind`]:
+    /// the phrase that ends last, its head noun, then the longest): a modifier names a
     /// more specific kind than the head noun it modifies ("chamomile tea" is
     /// caffeine-free though tea is not).
     fn best_by_property(&self, words: &[String], sources: &[Source]) -> Vec<PropertyValue> {
@@ -403,6 +411,11 @@ impl PropertyLexicon {
             let property = self.entries[entry].property;
             let better = match best.get(&property) {
                 None => true,
+                // What a thing is, is said by its head noun, the last word: "orange
+                // juice" is a drink.
+                Some(&(s, l, e, _)) if property == Property::Kind => {
+                    (std::cmp::Reverse(source), end, len) > (std::cmp::Reverse(s), e, l)
+                }
                 Some(&(s, l, e, _)) => {
                     (std::cmp::Reverse(source), len, std::cmp::Reverse(end))
                         > (std::cmp::Reverse(s), l, std::cmp::Reverse(e))

@@ -7,8 +7,11 @@
 //! - the principle: what the object has in common with those objects, the first of
 //!   (1) a word they all share ("red", "coffee"), (2) their most specific common
 //!   WordNet hypernym unless it is too general to say anything ("kinds of
-//!   tableware"), (3) the shared start of their retail categories, (4) closeness in
-//!   meaning alone;
+//!   tableware"), (3) the shared start of their retail categories, when all are known
+//!   objects (an inferred section is often wrong for the name), (4) closeness in
+//!   meaning alone; where the receptacle's rule is a kind or a property the object
+//!   fits, that rule instead, and where the object does not fit it, the likeness and
+//!   that the rule was not what decided;
 //! - a question: the object with the placed objects of its two most likely receptacles.
 
 use crate::ServiceError;
@@ -59,6 +62,11 @@ impl<'a> Evidence<'a> {
             }
         }
         out
+    }
+
+    /// Table object `t`'s name.
+    pub fn object(&self, t: usize) -> &str {
+        &self.scene.table()[t]
     }
 
     /// How a receptacle is called in sentences.
@@ -114,7 +122,10 @@ pub fn principle(
             });
         }
     }
+    // A shop section inferred from the nearest known objects is often wrong for the
+    // name: only the known objects' own sections are said.
     let first = &described[0].retail.best;
+    let known = described.iter().all(|d| d.known.is_some());
     let common = (0..first.len())
         .take_while(|&i| {
             described[1..]
@@ -122,7 +133,7 @@ pub fn principle(
                 .all(|d| d.retail.best.get(i) == first.get(i))
         })
         .count();
-    if common > 0 {
+    if known && common > 0 {
         return Ok(format!(
             "the same shop section: {}",
             first[..common].join(" > ")

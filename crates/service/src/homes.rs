@@ -303,7 +303,7 @@ impl Placer {
         let Ok(scene) = NamedScene::new(receptacles, Vec::new()) else {
             return Ok(vec![None; summary.receptacles.len()]);
         };
-        Ok(consor_evidence::rules::rules(&self.vocabulary, &scene)?
+        Ok(consor_evidence::scene_rules(&self.vocabulary, &scene)?
             .into_iter()
             .map(|r| r.map(|r| r.description))
             .collect())

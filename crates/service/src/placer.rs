@@ -289,6 +289,40 @@ pub(crate) type Placed = (
 );
 
 impl Placer {
+    /// Why table object `t` went to a receptacle whose rule is `rule`: the rule itself
+    /// when the object fits it; otherwise what it shares with the examples named in
+    /// `because`, and, where the receptacle has a rule the object does not fit, that
+    /// it differs from it.
+    fn principle(
+        &self,
+        evidence: &Evidence<'_>,
+        t: usize,
+        rule: Option<&consor_evidence::Rule>,
+        because: &[String],
+    ) -> Result<String, ServiceError> {
+        let object = evidence.object(t);
+        if let Some((d, v)) = rule.and_then(|r| r.attribute) {
+            if consor_evidence::attributes::value(object, d) == Some(v) {
+                return Ok(format!("the container's rule: {}", d.describe(v)));
+            }
+        }
+        let likeness = || explain::principle(&self.vocabulary, evidence, t, because);
+        let Some((rule, fact)) = rule.and_then(|r| r.fact.as_ref().map(|f| (r, f))) else {
+            return likeness();
+        };
+        let described = self.vocabulary.describe(&[object])?;
+        let facts = consor_evidence::hypotheses::facts(&described[0]);
+        if facts.iter().any(|(f, _)| f == fact) {
+            Ok(format!("the container's rule: {}", rule.description))
+        } else {
+            Ok(format!(
+                "{}; not by the container's rule ({}), which its name does not show",
+                likeness()?,
+                rule.description
+            ))
+        }
+    }
+
     /// Loads the chosen model and the knowledge of names. `sequential` applies to the
     /// benchmark model (place one object at a time, most confident first).
     pub fn load(
@@ -448,7 +482,7 @@ impl Placer {
         };
         let rules = match rules {
             Some(r) => r,
-            None => consor_evidence::rules::rules(&self.vocabulary, scene)?,
+            None => consor_evidence::scene_rules(&self.vocabulary, scene)?,
         };
         let mut placements = Vec::new();
         let mut ask = Vec::new();
@@ -470,12 +504,7 @@ impl Placer {
                 }
             }
             let because = evidence.because(t, p.receptacle);
-            let principle = match rules[p.receptacle].as_ref().and_then(|r| r.attribute) {
-                Some((d, v)) if consor_evidence::attributes::value(object, d) == Some(v) => {
-                    format!("the container's rule: {}", d.describe(v))
-                }
-                _ => explain::principle(&self.vocabulary, &evidence, t, &because)?,
-            };
+            let principle = self.principle(&evidence, t, rules[p.receptacle].as_ref(), &because)?;
             let (probability, similarity) = if probabilities {
                 (Some(p.score), None)
             } else {

@@ -6,7 +6,10 @@ use super::models::model_name;
 use crate::progress::Progress;
 use crate::{experiment_failure, Failure};
 use consor_eval::household;
-use consor_experiments::household::{evaluate_household, read_household};
+use consor_experiments::household::{
+    evaluate_household, evaluate_with_distractors, read_household, DistractorEvaluation,
+    HouseholdEvaluation,
+};
 use consor_experiments::methods::{evaluate_with_bound, MethodName, Setup};
 use consor_knowledge::open::{choose_embedding, EmbeddingModel};
 use consor_model::encoding::TokenOrder;
@@ -47,6 +50,12 @@ pub struct Args {
     /// Evaluate only the first N examples (e.g. to bound an LLM run's cost).
     #[arg(long)]
     limit: Option<usize>,
+    /// Household scenarios: also place every scene with N plain empty receptacles
+    /// added, the answers unchanged, named in turn from: sofa, armchair, floor, bed,
+    /// kitchen counter, side table, windowsill, ottoman, bench, dining table. Prints
+    /// the macro both ways and the objects sent to an added receptacle, per tag.
+    #[arg(long, value_name = "N")]
+    distractors: Option<usize>,
     #[command(flatten)]
     llm: super::methods::LlmArgs,
     /// Print one JSON object.
@@ -106,25 +115,34 @@ pub fn run(args: Args) -> Result<(), Failure> {
 fn print_household(args: &Args, scenarios: &[household::Scenario]) -> Result<(), Failure> {
     let source = args.data.display().to_string();
     let method = args.method.unwrap_or(MethodName::ConsorEvidence);
-    let result = evaluate_household(
-        method,
-        args.model.as_deref().map(Path::new),
-        scenarios,
-        &source,
-        &Progress::new("scenarios"),
-    )
-    .map_err(experiment_failure)?;
-    let (scores, calibration) = (&result.scores, &result.calibration);
+    let model = args.model.as_deref().map(Path::new);
+    let progress = Progress::new("scenarios");
+    if let Some(places) = args.distractors.filter(|n| *n > 0) {
+        let result =
+            evaluate_with_distractors(method, model, scenarios, places, &source, &progress)
+                .map_err(experiment_failure)?;
+        if args.json {
+            println!("{}", serde_json::to_string_pretty(&result)?);
+        } else {
+            print_distractors(&result);
+        }
+        return Ok(());
+    }
+    let result = evaluate_household(method, model, scenarios, &source, &progress)
+        .map_err(experiment_failure)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&result)?);
         return Ok(());
     }
+    print_evaluation(&result);
+    Ok(())
+}
+
+fn print_evaluation(result: &HouseholdEvaluation) {
+    let (scores, calibration) = (&result.scores, &result.calibration);
     println!(
-        "{} ({}) on {source}: {} scenarios, {} objects to put away\n",
-        method.name(),
-        result.embedding,
-        scores.overall.scenes,
-        scores.overall.objects
+        "{} ({}) on {}: {} scenarios, {} objects to put away\n",
+        result.method, result.embedding, result.data, scores.overall.scenes, scores.overall.objects
     );
     println!(
         "  {:<22} {:>7} {:>8} {:>7} {:>7}",
@@ -158,5 +176,47 @@ fn print_household(args: &Args, scenarios: &[household::Scenario]) -> Result<(),
             100.0 * c.kept_accuracy
         );
     }
-    Ok(())
+}
+
+/// The macro with and without the added places, and what went to them, per tag.
+fn print_distractors(result: &DistractorEvaluation) {
+    let given = &result.given.scores;
+    let with = &result.with_places.scores;
+    println!(
+        "{} ({}) on {}: {} scenarios, {} objects; each scene also with {} plain empty \
+         places ({} …)\n",
+        result.given.method,
+        result.given.embedding,
+        result.given.data,
+        given.overall.scenes,
+        given.overall.objects,
+        result.places,
+        result.names[..3].join(", ")
+    );
+    println!(
+        "  {:<22} {:>7} {:>12} {:>8} {:>16}",
+        "", "scenes", "macro given", "+ places", "sent to a place"
+    );
+    let row = |name: &str,
+               a: &household::Accuracy,
+               b: &household::Accuracy,
+               s: &consor_experiments::household::SentToAdded| {
+        println!(
+            "  {name:<22} {:>7} {:>10.1} % {:>6.1} % {:>9} of {}",
+            a.scenes,
+            100.0 * a.macro_accuracy,
+            100.0 * b.macro_accuracy,
+            s.sent,
+            s.objects
+        );
+    };
+    row("all", &given.overall, &with.overall, &result.sent_to_added);
+    for ((tag, a), (_, b)) in given.per_tag.iter().zip(&with.per_tag) {
+        let sent = result
+            .sent_to_added_per_tag
+            .get(tag)
+            .copied()
+            .unwrap_or_default();
+        row(tag, a, b, &sent);
+    }
 }

@@ -7,6 +7,7 @@ use crate::{bad_input, experiment_failure, Failure};
 use consor_evidence::{Feature, FeatureMask};
 use consor_experiments::evidence::{self, FileScores, Variant};
 use consor_experiments::household::read_household;
+use consor_experiments::rule_agreement::RuleAgreement;
 use consor_knowledge::open::{choose_embedding, EmbeddingModel, Vocabulary};
 use consor_knowledge::receptacle_affinity::ReceptacleAffinity;
 use std::path::PathBuf;
@@ -50,6 +51,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     } else {
         Vec::new()
     };
+    let agreement = rule_agreement(&vocabulary, &args.data)?;
     let fitted = evidence::fit_all(&prepared, &all);
     let command = format!(
         "consor fit-evidence --embedding {} {}",
@@ -70,6 +72,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
             "cross_validated": cross,
             "leave_one_file_out": transfer,
             "ablation": ablation,
+            "rule_agreement": agreement,
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
@@ -94,6 +97,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     print_scores(&cross);
     println!("\nfitted on the other files only (probabilities not recalibrated):");
     print_scores(&transfer);
+    print_agreement(&agreement);
     if !ablation.is_empty() {
         print_ablation(&ablation);
     }
@@ -124,6 +128,51 @@ pub fn read_dev_files(
         files.push((name, scenarios));
     }
     Ok(files)
+}
+
+/// How the rules shown agree with each file's people's rules
+/// (`consor_experiments::rule_agreement`).
+fn rule_agreement(
+    vocabulary: &Vocabulary,
+    paths: &[PathBuf],
+) -> Result<Vec<RuleAgreement>, Failure> {
+    let mut out = Vec::new();
+    for path in paths {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| bad_input(anyhow::anyhow!("{}: {e}", path.display())))?;
+        let Some(scenarios) = read_household(path).map_err(experiment_failure)? else {
+            continue;
+        };
+        let name = path.file_name().map_or_else(
+            || path.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
+        let rules = consor_experiments::rule_agreement::read_rules(&text);
+        out.push(
+            consor_experiments::rule_agreement::agreement(vocabulary, &name, &scenarios, &rules)
+                .map_err(experiment_failure)?,
+        );
+    }
+    Ok(out)
+}
+
+fn print_agreement(files: &[RuleAgreement]) {
+    println!("\nthe rules shown against the people's rules (receptacles a clause names):");
+    println!(
+        "  {:<28} {:>7} {:>9} {:>14} {:>9} {:>9}",
+        "file", "scored", "concept", "examples only", "other", "unnamed"
+    );
+    for a in files {
+        println!(
+            "  {:<28} {:>7} {:>8.1}% {:>13.1}% {:>8.1}% {:>9}",
+            a.file,
+            a.scored,
+            100.0 * a.concept_share(),
+            100.0 * a.examples_only as f64 / a.scored.max(1) as f64,
+            100.0 * a.other as f64 / a.scored.max(1) as f64,
+            a.unnamed
+        );
+    }
 }
 
 fn print_scores(files: &[FileScores]) {

@@ -11,7 +11,8 @@ const FIXTURE: &str = include_str!("../data/property-names.tsv");
 fn the_fixture_holds_at_least_300_names_and_every_property() {
     let labelled = read_labelled_names(FIXTURE).unwrap();
     assert!(labelled.len() >= 300, "{} names", labelled.len());
-    for p in Property::ALL {
+    // The kind of thing has its own fixture (`kind-names.tsv`, below).
+    for p in Property::ALL.into_iter().filter(|p| *p != Property::Kind) {
         let n = labelled
             .iter()
             .filter(|(_, l)| l.iter().any(|(q, _)| *q == p))
@@ -49,3 +50,41 @@ fn inferred_properties_are_mostly_right_on_hand_labelled_names() {
 
 const PRECISION_FLOOR: f64 = 0.93;
 const ACCURACY_FLOOR: f64 = 0.6;
+
+const KIND_FIXTURE: &str = include_str!("../data/kind-names.tsv");
+
+/// The kind floor the issue sets: at least 95 % of the short product names labelled by
+/// hand get their kind right (a name with no kind inferred counts as wrong).
+const KIND_FLOOR: f64 = 0.95;
+
+#[test]
+fn short_product_names_get_their_kind_right() {
+    let labelled = read_labelled_names(KIND_FIXTURE).unwrap();
+    assert!(labelled.len() >= 150, "{} names", labelled.len());
+    let kinds: std::collections::BTreeSet<&str> = labelled
+        .iter()
+        .flat_map(|(_, l)| l.iter().filter(|(p, _)| *p == Property::Kind))
+        .map(|(_, v)| v.as_str())
+        .collect();
+    assert!(kinds.len() >= 12, "{} kinds", kinds.len());
+    let vocabulary = Vocabulary::with_embedding(EmbeddingModel::MiniLm).unwrap();
+    let names: Vec<&str> = labelled.iter().map(|(n, _)| n.as_str()).collect();
+    let described = vocabulary.describe(&names).unwrap();
+    let mut right = 0;
+    for ((name, labels), d) in labelled.iter().zip(&described) {
+        let truth = &labels.iter().find(|(p, _)| *p == Property::Kind).unwrap().1;
+        let kind = d
+            .properties
+            .iter()
+            .find(|v| v.property == Property::Kind)
+            .map(|v| v.value);
+        if kind == Some(truth.as_str()) {
+            right += 1;
+        } else {
+            eprintln!("{name}: labelled {truth}, inferred {kind:?}");
+        }
+    }
+    let accuracy = right as f64 / labelled.len() as f64;
+    eprintln!("kind: {right} of {} right ({accuracy:.3})", labelled.len());
+    assert!(accuracy >= KIND_FLOOR, "kind accuracy {accuracy:.3}");
+}
