@@ -137,21 +137,25 @@ pub enum Family {
     Word,
     /// Property values other than the kind of thing.
     Property,
-    /// The kind of thing ([`Property::Kind`]).
+    /// The kind of thing ([`Property::Kind`] and its [`Property::Department`]).
     Kind,
 }
 
 impl Fact {
-    /// Whether it is the kind of thing a name is ([`Property::Kind`]).
+    /// Whether it is the kind of thing a name is ([`Property::Kind`] or its
+    /// [`Property::Department`]).
     pub fn is_kind(&self) -> bool {
-        matches!(self, Fact::Property(Property::Kind, _))
+        matches!(
+            self,
+            Fact::Property(Property::Kind | Property::Department, _)
+        )
     }
 
     /// Its family.
     pub fn family(&self) -> Family {
         match self {
             Fact::Word(_) => Family::Word,
-            Fact::Property(Property::Kind, _) => Family::Kind,
+            Fact::Property(Property::Kind | Property::Department, _) => Family::Kind,
             Fact::Property(..) => Family::Property,
         }
     }
@@ -225,10 +229,12 @@ pub fn hypotheses(placed: &[Vec<&[(Fact, f64)]>], names: &[&str]) -> Vec<Hypothe
                 // A property value some other receptacle's examples have too explains
                 // nothing: the embedding already weighs likeness.
                 let clean = leak == 0.0 || !matches!(fact, Fact::Property(..));
-                let s = if clean {
-                    strength(with, objects.len(), leak)
-                } else {
-                    0.0
+                // One example of a kind says as much as several: there are few kinds,
+                // and a shelf holding one drink is the drinks shelf.
+                let s = match (clean, fact.is_kind()) {
+                    (false, _) => 0.0,
+                    (true, true) => with as f64 / objects.len() as f64 * (1.0 - leak),
+                    (true, false) => strength(with, objects.len(), leak),
                 };
                 if s > 0.0 {
                     rules.insert((*fact).clone(), s);

@@ -266,17 +266,32 @@ pub struct FileScores {
     pub scores: HouseholdScores,
     /// Calibration of the probabilities.
     pub calibration: Calibration,
+    /// The placements above each of [`CONFIDENCE_BINS`] and how many of them are right.
+    pub confident: Vec<Calibration>,
 }
+
+/// The confidences above which placements are counted and scored (issue 37: at least
+/// 97 % right above 0.9, 99 % above 0.97).
+pub const CONFIDENCE_BINS: [f64; 2] = [0.9, 0.97];
 
 /// Each scene's placements (raw: before recalibration), per file.
 type Placed = Vec<Vec<Vec<Choice>>>;
 
 fn score_choices(file: &DevFile, choices: &[Vec<Choice>]) -> Result<FileScores, ExperimentError> {
     let (scores, calibration) = scored(&file.scenarios, choices)?;
+    let probabilities: Vec<Vec<(usize, f64)>> = choices
+        .iter()
+        .map(|c| c.iter().map(|c| (c.receptacle, c.score)).collect())
+        .collect();
+    let confident = CONFIDENCE_BINS
+        .iter()
+        .map(|&t| household::calibration(&file.scenarios, &probabilities, t))
+        .collect::<Result<_, _>>()?;
     Ok(FileScores {
         file: file.name.clone(),
         scores,
         calibration,
+        confident,
     })
 }
 

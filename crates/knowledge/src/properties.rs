@@ -84,11 +84,15 @@ pub enum Property {
     /// What sort of household thing it is, as a cupboard is sorted: drinks, snacks,
     /// fruit, cleaning supplies, dishes, toys, …
     Kind,
+    /// The coarser group its [`Property::Kind`] belongs to: food (fruit, snacks, pantry
+    /// food, …), tableware and kitchenware (dishes, cutlery, cookware, kitchen tools), or the kind
+    /// itself ([`department`]).
+    Department,
 }
 
 impl Property {
     /// Every property, in display order.
-    pub const ALL: [Property; 31] = [
+    pub const ALL: [Property; 32] = [
         Property::Size,
         Property::Weight,
         Property::Shape,
@@ -120,6 +124,7 @@ impl Property {
         Property::Genre,
         Property::Reality,
         Property::Kind,
+        Property::Department,
     ];
 
     /// The property's name in the lexicon and in JSON.
@@ -156,6 +161,7 @@ impl Property {
             Property::Genre => "genre",
             Property::Reality => "reality",
             Property::Kind => "kind",
+            Property::Department => "department",
         }
     }
 
@@ -181,9 +187,26 @@ impl Property {
             Property::Gluten => format!("{value} foods"),
             Property::Reality => format!("{value} creatures"),
             // Its values are said as a person names the group ("drinks", "fruit").
-            Property::Kind => value.to_string(),
+            Property::Kind | Property::Department => value.to_string(),
             _ => format!("{value} things"),
         }
+    }
+}
+
+/// The department a [`Property::Kind`] value belongs to: the groups a shop or a
+/// cabinet puts together when it does not sort by the finer kind.
+pub fn department(kind: &'static str) -> &'static str {
+    match kind {
+        "fruit"
+        | "vegetables"
+        | "dairy"
+        | "bread and baked goods"
+        | "pantry food"
+        | "meat and fish"
+        | "snacks"
+        | "sweets" => "food",
+        "dishes" | "cutlery" | "cookware" | "kitchen tools" => "tableware and kitchenware",
+        other => other,
     }
 }
 
@@ -461,6 +484,13 @@ impl PropertyLexicon {
                     });
                 }
             }
+        }
+        if let Some(kind) = out.iter().find(|v| v.property == Property::Kind) {
+            out.push(PropertyValue {
+                property: Property::Department,
+                value: department(kind.value),
+                ..kind.clone()
+            });
         }
         out.sort_by_key(|v| v.property);
         out

@@ -306,6 +306,10 @@ impl Placer {
                 return Ok(format!("the container's rule: {}", d.describe(v)));
             }
         }
+        if let Some(rule) = rule.filter(|_| because.is_empty()) {
+            // An empty receptacle: its rule is the purpose its name states.
+            return Ok(format!("the container's purpose: {}", rule.description));
+        }
         let likeness = || explain::principle(&self.vocabulary, evidence, t, because);
         let Some((rule, fact)) = rule.and_then(|r| r.fact.as_ref().map(|f| (r, f))) else {
             return likeness();
@@ -316,7 +320,7 @@ impl Placer {
             Ok(format!("the container's rule: {}", rule.description))
         } else {
             Ok(format!(
-                "{}; not by the container's rule ({}), which its name does not show",
+                "{}; the container's rule is {}, which the name does not tell",
                 likeness()?,
                 rule.description
             ))

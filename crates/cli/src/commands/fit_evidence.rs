@@ -177,18 +177,22 @@ fn print_agreement(files: &[RuleAgreement]) {
 
 fn print_scores(files: &[FileScores]) {
     println!(
-        "  {:<28} {:>7} {:>7} {:>6} {:>9}",
-        "file", "macro", "micro", "ECE", ">0.8 right"
+        "  {:<28} {:>7} {:>7} {:>6} {:>16} {:>16} {:>16}",
+        "file", "macro", "micro", "ECE", ">0.8 right", ">0.9 right", ">0.97 right"
     );
     for f in files {
+        let bin = |c: &consor_eval::household::Calibration| {
+            format!("{:.1}% of {}", 100.0 * c.kept_accuracy, c.kept)
+        };
         println!(
-            "  {:<28} {:>6.1}% {:>6.1}% {:>6.3} {:>5.1}% of {}",
+            "  {:<28} {:>6.1}% {:>6.1}% {:>6.3} {:>16} {:>16} {:>16}",
             f.file,
             100.0 * f.scores.overall.macro_accuracy,
             100.0 * f.scores.overall.micro_accuracy,
             f.calibration.expected_calibration_error,
-            100.0 * f.calibration.kept_accuracy,
-            f.calibration.kept
+            bin(&f.calibration),
+            f.confident.first().map(bin).unwrap_or_default(),
+            f.confident.get(1).map(bin).unwrap_or_default(),
         );
         for (tag, a) in &f.scores.per_tag {
             println!(

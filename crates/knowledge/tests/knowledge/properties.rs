@@ -12,7 +12,10 @@ fn the_fixture_holds_at_least_300_names_and_every_property() {
     let labelled = read_labelled_names(FIXTURE).unwrap();
     assert!(labelled.len() >= 300, "{} names", labelled.len());
     // The kind of thing has its own fixture (`kind-names.tsv`, below).
-    for p in Property::ALL.into_iter().filter(|p| *p != Property::Kind) {
+    for p in Property::ALL
+        .into_iter()
+        .filter(|p| !matches!(p, Property::Kind | Property::Department))
+    {
         let n = labelled
             .iter()
             .filter(|(_, l)| l.iter().any(|(q, _)| *q == p))
