@@ -45,9 +45,13 @@ pub enum Feature {
     /// [`Feature::VotesHeld`] times the log of the scene's number of places.
     VotesHeldByPlaces,
     /// Empty receptacle whose name states a purpose the property lexicon knows
-    /// ("compost bin": spoiled things): 1, else 0 (a plain place: furniture, a floor,
-    /// "bin 3").
+    /// ("compost bin": spoiled things), in a scene where other receptacles hold
+    /// examples: 1, else 0 (a plain place: furniture, a floor, "bin 3").
     EmptyWithPurpose,
+    /// Receptacle with examples: how well the object fits the purpose an empty
+    /// receptacle's name states (the best [`Feature::Purpose`] of the scene's empty
+    /// receptacles): what the examples' rules compete against.
+    PurposeElsewhere,
     /// Empty receptacle: how well the examples elsewhere already cover the object (its
     /// best [`Feature::TopTwo`] over the receptacles with examples; 0 with none).
     EmptyCoveredByExamples,
@@ -62,7 +66,7 @@ pub const N_FEATURES: usize = Feature::ALL.len();
 
 impl Feature {
     /// Every feature, in the order of a [`Features`] vector.
-    pub const ALL: [Feature; 20] = [
+    pub const ALL: [Feature; 21] = [
         Feature::Holds,
         Feature::TopTwo,
         Feature::Contrast,
@@ -81,6 +85,7 @@ impl Feature {
         Feature::NameHeldByPlaces,
         Feature::VotesHeldByPlaces,
         Feature::EmptyWithPurpose,
+        Feature::PurposeElsewhere,
         Feature::EmptyCoveredByExamples,
         Feature::EmptyCoveredByRules,
     ];
@@ -135,6 +140,7 @@ impl Feature {
             Feature::NameHeldByPlaces => "name_held_by_places",
             Feature::VotesHeldByPlaces => "votes_held_by_places",
             Feature::EmptyWithPurpose => "empty_with_purpose",
+            Feature::PurposeElsewhere => "purpose_elsewhere",
             Feature::EmptyCoveredByExamples => "empty_covered_by_examples",
             Feature::EmptyCoveredByRules => "empty_covered_by_rules",
         }
@@ -175,6 +181,9 @@ impl Feature {
                 "crowd votes, receptacle with examples, times the log of the scene's places"
             }
             Feature::EmptyWithPurpose => "empty receptacle whose name states a purpose",
+            Feature::PurposeElsewhere => {
+                "receptacle with examples: the object fits an empty receptacle's purpose"
+            }
             Feature::EmptyCoveredByExamples => {
                 "empty receptacle: the examples elsewhere already cover the object (best top two)"
             }

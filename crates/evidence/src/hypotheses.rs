@@ -101,6 +101,17 @@ const RECEPTACLE_WORDS: &[&str] = &[
     "cup",
 ];
 
+/// What an empty receptacle's name says it is for: the lexicon's purposes, less those
+/// read off words that only say what kind of place it is (a "counter", a "bottom
+/// shelf", a "floor"): a place is not a purpose.
+fn stated_purposes(lexicon: &PropertyLexicon, name: &str) -> Vec<PropertyValue> {
+    lexicon
+        .receptacle_purposes(name)
+        .into_iter()
+        .filter(|p| !p.cue.split(' ').all(|w| RECEPTACLE_WORDS.contains(&w)))
+        .collect()
+}
+
 /// The facts of one name, each with its confidence.
 pub fn facts(d: &Description) -> Vec<(Fact, f64)> {
     let mut out: Vec<(Fact, f64)> = Vec::new();
@@ -205,7 +216,7 @@ pub fn hypotheses(placed: &[Vec<&[(Fact, f64)]>], names: &[&str]) -> Vec<Hypothe
         .map(|(i, objects)| {
             if objects.is_empty() {
                 return Hypotheses {
-                    purposes: lexicon.receptacle_purposes(names[i]),
+                    purposes: stated_purposes(lexicon, names[i]),
                     purpose_words: folded_words(names[i])
                         .into_iter()
                         .filter(|w| w.chars().count() >= 3)

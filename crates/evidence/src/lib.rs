@@ -184,7 +184,7 @@ impl EvidencePlacer<'_> {
                         log_places,
                     };
                     if r.objects.is_empty() {
-                        empty_features(&pair, &hypotheses[i], prior)
+                        empty_features(&pair, &hypotheses[i], prior, centroids.occupied > 0)
                     } else {
                         let examples = Examples {
                             receptacle: r,
@@ -349,7 +349,9 @@ struct Examples<'e> {
 }
 
 /// An object's row with each empty receptacle told how well the receptacles with
-/// examples, and their rules, already cover the object ([`Feature::COVERED`]).
+/// examples, and their rules, already cover the object ([`Feature::COVERED`]), and
+/// each receptacle with examples how well an empty one's purpose fits it
+/// ([`Feature::PurposeElsewhere`]).
 fn covered(mut row: Vec<Features>) -> Vec<Features> {
     use Feature::*;
     let held = row.iter().filter(|f| f[Holds] == 1.0);
@@ -360,15 +362,29 @@ fn covered(mut row: Vec<Features>) -> Vec<Features> {
             .max(f[AttributeRule]);
         (e.max(f[TopTwo]), r.max(rule))
     });
-    for f in row.iter_mut().filter(|f| f[Holds] == 0.0) {
-        f[EmptyCoveredByExamples] = examples;
-        f[EmptyCoveredByRules] = rules;
+    let purpose = row
+        .iter()
+        .filter(|f| f[Holds] == 0.0)
+        .map(|f| f[Purpose])
+        .fold(0.0f64, f64::max);
+    for f in row.iter_mut() {
+        if f[Holds] == 0.0 {
+            f[EmptyCoveredByExamples] = examples;
+            f[EmptyCoveredByRules] = rules;
+        } else {
+            f[PurposeElsewhere] = purpose;
+        }
     }
     row
 }
 
 /// The features of an object against an empty receptacle: its prior and purpose.
-fn empty_features(pair: &Pair, hypotheses: &hypotheses::Hypotheses, prior: Prior) -> Features {
+fn empty_features(
+    pair: &Pair,
+    hypotheses: &hypotheses::Hypotheses,
+    prior: Prior,
+    examples_elsewhere: bool,
+) -> Features {
     use Feature::*;
     let mut f = Features::default();
     f[NameEmpty] = prior.name;
@@ -376,7 +392,9 @@ fn empty_features(pair: &Pair, hypotheses: &hypotheses::Hypotheses, prior: Prior
     f[NameEmptyByPlaces] = prior.name * prior.log_places;
     f[VotesEmptyByPlaces] = prior.votes * prior.log_places;
     f[Purpose] = hypotheses::fit_purpose(hypotheses, pair.description, pair.facts);
-    f[EmptyWithPurpose] = if hypotheses.purposes.is_empty() {
+    // What it competes with is the examples: in a scene of empty receptacles it is one
+    // name among others.
+    f[EmptyWithPurpose] = if hypotheses.purposes.is_empty() || !examples_elsewhere {
         0.0
     } else {
         1.0

@@ -418,3 +418,46 @@ fn a_correction_decides_where_the_object_goes_next_time_and_todays_view_wins() {
     assert_eq!(home.recall.overridden, 1);
     assert!(home.recall.added.iter().all(Vec::is_empty));
 }
+
+#[test]
+fn plain_empty_places_take_nothing_the_examples_already_cover() {
+    // Written for this test: neither name is in the fit's list of plain places nor in
+    // `consor eval --distractors`'.
+    let text = r#"{"scene": {
+            "fruit bowl": ["banana", "green apple"],
+            "cutlery drawer": ["fork", "soup spoon"],
+            "footstool": [],
+            "window seat": [],
+            "table": ["pear", "butter knife", "tangerine", "teaspoon"]}}"#;
+    let placed = place(text);
+    for (object, want) in [
+        ("pear", "fruit bowl"),
+        ("tangerine", "fruit bowl"),
+        ("butter knife", "cutlery drawer"),
+        ("teaspoon", "cutlery drawer"),
+    ] {
+        assert_eq!(to(&placed, object), want, "{placed:?}");
+    }
+}
+
+#[test]
+fn a_cabinet_sorted_by_kind_shows_each_shelf_s_kind() {
+    let text = r#"{"scene": {
+            "shelf 1": ["cola", "orange juice"],
+            "shelf 2": ["banana"],
+            "shelf 3": ["dish soap", "kitchen sponge"],
+            "table": ["lemonade", "pear", "bleach"]}}"#;
+    let rules = placer_rules(&parse_named_scene(text, "t").unwrap());
+    assert_eq!(
+        rules,
+        [
+            Some("drinks".to_string()),
+            Some("fruit".to_string()),
+            Some("cleaning supplies".to_string())
+        ]
+    );
+    let placed = place(text);
+    assert_eq!(to(&placed, "lemonade"), "shelf 1", "{placed:?}");
+    assert_eq!(to(&placed, "pear"), "shelf 2", "{placed:?}");
+    assert_eq!(to(&placed, "bleach"), "shelf 3", "{placed:?}");
+}

@@ -9,7 +9,7 @@
 //! says how the placement treats plain places it never saw named.
 
 use consor_eval::household::Scenario;
-use consor_scene::{NamedScene, Receptacle};
+use consor_scene::{NamedScene, Receptacle, SceneError};
 
 /// The plain places `consor eval --distractors N` adds (the furniture list of issue
 /// 37): never in the fit.
@@ -55,8 +55,13 @@ pub fn applies(scenarios: &[Scenario]) -> bool {
 
 /// Each scenario with `n` empty receptacles added after its own, named from `names`
 /// in turn (scene `i` starts at name `i · n`, skipping names the scene already has):
-/// deterministic, no seed needed. The table and the answers are unchanged.
-pub fn added(scenarios: &[Scenario], n: usize, names: &[&str]) -> Vec<Scenario> {
+/// deterministic, no seed needed. The table and the answers are unchanged. An error
+/// when a scene cannot take more receptacles (the scene limits).
+pub fn added(
+    scenarios: &[Scenario],
+    n: usize,
+    names: &[&str],
+) -> Result<Vec<Scenario>, SceneError> {
     scenarios
         .iter()
         .enumerate()
@@ -64,7 +69,12 @@ pub fn added(scenarios: &[Scenario], n: usize, names: &[&str]) -> Vec<Scenario> 
         .collect()
 }
 
-fn with_places(s: &Scenario, n: usize, names: &[&str], start: usize) -> Scenario {
+fn with_places(
+    s: &Scenario,
+    n: usize,
+    names: &[&str],
+    start: usize,
+) -> Result<Scenario, SceneError> {
     let mut receptacles = s.scene.receptacles().to_vec();
     let taken = |name: &str, receptacles: &[Receptacle]| {
         receptacles
@@ -86,13 +96,12 @@ fn with_places(s: &Scenario, n: usize, names: &[&str], start: usize) -> Scenario
         });
         added += 1;
     }
-    let scene = NamedScene::new(receptacles, s.scene.table().to_vec())
-        .expect("plain empty receptacles keep a valid scene valid");
-    Scenario {
+    let scene = NamedScene::new(receptacles, s.scene.table().to_vec())?;
+    Ok(Scenario {
         id: format!("{} (+{added} plain places)", s.id),
         scene,
         ..s.clone()
-    }
+    })
 }
 
 /// How many table objects went to an added receptacle (one at or after `originals[i]`
@@ -128,7 +137,7 @@ mod tests {
         let s = scenario(
             r#"{"id": "k", "scene": {"scene": {"shelf": ["mug"], "sofa": ["pillow"], "table": ["cup"]}}, "answer": {"cup": "shelf"}}"#,
         );
-        let out = added(std::slice::from_ref(&s), 2, &EVALUATION_NAMES);
+        let out = added(std::slice::from_ref(&s), 2, &EVALUATION_NAMES).unwrap();
         let names: Vec<&str> = out[0]
             .scene
             .receptacles()

@@ -142,23 +142,23 @@ pub fn prepare(
     for (source, (name, scenarios)) in files.into_iter().enumerate() {
         let copies = emptied(&scenarios);
         let origins: Vec<usize> = (0..scenarios.len()).collect();
-        let plain = distractors::applies(&scenarios).then(|| {
-            [
+        let mut plain = Vec::new();
+        if distractors::applies(&scenarios) {
+            for (kind, names, said) in [
                 (Copies::FitPlaces, &distractors::FIT_NAMES[..], "fit names"),
                 (
                     Copies::EvaluationPlaces,
                     &distractors::EVALUATION_NAMES[..],
                     "evaluation names",
                 ),
-            ]
-            .map(|(kind, names, said)| {
-                (
+            ] {
+                plain.push((
                     format!("{name}, +{DISTRACTORS} plain places ({said})"),
-                    distractors::added(&scenarios, DISTRACTORS, names),
+                    distractors::added(&scenarios, DISTRACTORS, names)?,
                     kind,
-                )
-            })
-        });
+                ));
+            }
+        }
         sets.push((
             name.clone(),
             scenarios,
@@ -175,7 +175,7 @@ pub fn prepare(
                 Copies::Emptied,
             ));
         }
-        for (label, scenes, kind) in plain.into_iter().flatten() {
+        for (label, scenes, kind) in plain {
             sets.push((label, scenes, origins.clone(), source, kind));
         }
     }

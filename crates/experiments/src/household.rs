@@ -78,7 +78,7 @@ pub fn evaluate_with_distractors(
 ) -> Result<DistractorEvaluation, ExperimentError> {
     use crate::distractors::{added, sent_to_added, EVALUATION_NAMES};
     let given = evaluate_household(method, model, scenarios, source, observer)?;
-    let copies = added(scenarios, places, &EVALUATION_NAMES);
+    let copies = added(scenarios, places, &EVALUATION_NAMES)?;
     let with_places = evaluate_household(method, model, &copies, source, observer)?;
     let originals: Vec<usize> = scenarios
         .iter()
