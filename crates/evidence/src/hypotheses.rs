@@ -166,7 +166,9 @@ impl Fact {
     pub fn family(&self) -> Family {
         match self {
             Fact::Word(_) => Family::Word,
-            Fact::Property(Property::Kind | Property::Department, _) => Family::Kind,
+            Fact::Property(Property::Kind | Property::Group | Property::Department, _) => {
+                Family::Kind
+            }
             Fact::Property(..) => Family::Property,
         }
     }
@@ -280,7 +282,9 @@ pub fn fit(h: &Hypotheses, facts: &[(Fact, f64)], family: Family) -> f64 {
         .filter(|(f, _)| f.family() == family)
         .filter_map(|(f, c)| h.rules.get(f).map(|s| s * c))
         .fold(0.0, f64::max);
-    if family == Family::Word {
+    // A finer kind that differs does not contradict a coarser one that fits: canned
+    // soup fits a pantry shelf of pasta.
+    if family == Family::Word || family == Family::Kind && fits > 0.0 {
         return fits;
     }
     let contradicts = facts

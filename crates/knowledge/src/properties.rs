@@ -84,15 +84,18 @@ pub enum Property {
     /// What sort of household thing it is, as a cupboard is sorted: drinks, snacks,
     /// fruit, cleaning supplies, dishes, toys, …
     Kind,
-    /// The coarser group its [`Property::Kind`] belongs to: food (fruit, snacks, pantry
-    /// food, …), tableware and kitchenware (dishes, cutlery, cookware, kitchen tools), or the kind
-    /// itself ([`department`]).
+    /// The group its [`Property::Kind`] belongs to: pantry food (canned food, soup,
+    /// spices, …), or the kind itself ([`group`]).
+    Group,
+    /// The coarser department its [`Property::Group`] belongs to: food (fruit, snacks,
+    /// pantry food, …), tableware and kitchenware (dishes, cutlery, cookware, kitchen
+    /// tools), or the group itself ([`department`]).
     Department,
 }
 
 impl Property {
     /// Every property, in display order.
-    pub const ALL: [Property; 32] = [
+    pub const ALL: [Property; 33] = [
         Property::Size,
         Property::Weight,
         Property::Shape,
@@ -124,6 +127,7 @@ impl Property {
         Property::Genre,
         Property::Reality,
         Property::Kind,
+        Property::Group,
         Property::Department,
     ];
 
@@ -161,6 +165,7 @@ impl Property {
             Property::Genre => "genre",
             Property::Reality => "reality",
             Property::Kind => "kind",
+            Property::Group => "group",
             Property::Department => "department",
         }
     }
@@ -187,16 +192,33 @@ impl Property {
             Property::Gluten => format!("{value} foods"),
             Property::Reality => format!("{value} creatures"),
             // Its values are said as a person names the group ("drinks", "fruit").
-            Property::Kind | Property::Department => value.to_string(),
+            Property::Kind | Property::Group | Property::Department => value.to_string(),
             _ => format!("{value} things"),
         }
     }
 }
 
-/// The department a [`Property::Kind`] value belongs to: the groups a shop or a
-/// cabinet puts together when it does not sort by the finer kind.
-pub fn department(kind: &'static str) -> &'static str {
+/// The group a [`Property::Kind`] value belongs to: the kinds a pantry holds are
+/// pantry food; every other kind is its own group.
+pub fn group(kind: &'static str) -> &'static str {
     match kind {
+        "canned food"
+        | "pasta, rice and grains"
+        | "breakfast cereal"
+        | "baking supplies"
+        | "spices"
+        | "condiments and sauces"
+        | "spreads"
+        | "soup"
+        | "coffee and tea" => "pantry food",
+        other => other,
+    }
+}
+
+/// The department a [`Property::Group`] value belongs to: the groups a shop or a
+/// cabinet puts together when it does not sort by the finer ones.
+pub fn department(group: &'static str) -> &'static str {
+    match group {
         "fruit"
         | "vegetables"
         | "dairy"
@@ -485,12 +507,18 @@ impl PropertyLexicon {
                 }
             }
         }
-        if let Some(kind) = out.iter().find(|v| v.property == Property::Kind) {
-            out.push(PropertyValue {
-                property: Property::Department,
-                value: department(kind.value),
-                ..kind.clone()
-            });
+        if let Some(kind) = out.iter().find(|v| v.property == Property::Kind).cloned() {
+            let group = group(kind.value);
+            for (property, value) in [
+                (Property::Group, group),
+                (Property::Department, department(group)),
+            ] {
+                out.push(PropertyValue {
+                    property,
+                    value,
+                    ..kind.clone()
+                });
+            }
         }
         out.sort_by_key(|v| v.property);
         out

@@ -14,7 +14,7 @@ fn the_fixture_holds_at_least_300_names_and_every_property() {
     // The kind of thing has its own fixture (`kind-names.tsv`, below).
     for p in Property::ALL
         .into_iter()
-        .filter(|p| !matches!(p, Property::Kind | Property::Department))
+        .filter(|p| !matches!(p, Property::Kind | Property::Group | Property::Department))
     {
         let n = labelled
             .iter()
@@ -76,12 +76,18 @@ fn short_product_names_get_their_kind_right() {
     let mut right = 0;
     for ((name, labels), d) in labelled.iter().zip(&described) {
         let truth = &labels.iter().find(|(p, _)| *p == Property::Kind).unwrap().1;
+        // Labelled at the kind or at its group ("pantry food" for canned soup).
         let kind = d
             .properties
             .iter()
             .find(|v| v.property == Property::Kind)
             .map(|v| v.value);
-        if kind == Some(truth.as_str()) {
+        let group = d
+            .properties
+            .iter()
+            .find(|v| v.property == Property::Group)
+            .map(|v| v.value);
+        if kind == Some(truth.as_str()) || group == Some(truth.as_str()) {
             right += 1;
         } else {
             eprintln!("{name}: labelled {truth}, inferred {kind:?}");
