@@ -158,7 +158,7 @@ impl Fact {
     pub fn is_kind(&self) -> bool {
         matches!(
             self,
-            Fact::Property(Property::Kind | Property::Department, _)
+            Fact::Property(Property::Kind | Property::Group | Property::Department, _)
         )
     }
 
