@@ -38,6 +38,39 @@ pub enum HomeError {
     /// A read or write of an open store failed.
     #[error("home store: {0}")]
     Sqlite(#[from] rusqlite::Error),
+    /// A `--store` value that names no store this build opens (an unknown scheme, a
+    /// malformed PostgreSQL URL); nothing was made.
+    #[error("{0}")]
+    Location(String),
+    /// The PostgreSQL server cannot be reached, or went away mid-request: nothing was
+    /// written by the request at hand; try again later. `store` never shows a password.
+    #[error("the home store {store} is unavailable: {reason}")]
+    Unavailable {
+        /// The store's URL, its password left out.
+        store: String,
+        /// What failed.
+        reason: String,
+    },
+    /// A statement of the PostgreSQL store failed.
+    #[error("the home store {store}: {reason}")]
+    Postgres {
+        /// The store's URL, its password left out.
+        store: String,
+        /// What failed.
+        reason: String,
+    },
+    /// A line of a `consor home export` file that cannot be imported; nothing of its
+    /// home was written.
+    #[error("line {line} of the homes file: {reason}")]
+    Import {
+        /// The line, from 1.
+        line: usize,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// The homes file (of `consor home export` / `import`) could not be read or written.
+    #[error("the homes file: {0}")]
+    Io(#[from] std::io::Error),
     /// Neither `CONSOR_DATA`, `XDG_DATA_HOME` nor `HOME` names a folder.
     #[error("no folder for the home store: set CONSOR_DATA (or XDG_DATA_HOME or HOME)")]
     NoDataFolder,

@@ -1,5 +1,8 @@
 //! What each home remembers of where its things are, kept between sessions in one
-//! SQLite file (`homes.sqlite` in consor's data folder, [`HomeStore::default_path`]).
+//! SQLite file (`homes.sqlite` in consor's data folder, [`HomeStore::default_path`]),
+//! or, for several servers that must all know every home, in one PostgreSQL database
+//! ([`StoreLocation::Postgres`], cargo feature `postgres`, on by default). Both
+//! backends keep the same rules below and give the same answers.
 //!
 //! A home (a [`HomeName`]) has receptacles, and one row ([`Remembered`]) for each
 //! object remembered in a receptacle: seen there in a view of the home, placed there
@@ -25,14 +28,28 @@
 //! - No clock inside: every write is given its time, in Unix seconds.
 
 mod error;
+mod home_store;
+mod location;
 mod name;
+#[cfg(feature = "postgres")]
+mod postgres;
 mod schema;
-mod store;
+mod sqlite;
+#[cfg(feature = "postgres")]
+pub mod testing;
+mod transfer;
+mod types;
+
+pub(crate) use home_store::postgres_check;
 
 pub use consor_scene::memory::{name_key, Remembered, Source};
 pub use error::HomeError;
+pub use home_store::HomeStore;
+pub use location::{PostgresUrl, StoreLocation};
 pub use name::{HomeName, MAX_HOME_NAME, MAX_OBJECT_NAME, MAX_RECEPTACLE_NAME};
-pub use store::{HomeStore, HomeSummary, Limits, ReceptacleMemory, Recorded};
+pub use transfer::EXPORT_FORMAT;
+pub use types::{HomeSummary, Limits, ReceptacleMemory, Recorded};
 
-/// The schema version this build reads and writes (`PRAGMA user_version`).
+/// The schema version this build reads and writes (SQLite's `PRAGMA user_version`,
+/// PostgreSQL's `consor_schema` table).
 pub const SCHEMA_VERSION: i64 = schema::SCHEMA_VERSION;

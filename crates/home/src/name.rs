@@ -1,5 +1,6 @@
 use crate::HomeError;
 use consor_knowledge::user_text;
+use consor_scene::memory::name_key;
 use serde::Serialize;
 use std::fmt;
 use std::str::FromStr;
@@ -130,6 +131,18 @@ pub(crate) fn checked(kind: NameKind, name: &str) -> Result<&str, HomeError> {
         )));
     }
     Ok(trimmed)
+}
+
+/// The key of a receptacle's name, the name checked first.
+#[cfg_attr(not(feature = "postgres"), allow(dead_code))]
+pub(crate) fn receptacle_key(name: &str) -> Result<String, HomeError> {
+    Ok(name_key(checked(NameKind::Receptacle, name)?))
+}
+
+/// The key of an object's name, the name checked first.
+#[cfg_attr(not(feature = "postgres"), allow(dead_code))]
+pub(crate) fn object_key(name: &str) -> Result<String, HomeError> {
+    Ok(name_key(checked(NameKind::Object, name)?))
 }
 
 #[cfg(test)]

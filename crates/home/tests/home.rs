@@ -1,9 +1,15 @@
 //! The home store through its public interface: what a view, a placement and a
 //! correction remember and forget, the limits, homes kept apart, the file's schema,
 //! and a writer killed mid-write losing nothing it committed.
+//!
+//! Each test of what the store remembers runs twice: on SQLite (in memory) and, in
+//! `mod postgres`, on a fresh database of a real, throwaway PostgreSQL server
+//! (`consor_home::testing`): the same answers from both backends.
 
+use consor_home::testing::TestPostgres;
 use consor_home::{
-    HomeError, HomeName, HomeStore, Limits, Recorded, Remembered, Source, SCHEMA_VERSION,
+    HomeError, HomeName, HomeStore, Limits, Recorded, Remembered, Source, StoreLocation,
+    SCHEMA_VERSION,
 };
 use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader, Write};
@@ -11,6 +17,69 @@ use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::sync::mpsc;
 use std::time::Duration;
+
+thread_local! {
+    /// The PostgreSQL server this thread's tests use; `None`: SQLite in memory.
+    static POSTGRES: std::cell::Cell<Option<&'static TestPostgres>> =
+        const { std::cell::Cell::new(None) };
+}
+
+/// A new, empty store of the backend this test runs on.
+fn fresh() -> Result<HomeStore, HomeError> {
+    match POSTGRES.with(|p| p.get()) {
+        None => HomeStore::in_memory(),
+        Some(server) => {
+            let url = server.fresh_database().expect("a fresh database");
+            HomeStore::open_location(&StoreLocation::parse(&url)?)
+        }
+    }
+}
+
+/// Runs `test` with [`fresh`] giving PostgreSQL stores (skipped, saying why, when no
+/// server can start outside CI).
+fn on_postgres(test: fn()) {
+    let Some(server) = TestPostgres::shared() else {
+        return;
+    };
+    POSTGRES.with(|p| p.set(Some(server)));
+    test();
+}
+
+/// The same tests again, each on PostgreSQL.
+macro_rules! on_postgres_too {
+    ($($name:ident),* $(,)?) => {
+        mod postgres {
+            $(
+                #[test]
+                fn $name() {
+                    super::on_postgres(super::$name)
+                }
+            )*
+        }
+    };
+}
+
+on_postgres_too!(
+    a_view_remembers_what_is_seen_where_it_is_seen,
+    todays_view_overrides_a_correction_elsewhere,
+    a_correction_where_the_object_is_seen_stays_a_correction,
+    empty_receptacles_and_objects_out_of_view_stay_remembered,
+    a_scene_reads_only_the_rows_of_its_receptacles_and_objects,
+    an_object_may_be_remembered_in_several_receptacles,
+    a_placement_moves_what_consor_placed_or_saw_but_not_a_correction,
+    placing_where_an_object_is_remembered_only_refreshes_the_time,
+    a_correction_moves_the_object_from_everywhere,
+    names_match_by_key_and_show_as_last_given,
+    invalid_items_are_named_and_nothing_is_written,
+    reads_of_an_unknown_home_make_nothing,
+    homes_are_made_on_first_write_and_stamped_by_the_last,
+    homes_never_share_memories,
+    forgetting_a_home_a_receptacle_or_an_object,
+    past_the_receptacle_limit_the_least_recently_seen_go_with_their_rows,
+    past_the_row_limit_the_oldest_rows_go_and_are_counted,
+    past_the_byte_limit_the_oldest_rows_go,
+    the_summary_serializes_with_its_field_names,
+);
 
 fn home(name: &str) -> HomeName {
     HomeName::new(name).unwrap()
@@ -54,7 +123,7 @@ fn rows(store: &HomeStore, name: &HomeName) -> Vec<(String, String, Source)> {
 
 /// A store in memory whose home "flat" has seen `receptacles` once, at time 100.
 fn flat_seeing(receptacles: &[(&str, &[&str])]) -> (HomeStore, HomeName) {
-    let store = HomeStore::in_memory().unwrap();
+    let store = fresh().unwrap();
     let h = home("flat");
     store.record_view(&h, &view(receptacles), 100).unwrap();
     (store, h)
@@ -81,7 +150,7 @@ fn invalid(r: Result<impl std::fmt::Debug, HomeError>) -> String {
 
 #[test]
 fn a_view_remembers_what_is_seen_where_it_is_seen() {
-    let store = HomeStore::in_memory().unwrap();
+    let store = fresh().unwrap();
     let h = home("flat");
     let done = store
         .record_view(
@@ -140,7 +209,7 @@ fn a_view_remembers_what_is_seen_where_it_is_seen() {
 
 #[test]
 fn todays_view_overrides_a_correction_elsewhere() {
-    let store = HomeStore::in_memory().unwrap();
+    let store = fresh().unwrap();
     let h = home("flat");
     store
         .record_corrections(&h, &pairs(&[("mug", "cupboard")]), 100)
@@ -153,7 +222,7 @@ fn todays_view_overrides_a_correction_elsewhere() {
 
 #[test]
 fn a_correction_where_the_object_is_seen_stays_a_correction() {
-    let store = HomeStore::in_memory().unwrap();
+    let store = fresh().unwrap();
     let h = home("flat");
     store
         .record_corrections(&h, &pairs(&[("mug", "cupboard")]), 100)
@@ -172,7 +241,7 @@ fn a_correction_where_the_object_is_seen_stays_a_correction() {
 
 #[test]
 fn empty_receptacles_and_objects_out_of_view_stay_remembered() {
-    let store = HomeStore::in_memory().unwrap();
+    let store = fresh().unwrap();
     let h = home("flat");
     store
         .record_view(
@@ -250,7 +319,7 @@ fn a_scene_reads_only_the_rows_of_its_receptacles_and_objects() {
 
 #[test]
 fn an_object_may_be_remembered_in_several_receptacles() {
-    let store = HomeStore::in_memory().unwrap();
+    let store = fresh().unwrap();
     let h = home("flat");
     store
         .record_view(
@@ -279,7 +348,7 @@ fn an_object_may_be_remembered_in_several_receptacles() {
 
 #[test]
 fn a_placement_moves_what_consor_placed_or_saw_but_not_a_correction() {
-    let store = HomeStore::in_memory().unwrap();
+    let store = fresh().unwrap();
     let h = home("flat");
     store
         .record_view(&h, &view(&[("pantry", &["rice"])]), 100)
@@ -348,7 +417,7 @@ fn a_placement_moves_what_consor_placed_or_saw_but_not_a_correction() {
 
 #[test]
 fn placing_where_an_object_is_remembered_only_refreshes_the_time() {
-    let store = HomeStore::in_memory().unwrap();
+    let store = fresh().unwrap();
     let h = home("flat");
     store
         .record_view(&h, &view(&[("fridge", &["milk"])]), 100)
@@ -388,7 +457,7 @@ fn placing_where_an_object_is_remembered_only_refreshes_the_time() {
 
 #[test]
 fn a_correction_moves_the_object_from_everywhere() {
-    let store = HomeStore::in_memory().unwrap();
+    let store = fresh().unwrap();
     let h = home("flat");
     store
         .record_view(&h, &view(&[("desk", &["mug"]), ("sink", &["mug"])]), 100)
@@ -455,7 +524,7 @@ fn a_correction_moves_the_object_from_everywhere() {
 
 #[test]
 fn names_match_by_key_and_show_as_last_given() {
-    let store = HomeStore::in_memory().unwrap();
+    let store = fresh().unwrap();
     let h = home("flat");
     store
         .record_view(&h, &view(&[("top drawer", &["oat milk"])]), 100)
@@ -515,7 +584,7 @@ fn names_match_by_key_and_show_as_last_given() {
 
 #[test]
 fn invalid_items_are_named_and_nothing_is_written() {
-    let store = HomeStore::in_memory().unwrap();
+    let store = fresh().unwrap();
     let h = home("flat");
     let bad_object = invalid(store.record_view(
         &h,
@@ -565,7 +634,7 @@ fn invalid_items_are_named_and_nothing_is_written() {
 
 #[test]
 fn reads_of_an_unknown_home_make_nothing() {
-    let store = HomeStore::in_memory().unwrap();
+    let store = fresh().unwrap();
     let h = home("nobody");
     assert!(store.remembered(&h).unwrap().is_empty());
     assert!(store.summary(&h).unwrap().is_none());
@@ -577,7 +646,7 @@ fn reads_of_an_unknown_home_make_nothing() {
 
 #[test]
 fn homes_are_made_on_first_write_and_stamped_by_the_last() {
-    let store = HomeStore::in_memory().unwrap();
+    let store = fresh().unwrap();
     let h = home("flat");
     store.record_view(&h, &[], 100).unwrap();
     store
@@ -591,7 +660,7 @@ fn homes_are_made_on_first_write_and_stamped_by_the_last() {
 
 #[test]
 fn homes_never_share_memories() {
-    let store = HomeStore::in_memory().unwrap();
+    let store = fresh().unwrap();
     let (a, b) = (home("a"), home("b"));
     store
         .record_view(&a, &view(&[("shelf", &["mug", "book"])]), 100)
@@ -673,7 +742,7 @@ fn forgetting_a_home_a_receptacle_or_an_object() {
 
 #[test]
 fn past_the_receptacle_limit_the_least_recently_seen_go_with_their_rows() {
-    let store = HomeStore::in_memory().unwrap().with_limits(Limits {
+    let store = fresh().unwrap().with_limits(Limits {
         receptacles: 2,
         ..Limits::default()
     });
@@ -708,7 +777,7 @@ fn past_the_receptacle_limit_the_least_recently_seen_go_with_their_rows() {
 
 #[test]
 fn past_the_row_limit_the_oldest_rows_go_and_are_counted() {
-    let store = HomeStore::in_memory().unwrap().with_limits(Limits {
+    let store = fresh().unwrap().with_limits(Limits {
         objects: 3,
         ..Limits::default()
     });
@@ -764,7 +833,7 @@ fn past_the_row_limit_the_oldest_rows_go_and_are_counted() {
 #[test]
 fn past_the_byte_limit_the_oldest_rows_go() {
     // Each row below is 10 bytes: a 5-byte object in a 5-byte receptacle.
-    let store = HomeStore::in_memory().unwrap().with_limits(Limits {
+    let store = fresh().unwrap().with_limits(Limits {
         bytes: 25,
         ..Limits::default()
     });
@@ -795,7 +864,7 @@ fn past_the_byte_limit_the_oldest_rows_go() {
 
 #[test]
 fn the_summary_serializes_with_its_field_names() {
-    let store = HomeStore::in_memory().unwrap();
+    let store = fresh().unwrap();
     let h = home("flat");
     store
         .record_view(&h, &view(&[("shelf", &["mug"])]), 100)

@@ -1,9 +1,9 @@
 use crate::name::{checked, NameKind};
+use crate::types::{HomeSummary, Limits, ReceptacleMemory, Recorded};
 use crate::{schema, HomeError, HomeName};
 use consor_knowledge::user_text;
 use consor_scene::memory::{name_key, Remembered, Source};
 use rusqlite::{params, Connection, OptionalExtension, Transaction, TransactionBehavior};
-use serde::Serialize;
 use std::collections::{HashMap, HashSet};
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
@@ -26,89 +26,24 @@ macro_rules! row_columns {
     };
 }
 
-/// How much one home may remember; past a limit the oldest memories go.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-pub struct Limits {
-    /// Receptacles (the least recently seen, or created, go first, with their rows).
-    pub receptacles: usize,
-    /// Remembered rows, over all receptacles.
-    pub objects: usize,
-    /// Bytes (UTF-8) of the object and receptacle names of the home's rows, summed.
-    pub bytes: usize,
-}
-
-impl Default for Limits {
-    fn default() -> Limits {
-        Limits {
-            receptacles: 500,
-            objects: 5_000,
-            bytes: 2 << 20,
-        }
-    }
-}
-
-/// What one write did.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
-pub struct Recorded {
-    /// Rows inserted or updated.
-    pub rows: usize,
-    /// Rows dropped by the limits in this write (possibly some just written).
-    pub evicted: usize,
-}
-
-/// One receptacle of a home and what it is remembered to hold.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct ReceptacleMemory {
-    /// Its name as last given.
-    pub name: String,
-    /// When it was last in a view (Unix seconds); `None` if it never was.
-    pub last_seen: Option<i64>,
-    /// What it holds, by object key.
-    pub objects: Vec<Remembered>,
-}
-
-/// Everything a home remembers, and its bookkeeping.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct HomeSummary {
-    /// The home's name.
-    pub name: String,
-    /// Time of its first write (Unix seconds).
-    pub created: i64,
-    /// Time of its last write (Unix seconds).
-    pub updated: i64,
-    /// Its receptacles by key, empty ones too.
-    pub receptacles: Vec<ReceptacleMemory>,
-    /// Rows dropped by the limits since the home was made.
-    pub evicted: u64,
-    /// The limits it is kept within.
-    pub limits: Limits,
-    /// Its rows' name bytes, as counted against [`Limits::bytes`].
-    pub bytes: usize,
-}
-
-/// The homes' memories: one SQLite connection, shared by the threads of a process;
+/// The SQLite backend of [`crate::HomeStore`]: one connection, shared by the threads of a process;
 /// other processes may open the same file at the same time.
 #[derive(Debug)]
-pub struct HomeStore {
+pub struct SqliteStore {
     connection: Mutex<Connection>,
     limits: Limits,
 }
 
-impl HomeStore {
+impl SqliteStore {
     /// The store at `path`, its folder and file created, or migrated, as needed.
-    pub fn open(path: &Path) -> Result<HomeStore, HomeError> {
+    pub fn open(path: &Path) -> Result<SqliteStore, HomeError> {
         if let Some(folder) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
             std::fs::create_dir_all(folder).map_err(|source| HomeError::Folder {
                 path: folder.to_path_buf(),
                 source,
             })?;
         }
-        Ok(HomeStore::with_connection(schema::open_file(path)?))
-    }
-
-    /// The store at [`HomeStore::default_path`].
-    pub fn open_default() -> Result<HomeStore, HomeError> {
-        HomeStore::open(&HomeStore::default_path().ok_or(HomeError::NoDataFolder)?)
+        Ok(SqliteStore::with_connection(schema::open_file(path)?))
     }
 
     /// `$CONSOR_DATA/homes.sqlite`, else `$XDG_DATA_HOME/consor/homes.sqlite`, else
@@ -118,20 +53,20 @@ impl HomeStore {
     }
 
     /// A new, empty store in memory, gone when dropped.
-    pub fn in_memory() -> Result<HomeStore, HomeError> {
-        Ok(HomeStore::with_connection(schema::open_in_memory()?))
+    pub fn in_memory() -> Result<SqliteStore, HomeError> {
+        Ok(SqliteStore::with_connection(schema::open_in_memory()?))
     }
 
-    fn with_connection(connection: Connection) -> HomeStore {
-        HomeStore {
+    fn with_connection(connection: Connection) -> SqliteStore {
+        SqliteStore {
             connection: Mutex::new(connection),
             limits: Limits::default(),
         }
     }
 
     /// The store, keeping each home within `limits` from its next write on.
-    pub fn with_limits(self, limits: Limits) -> HomeStore {
-        HomeStore { limits, ..self }
+    pub fn with_limits(self, limits: Limits) -> SqliteStore {
+        SqliteStore { limits, ..self }
     }
 
     /// The limits each home is kept within.
@@ -162,8 +97,8 @@ impl HomeStore {
         Ok(Recorded { rows, evicted })
     }
 
-    /// An arrangement of `home`: today's view ([`HomeStore::record_view`]) and the
-    /// placements made in it ([`HomeStore::record_placements`]), in one transaction.
+    /// An arrangement of `home`: today's view ([`SqliteStore::record_view`]) and the
+    /// placements made in it ([`SqliteStore::record_placements`]), in one transaction.
     pub fn record_arrangement(
         &self,
         home: &HomeName,
@@ -256,7 +191,7 @@ impl HomeStore {
     }
 
     /// The rows of `home` in any of `receptacles` or of any of `objects` (names,
-    /// matched by key), in [`HomeStore::remembered`]'s order: what a scene with those
+    /// matched by key), in [`SqliteStore::remembered`]'s order: what a scene with those
     /// receptacles and objects in view can use, without reading the rest of the home.
     pub fn remembered_about(
         &self,
@@ -421,6 +356,13 @@ impl HomeStore {
         Ok(usize::try_from(n).unwrap_or(0))
     }
 
+    /// The file's schema version (`PRAGMA user_version`).
+    pub fn schema_version(&self) -> Result<i64, HomeError> {
+        Ok(self
+            .connection()
+            .pragma_query_value(None, "user_version", |r| r.get(0))?)
+    }
+
     /// How many homes the store holds.
     pub fn home_count(&self) -> Result<usize, HomeError> {
         let connection = self.connection();
@@ -428,6 +370,249 @@ impl HomeStore {
             .prepare_cached("SELECT count(*) FROM homes")?
             .query_row([], |r| r.get(0))?;
         Ok(usize::try_from(n).unwrap_or(usize::MAX))
+    }
+}
+
+/// One home's rows as a backend other than SQLite keeps them: what the write engine
+/// ([`SqliteStore::load`], [`SqliteStore::dump`]) is given and gives back.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub(crate) struct HomeState {
+    /// The home's row; `None` for a home never written.
+    pub home: Option<HomeRow>,
+    /// Its receptacles, in the order they were made.
+    pub receptacles: Vec<ReceptacleRow>,
+    /// Its rows, by id.
+    pub memories: Vec<MemoryRow>,
+}
+
+/// A home's own row.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct HomeRow {
+    pub created: i64,
+    pub updated: i64,
+    pub evicted: i64,
+    pub rows: i64,
+    pub bytes: i64,
+}
+
+/// A receptacle's row; `seq` orders receptacles made at the same time (SQLite's rowid).
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct ReceptacleRow {
+    pub seq: i64,
+    pub key: String,
+    pub name: String,
+    pub last_seen: Option<i64>,
+    pub created: i64,
+}
+
+/// A remembered row; `id` orders rows written at the same time.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct MemoryRow {
+    pub id: i64,
+    pub object_key: String,
+    pub object: String,
+    pub receptacle_key: String,
+    pub receptacle: String,
+    pub source: String,
+    pub probability: Option<f64>,
+    pub at: i64,
+}
+
+/// The scratch store's one home has this id.
+const SCRATCH_HOME: i64 = 1;
+
+impl SqliteStore {
+    /// Sets the limits each home is kept within.
+    pub(crate) fn set_limits(&mut self, limits: Limits) {
+        self.limits = limits;
+    }
+
+    /// Makes this (scratch, in-memory) store hold `state` as home `name`, and only
+    /// that: the writes of [`SqliteStore`] then run on it as they would on a file.
+    pub(crate) fn load(&self, name: &HomeName, state: &HomeState) -> Result<(), HomeError> {
+        let mut connection = self.connection();
+        let tx = connection.transaction()?;
+        tx.execute_batch("DELETE FROM memories; DELETE FROM receptacles; DELETE FROM homes;")?;
+        if let Some(h) = &state.home {
+            tx.prepare_cached(
+                "INSERT INTO homes (id, name, created, updated, evicted, rows, bytes)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
+            )?
+            .execute(params![
+                SCRATCH_HOME,
+                name.as_str(),
+                h.created,
+                h.updated,
+                h.evicted,
+                h.rows,
+                h.bytes
+            ])?;
+            let mut insert = tx.prepare_cached(
+                "INSERT INTO receptacles (rowid, home_id, key, name, last_seen, created)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+            )?;
+            for r in &state.receptacles {
+                insert.execute(params![
+                    r.seq,
+                    SCRATCH_HOME,
+                    r.key,
+                    r.name,
+                    r.last_seen,
+                    r.created
+                ])?;
+            }
+            let mut insert = tx.prepare_cached(
+                "INSERT INTO memories (id, home_id, object_key, object, receptacle_key,
+                     receptacle, source, probability, at)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)",
+            )?;
+            for m in &state.memories {
+                insert.execute(params![
+                    m.id,
+                    SCRATCH_HOME,
+                    m.object_key,
+                    m.object,
+                    m.receptacle_key,
+                    m.receptacle,
+                    m.source,
+                    m.probability,
+                    m.at
+                ])?;
+            }
+        }
+        tx.commit()?;
+        Ok(())
+    }
+
+    /// Home `name` as this store holds it, rows in [`HomeState`]'s orders.
+    pub(crate) fn dump(&self, name: &HomeName) -> Result<HomeState, HomeError> {
+        let mut connection = self.connection();
+        let tx = connection.transaction()?;
+        let Some((id, home)) = tx
+            .prepare_cached(
+                "SELECT id, created, updated, evicted, rows, bytes FROM homes WHERE name = ?1",
+            )?
+            .query_row([name.as_str()], |r| {
+                Ok((
+                    r.get::<_, i64>(0)?,
+                    HomeRow {
+                        created: r.get(1)?,
+                        updated: r.get(2)?,
+                        evicted: r.get(3)?,
+                        rows: r.get(4)?,
+                        bytes: r.get(5)?,
+                    },
+                ))
+            })
+            .optional()?
+        else {
+            return Ok(HomeState::default());
+        };
+        let receptacles = tx
+            .prepare_cached(
+                "SELECT rowid, key, name, last_seen, created FROM receptacles
+                 WHERE home_id = ?1 ORDER BY rowid",
+            )?
+            .query_map([id], |r| {
+                Ok(ReceptacleRow {
+                    seq: r.get(0)?,
+                    key: r.get(1)?,
+                    name: r.get(2)?,
+                    last_seen: r.get(3)?,
+                    created: r.get(4)?,
+                })
+            })?
+            .collect::<rusqlite::Result<_>>()?;
+        let memories = tx
+            .prepare_cached(
+                "SELECT id, object_key, object, receptacle_key, receptacle, source, probability, at
+                 FROM memories WHERE home_id = ?1 ORDER BY id",
+            )?
+            .query_map([id], |r| {
+                Ok(MemoryRow {
+                    id: r.get(0)?,
+                    object_key: r.get(1)?,
+                    object: r.get(2)?,
+                    receptacle_key: r.get(3)?,
+                    receptacle: r.get(4)?,
+                    source: r.get(5)?,
+                    probability: r.get(6)?,
+                    at: r.get(7)?,
+                })
+            })?
+            .collect::<rusqlite::Result<_>>()?;
+        Ok(HomeState {
+            home: Some(home),
+            receptacles,
+            memories,
+        })
+    }
+
+    /// The names of every home, in name order.
+    pub(crate) fn home_names(&self) -> Result<Vec<String>, HomeError> {
+        let connection = self.connection();
+        let names = connection
+            .prepare_cached("SELECT name FROM homes ORDER BY name")?
+            .query_map([], |r| r.get(0))?
+            .collect::<rusqlite::Result<_>>()?;
+        Ok(names)
+    }
+
+    /// Replaces home `name` with `state` (a home's rows read from another store):
+    /// what `consor home import` writes. One transaction.
+    pub(crate) fn replace_home(&self, name: &HomeName, state: &HomeState) -> Result<(), HomeError> {
+        let mut connection = self.connection();
+        let tx = connection.transaction_with_behavior(TransactionBehavior::Immediate)?;
+        tx.prepare_cached("DELETE FROM homes WHERE name = ?1")?
+            .execute([name.as_str()])?;
+        let Some(h) = &state.home else {
+            tx.commit()?;
+            return Ok(());
+        };
+        let id: i64 = tx
+            .prepare_cached(
+                "INSERT INTO homes (name, created, updated, evicted, rows, bytes)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6) RETURNING id",
+            )?
+            .query_row(
+                params![
+                    name.as_str(),
+                    h.created,
+                    h.updated,
+                    h.evicted,
+                    h.rows,
+                    h.bytes
+                ],
+                |r| r.get(0),
+            )?;
+        {
+            let mut insert = tx.prepare_cached(
+                "INSERT INTO receptacles (home_id, key, name, last_seen, created)
+                 VALUES (?1, ?2, ?3, ?4, ?5)",
+            )?;
+            for r in &state.receptacles {
+                insert.execute(params![id, r.key, r.name, r.last_seen, r.created])?;
+            }
+            let mut insert = tx.prepare_cached(
+                "INSERT INTO memories (home_id, object_key, object, receptacle_key,
+                     receptacle, source, probability, at)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)",
+            )?;
+            for m in &state.memories {
+                insert.execute(params![
+                    id,
+                    m.object_key,
+                    m.object,
+                    m.receptacle_key,
+                    m.receptacle,
+                    m.source,
+                    m.probability,
+                    m.at
+                ])?;
+            }
+        }
+        tx.commit()?;
+        Ok(())
     }
 }
 
@@ -758,7 +943,7 @@ impl<'c> Write<'c> {
         Ok(())
     }
 
-    /// Writes today's view ([`HomeStore::record_view`]); the rows written.
+    /// Writes today's view ([`SqliteStore::record_view`]); the rows written.
     fn view(&mut self, view: &View, at: i64) -> rusqlite::Result<usize> {
         for r in &view.receptacles {
             self.receptacle(r, true)?;
@@ -802,7 +987,7 @@ impl<'c> Write<'c> {
         Ok(rows)
     }
 
-    /// Writes consor's placements ([`HomeStore::record_placements`]); the rows written.
+    /// Writes consor's placements ([`SqliteStore::record_placements`]); the rows written.
     fn placements(&mut self, items: &[(Named, Named, f64)], at: i64) -> rusqlite::Result<usize> {
         for (object, receptacle, probability) in items {
             self.receptacle(receptacle, false)?;
@@ -1000,7 +1185,7 @@ mod tests {
             objects: 25,
             bytes: 600,
         };
-        let store = HomeStore::in_memory().unwrap().with_limits(limits);
+        let store = SqliteStore::in_memory().unwrap().with_limits(limits);
         let h = HomeName::new("h").unwrap();
         // Views, placements, corrections, renames, forgetting and evictions, mixed.
         for day in 0..60i64 {
@@ -1081,7 +1266,7 @@ mod tests {
 
     #[test]
     fn a_forgotten_home_leaves_nothing_behind() {
-        let store = HomeStore::in_memory().unwrap();
+        let store = SqliteStore::in_memory().unwrap();
         let (a, b) = (HomeName::new("a").unwrap(), HomeName::new("b").unwrap());
         for h in [&a, &b] {
             store
@@ -1117,6 +1302,6 @@ mod tests {
     #[test]
     fn the_store_is_shared_between_threads() {
         fn shared<T: Send + Sync>() {}
-        shared::<HomeStore>();
+        shared::<SqliteStore>();
     }
 }

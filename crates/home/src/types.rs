@@ -1,0 +1,64 @@
+//! What the store answers, whichever backend keeps it.
+
+use consor_scene::memory::Remembered;
+use serde::Serialize;
+
+/// How much one home may remember; past a limit the oldest memories go.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct Limits {
+    /// Receptacles (the least recently seen, or created, go first, with their rows).
+    pub receptacles: usize,
+    /// Remembered rows, over all receptacles.
+    pub objects: usize,
+    /// Bytes (UTF-8) of the object and receptacle names of the home's rows, summed.
+    pub bytes: usize,
+}
+
+impl Default for Limits {
+    fn default() -> Limits {
+        Limits {
+            receptacles: 500,
+            objects: 5_000,
+            bytes: 2 << 20,
+        }
+    }
+}
+
+/// What one write did.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct Recorded {
+    /// Rows inserted or updated.
+    pub rows: usize,
+    /// Rows dropped by the limits in this write (possibly some just written).
+    pub evicted: usize,
+}
+
+/// One receptacle of a home and what it is remembered to hold.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ReceptacleMemory {
+    /// Its name as last given.
+    pub name: String,
+    /// When it was last in a view (Unix seconds); `None` if it never was.
+    pub last_seen: Option<i64>,
+    /// What it holds, by object key.
+    pub objects: Vec<Remembered>,
+}
+
+/// Everything a home remembers, and its bookkeeping.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct HomeSummary {
+    /// The home's name.
+    pub name: String,
+    /// Time of its first write (Unix seconds).
+    pub created: i64,
+    /// Time of its last write (Unix seconds).
+    pub updated: i64,
+    /// Its receptacles by key, empty ones too.
+    pub receptacles: Vec<ReceptacleMemory>,
+    /// Rows dropped by the limits since the home was made.
+    pub evicted: u64,
+    /// The limits it is kept within.
+    pub limits: Limits,
+    /// Its rows' name bytes, as counted against [`Limits::bytes`].
+    pub bytes: usize,
+}
