@@ -1063,7 +1063,8 @@ fn child_writer() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(0);
-    let store = HomeStore::open(Path::new(&path))
+    let location = StoreLocation::parse(path.to_str().unwrap()).unwrap();
+    let store = HomeStore::open_location(&location)
         .unwrap()
         .with_limits(Limits {
             receptacles: usize::MAX,
@@ -1096,6 +1097,27 @@ impl Drop for Killed {
 fn killed_writers_lose_no_committed_batch() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("homes.sqlite");
+    killed_writers_on(path.to_str().unwrap(), || {
+        let check = rusqlite::Connection::open(&path).unwrap();
+        let integrity: String = check
+            .query_row("PRAGMA integrity_check", [], |r| r.get(0))
+            .unwrap();
+        assert_eq!(integrity, "ok");
+    });
+}
+
+#[test]
+fn killed_writers_lose_no_committed_batch_on_postgres() {
+    let Some(server) = TestPostgres::shared() else {
+        return;
+    };
+    killed_writers_on(&server.fresh_database().unwrap(), || {});
+}
+
+/// Writers on the store at `location` killed three times at different points; every
+/// batch they reported committed is there in full, `check` holds after each.
+fn killed_writers_on(location: &str, check: impl Fn()) {
+    let path = location;
     let exe = std::env::current_exe().unwrap();
     let mut first = 0u64;
     // One store, killed three times at different points, each time recovered.
@@ -1103,7 +1125,7 @@ fn killed_writers_lose_no_committed_batch() {
         let mut child = Killed(
             Command::new(&exe)
                 .args(["--exact", "child_writer", "--ignored", "--nocapture"])
-                .env(CHILD_STORE, &path)
+                .env(CHILD_STORE, path)
                 .env(CHILD_FIRST, first.to_string())
                 .stdout(Stdio::piped())
                 .stderr(Stdio::inherit())
@@ -1138,13 +1160,8 @@ fn killed_writers_lose_no_committed_batch() {
         reader.join().unwrap();
         let last = last.unwrap();
 
-        let store = HomeStore::open(&path).unwrap();
-        let check = rusqlite::Connection::open(&path).unwrap();
-        let integrity: String = check
-            .query_row("PRAGMA integrity_check", [], |r| r.get(0))
-            .unwrap();
-        assert_eq!(integrity, "ok");
-        drop(check);
+        let store = HomeStore::open_location(&StoreLocation::parse(path).unwrap()).unwrap();
+        check();
         let mut batches: BTreeMap<u64, usize> = BTreeMap::new();
         for m in store.remembered(&home("killed")).unwrap() {
             let batch = m.object.split(' ').nth(1).unwrap().parse().unwrap();
