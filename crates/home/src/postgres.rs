@@ -168,6 +168,12 @@ fn config(url: &PostgresUrl) -> Result<Config, HomeError> {
             "the home store {url} is not a PostgreSQL URL this build reads: {e}"
         ))
     })?;
+    // libpq's variable: a password kept out of the URL (and out of `ps`).
+    if config.get_password().is_none() {
+        if let Some(password) = std::env::var_os("PGPASSWORD").filter(|p| !p.is_empty()) {
+            config.password(password.as_encoded_bytes());
+        }
+    }
     if config.get_connect_timeout().is_none() {
         config.connect_timeout(CONNECT_TIMEOUT);
     }

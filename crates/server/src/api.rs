@@ -34,6 +34,9 @@ pub struct ApiError {
     /// A 401's `WWW-Authenticate` challenge.
     #[serde(skip)]
     challenge: Option<String>,
+    /// A 503's `Retry-After`, in seconds.
+    #[serde(skip)]
+    retry_after: Option<u64>,
 }
 
 impl ApiError {
@@ -45,6 +48,15 @@ impl ApiError {
             column: None,
             status,
             challenge: None,
+            retry_after: None,
+        }
+    }
+
+    /// With a `Retry-After` of `seconds` (a 503).
+    pub fn with_retry_after(self, seconds: u64) -> ApiError {
+        ApiError {
+            retry_after: Some(seconds),
+            ..self
         }
     }
 
@@ -61,10 +73,17 @@ impl ApiError {
     }
 }
 
+/// The `Retry-After` (seconds) of a home route whose store cannot be reached.
+pub const STORE_RETRY_AFTER_S: u64 = 1;
+
 impl From<ServiceError> for ApiError {
     fn from(e: ServiceError) -> Self {
         if e.is_input() {
             ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, e.to_string())
+        } else if let ServiceError::Unavailable(m) = &e {
+            // The one place a store that cannot be reached becomes an answer.
+            ApiError::new(StatusCode::SERVICE_UNAVAILABLE, m.clone())
+                .with_retry_after(STORE_RETRY_AFTER_S)
         } else {
             ApiError::internal(e)
         }
@@ -77,11 +96,17 @@ impl IntoResponse for ApiError {
             .challenge
             .as_deref()
             .and_then(|c| header::HeaderValue::from_str(c).ok());
+        let retry_after = self.retry_after;
         let mut response = (self.status, Json(self)).into_response();
         if let Some(challenge) = challenge {
             response
                 .headers_mut()
                 .insert(header::WWW_AUTHENTICATE, challenge);
+        }
+        if let Some(seconds) = retry_after {
+            response
+                .headers_mut()
+                .insert(header::RETRY_AFTER, header::HeaderValue::from(seconds));
         }
         response
     }
@@ -351,6 +376,7 @@ fn parse<T: serde::de::DeserializeOwned>(body: &[u8], limits: Limits) -> Result<
             column: Some(column),
             status: StatusCode::BAD_REQUEST,
             challenge: None,
+            retry_after: None,
         }
     })?;
     // A scene inside the request stops being read where it passes a limit (422).
@@ -368,6 +394,7 @@ fn parse<T: serde::de::DeserializeOwned>(body: &[u8], limits: Limits) -> Result<
                 column: Some(e.column().max(1)),
                 status: StatusCode::BAD_REQUEST,
                 challenge: None,
+                retry_after: None,
             },
             _ => ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, message),
         }

@@ -18,13 +18,13 @@ use axum::extract::{FromRequestParts, RawPathParams, Request, State};
 use axum::http::request::Parts;
 use axum::http::{header, HeaderMap, StatusCode};
 use axum::Json;
-use consor_home::{HomeName, HomeStore};
+use consor_home::{HomeName, HomeStore, StoreLocation};
 use consor_knowledge::user_text;
 use consor_service::homes::{self, Corrections, Forget, Forgotten, HomeView, Updated};
 use consor_service::{Arrangement, ServiceError};
 use sha2::{Digest, Sha256};
 use std::net::IpAddr;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::{Arc, Mutex, PoisonError};
 use subtle::{Choice, ConstantTimeEq};
 
@@ -34,8 +34,9 @@ pub const MIN_TOKEN_CHARS: usize = 16;
 /// Where homes are remembered, how much each may remember, and who may see one.
 #[derive(Debug, Clone, Default)]
 pub struct HomesConfig {
-    /// The store's file; `None`: [`HomeStore::open_default`].
-    pub store: Option<PathBuf>,
+    /// The store: a SQLite file or a PostgreSQL URL; `None`:
+    /// [`HomeStore::open_default`].
+    pub store: Option<StoreLocation>,
     /// How much one home may remember (the oldest memories go past them).
     pub limits: consor_home::Limits,
     /// The tokens that may see homes; `None`: anyone, on a loopback address only.
@@ -199,7 +200,7 @@ impl Tokens {
 /// The store, opened on the first home request (on the blocking pool); an open that
 /// failed is tried again on the next.
 pub struct HomeSlot {
-    path: Option<PathBuf>,
+    location: Option<StoreLocation>,
     limits: consor_home::Limits,
     store: Mutex<Option<Arc<HomeStore>>>,
 }
@@ -208,7 +209,7 @@ impl HomeSlot {
     /// A slot for the store `config` names.
     pub fn new(config: &HomesConfig) -> HomeSlot {
         HomeSlot {
-            path: config.store.clone(),
+            location: config.store.clone(),
             limits: config.limits,
             store: Mutex::new(None),
         }
@@ -220,11 +221,12 @@ impl HomeSlot {
         if let Some(store) = &*slot {
             return Ok(store.clone());
         }
-        let opened = match &self.path {
-            Some(path) => HomeStore::open(path),
-            None => HomeStore::open_default(),
-        }
-        .map_err(|e| ServiceError::Home(e.to_string()))?;
+        let opened = HomeStore::open_or_default(self.location.as_ref()).map_err(|e| match e {
+            e @ consor_home::HomeError::Unavailable { .. } => {
+                ServiceError::Unavailable(e.to_string())
+            }
+            e => ServiceError::Home(e.to_string()),
+        })?;
         let store = Arc::new(opened.with_limits(self.limits));
         *slot = Some(store.clone());
         Ok(store)

@@ -484,7 +484,7 @@ async fn home_server(dir: &tempfile::TempDir, tokens: Option<&str>) -> common::R
     });
     start(ServerConfig {
         homes: HomesConfig {
-            store: Some(dir.path().join("homes.sqlite")),
+            store: Some(dir.path().join("homes.sqlite").into()),
             tokens,
             ..HomesConfig::default()
         },
@@ -687,7 +687,7 @@ async fn home_names_are_checked_before_the_body_and_bodies_keep_their_limits() {
     let server = start(ServerConfig {
         max_body_bytes: 1000,
         homes: HomesConfig {
-            store: Some(dir.path().join("homes.sqlite")),
+            store: Some(dir.path().join("homes.sqlite").into()),
             ..HomesConfig::default()
         },
         ..ServerConfig::default()
@@ -836,7 +836,7 @@ async fn home_routes_are_off_beyond_loopback_without_a_token_file() {
     let server = common::start_on(
         ServerConfig {
             homes: HomesConfig {
-                store: Some(dir.path().join("homes.sqlite")),
+                store: Some(dir.path().join("homes.sqlite").into()),
                 ..HomesConfig::default()
             },
             ..ServerConfig::default()
@@ -867,7 +867,7 @@ async fn a_store_that_cannot_open_is_500_and_the_server_keeps_serving() {
     // A folder where the store's file should be.
     let server = start(ServerConfig {
         homes: HomesConfig {
-            store: Some(dir.path().to_path_buf()),
+            store: Some(dir.path().to_path_buf().into()),
             ..HomesConfig::default()
         },
         ..ServerConfig::default()

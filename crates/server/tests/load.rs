@@ -218,7 +218,7 @@ async fn home_clients_arrange_in_their_homes_and_each_hostile_home_kind_gets_its
     let server = start(ServerConfig {
         request_timeout: Duration::from_secs(60),
         homes: HomesConfig {
-            store: Some(path.clone()),
+            store: Some(path.clone().into()),
             tokens: Some(Tokens::parse(&token_file(3)).unwrap()),
             ..HomesConfig::default()
         },

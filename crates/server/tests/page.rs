@@ -376,7 +376,7 @@ async fn a_home_remembers_what_the_page_put_away_and_what_a_person_corrected() {
     let store = tempfile::tempdir().unwrap();
     let server = start(ServerConfig {
         homes: HomesConfig {
-            store: Some(store.path().join("homes.sqlite")),
+            store: Some(store.path().join("homes.sqlite").into()),
             ..HomesConfig::default()
         },
         ..ServerConfig::default()

@@ -15,6 +15,7 @@ impl From<HomeError> for ServiceError {
     fn from(e: HomeError) -> Self {
         match e {
             HomeError::Invalid(m) => ServiceError::Unprocessable(m),
+            e @ HomeError::Unavailable { .. } => ServiceError::Unavailable(e.to_string()),
             other => ServiceError::Home(other.to_string()),
         }
     }

@@ -63,6 +63,10 @@ pub enum ServiceError {
     /// A home's store failed (not the caller's fault: HTTP 500, exit 1).
     #[error("the home store: {0}")]
     Home(String),
+    /// A home's store cannot be reached for now (its PostgreSQL server is down or
+    /// restarting): HTTP 503 with `Retry-After`; nothing of the request was written.
+    #[error("{0}")]
+    Unavailable(String),
 }
 
 #[cfg(feature = "networks")]

@@ -45,10 +45,11 @@ pub struct Args {
     /// placements (consor-evidence; see `consor home`).
     #[arg(long, value_name = "NAME", conflicts_with = "jsonl")]
     home: Option<String>,
-    /// The home store (default: `$CONSOR_DATA/homes.sqlite`, else the XDG data folder's
-    /// `consor/homes.sqlite`).
-    #[arg(long, value_name = "PATH", requires = "home")]
-    store: Option<PathBuf>,
+    /// The home store: a SQLite file, or a PostgreSQL URL (`postgres://…`; a password
+    /// is best given in `PGPASSWORD`). Default: `$CONSOR_STORE`, else
+    /// `$CONSOR_DATA/homes.sqlite`, else the XDG data folder's `consor/homes.sqlite`.
+    #[arg(long, value_name = "PATH|URL", requires = "home")]
+    store: Option<String>,
 }
 
 /// Runs the command.
@@ -79,7 +80,9 @@ pub fn run(args: Args) -> Result<(), Failure> {
         None => placer.arrange(&initial, args.ask_below),
         Some(name) => {
             let home = super::home::home_name(name)?;
-            let store = super::home::open_store(args.store.as_deref())?;
+            let store = super::home::open_store(&super::home::StoreArg {
+                store: args.store.clone(),
+            })?;
             placer.arrange_for_home(
                 &initial,
                 args.ask_below,

@@ -1,12 +1,14 @@
-//! `consor home show|correct|forget`: what a home remembers, a person's corrections,
-//! and forgetting (`consor_service::homes`; `consor arrange --home` writes the memory).
+//! `consor home show|correct|forget|export|import`: what a home remembers, a person's
+//! corrections, forgetting (`consor_service::homes`; `consor arrange --home` writes the
+//! memory), and homes moved between stores as JSON lines.
 
 use super::models::service_failure;
 use crate::{bad_input, Failure};
-use consor_home::{HomeName, HomeStore};
+use consor_home::{HomeError, HomeName, HomeStore, StoreLocation};
 use consor_service::homes::{self, Corrections, Forget};
 use consor_service::{Limits, ModelChoice, Placer};
-use std::path::{Path, PathBuf};
+use std::io::{BufRead, BufReader, BufWriter, Write};
+use std::path::PathBuf;
 
 /// Arguments of `consor home`.
 #[derive(clap::Args)]
@@ -52,14 +54,49 @@ enum Action {
         #[command(flatten)]
         store: StoreArg,
     },
+    /// Write every home (or the ones named) as JSON lines, one home a line, each with
+    /// `"format": 1`: to move homes to another store, or as a backup.
+    Export {
+        /// Only these homes (default: all, in byte order of their names).
+        names: Vec<String>,
+        /// The file to write (default: standard output).
+        #[arg(long, short, value_name = "FILE")]
+        output: Option<PathBuf>,
+        #[command(flatten)]
+        store: StoreArg,
+    },
+    /// Read homes written by `consor home export`; each replaces the home of its name.
+    Import {
+        /// The file to read (`-`: standard input).
+        file: PathBuf,
+        #[command(flatten)]
+        store: StoreArg,
+    },
 }
 
+/// The `--store` of every command that names a home store.
 #[derive(clap::Args)]
-struct StoreArg {
-    /// The home store (default: `$CONSOR_DATA/homes.sqlite`, else the XDG data folder's
-    /// `consor/homes.sqlite`).
-    #[arg(long, value_name = "PATH")]
-    store: Option<PathBuf>,
+pub struct StoreArg {
+    /// The home store: a SQLite file, or a PostgreSQL URL
+    /// (`postgres://USER@HOST:PORT/DB?sslmode=…`; a password is best given in
+    /// `PGPASSWORD`). Default: `$CONSOR_STORE`, else `$CONSOR_DATA/homes.sqlite`, else
+    /// the XDG data folder's `consor/homes.sqlite`.
+    #[arg(long, value_name = "PATH|URL")]
+    pub store: Option<String>,
+}
+
+impl StoreArg {
+    /// The store named by `--store`, else by `$CONSOR_STORE`; `None`: the default file.
+    /// Another scheme than PostgreSQL's, or a malformed URL, is the input's fault.
+    pub fn location(&self) -> Result<Option<StoreLocation>, Failure> {
+        let value = match &self.store {
+            Some(v) => Some(v.clone()),
+            None => std::env::var("CONSOR_STORE").ok().filter(|v| !v.is_empty()),
+        };
+        value
+            .map(|v| StoreLocation::parse(&v).map_err(bad_input))
+            .transpose()
+    }
 }
 
 /// A home name from the command line, refused with the reason.
@@ -67,19 +104,34 @@ pub fn home_name(name: &str) -> Result<HomeName, Failure> {
     HomeName::new(name).map_err(bad_input)
 }
 
-/// The store at `path`, or the default one.
-pub fn open_store(path: Option<&Path>) -> Result<HomeStore, Failure> {
-    match path {
-        Some(p) => HomeStore::open(p),
-        None => HomeStore::open_default(),
+/// The store `store` names, or the default one. A server that cannot be reached, a
+/// bad URL or a store of a newer consor is the input's fault (exit 2).
+pub fn open_store(store: &StoreArg) -> Result<HomeStore, Failure> {
+    HomeStore::open_or_default(store.location()?.as_ref()).map_err(store_failure)
+}
+
+/// A store's error at opening: exit 2 where the store named cannot be used as named.
+pub fn store_failure(e: HomeError) -> Failure {
+    match e {
+        HomeError::Unavailable { .. }
+        | HomeError::Location(_)
+        | HomeError::NewerSchema { .. }
+        | HomeError::Open { .. }
+        | HomeError::Folder { .. } => bad_input(e),
+        e => Failure::Other(e.into()),
     }
-    .map_err(|e| Failure::Other(e.into()))
 }
 
 /// Runs the command.
 pub fn run(args: Args) -> Result<(), Failure> {
     match args.action {
-        Action::Show { name, json, store } => show(&name, json, store.store.as_deref()),
+        Action::Show { name, json, store } => show(&name, json, &store),
+        Action::Export {
+            names,
+            output,
+            store,
+        } => export(&names, output, &store),
+        Action::Import { file, store } => import(&file, &store),
         Action::Correct {
             name,
             object,
@@ -87,7 +139,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
             store,
         } => {
             let home = home_name(&name)?;
-            let store = open_store(store.store.as_deref())?;
+            let store = open_store(&store)?;
             let corrections = Corrections {
                 corrections: [(object.clone(), receptacle.clone())].into_iter().collect(),
             };
@@ -110,7 +162,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
             store,
         } => {
             let home = home_name(&name)?;
-            let store = open_store(store.store.as_deref())?;
+            let store = open_store(&store)?;
             let what = match (receptacle, object) {
                 (Some(r), _) => Forget::Receptacle(r),
                 (None, Some(o)) => Forget::Object(o),
@@ -135,7 +187,46 @@ pub fn run(args: Args) -> Result<(), Failure> {
     }
 }
 
-fn show(name: &str, json: bool, store: Option<&Path>) -> Result<(), Failure> {
+fn export(names: &[String], output: Option<PathBuf>, store: &StoreArg) -> Result<(), Failure> {
+    let homes = names
+        .iter()
+        .map(|n| home_name(n))
+        .collect::<Result<Vec<_>, _>>()?;
+    let store = open_store(store)?;
+    let mut out: Box<dyn Write> = match &output {
+        Some(path) => Box::new(BufWriter::new(
+            std::fs::File::create(path)
+                .map_err(|e| bad_input(anyhow::anyhow!("{}: {e}", path.display())))?,
+        )),
+        None => Box::new(BufWriter::new(std::io::stdout().lock())),
+    };
+    let named = (!homes.is_empty()).then_some(homes.as_slice());
+    let n = store.export(named, &mut out).map_err(|e| match e {
+        HomeError::Invalid(_) => bad_input(e),
+        e => Failure::Other(e.into()),
+    })?;
+    eprintln!("consor home export: {n} homes");
+    Ok(())
+}
+
+fn import(file: &std::path::Path, store: &StoreArg) -> Result<(), Failure> {
+    let store = open_store(store)?;
+    let mut input: Box<dyn BufRead> = if file.as_os_str() == "-" {
+        Box::new(BufReader::new(std::io::stdin().lock()))
+    } else {
+        Box::new(BufReader::new(std::fs::File::open(file).map_err(|e| {
+            bad_input(anyhow::anyhow!("{}: {e}", file.display()))
+        })?))
+    };
+    let n = store.import(&mut input).map_err(|e| match e {
+        HomeError::Import { .. } | HomeError::Invalid(_) => bad_input(e),
+        e => Failure::Other(e.into()),
+    })?;
+    eprintln!("consor home import: {n} homes");
+    Ok(())
+}
+
+fn show(name: &str, json: bool, store: &StoreArg) -> Result<(), Failure> {
     let home = home_name(name)?;
     let store = open_store(store)?;
     let placer =

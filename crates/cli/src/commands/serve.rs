@@ -42,11 +42,13 @@ pub struct Args {
     /// beyond, refused before embedding any).
     #[arg(long, default_value_t = ServerConfig::default().max_new_tokens)]
     max_new_tokens: usize,
-    /// The home store of the `/v1/homes` routes (default: `$CONSOR_DATA/homes.sqlite`,
-    /// else the XDG data folder's `consor/homes.sqlite`), opened on the first home
-    /// request.
-    #[arg(long, value_name = "PATH")]
-    store: Option<PathBuf>,
+    /// The home store of the `/v1/homes` routes: a SQLite file (opened on the first
+    /// home request), or a PostgreSQL URL shared by several servers
+    /// (`postgres://USER@HOST:PORT/DB?sslmode=…`, connected to at start; a password is
+    /// best given in `PGPASSWORD`). Default: `$CONSOR_STORE`, else
+    /// `$CONSOR_DATA/homes.sqlite`, else the XDG data folder's `consor/homes.sqlite`.
+    #[arg(long, value_name = "PATH|URL")]
+    store: Option<String>,
     /// Who may see which home: lines of `HOME TOKEN` (`*` as HOME: every home; `#`
     /// comments), tokens of at least 16 characters; home requests then need
     /// `Authorization: Bearer TOKEN`. Without it the home routes answer only on a
@@ -74,8 +76,12 @@ pub fn run(args: Args) -> Result<(), Failure> {
         Some(path) => Some(Tokens::read(path).map_err(bad_input)?),
         None => None,
     };
-    let homes = HomesConfig {
+    let store = super::home::StoreArg {
         store: args.store.clone(),
+    }
+    .location()?;
+    let homes = HomesConfig {
+        store: store.clone(),
         limits: consor_home::Limits {
             receptacles: args.home_max_receptacles,
             objects: args.home_max_objects,
@@ -98,6 +104,15 @@ pub fn run(args: Args) -> Result<(), Failure> {
     crate::progress::note_embedding();
     placer.warm_up().map_err(service_failure)?;
     let state = AppState::new(placer, config).map_err(bad_input)?;
+    // A PostgreSQL store is reached (and migrated) now: one that cannot be is refused
+    // at start, not at the first home request.
+    if let Some(consor_home::StoreLocation::Postgres(url)) = &store {
+        state
+            .homes
+            .store()
+            .map_err(|e| bad_input(anyhow::anyhow!("{e}")))?;
+        eprintln!("consor serve: homes are kept in PostgreSQL at {url}");
+    }
     let runtime = tokio::runtime::Runtime::new()?;
     runtime.block_on(async {
         let listener = consor_server::bind(&args.addr).await.map_err(bad_input)?;
