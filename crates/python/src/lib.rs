@@ -5,7 +5,7 @@
 //! subclasses with the CLI's messages. `python/consor/__init__.pyi` documents the
 //! Python API; `tests/test_consor.py` and `tests/test_homes.py` test the built wheel.
 
-use consor_home::{HomeError, HomeName, HomeStore};
+use consor_home::{HomeError, HomeName, HomeStore, StoreLocation};
 use consor_knowledge::Knowledge;
 use consor_scene::named::limit_or_json;
 use consor_scene::{within_limits, NamedScene, Scene, SceneError as SceneFault};
@@ -95,10 +95,20 @@ impl Stores {
                 "the home store's path is empty".into(),
             ));
         }
-        // Keyed by the absolute path, so that a relative one still names the same file
-        // after the working folder changes.
-        let path = std::path::absolute(&path)
-            .map_err(|e| ServiceError::Home(format!("{}: {e}", path.display())))?;
+        // A PostgreSQL URL (`postgres://…`) is kept by its text; another scheme is
+        // refused (ValueError), never made a file of.
+        let location = match path.to_str() {
+            Some(text) => StoreLocation::parse(text)
+                .map_err(|e| ServiceError::Unprocessable(e.to_string()))?,
+            None => StoreLocation::Path(path.clone()),
+        };
+        let path = match &location {
+            StoreLocation::Postgres(url) => PathBuf::from(url.secret()),
+            // Keyed by the absolute path, so that a relative one still names the same
+            // file after the working folder changes.
+            StoreLocation::Path(_) => std::path::absolute(&path)
+                .map_err(|e| ServiceError::Home(format!("{}: {e}", path.display())))?,
+        };
         let mut open = self.0.lock().unwrap_or_else(|p| p.into_inner());
         if let Some(i) = open.iter().position(|(p, _)| *p == path) {
             let entry = open.remove(i);
@@ -107,7 +117,10 @@ impl Stores {
             return Ok(store);
         }
         // Opened under the lock: two threads asking for a new path open it once.
-        let store = Arc::new(HomeStore::open(&path)?);
+        let store = Arc::new(match location {
+            StoreLocation::Postgres(_) => HomeStore::open_location(&location)?,
+            StoreLocation::Path(_) => HomeStore::open(&path)?,
+        });
         if open.len() >= OPEN_STORES {
             open.remove(0);
         }
@@ -207,7 +220,8 @@ impl PyPlacer {
     /// then today's view and the placements are remembered, as ``consor arrange --home``
     /// does: the answer gains ``home`` (``name``, ``recalled``, ``overridden``,
     /// ``evicted``) and each placement that rests on a memory its ``remembered``.
-    /// ``store`` is the path of the home store (SQLite; default
+    /// ``store`` is the path of the home store (SQLite), or a PostgreSQL URL
+    /// (``postgres://…``, shared by several servers; default
     /// ``$CONSOR_DATA/homes.sqlite``, else ``consor/homes.sqlite`` in the XDG data
     /// folder), opened once by this Placer and kept.
     ///
