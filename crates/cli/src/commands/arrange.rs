@@ -54,6 +54,11 @@ pub struct Args {
 
 /// Runs the command.
 pub fn run(args: Args) -> Result<(), Failure> {
+    // A store that cannot be named is refused before anything is read or loaded.
+    super::home::StoreArg {
+        store: args.store.clone(),
+    }
+    .location()?;
     let choice = ModelChoice::parse(&args.model).map_err(service_failure)?;
     if args.jsonl {
         let placer =
