@@ -3,13 +3,15 @@
 //! standard input ends (Ctrl-D, or the pipe from a script closes); its folder goes
 //! with it.
 //!
-//! `cargo run -p consor-home --example throwaway_postgres`
+//! `cargo run -p consor-home --example throwaway_postgres [-- --durable]`
+//! (`--durable`: with PostgreSQL's default `fsync`, as for measurements)
 
 use consor_home::testing::TestPostgres;
 use std::io::Read;
 
 fn main() {
-    let server = match TestPostgres::start() {
+    let durable = std::env::args().any(|a| a == "--durable");
+    let server = match TestPostgres::start_with(durable) {
         Ok(s) => s,
         Err(why) => {
             eprintln!("throwaway_postgres: {why}");

@@ -11,7 +11,7 @@
 //! acknowledged is lost. Two round trips a write, one a read.
 
 use crate::location::PostgresUrl;
-use crate::sqlite::{HomeRow, HomeState, MemoryRow, ReceptacleRow, SqliteStore};
+use crate::sqlite::{Floor, HomeRow, HomeState, MemoryRow, ReceptacleRow, SqliteStore};
 use crate::types::{HomeSummary, Limits, ReceptacleMemory, Recorded};
 use crate::{HomeError, HomeName, SCHEMA_VERSION};
 use consor_scene::memory::{name_key, Remembered, Source};
@@ -112,26 +112,57 @@ const _: () = assert!(MIGRATIONS.len() as i64 == SCHEMA_VERSION);
 /// Taken while migrating: servers starting together migrate one after another.
 const MIGRATION_LOCK: i64 = 0x636f_6e73_6f72; // "consor"
 
-/// One home in one statement: its row, receptacles (in `seq` order) and rows (by id).
-const LOAD: &str = r#"
-SELECT h.id, h.version, h.created, h.updated, h.evicted, h."rows", h.bytes,
+/// The columns and joins of a home's read; `$r` and `$m` filter its receptacles and
+/// rows.
+macro_rules! load {
+    ($extra:literal, $r:literal, $m:literal) => {
+        concat!(
+            r#"SELECT h.id, h.version, h.created, h.updated, h.evicted, h."rows", h.bytes,
     r.seq, r.key, r.name, r.last_seen, r.created,
     m.id, m.object_key, m.object, m.receptacle_key, m.receptacle, m.source,
-    m.probability, m.at
+    m.probability, m.at"#,
+            $extra,
+            r#"
 FROM homes h
 CROSS JOIN LATERAL (
     SELECT array_agg(seq ORDER BY seq) seq, array_agg(key ORDER BY seq) key,
         array_agg(name ORDER BY seq) name, array_agg(last_seen ORDER BY seq) last_seen,
         array_agg(created ORDER BY seq) created
-    FROM receptacles WHERE home_id = h.id) r
+    FROM receptacles WHERE home_id = h.id"#,
+            $r,
+            r#") r
 CROSS JOIN LATERAL (
     SELECT array_agg(id ORDER BY id) id, array_agg(object_key ORDER BY id) object_key,
         array_agg(object ORDER BY id) object,
         array_agg(receptacle_key ORDER BY id) receptacle_key,
         array_agg(receptacle ORDER BY id) receptacle, array_agg(source ORDER BY id) source,
         array_agg(probability ORDER BY id) probability, array_agg(at ORDER BY id) at
-    FROM memories WHERE home_id = h.id) m
-WHERE h.name = $1"#;
+    FROM memories WHERE home_id = h.id"#,
+            $m,
+            ") m\nWHERE h.name = $1"
+        )
+    };
+}
+
+/// One whole home in one statement: its row, receptacles (in `seq` order) and rows
+/// (by id).
+const LOAD: &str = load!("", "", "");
+
+/// The part of a home a write names (receptacles `$2`, objects `$3`: keys), with the
+/// home's receptacle count and the highest row id and receptacle `seq` of the rest.
+const LOAD_PART: &str = load!(
+    r#",
+    (SELECT count(*) FROM receptacles WHERE home_id = h.id),
+    (SELECT max(id) FROM memories WHERE home_id = h.id
+        AND NOT (receptacle_key = ANY ($2) OR object_key = ANY ($3))),
+    (SELECT max(seq) FROM receptacles WHERE home_id = h.id
+        AND NOT (key = ANY ($2) OR key IN (SELECT receptacle_key FROM memories
+            WHERE home_id = h.id AND object_key = ANY ($3))))"#,
+    // and the receptacles of the rows read: a row is never without its receptacle
+    " AND (key = ANY ($2) OR key IN (SELECT receptacle_key FROM memories
+        WHERE home_id = h.id AND object_key = ANY ($3)))",
+    " AND (receptacle_key = ANY ($2) OR object_key = ANY ($3))"
+);
 
 const WRITE: &str = "SELECT consor_write($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, \
      $13, $14, $15, $16, $17, $18, $19, $20, $21, $22, $23)";
@@ -441,19 +472,77 @@ impl PgStore {
         })
     }
 
+    /// The part of a home that a write naming `keys` reads or changes, unless it may
+    /// pass a limit; with the home's receptacle count and the highest id and seq of
+    /// what is not read.
+    fn load_part(
+        &self,
+        c: &mut Conn,
+        home: &HomeName,
+        keys: &Keys,
+    ) -> Result<(Loaded, i64, Floor), HomeError> {
+        let rows = self.query(
+            c,
+            LOAD_PART,
+            &[&home.as_str(), &keys.receptacles, &keys.objects],
+        )?;
+        let Some(r) = rows.first() else {
+            let none = Loaded {
+                id: None,
+                version: 0,
+                state: HomeState::default(),
+            };
+            return Ok((none, 0, (None, None)));
+        };
+        let state = loaded_state(r).map_err(|e| self.error(&e))?;
+        let loaded = Loaded {
+            id: Some(r.get(0)),
+            version: r.get(1),
+            state,
+        };
+        Ok((loaded, r.get(20), (r.get(21), r.get(22))))
+    }
+
     /// Runs `op` (a write of [`SqliteStore`]) on the home as committed, and commits
     /// what it changed if nobody changed the home meanwhile; else again.
+    ///
+    /// `op` first runs on the part of the home `keys` names: every row it reads or
+    /// changes, unless it passes a limit. When it evicts, or its receptacles may pass
+    /// theirs, it runs again on the whole home, which decides what goes.
     fn write(
         &self,
         home: &HomeName,
+        keys: &Keys,
         op: impl Fn(&SqliteStore) -> Result<Recorded, HomeError>,
     ) -> Result<Recorded, HomeError> {
         self.with_conn(|s, c| {
             for _ in 0..MAX_ATTEMPTS {
-                let before = s.load(c, home)?;
-                c.scratch.load(home, &before.state)?;
+                let (part, receptacles, floor) = s.load_part(c, home, keys)?;
+                c.scratch.load(home, &part.state, Some(floor))?;
                 let recorded = op(&c.scratch)?;
                 let after = c.scratch.dump(home)?;
+                // made by the write (one evicted without rows would not be counted)
+                let had: std::collections::HashSet<&str> = part
+                    .state
+                    .receptacles
+                    .iter()
+                    .map(|r| r.key.as_str())
+                    .collect();
+                let made = after
+                    .receptacles
+                    .iter()
+                    .filter(|r| !had.contains(r.key.as_str()))
+                    .count() as i64;
+                let whole = recorded.evicted > 0
+                    || receptacles + made > i64::try_from(s.limits.receptacles).unwrap_or(i64::MAX);
+                let (before, after, recorded) = if whole {
+                    let before = s.load(c, home)?;
+                    c.scratch.load(home, &before.state, None)?;
+                    let recorded = op(&c.scratch)?;
+                    (before, c.scratch.dump(home)?, recorded)
+                } else {
+                    (part, after, recorded)
+                };
                 if s.commit(c, home, &before, &after)? {
                     return Ok(recorded);
                 }
@@ -521,7 +610,8 @@ impl PgStore {
         view: &[(String, Vec<String>)],
         at: i64,
     ) -> Result<Recorded, HomeError> {
-        self.write(home, |s| s.record_view(home, view, at))
+        let keys = Keys::of(view, &[], &[]);
+        self.write(home, &keys, |s| s.record_view(home, view, at))
     }
 
     pub(crate) fn record_arrangement(
@@ -531,7 +621,10 @@ impl PgStore {
         placements: &[(String, String, f64)],
         at: i64,
     ) -> Result<Recorded, HomeError> {
-        self.write(home, |s| s.record_arrangement(home, view, placements, at))
+        let keys = Keys::of(view, placements, &[]);
+        self.write(home, &keys, |s| {
+            s.record_arrangement(home, view, placements, at)
+        })
     }
 
     pub(crate) fn record_placements(
@@ -540,7 +633,8 @@ impl PgStore {
         placements: &[(String, String, f64)],
         at: i64,
     ) -> Result<Recorded, HomeError> {
-        self.write(home, |s| s.record_placements(home, placements, at))
+        let keys = Keys::of(&[], placements, &[]);
+        self.write(home, &keys, |s| s.record_placements(home, placements, at))
     }
 
     pub(crate) fn record_corrections(
@@ -549,7 +643,8 @@ impl PgStore {
         corrections: &[(String, String)],
         at: i64,
     ) -> Result<Recorded, HomeError> {
-        self.write(home, |s| s.record_corrections(home, corrections, at))
+        let keys = Keys::of(&[], &[], corrections);
+        self.write(home, &keys, |s| s.record_corrections(home, corrections, at))
     }
 
     pub(crate) fn remembered(&self, home: &HomeName) -> Result<Vec<Remembered>, HomeError> {
@@ -708,6 +803,43 @@ impl PgStore {
             }
             Ok(())
         })
+    }
+}
+
+/// The keys of the receptacles and objects a write names.
+struct Keys {
+    receptacles: Vec<String>,
+    objects: Vec<String>,
+}
+
+impl Keys {
+    fn of(
+        view: &[(String, Vec<String>)],
+        placements: &[(String, String, f64)],
+        corrections: &[(String, String)],
+    ) -> Keys {
+        let mut receptacles = Vec::new();
+        let mut objects = Vec::new();
+        for (r, held) in view {
+            receptacles.push(name_key(r));
+            objects.extend(held.iter().map(|o| name_key(o)));
+        }
+        for (o, r, _) in placements {
+            objects.push(name_key(o));
+            receptacles.push(name_key(r));
+        }
+        for (o, r) in corrections {
+            objects.push(name_key(o));
+            receptacles.push(name_key(r));
+        }
+        receptacles.sort();
+        receptacles.dedup();
+        objects.sort();
+        objects.dedup();
+        Keys {
+            receptacles,
+            objects,
+        }
     }
 }
 

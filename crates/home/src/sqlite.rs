@@ -418,8 +418,17 @@ pub(crate) struct MemoryRow {
     pub at: i64,
 }
 
+/// The highest row id and receptacle `seq` of the part of a home not read.
+#[cfg_attr(not(feature = "postgres"), allow(dead_code))]
+pub(crate) type Floor = (Option<i64>, Option<i64>);
+
 /// The scratch store's one home has this id.
+#[cfg_attr(not(feature = "postgres"), allow(dead_code))]
 const SCRATCH_HOME: i64 = 1;
+
+/// The id of the placeholder home of a scratch store holding part of a home.
+#[cfg_attr(not(feature = "postgres"), allow(dead_code))]
+const PLACEHOLDER: i64 = 2;
 
 impl SqliteStore {
     /// Sets the limits each home is kept within.
@@ -429,10 +438,39 @@ impl SqliteStore {
 
     /// Makes this (scratch, in-memory) store hold `state` as home `name`, and only
     /// that: the writes of [`SqliteStore`] then run on it as they would on a file.
-    pub(crate) fn load(&self, name: &HomeName, state: &HomeState) -> Result<(), HomeError> {
+    /// `floor`: when `state` holds only part of the home, the highest row id and
+    /// receptacle `seq` of the rest; a placeholder of another home holds them, so
+    /// that rows and receptacles made by a write take the ids they would take in the
+    /// whole home (SQLite gives the highest id in use, plus one).
+    pub(crate) fn load(
+        &self,
+        name: &HomeName,
+        state: &HomeState,
+        floor: Option<Floor>,
+    ) -> Result<(), HomeError> {
         let mut connection = self.connection();
         let tx = connection.transaction()?;
         tx.execute_batch("DELETE FROM memories; DELETE FROM receptacles; DELETE FROM homes;")?;
+        if let Some((id, seq)) = floor.filter(|(id, seq)| id.is_some() || seq.is_some()) {
+            tx.prepare_cached(
+                "INSERT INTO homes (id, name, created, updated) VALUES (?1, ' placeholder', 0, 0)",
+            )?
+            .execute([PLACEHOLDER])?;
+            // a negative rowid when only an id is held: below every seq
+            tx.prepare_cached(
+                "INSERT INTO receptacles (rowid, home_id, key, name, created)
+                 VALUES (?1, ?2, 'p', 'p', 0)",
+            )?
+            .execute(params![seq.unwrap_or(-1), PLACEHOLDER])?;
+            if let Some(id) = id {
+                tx.prepare_cached(
+                    "INSERT INTO memories (id, home_id, object_key, object, receptacle_key,
+                         receptacle, source, at)
+                     VALUES (?1, ?2, 'p', 'p', 'p', 'p', 'seen', 0)",
+                )?
+                .execute(params![id, PLACEHOLDER])?;
+            }
+        }
         if let Some(h) = &state.home {
             tx.prepare_cached(
                 "INSERT INTO homes (id, name, created, updated, evicted, rows, bytes)

@@ -28,6 +28,7 @@ pub struct TestPostgres {
     dir: PathBuf,
     port: u16,
     ids: Option<(u32, u32)>,
+    durable: bool,
     running: Mutex<Option<(Child, ChildStdin)>>,
     databases: AtomicUsize,
 }
@@ -99,8 +100,15 @@ impl TestPostgres {
         }
     }
 
-    /// A new server: `initdb` into a temporary folder, then started.
+    /// A new server: `initdb` into a temporary folder, then started; without
+    /// `fsync` (a test's data need not survive the machine).
     pub fn start() -> Result<TestPostgres, String> {
+        TestPostgres::start_with(false)
+    }
+
+    /// A new server; `durable`: with PostgreSQL's default `fsync` and full page
+    /// writes, as a server in use would run (for measurements).
+    pub fn start_with(durable: bool) -> Result<TestPostgres, String> {
         let bin = binaries().ok_or(
             "no PostgreSQL binaries (install Debian's postgresql package, or set CONSOR_PG_BIN)",
         )?;
@@ -124,6 +132,7 @@ impl TestPostgres {
             dir,
             port: free_port().map_err(|e| e.to_string())?,
             ids,
+            durable,
             running: Mutex::new(None),
             databases: AtomicUsize::new(0),
         };
@@ -196,8 +205,17 @@ impl TestPostgres {
             .arg(self.port.to_string())
             .arg("-k")
             .arg(&self.dir)
-            .args(["-c", "listen_addresses=127.0.0.1", "-c", "fsync=off"])
-            .args(["-c", "full_page_writes=off", "-c", "max_connections=200"])
+            .args([
+                "-c",
+                "listen_addresses=127.0.0.1",
+                "-c",
+                "max_connections=200",
+            ])
+            .args(if self.durable {
+                &[][..]
+            } else {
+                &["-c", "fsync=off", "-c", "full_page_writes=off"][..]
+            })
             .stdin(Stdio::piped())
             .stdout(Stdio::null())
             .stderr(std::fs::File::create(self.dir.join("log")).map_err(|e| e.to_string())?)

@@ -391,3 +391,140 @@ fn a_damaged_line_is_refused_naming_it() {
         assert_eq!(b.home_count().unwrap(), 1);
     }
 }
+
+/// The same 400 writes, mixed and past every limit, on SQLite and on PostgreSQL (five
+/// times, five seeds): the same answer to each, and the same home after each.
+#[test]
+fn both_backends_answer_every_write_the_same() {
+    for seed in [
+        0x2545_f491_4f6c_dd1d,
+        7,
+        0x9e37_79b9_7f4a_7c15,
+        42,
+        0xdead_beef,
+    ] {
+        let Some(url) = database() else { return };
+        same_answers(&url, seed);
+    }
+}
+
+/// [`both_backends_answer_every_write_the_same`] with one seed.
+fn same_answers(url: &str, mut seed: u64) {
+    let limits = Limits {
+        receptacles: 6,
+        objects: 25,
+        bytes: 600,
+    };
+    let sqlite = HomeStore::in_memory().unwrap().with_limits(limits);
+    let pg = open(url).with_limits(limits);
+    let mut next = |n: u64| {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        seed % n
+    };
+    let name = |kind: &str, i: u64, case: u64| match case {
+        0 => format!("{kind} {i}"),
+        1 => format!("{} {i}", kind.to_uppercase()),
+        _ => format!("  {kind}   {i} "),
+    };
+    for step in 0..400i64 {
+        let h = home(["a", "b"][next(2) as usize]);
+        let at = step * 3 + next(3) as i64;
+        let (s, p) = match next(10) {
+            0..=3 => {
+                let view: Vec<(String, Vec<String>)> = (0..next(4))
+                    .map(|_| {
+                        let objects = (0..next(5))
+                            .map(|_| name("thing", next(15), next(3)))
+                            .collect();
+                        (name("shelf", next(9), next(3)), objects)
+                    })
+                    .collect();
+                (
+                    sqlite.record_view(&h, &view, at),
+                    pg.record_view(&h, &view, at),
+                )
+            }
+            4..=5 => {
+                let placed: Vec<(String, String, f64)> = (0..1 + next(3))
+                    .map(|_| {
+                        (
+                            name("thing", next(15), next(3)),
+                            name("box", next(5), next(3)),
+                            next(101) as f64 / 100.0,
+                        )
+                    })
+                    .collect();
+                let view = [(name("shelf", next(9), 0), vec![name("thing", next(15), 0)])];
+                if next(2) == 0 {
+                    (
+                        sqlite.record_placements(&h, &placed, at),
+                        pg.record_placements(&h, &placed, at),
+                    )
+                } else {
+                    (
+                        sqlite.record_arrangement(&h, &view, &placed, at),
+                        pg.record_arrangement(&h, &view, &placed, at),
+                    )
+                }
+            }
+            6..=7 => {
+                let corrected: Vec<(String, String)> = (0..1 + next(2))
+                    .map(|_| {
+                        (
+                            name("thing", next(15), next(3)),
+                            name("shelf", next(9), next(3)),
+                        )
+                    })
+                    .collect();
+                (
+                    sqlite.record_corrections(&h, &corrected, at),
+                    pg.record_corrections(&h, &corrected, at),
+                )
+            }
+            8 => {
+                let o = name("thing", next(15), 0);
+                let (a, b) = (sqlite.forget_object(&h, &o), pg.forget_object(&h, &o));
+                assert_eq!(a.unwrap(), b.unwrap(), "step {step}");
+                continue;
+            }
+            _ => {
+                let r = name("shelf", next(9), 0);
+                let (a, b) = (
+                    sqlite.forget_receptacle(&h, &r),
+                    pg.forget_receptacle(&h, &r),
+                );
+                assert_eq!(a.unwrap(), b.unwrap(), "step {step}");
+                continue;
+            }
+        };
+        assert_eq!(s.unwrap(), p.unwrap(), "step {step}");
+        let (mut one, mut two) = (Vec::new(), Vec::new());
+        sqlite
+            .export(Some(std::slice::from_ref(&h)), &mut one)
+            .unwrap();
+        pg.export(Some(std::slice::from_ref(&h)), &mut two).unwrap();
+        assert_eq!(
+            String::from_utf8(one).unwrap(),
+            String::from_utf8(two).unwrap(),
+            "step {step}"
+        );
+        assert_eq!(
+            sqlite.summary(&h).unwrap(),
+            pg.summary(&h).unwrap(),
+            "step {step}"
+        );
+    }
+    let (a, b) = (home("a"), home("b"));
+    assert!(sqlite.summary(&a).unwrap().unwrap().evicted > 0);
+    assert!(sqlite.summary(&b).unwrap().unwrap().evicted > 0);
+    let mut one = Vec::new();
+    let mut two = Vec::new();
+    sqlite.export(None, &mut one).unwrap();
+    pg.export(None, &mut two).unwrap();
+    assert_eq!(
+        String::from_utf8(one).unwrap(),
+        String::from_utf8(two).unwrap()
+    );
+}

@@ -215,6 +215,13 @@ impl HomeSlot {
         }
     }
 
+    /// The store's round trips to its database server so far; `None` while it is not
+    /// open, or when it is SQLite. Does not block.
+    pub fn round_trips(&self) -> Option<u64> {
+        let slot = self.store.try_lock().ok()?;
+        slot.as_ref()?.round_trips()
+    }
+
     /// The store, opened if it is not yet. Blocks: call it on the blocking pool.
     pub fn store(&self) -> Result<Arc<HomeStore>, ServiceError> {
         let mut slot = self.store.lock().unwrap_or_else(PoisonError::into_inner);

@@ -135,13 +135,17 @@ impl AppState {
                 "a home's limits (receptacles, objects, bytes) must be at least 1".into(),
             ));
         }
+        let homes = Arc::new(homes::HomeSlot::new(&config.homes));
+        let metrics = Arc::new(metrics::Metrics::new());
+        let watched = homes.clone();
+        metrics.watch_round_trips(Box::new(move || watched.round_trips()));
         Ok(AppState {
             placer: Arc::new(placer),
-            homes: Arc::new(homes::HomeSlot::new(&config.homes)),
+            homes,
             loopback: false,
             workers: Arc::new(tokio::sync::Semaphore::new(config.workers)),
             config: Arc::new(config),
-            metrics: Arc::new(metrics::Metrics::new()),
+            metrics,
         })
     }
 }

@@ -154,6 +154,9 @@ pub enum LoadError {
     /// Only loopback is measured.
     #[error("the load benchmark runs against 127.0.0.1 only, not {0}")]
     NotLoopback(SocketAddr),
+    /// No server was given to measure.
+    #[error("the load benchmark was given no server")]
+    NoServers,
     /// A hostile kind aimed at the home routes without homes.
     #[error("the hostile kind {0:?} aims at the home routes: it needs homes (LoadConfig::homes)")]
     NoHomes(&'static str),
@@ -239,6 +242,10 @@ pub struct Memory {
 /// Everything measured.
 #[derive(Debug, Clone, Serialize)]
 pub struct LoadReport {
+    /// Servers measured together (on one store).
+    pub servers: usize,
+    /// The home store's database server, in the quiet phase: with PostgreSQL only.
+    pub database: Option<Database>,
     /// Good clients alone.
     pub quiet: Phase,
     /// Good clients with the hostile ones running.
@@ -688,7 +695,7 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
 /// `requests` arrange requests from `clients` connections, requests `first`… of
 /// `good`; `done` counts them.
 async fn phase(
-    addr: SocketAddr,
+    addrs: &[SocketAddr],
     good: Arc<Good>,
     config: &LoadConfig,
     first: usize,
@@ -698,7 +705,9 @@ async fn phase(
     let deadline = start + config.phase_limit;
     let next = Arc::new(AtomicUsize::new(0));
     let mut tasks = Vec::new();
-    for _ in 0..config.clients {
+    for client in 0..config.clients {
+        // Good clients spread over the servers, one in turn.
+        let addr = addrs[client % addrs.len()];
         let (good, next, done) = (good.clone(), next.clone(), done.clone());
         let total = config.requests;
         tasks.push(tokio::spawn(async move {
@@ -969,6 +978,22 @@ fn cpu_seconds(pid: u32) -> Option<f64> {
     Some(ticks / 100.0)
 }
 
+/// The summed resident memory of `pids` in MiB; `None` if one cannot be read or none.
+fn rss_sum(pids: &[u32]) -> Option<f64> {
+    if pids.is_empty() {
+        return None;
+    }
+    pids.iter().map(|&p| rss_mib(p)).sum()
+}
+
+/// The summed CPU seconds of `pids`; `None` if one cannot be read or none.
+fn cpu_sum(pids: &[u32]) -> Option<f64> {
+    if pids.is_empty() {
+        return None;
+    }
+    pids.iter().map(|&p| cpu_seconds(p)).sum()
+}
+
 /// Runs the benchmark against the server at `addr` (loopback only); `pid`, when
 /// given, is the server process whose memory is sampled; `done` counts good requests.
 pub async fn run(
@@ -977,16 +1002,34 @@ pub async fn run(
     config: &LoadConfig,
     done: Arc<AtomicUsize>,
 ) -> Result<LoadReport, LoadError> {
-    if !addr.ip().is_loopback() {
-        return Err(LoadError::NotLoopback(addr));
+    run_on(&[addr], pid.as_slice(), config, done).await
+}
+
+/// [`run`] against several servers of one store (loopback only): the good clients
+/// spread over them in turn, the hostile kinds too; `pids` are the servers' processes,
+/// their memory and CPU summed.
+pub async fn run_on(
+    addrs: &[SocketAddr],
+    pids: &[u32],
+    config: &LoadConfig,
+    done: Arc<AtomicUsize>,
+) -> Result<LoadReport, LoadError> {
+    let Some(&addr) = addrs.first() else {
+        return Err(LoadError::NoServers);
+    };
+    for &addr in addrs {
+        if !addr.ip().is_loopback() {
+            return Err(LoadError::NotLoopback(addr));
+        }
+        let mut probe = Connection::open(addr)
+            .await
+            .map_err(|reason| LoadError::Unreachable { addr, reason })?;
+        probe
+            .send("GET", "/v1/health", "")
+            .await
+            .map_err(|reason| LoadError::Unreachable { addr, reason })?;
     }
-    let mut probe = Connection::open(addr)
-        .await
-        .map_err(|reason| LoadError::Unreachable { addr, reason })?;
-    probe
-        .send("GET", "/v1/health", "")
-        .await
-        .map_err(|reason| LoadError::Unreachable { addr, reason })?;
+    let pids = pids.to_vec();
     if config.homes == 0 {
         if let Some(k) = config.hostile.iter().find(|k| k.is_home()) {
             return Err(LoadError::NoHomes(k.label()));
@@ -995,11 +1038,11 @@ pub async fn run(
     let good = Arc::new(Good::new(config.homes));
     let peak = Arc::new(Mutex::new(0f64));
     let sampling = Arc::new(AtomicBool::new(true));
-    if let Some(pid) = pid {
-        let (peak, sampling) = (peak.clone(), sampling.clone());
+    if !pids.is_empty() {
+        let (peak, sampling, pids) = (peak.clone(), sampling.clone(), pids.clone());
         tokio::spawn(async move {
             while sampling.load(Ordering::Relaxed) {
-                if let Some(m) = rss_mib(pid) {
+                if let Some(m) = rss_sum(&pids) {
                     let mut p = peak.lock().expect("no panics while held");
                     *p = p.max(m);
                 }
@@ -1012,7 +1055,7 @@ pub async fn run(
         requests: config.warm_up.unwrap_or(good.scenes() + 1000),
         ..config.clone()
     };
-    phase(addr, good.clone(), &warm, 0, Arc::new(AtomicUsize::new(0))).await;
+    phase(addrs, good.clone(), &warm, 0, Arc::new(AtomicUsize::new(0))).await;
     // With homes, each phase goes on from the requests before it (the arrange scenes
     // start again at the first, as they always did).
     let mut first = match *good {
@@ -1027,22 +1070,35 @@ pub async fn run(
             r
         }
     };
-    let after_warm_up = pid.and_then(rss_mib);
-    let cpu_before_quiet = pid.and_then(cpu_seconds);
-    let quiet = phase(addr, good.clone(), config, first, done.clone()).await;
+    let after_warm_up = rss_sum(&pids);
+    let cpu_before_quiet = cpu_sum(&pids);
+    let trips_before_quiet = store_round_trips(addrs).await;
+    let database_before_quiet = database_cpu_seconds();
+    let quiet = phase(addrs, good.clone(), config, first, done.clone()).await;
     if let Good::Homes { .. } = *good {
         first += config.requests;
     }
-    let after_quiet = pid.and_then(rss_mib);
-    let cpu_after_quiet = pid.and_then(cpu_seconds);
+    let after_quiet = rss_sum(&pids);
+    let cpu_after_quiet = cpu_sum(&pids);
+    let database = match (trips_before_quiet, store_round_trips(addrs).await) {
+        (Some(a), Some(b)) => Some(Database {
+            round_trips_per_request: (b - a) as f64 / quiet.requests.max(1) as f64,
+            cpu_per_request_s: match (database_before_quiet, database_cpu_seconds()) {
+                (Some(a), Some(b)) => Some((b - a) / quiet.requests.max(1) as f64),
+                _ => None,
+            },
+        }),
+        _ => None,
+    };
     let (under_attack, hostiles) = if !config.hostile.is_empty() {
         let stop = Arc::new(AtomicBool::new(false));
         let tasks: Vec<_> = config
             .hostile
             .iter()
-            .map(|&k| hostile(addr, k, stop.clone(), config.homes))
+            .enumerate()
+            .map(|(i, &k)| hostile(addrs[i % addrs.len()], k, stop.clone(), config.homes))
             .collect();
-        let good = phase(addr, good.clone(), config, first, done).await;
+        let good = phase(addrs, good.clone(), config, first, done).await;
         stop.store(true, Ordering::Relaxed);
         let mut reports = Vec::new();
         for t in tasks {
@@ -1055,7 +1111,7 @@ pub async fn run(
         (None, Vec::new())
     };
     // Hostile work still running after its 408 would count here, in the phase's CPU.
-    let cpu_after_attack = pid.and_then(cpu_seconds);
+    let cpu_after_attack = cpu_sum(&pids);
     let cpu = match (
         cpu_before_quiet,
         cpu_after_quiet,
@@ -1074,15 +1130,18 @@ pub async fn run(
         }
         _ => None,
     };
-    let healthy_after = match Connection::open(addr).await {
-        Ok(mut c) => matches!(c.send("GET", "/v1/health", "").await, Ok((200, _))),
-        Err(_) => false,
-    };
+    let mut healthy_after = true;
+    for &addr in addrs {
+        healthy_after &= match Connection::open(addr).await {
+            Ok(mut c) => matches!(c.send("GET", "/v1/health", "").await, Ok((200, _))),
+            Err(_) => false,
+        };
+    }
     sampling.store(false, Ordering::Relaxed);
-    let memory = pid.map(|pid| Memory {
+    let memory = (!pids.is_empty()).then(|| Memory {
         after_warm_up_mib: after_warm_up.unwrap_or(f64::NAN),
         after_quiet_mib: after_quiet.unwrap_or(f64::NAN),
-        at_end_mib: rss_mib(pid).unwrap_or(f64::NAN),
+        at_end_mib: rss_sum(&pids).unwrap_or(f64::NAN),
         peak_mib: *peak.lock().expect("no panics while held"),
     });
     Ok(LoadReport {
@@ -1105,7 +1164,60 @@ pub async fn run(
             0
         },
         recalled_per_request,
+        database,
+        servers: addrs.len(),
     })
+}
+
+/// The sum over `addrs` of `/metrics`' `consor_http_home_store_round_trips`; `None`
+/// when a server does not show it (its store is SQLite, or not open).
+async fn store_round_trips(addrs: &[SocketAddr]) -> Option<u64> {
+    let mut sum = 0;
+    for &addr in addrs {
+        let mut c = Connection::open(addr).await.ok()?;
+        let (status, text) = c.send("GET", "/metrics", "").await.ok()?;
+        if status != 200 {
+            return None;
+        }
+        sum += String::from_utf8_lossy(&text).lines().find_map(|l| {
+            l.strip_prefix("consor_http_home_store_round_trips ")?
+                .trim()
+                .parse::<u64>()
+                .ok()
+        })?;
+    }
+    Some(sum)
+}
+
+/// CPU seconds of every process called `postgres` on this machine: the database
+/// server's, when it runs here; `None` when there is none.
+fn database_cpu_seconds() -> Option<f64> {
+    let mut sum = None;
+    for entry in std::fs::read_dir("/proc").ok()?.flatten() {
+        let Some(pid) = entry
+            .file_name()
+            .to_str()
+            .and_then(|n| n.parse::<u32>().ok())
+        else {
+            continue;
+        };
+        let comm = std::fs::read_to_string(format!("/proc/{pid}/comm")).unwrap_or_default();
+        if comm.trim() == "postgres" {
+            if let Some(c) = cpu_seconds(pid) {
+                *sum.get_or_insert(0.0) += c;
+            }
+        }
+    }
+    sum
+}
+
+/// What the home store's database server did per good request of the quiet phase.
+#[derive(Debug, Clone, Serialize)]
+pub struct Database {
+    /// Statements sent to it (each one round trip), over all servers.
+    pub round_trips_per_request: f64,
+    /// CPU seconds of its processes (`postgres`, when they run on this machine).
+    pub cpu_per_request_s: Option<f64>,
 }
 
 /// The mean `home.recalled` of [`RECALL_SAMPLE`] home answers, requests `first`… of

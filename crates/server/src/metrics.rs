@@ -41,7 +41,12 @@ pub struct Metrics {
     errors: Family<Answered, Counter>,
     latency: Family<Route, Histogram, fn() -> Histogram>,
     in_flight: Gauge,
+    store_round_trips: Gauge,
+    round_trips: std::sync::OnceLock<RoundTrips>,
 }
+
+/// Reads the home store's round trips so far (`None`: no database server, or not open).
+pub type RoundTrips = Box<dyn Fn() -> Option<u64> + Send + Sync>;
 
 impl Default for Metrics {
     fn default() -> Self {
@@ -71,12 +76,20 @@ impl Metrics {
             latency.clone(),
         );
         registry.register("in_flight", "Requests being answered", in_flight.clone());
+        let store_round_trips = Gauge::default();
+        registry.register(
+            "home_store_round_trips",
+            "Statements the home store sent to its database server (PostgreSQL) since the start, each one round trip",
+            store_round_trips.clone(),
+        );
         Metrics {
             registry,
             requests,
             errors,
             latency,
             in_flight,
+            store_round_trips,
+            round_trips: std::sync::OnceLock::new(),
         }
     }
 
@@ -97,8 +110,17 @@ impl Metrics {
             .observe(seconds);
     }
 
+    /// Where the home store's round trips are read from, at each exposition.
+    pub fn watch_round_trips(&self, read: RoundTrips) {
+        let _ = self.round_trips.set(read);
+    }
+
     /// The text exposition.
     pub fn encode(&self) -> String {
+        if let Some(n) = self.round_trips.get().and_then(|read| read()) {
+            self.store_round_trips
+                .set(i64::try_from(n).unwrap_or(i64::MAX));
+        }
         let mut out = String::new();
         // Writing into a String cannot fail.
         let _ = prometheus_client::encoding::text::encode(&mut out, &self.registry);

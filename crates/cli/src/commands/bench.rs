@@ -52,6 +52,15 @@ pub struct Args {
     /// hostile kinds aim at the home routes. 0: `/v1/arrange`, no homes.
     #[arg(long, default_value_t = 0, requires = "serve")]
     homes: usize,
+    /// With --serve --homes: fill and serve the homes from this PostgreSQL store
+    /// (`postgres://…`; its homes `home-0000`… are written over), then measure SQLite
+    /// in the same run (one server, a fresh file, the same homes).
+    #[arg(long, value_name = "URL", requires = "homes")]
+    store: Option<String>,
+    /// With --serve and a PostgreSQL --store: this many servers on it, the good
+    /// clients spread over them, the hostile kinds too.
+    #[arg(long, default_value_t = 1, requires = "serve")]
+    servers: usize,
 }
 
 /// Runs the command.
@@ -72,6 +81,8 @@ pub fn run(args: Args) -> Result<(), Failure> {
                 ..Default::default()
             },
             args.json,
+            args.store.as_deref(),
+            args.servers,
         );
     }
     if let Some(path) = &args.scene {

@@ -4,6 +4,7 @@
 //! writes their token file, and the child serves them.
 
 use crate::{bad_input, Failure};
+use consor_home::{PostgresUrl, StoreLocation};
 use consor_server::load::{LoadConfig, LoadReport, Phase};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::{BufRead, BufReader, IsTerminal};
@@ -21,7 +22,12 @@ const P99_GOAL_MS: f64 = 25.0;
 struct Filled {
     /// The temporary folder of the store and the token file, removed when dropped.
     _dir: tempfile::TempDir,
-    store: PathBuf,
+    /// The `--store` of the servers: the SQLite file, or the PostgreSQL URL.
+    store: String,
+    /// The SQLite file, whose size is reported.
+    path: Option<PathBuf>,
+    /// The PostgreSQL store, shown without its password.
+    shown: Option<String>,
     tokens: PathBuf,
     /// Objects recorded.
     objects: usize,
@@ -35,7 +41,7 @@ const FILL_BATCH: usize = 25;
 
 /// Fills a fresh store with `homes` homes ([`consor_server::load::fill_homes`]) and
 /// writes their token file, in a new temporary folder.
-fn fill(homes: usize, progress: bool) -> Result<Filled, Failure> {
+fn fill(homes: usize, progress: bool, url: Option<&PostgresUrl>) -> Result<Filled, Failure> {
     use consor_server::load;
     let dir = tempfile::Builder::new()
         .prefix("consor-bench-homes")
@@ -52,7 +58,11 @@ fn fill(homes: usize, progress: bool) -> Result<Filled, Failure> {
         bar
     });
     let started = Instant::now();
-    let store = consor_home::HomeStore::open(&store_path).map_err(|e| anyhow::anyhow!(e))?;
+    let store = match url {
+        Some(url) => consor_home::HomeStore::open_location(&StoreLocation::Postgres(url.clone()))
+            .map_err(super::home::store_failure)?,
+        None => consor_home::HomeStore::open(&store_path).map_err(|e| anyhow::anyhow!(e))?,
+    };
     let mut objects = 0;
     for first in (0..homes).step_by(FILL_BATCH) {
         let batch = first..(first + FILL_BATCH).min(homes);
@@ -69,66 +79,139 @@ fn fill(homes: usize, progress: bool) -> Result<Filled, Failure> {
         b.finish_and_clear();
     }
     Ok(Filled {
-        bytes: load::store_bytes(&store_path),
+        bytes: if url.is_some() {
+            0
+        } else {
+            load::store_bytes(&store_path)
+        },
         _dir: dir,
-        store: store_path,
+        store: match url {
+            Some(u) => u.secret().to_string(),
+            None => store_path.display().to_string(),
+        },
+        path: url.is_none().then_some(store_path),
+        shown: url.map(|u| u.redacted()),
         tokens,
         objects,
         seconds,
     })
 }
 
-/// Runs the benchmark.
-pub fn run(config: &LoadConfig, json: bool) -> Result<(), Failure> {
-    if config.clients == 0 || config.requests == 0 {
+/// Runs the benchmark. `store`: a PostgreSQL URL to fill and serve the homes from,
+/// with `servers` servers on it, and then SQLite in the same run (one server, the
+/// same homes); `None`: SQLite only, one server.
+pub fn run(
+    config: &LoadConfig,
+    json: bool,
+    store: Option<&str>,
+    servers: usize,
+) -> Result<(), Failure> {
+    if config.clients == 0 || config.requests == 0 || servers == 0 {
         return Err(bad_input(anyhow::anyhow!(
-            "--clients and --requests must be at least 1"
+            "--clients, --requests and --servers must be at least 1"
         )));
     }
+    let url = match store
+        .map(StoreLocation::parse)
+        .transpose()
+        .map_err(bad_input)?
+    {
+        Some(StoreLocation::Postgres(url)) => Some(url),
+        Some(StoreLocation::Path(_)) => {
+            return Err(bad_input(anyhow::anyhow!(
+                "--store takes a PostgreSQL URL (postgres://…); SQLite is measured in a \
+                 fresh file of its own"
+            )))
+        }
+        None => None,
+    };
+    if url.is_some() && config.homes == 0 {
+        return Err(bad_input(anyhow::anyhow!("--store needs --homes")));
+    }
+    if url.is_none() && servers > 1 {
+        return Err(bad_input(anyhow::anyhow!(
+            "--servers beyond 1 needs a PostgreSQL --store: a SQLite file is one machine's"
+        )));
+    }
+    if let Some(url) = &url {
+        measure(config, json, Some(url), servers)?;
+        if !json {
+            println!("\nand SQLite, in the same run: one server, the same homes\n");
+        }
+    }
+    measure(config, json, None, 1)
+}
+
+/// `consor serve` (`servers` of them), started on a free loopback port each, serving
+/// `filled`'s homes; their processes and addresses.
+fn spawn_servers(
+    filled: Option<&Filled>,
+    servers: usize,
+) -> Result<Vec<(std::process::Child, SocketAddr)>, Failure> {
+    let exe = std::env::current_exe()?;
+    let mut started = Vec::new();
+    for _ in 0..servers {
+        let mut command = Command::new(&exe);
+        command.args(["serve", "--addr", "127.0.0.1:0"]);
+        if let Some(f) = filled {
+            command
+                .arg("--store")
+                .arg(&f.store)
+                .arg("--token-file")
+                .arg(&f.tokens);
+        }
+        let mut child = command
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()?;
+        let mut line = String::new();
+        let mut stdout = BufReader::new(child.stdout.take().expect("piped"));
+        stdout
+            .read_line(&mut line)
+            .map_err(|e| anyhow::anyhow!("consor serve did not start: {e}"))?;
+        // What else it prints (with a token file, a second line) is read and dropped: a
+        // closed pipe would end it with SIGPIPE.
+        std::thread::spawn(move || std::io::copy(&mut stdout, &mut std::io::sink()));
+        let addr: SocketAddr = line
+            .split("http://")
+            .nth(1)
+            .and_then(|rest| rest.split_whitespace().next())
+            .and_then(|a| a.parse().ok())
+            .ok_or_else(|| anyhow::anyhow!("consor serve did not print its address: {line:?}"))?;
+        started.push((child, addr));
+    }
+    Ok(started)
+}
+
+/// One measurement: homes filled (in PostgreSQL at `url`, else a fresh SQLite file),
+/// `servers` servers on them, the load, the report.
+fn measure(
+    config: &LoadConfig,
+    json: bool,
+    url: Option<&PostgresUrl>,
+    servers: usize,
+) -> Result<(), Failure> {
     let progress = std::io::stderr().is_terminal() && !json;
     let filled = match config.homes {
         0 => None,
-        n => Some(fill(n, progress)?),
+        n => Some(fill(n, progress, url)?),
     };
     if let (Some(f), false) = (&filled, json) {
+        let kept = match &f.shown {
+            Some(shown) => format!("the store is PostgreSQL at {shown}"),
+            None => format!("the store is {:.1} MiB on disk", mib(f.bytes)),
+        };
         println!(
-            "filled {} homes × {} receptacles ({} objects) in {:.1} s: the store is {:.1} MiB on disk",
+            "filled {} homes × {} receptacles ({} objects) in {:.1} s: {kept}",
             config.homes,
             consor_server::load::RECEPTACLES_PER_HOME,
             f.objects,
             f.seconds,
-            f.bytes as f64 / (1 << 20) as f64
         );
     }
-    let exe = std::env::current_exe()?;
-    let mut command = Command::new(exe);
-    command.args(["serve", "--addr", "127.0.0.1:0"]);
-    if let Some(f) = &filled {
-        command
-            .arg("--store")
-            .arg(&f.store)
-            .arg("--token-file")
-            .arg(&f.tokens);
-    }
-    let mut child = command
-        .stdout(Stdio::piped())
-        .stderr(Stdio::inherit())
-        .spawn()?;
-    let pid = child.id();
-    let mut line = String::new();
-    let mut stdout = BufReader::new(child.stdout.take().expect("piped"));
-    stdout
-        .read_line(&mut line)
-        .map_err(|e| anyhow::anyhow!("consor serve did not start: {e}"))?;
-    // What else it prints (with a token file, a second line) is read and dropped: a
-    // closed pipe would end it with SIGPIPE.
-    std::thread::spawn(move || std::io::copy(&mut stdout, &mut std::io::sink()));
-    let addr: SocketAddr = line
-        .split("http://")
-        .nth(1)
-        .and_then(|rest| rest.split_whitespace().next())
-        .and_then(|a| a.parse().ok())
-        .ok_or_else(|| anyhow::anyhow!("consor serve did not print its address: {line:?}"))?;
+    let mut children = spawn_servers(filled.as_ref(), servers)?;
+    let addrs: Vec<SocketAddr> = children.iter().map(|(_, a)| *a).collect();
+    let pids: Vec<u32> = children.iter().map(|(c, _)| c.id()).collect();
     let done = Arc::new(AtomicUsize::new(0));
     let phases = if config.hostile.is_empty() { 1 } else { 2 };
     let bar = if std::io::stderr().is_terminal() && !json {
@@ -154,7 +237,7 @@ pub fn run(config: &LoadConfig, json: bool) -> Result<(), Failure> {
                 }
             })
         };
-        let report = consor_server::load::run(addr, Some(pid), config, done.clone()).await;
+        let report = consor_server::load::run_on(&addrs, &pids, config, done.clone()).await;
         watcher.abort();
         report
     });
@@ -163,32 +246,47 @@ pub fn run(config: &LoadConfig, json: bool) -> Result<(), Failure> {
     }
     // Graceful shutdown on SIGTERM, timed.
     let stop = Instant::now();
-    #[cfg(unix)]
-    unsafe {
-        libc::kill(pid as i32, libc::SIGTERM);
+    let mut exit = None;
+    for (child, _) in &mut children {
+        #[cfg(unix)]
+        unsafe {
+            libc::kill(child.id() as i32, libc::SIGTERM);
+        }
+        #[cfg(not(unix))]
+        let _ = child.kill();
+        // The first server's exit, or the first that is not 0.
+        let code = child.wait()?.code();
+        if exit.is_none() || code != Some(0) {
+            exit = Some(code);
+        }
     }
-    #[cfg(not(unix))]
-    let _ = child.kill();
-    let exit = child.wait()?;
+    let exit = exit.flatten();
     let stop_ms = stop.elapsed().as_secs_f64() * 1e3;
     let report = report.map_err(|e| anyhow::anyhow!(e))?;
+    let on_disk = |f: &Filled| {
+        f.path
+            .as_ref()
+            .map_or(0, |p| consor_server::load::store_bytes(p))
+    };
     if json {
         let mut v = serde_json::to_value(&report)?;
+        v["store"] = serde_json::json!(if url.is_some() { "postgres" } else { "sqlite" });
         v["shutdown_ms"] = serde_json::json!(stop_ms);
-        v["shutdown_exit_code"] = serde_json::json!(exit.code());
+        v["shutdown_exit_code"] = serde_json::json!(exit);
         v["cores"] = serde_json::json!(std::thread::available_parallelism().map_or(0, |n| n.get()));
         if let Some(f) = &filled {
             v["fill_seconds"] = serde_json::json!(f.seconds);
             v["fill_objects"] = serde_json::json!(f.objects);
             v["store_bytes"] = serde_json::json!(f.bytes);
-            v["store_bytes_at_end"] = serde_json::json!(consor_server::load::store_bytes(&f.store));
+            v["store_bytes_at_end"] = serde_json::json!(on_disk(f));
         }
         println!("{v}");
     } else {
         let store = filled
             .as_ref()
-            .map(|f| (f.bytes, consor_server::load::store_bytes(&f.store)));
-        print_report(&report, config, stop_ms, exit.code(), store);
+            .filter(|f| f.path.is_some())
+            .map(|f| (f.bytes, on_disk(f)));
+        print_report(&report, config, stop_ms, exit, store);
     }
     Ok(())
 }
@@ -221,6 +319,12 @@ fn print_report(
     store: Option<(u64, u64)>,
 ) {
     let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
+    if r.servers > 1 {
+        println!(
+            "{} consor serve processes on one PostgreSQL store, the good clients spread over them, their CPU and memory summed:",
+            r.servers
+        );
+    }
     if r.homes == 0 {
         println!(
             "consor serve on 127.0.0.1 ({cores} cores), {} good clients, {}-object scenes:\n",
@@ -316,6 +420,16 @@ fn print_report(
                 }
             );
         }
+    }
+    if let Some(d) = &r.database {
+        println!(
+            "\n  PostgreSQL: {:.2} round trips per good request (quiet, all servers){}",
+            d.round_trips_per_request,
+            d.cpu_per_request_s.map_or(String::new(), |c| format!(
+                "; its CPU {:.2} ms per good request (every `postgres` process here)",
+                c * 1e3
+            ))
+        );
     }
     if let Some(c) = &r.cpu {
         println!(
