@@ -595,3 +595,17 @@ fn homes_move_between_stores_with_the_cli() {
     assert_eq!(String::from_utf8_lossy(&one).lines().count(), 1);
     assert!(Path::new(&back).exists());
 }
+
+#[test]
+fn a_server_on_postgres_stops_cleanly_on_sigterm() {
+    let Some(pg) = postgres() else { return };
+    let url = pg.fresh_database().unwrap();
+    let mut s = Serve::start(&url, &[]);
+    assert_eq!(s.correct("flat", "mug", "rack").status, 200);
+    // SAFETY: a plain signal to the child this test started.
+    unsafe {
+        libc::kill(s.child.id() as i32, libc::SIGTERM);
+    }
+    let status = s.child.wait().unwrap();
+    assert_eq!(status.code(), Some(0), "{}", s.printed.lock().unwrap());
+}

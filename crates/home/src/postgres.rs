@@ -238,6 +238,24 @@ impl std::fmt::Debug for PgStore {
     }
 }
 
+impl Drop for PgStore {
+    /// Closes the pooled connections on a thread of their own: a client of the `postgres`
+    /// crate blocks on its runtime when dropped, which a thread driving async tasks (a
+    /// server shutting down) may not do.
+    fn drop(&mut self) {
+        let idle = std::mem::take(
+            &mut self
+                .idle
+                .get_mut()
+                .unwrap_or_else(PoisonError::into_inner)
+                .0,
+        );
+        if !idle.is_empty() {
+            let _ = std::thread::spawn(move || drop(idle)).join();
+        }
+    }
+}
+
 /// The rows of one home and the version they were read at.
 struct Loaded {
     id: Option<i64>,
@@ -262,8 +280,9 @@ impl PgStore {
     }
 
     /// The store keeping each home within `limits`.
-    pub(crate) fn with_limits(self, limits: Limits) -> PgStore {
-        PgStore { limits, ..self }
+    pub(crate) fn with_limits(mut self, limits: Limits) -> PgStore {
+        self.limits = limits;
+        self
     }
 
     pub(crate) fn limits(&self) -> Limits {
