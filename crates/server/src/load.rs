@@ -1081,7 +1081,8 @@ pub async fn run_on(
     let after_quiet = rss_sum(&pids);
     let cpu_after_quiet = cpu_sum(&pids);
     let database = match (trips_before_quiet, store_round_trips(addrs).await) {
-        (Some(a), Some(b)) => Some(Database {
+        // none at all: the store has no database server (SQLite)
+        (Some(a), Some(b)) if b > 0 || a > 0 => Some(Database {
             round_trips_per_request: (b - a) as f64 / quiet.requests.max(1) as f64,
             cpu_per_request_s: match (database_before_quiet, database_cpu_seconds()) {
                 (Some(a), Some(b)) => Some((b - a) / quiet.requests.max(1) as f64),

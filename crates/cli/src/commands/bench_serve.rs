@@ -334,13 +334,16 @@ fn print_report(
         println!(
             "consor serve on 127.0.0.1 ({cores} cores), {} good clients, {}-object scenes, \
              home requests: POST {} with the home's bearer token, {} homes × {} receptacles \
-             (store {:.1} MiB on disk):\n",
+             ({}):\n",
             config.clients,
             r.objects_per_scene,
             r.good_route,
             r.homes,
             r.receptacles_per_home,
-            store.map_or(f64::NAN, |(filled, _)| mib(filled))
+            store.map_or("store in PostgreSQL".to_string(), |(filled, _)| format!(
+                "store {:.1} MiB on disk",
+                mib(filled)
+            ))
         );
     }
     println!("{}", phase_line("quiet", &r.quiet));
