@@ -37,6 +37,8 @@ mod schema;
 mod sqlite;
 #[cfg(feature = "postgres")]
 pub mod testing;
+#[cfg(feature = "postgres")]
+mod tls;
 mod transfer;
 mod types;
 

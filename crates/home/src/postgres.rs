@@ -12,6 +12,7 @@
 
 use crate::location::PostgresUrl;
 use crate::sqlite::{Floor, HomeRow, HomeState, MemoryRow, ReceptacleRow, SqliteStore};
+use crate::tls::Tls;
 use crate::types::{HomeSummary, Limits, ReceptacleMemory, Recorded};
 use crate::{HomeError, HomeName, SCHEMA_VERSION};
 use consor_scene::memory::{name_key, Remembered, Source};
@@ -193,8 +194,9 @@ pub(crate) fn check(url: &PostgresUrl) -> Result<(), HomeError> {
     config(url).map(|_| ())
 }
 
-fn config(url: &PostgresUrl) -> Result<Config, HomeError> {
-    let mut config = Config::from_str(url.secret()).map_err(|e| {
+fn config(url: &PostgresUrl) -> Result<(Config, Tls), HomeError> {
+    let (rest, tls) = crate::tls::split(url.secret(), &url.redacted())?;
+    let mut config = Config::from_str(&rest).map_err(|e| {
         HomeError::Location(format!(
             "the home store {url} is not a PostgreSQL URL this build reads: {e}"
         ))
@@ -211,7 +213,8 @@ fn config(url: &PostgresUrl) -> Result<Config, HomeError> {
     if config.get_application_name().is_none() {
         config.application_name("consor");
     }
-    Ok(config)
+    config.ssl_mode(tls.mode);
+    Ok((config, tls))
 }
 
 /// One pooled connection: the client, its prepared statements, and the in-memory
@@ -225,6 +228,7 @@ struct Conn {
 /// The PostgreSQL store.
 pub(crate) struct PgStore {
     config: Config,
+    tls: Tls,
     shown: String,
     limits: Limits,
     idle: Mutex<(Vec<Conn>, usize)>,
@@ -267,8 +271,10 @@ impl PgStore {
     /// Connects to `url` (refused at once when the server cannot be reached) and
     /// brings its layout up to this build's.
     pub(crate) fn open(url: &PostgresUrl) -> Result<PgStore, HomeError> {
+        let (config, tls) = config(url)?;
         let store = PgStore {
-            config: config(url)?,
+            config,
+            tls,
             shown: url.redacted(),
             limits: Limits::default(),
             idle: Mutex::new((Vec::new(), 0)),
@@ -338,13 +344,14 @@ impl PgStore {
 
     fn connect(&self) -> Result<Conn, HomeError> {
         self.round_trips.fetch_add(1, Ordering::Relaxed);
-        let client = self
-            .config
-            .connect(NoTls)
-            .map_err(|e| match self.error(&e) {
-                HomeError::Postgres { store, reason } => HomeError::Unavailable { store, reason },
-                other => other,
-            })?;
+        let client = match &self.tls.connector {
+            Some(tls) => self.config.connect(tls.clone()),
+            None => self.config.connect(NoTls),
+        }
+        .map_err(|e| match self.error(&e) {
+            HomeError::Postgres { store, reason } => HomeError::Unavailable { store, reason },
+            other => other,
+        })?;
         let mut scratch = SqliteStore::in_memory()?;
         scratch.set_limits(self.limits);
         Ok(Conn {

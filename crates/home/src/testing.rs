@@ -29,6 +29,7 @@ pub struct TestPostgres {
     port: u16,
     ids: Option<(u32, u32)>,
     durable: bool,
+    tls: bool,
     running: Mutex<Option<(Child, ChildStdin)>>,
     databases: AtomicUsize,
 }
@@ -109,6 +110,17 @@ impl TestPostgres {
     /// A new server; `durable`: with PostgreSQL's default `fsync` and full page
     /// writes, as a server in use would run (for measurements).
     pub fn start_with(durable: bool) -> Result<TestPostgres, String> {
+        TestPostgres::launch(durable, false)
+    }
+
+    /// A new server that takes TCP connections over TLS only (`hostssl`), its
+    /// certificate (for `127.0.0.1` and `localhost`) signed by a CA of its own,
+    /// [`TestPostgres::ca_file`]; made with the `openssl` command.
+    pub fn start_tls() -> Result<TestPostgres, String> {
+        TestPostgres::launch(false, true)
+    }
+
+    fn launch(durable: bool, tls: bool) -> Result<TestPostgres, String> {
         let bin = binaries().ok_or(
             "no PostgreSQL binaries (install Debian's postgresql package, or set CONSOR_PG_BIN)",
         )?;
@@ -133,12 +145,16 @@ impl TestPostgres {
             port: free_port().map_err(|e| e.to_string())?,
             ids,
             durable,
+            tls,
             running: Mutex::new(None),
             databases: AtomicUsize::new(0),
         };
-        server.initdb().inspect_err(|_| {
-            let _ = std::fs::remove_dir_all(&server.dir);
-        })?;
+        server
+            .initdb()
+            .and_then(|_| if tls { server.certificates() } else { Ok(()) })
+            .inspect_err(|_| {
+                let _ = std::fs::remove_dir_all(&server.dir);
+            })?;
         server.resume()?;
         Ok(server)
     }
@@ -182,6 +198,91 @@ impl TestPostgres {
         Ok(())
     }
 
+    /// The CA that signed the server's certificate (PEM), with [`TestPostgres::start_tls`].
+    pub fn ca_file(&self) -> PathBuf {
+        self.dir.join("ca.pem")
+    }
+
+    /// A CA, the server's key and certificate signed by it, and TCP over TLS only.
+    fn certificates(&self) -> Result<(), String> {
+        let d = |name: &str| self.dir.join(name).display().to_string();
+        std::fs::write(d("ext"), "subjectAltName=DNS:localhost,IP:127.0.0.1\n")
+            .map_err(|e| e.to_string())?;
+        let steps: [&[&str]; 3] = [
+            &[
+                "req",
+                "-x509",
+                "-newkey",
+                "rsa:2048",
+                "-nodes",
+                "-days",
+                "2",
+                "-subj",
+                "/CN=consor test CA",
+                "-keyout",
+                &d("ca.key"),
+                "-out",
+                &d("ca.pem"),
+            ],
+            &[
+                "req",
+                "-newkey",
+                "rsa:2048",
+                "-nodes",
+                "-subj",
+                "/CN=localhost",
+                "-keyout",
+                &d("server.key"),
+                "-out",
+                &d("server.csr"),
+            ],
+            &[
+                "x509",
+                "-req",
+                "-in",
+                &d("server.csr"),
+                "-CA",
+                &d("ca.pem"),
+                "-CAkey",
+                &d("ca.key"),
+                "-CAcreateserial",
+                "-days",
+                "2",
+                "-extfile",
+                &d("ext"),
+                "-out",
+                &d("server.pem"),
+            ],
+        ];
+        for args in steps {
+            let out = Command::new("openssl")
+                .args(args)
+                .stdin(Stdio::null())
+                .output()
+                .map_err(|e| format!("openssl: {e}"))?;
+            if !out.status.success() {
+                return Err(format!(
+                    "openssl failed: {}",
+                    String::from_utf8_lossy(&out.stderr)
+                ));
+            }
+        }
+        // PostgreSQL takes a key only its own user can read
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(d("server.key"), std::fs::Permissions::from_mode(0o600))
+            .map_err(|e| e.to_string())?;
+        if let Some((uid, gid)) = self.ids {
+            for f in ["server.key", "server.pem"] {
+                std::os::unix::fs::chown(d(f), Some(uid), Some(gid)).map_err(|e| e.to_string())?;
+            }
+        }
+        std::fs::write(
+            self.dir.join("data/pg_hba.conf"),
+            "local all all trust\nhostssl all all 127.0.0.1/32 scram-sha-256\n",
+        )
+        .map_err(|e| e.to_string())
+    }
+
     /// Starts the server again (after [`TestPostgres::stop`]), on the same port and
     /// data; returns when it takes connections.
     pub fn resume(&self) -> Result<(), String> {
@@ -216,6 +317,18 @@ impl TestPostgres {
             } else {
                 &["-c", "fsync=off", "-c", "full_page_writes=off"][..]
             })
+            .args(if self.tls {
+                vec![
+                    "-c".to_string(),
+                    "ssl=on".to_string(),
+                    "-c".to_string(),
+                    format!("ssl_cert_file={}", self.dir.join("server.pem").display()),
+                    "-c".to_string(),
+                    format!("ssl_key_file={}", self.dir.join("server.key").display()),
+                ]
+            } else {
+                Vec::new()
+            })
             .stdin(Stdio::piped())
             .stdout(Stdio::null())
             .stderr(std::fs::File::create(self.dir.join("log")).map_err(|e| e.to_string())?)
@@ -224,7 +337,7 @@ impl TestPostgres {
         let stdin = child.stdin.take().ok_or("no pipe to the postgres shell")?;
         let deadline = Instant::now() + Duration::from_secs(30);
         loop {
-            if postgres::Client::connect(&self.url("postgres"), postgres::NoTls).is_ok() {
+            if postgres::Client::connect(&self.socket_url("postgres"), postgres::NoTls).is_ok() {
                 break;
             }
             if let Ok(Some(status)) = child.try_wait() {
@@ -278,7 +391,7 @@ impl TestPostgres {
     pub fn fresh_database(&self) -> Result<String, String> {
         let n = self.databases.fetch_add(1, Ordering::Relaxed);
         let name = format!("t{}_{n}", std::process::id());
-        let mut client = postgres::Client::connect(&self.url("postgres"), postgres::NoTls)
+        let mut client = postgres::Client::connect(&self.socket_url("postgres"), postgres::NoTls)
             .map_err(|e| e.to_string())?;
         client
             .batch_execute(&format!("CREATE DATABASE {name}"))

@@ -528,3 +528,58 @@ fn same_answers(url: &str, mut seed: u64) {
         String::from_utf8(two).unwrap()
     );
 }
+
+#[test]
+fn tls_through_rustls_require_verify_ca_and_verify_full() {
+    let server = match TestPostgres::start_tls() {
+        Ok(s) => s,
+        Err(why) if std::env::var_os("CI").is_none() => {
+            eprintln!("skipping: no PostgreSQL with TLS: {why}");
+            return;
+        }
+        Err(why) => panic!("CI is set and PostgreSQL with TLS did not start: {why}"),
+    };
+    let url = server.fresh_database().unwrap();
+    let ca = server.ca_file().display().to_string();
+    // The server takes TCP over TLS only: without it, no connection.
+    let plain =
+        HomeStore::open_location(&StoreLocation::parse(&format!("{url}?sslmode=disable")).unwrap());
+    assert!(
+        matches!(plain, Err(HomeError::Unavailable { .. })),
+        "{plain:?}"
+    );
+    let h = home("flat");
+    for (i, query) in [
+        String::new(),
+        "?sslmode=require".to_string(),
+        format!("?sslmode=verify-ca&sslrootcert={ca}"),
+        format!("?sslmode=verify-full&sslrootcert={ca}"),
+    ]
+    .iter()
+    .enumerate()
+    {
+        let store = open(&format!("{url}{query}"));
+        let object = format!("mug {i}");
+        store
+            .record_corrections(&h, &[(object.clone(), "rack".into())], i as i64)
+            .unwrap();
+        assert!(
+            store
+                .remembered(&h)
+                .unwrap()
+                .iter()
+                .any(|r| r.object == object),
+            "{query}"
+        );
+    }
+    // verify-full against roots that did not sign it (the Mozilla roots): refused,
+    // naming the certificate, never the password.
+    let e = HomeStore::open_location(
+        &StoreLocation::parse(&format!("{url}?sslmode=verify-full")).unwrap(),
+    )
+    .unwrap_err();
+    let shown = format!("{e} {e:?}");
+    assert!(matches!(e, HomeError::Unavailable { .. }), "{shown}");
+    assert!(shown.to_lowercase().contains("certificate"), "{shown}");
+    assert!(!shown.contains(PASSWORD), "{shown}");
+}
