@@ -298,3 +298,17 @@ def test_other_home_faults_are_consor_errors(tmp_path):
         consor.Placer().arrange(DAY_1, home=HOME, store=folder)
     with pytest.raises(consor.ConsorError, match="empty"):
         consor.Placer().home(HOME, store="")
+
+
+def test_a_store_url_of_another_scheme_or_unreachable_is_refused(tmp_path, monkeypatch):
+    # store= takes a PostgreSQL URL as well as a path; no file is ever made of a URL,
+    # and its password is never shown (crates/cli/tests/servers.rs runs real servers).
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(consor.ConsorError, match="scheme") as caught:
+        consor.Placer().home(HOME, store="mysql://root:SECRET-9@db/homes")
+    assert "SECRET-9" not in str(caught.value)
+    with pytest.raises(consor.ConsorError, match="unavailable") as caught:
+        consor.Placer().home(HOME, store="postgres://consor:SECRET-9@127.0.0.1:1/homes")
+    assert "SECRET-9" not in str(caught.value)
+    assert "***" in str(caught.value)
+    assert list(tmp_path.iterdir()) == []

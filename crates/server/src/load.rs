@@ -1014,21 +1014,7 @@ pub async fn run_on(
     config: &LoadConfig,
     done: Arc<AtomicUsize>,
 ) -> Result<LoadReport, LoadError> {
-    let Some(&addr) = addrs.first() else {
-        return Err(LoadError::NoServers);
-    };
-    for &addr in addrs {
-        if !addr.ip().is_loopback() {
-            return Err(LoadError::NotLoopback(addr));
-        }
-        let mut probe = Connection::open(addr)
-            .await
-            .map_err(|reason| LoadError::Unreachable { addr, reason })?;
-        probe
-            .send("GET", "/v1/health", "")
-            .await
-            .map_err(|reason| LoadError::Unreachable { addr, reason })?;
-    }
+    let addr = probe(addrs).await?;
     let pids = pids.to_vec();
     if config.homes == 0 {
         if let Some(k) = config.hostile.iter().find(|k| k.is_home()) {
@@ -1080,34 +1066,14 @@ pub async fn run_on(
     }
     let after_quiet = rss_sum(&pids);
     let cpu_after_quiet = cpu_sum(&pids);
-    let database = match (trips_before_quiet, store_round_trips(addrs).await) {
-        // none at all: the store has no database server (SQLite)
-        (Some(a), Some(b)) if b > 0 || a > 0 => Some(Database {
-            round_trips_per_request: (b - a) as f64 / quiet.requests.max(1) as f64,
-            cpu_per_request_s: match (database_before_quiet, database_cpu_seconds()) {
-                (Some(a), Some(b)) => Some((b - a) / quiet.requests.max(1) as f64),
-                _ => None,
-            },
-        }),
-        _ => None,
-    };
+    let database = database_per_request(
+        (trips_before_quiet, store_round_trips(addrs).await),
+        (database_before_quiet, database_cpu_seconds()),
+        quiet.requests,
+    );
     let (under_attack, hostiles) = if !config.hostile.is_empty() {
-        let stop = Arc::new(AtomicBool::new(false));
-        let tasks: Vec<_> = config
-            .hostile
-            .iter()
-            .enumerate()
-            .map(|(i, &k)| hostile(addrs[i % addrs.len()], k, stop.clone(), config.homes))
-            .collect();
-        let good = phase(addrs, good.clone(), config, first, done).await;
-        stop.store(true, Ordering::Relaxed);
-        let mut reports = Vec::new();
-        for t in tasks {
-            if let Ok(r) = t.await {
-                reports.push(r);
-            }
-        }
-        (Some(good), reports)
+        let (phase, reports) = attacked(addrs, good.clone(), config, first, done).await;
+        (Some(phase), reports)
     } else {
         (None, Vec::new())
     };
@@ -1131,13 +1097,7 @@ pub async fn run_on(
         }
         _ => None,
     };
-    let mut healthy_after = true;
-    for &addr in addrs {
-        healthy_after &= match Connection::open(addr).await {
-            Ok(mut c) => matches!(c.send("GET", "/v1/health", "").await, Ok((200, _))),
-            Err(_) => false,
-        };
-    }
+    let healthy_after = all_healthy(addrs).await;
     sampling.store(false, Ordering::Relaxed);
     let memory = (!pids.is_empty()).then(|| Memory {
         after_warm_up_mib: after_warm_up.unwrap_or(f64::NAN),
@@ -1167,6 +1127,88 @@ pub async fn run_on(
         recalled_per_request,
         database,
         servers: addrs.len(),
+    })
+}
+
+/// The good clients' phase beside one hostile client of each kind, the kinds spread
+/// over `addrs`; the phase and what each hostile client got.
+async fn attacked(
+    addrs: &[SocketAddr],
+    good: Arc<Good>,
+    config: &LoadConfig,
+    first: usize,
+    done: Arc<AtomicUsize>,
+) -> (Phase, Vec<Hostile>) {
+    let stop = Arc::new(AtomicBool::new(false));
+    let tasks: Vec<_> = config
+        .hostile
+        .iter()
+        .enumerate()
+        .map(|(i, &k)| hostile(addrs[i % addrs.len()], k, stop.clone(), config.homes))
+        .collect();
+    let good = phase(addrs, good, config, first, done).await;
+    stop.store(true, Ordering::Relaxed);
+    let mut reports = Vec::new();
+    for t in tasks {
+        if let Ok(r) = t.await {
+            reports.push(r);
+        }
+    }
+    (good, reports)
+}
+
+/// The first of `addrs` once each is on loopback and answers `/v1/health`.
+async fn probe(addrs: &[SocketAddr]) -> Result<SocketAddr, LoadError> {
+    for &addr in addrs {
+        if !addr.ip().is_loopback() {
+            return Err(LoadError::NotLoopback(addr));
+        }
+        let mut probe = Connection::open(addr)
+            .await
+            .map_err(|reason| LoadError::Unreachable { addr, reason })?;
+        probe
+            .send("GET", "/v1/health", "")
+            .await
+            .map_err(|reason| LoadError::Unreachable { addr, reason })?;
+    }
+    addrs.first().copied().ok_or(LoadError::NoServers)
+}
+
+/// Whether every one of `addrs` answers `/v1/health` with 200.
+async fn all_healthy(addrs: &[SocketAddr]) -> bool {
+    for &addr in addrs {
+        let healthy = match Connection::open(addr).await {
+            Ok(mut c) => matches!(c.send("GET", "/v1/health", "").await, Ok((200, _))),
+            Err(_) => false,
+        };
+        if !healthy {
+            return false;
+        }
+    }
+    true
+}
+
+/// The database's round trips and CPU per request over a phase of `requests`, from
+/// their values before and after; `None` without a database server (no round trip
+/// at all: SQLite).
+fn database_per_request(
+    trips: (Option<u64>, Option<u64>),
+    cpu: (Option<f64>, Option<f64>),
+    requests: usize,
+) -> Option<Database> {
+    let (Some(a), Some(b)) = trips else {
+        return None;
+    };
+    if a == 0 && b == 0 {
+        return None;
+    }
+    let n = requests.max(1) as f64;
+    Some(Database {
+        round_trips_per_request: b.saturating_sub(a) as f64 / n,
+        cpu_per_request_s: match cpu {
+            (Some(a), Some(b)) => Some((b - a) / n),
+            _ => None,
+        },
     })
 }
 

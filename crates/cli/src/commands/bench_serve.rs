@@ -291,6 +291,46 @@ fn measure(
     Ok(())
 }
 
+/// The hostile clients' lines of the report.
+fn print_hostile(r: &LoadReport) {
+    if !r.hostile.is_empty() {
+        println!("\n  hostile clients (each must get a 4xx or be cut):");
+        let width = r
+            .hostile
+            .iter()
+            .map(|h| h.kind.chars().count())
+            .max()
+            .unwrap_or(0)
+            .max(28);
+        for h in &r.hostile {
+            let answered: Vec<String> = h
+                .answered
+                .iter()
+                .map(|(s, n)| format!("{n}× {s}"))
+                .collect();
+            println!(
+                "    {:<width$} {:>4} attempts: {}{} cut — {}",
+                h.kind,
+                h.attempts,
+                if answered.is_empty() {
+                    String::new()
+                } else {
+                    format!("{}, ", answered.join(", "))
+                },
+                h.cut,
+                match h.expected {
+                    _ if !h.refused_every_time() => "SOME ANSWERED NOT 4xx".to_string(),
+                    Some(e) if h.got_expected_every_time() => {
+                        format!("refused every time, each with the {e} expected")
+                    }
+                    Some(e) => format!("refused every time, but NOT ALWAYS the {e} expected"),
+                    None => "refused every time".to_string(),
+                }
+            );
+        }
+    }
+}
+
 fn phase_line(name: &str, p: &Phase) -> String {
     format!(
         "  {name:<22} {:>6} requests, {:>3} errors, {:>7.0} req/s, p50 {:>6.2} ms, p99 {:>6.2} ms, max {:>7.2} ms{}",
@@ -388,42 +428,7 @@ fn print_report(
             None => println!("  recall: NOT read (a sampled answer was not a 200 with `home.recalled`)"),
         }
     }
-    if !r.hostile.is_empty() {
-        println!("\n  hostile clients (each must get a 4xx or be cut):");
-        let width = r
-            .hostile
-            .iter()
-            .map(|h| h.kind.chars().count())
-            .max()
-            .unwrap_or(0)
-            .max(28);
-        for h in &r.hostile {
-            let answered: Vec<String> = h
-                .answered
-                .iter()
-                .map(|(s, n)| format!("{n}× {s}"))
-                .collect();
-            println!(
-                "    {:<width$} {:>4} attempts: {}{} cut — {}",
-                h.kind,
-                h.attempts,
-                if answered.is_empty() {
-                    String::new()
-                } else {
-                    format!("{}, ", answered.join(", "))
-                },
-                h.cut,
-                match h.expected {
-                    _ if !h.refused_every_time() => "SOME ANSWERED NOT 4xx".to_string(),
-                    Some(e) if h.got_expected_every_time() => {
-                        format!("refused every time, each with the {e} expected")
-                    }
-                    Some(e) => format!("refused every time, but NOT ALWAYS the {e} expected"),
-                    None => "refused every time".to_string(),
-                }
-            );
-        }
-    }
+    print_hostile(r);
     if let Some(d) = &r.database {
         println!(
             "\n  PostgreSQL: {:.2} round trips per good request (quiet, all servers){}",

@@ -236,7 +236,8 @@ class Placer:
         then today's view and the placements are remembered, as ``consor arrange --home``
         does: the answer gains ``home`` (``name``, ``recalled``, ``overridden``,
         ``evicted``) and each placement that rests on a memory its ``remembered``.
-        ``store`` is the path of the home store (SQLite; default
+        ``store`` is the path of the home store (SQLite), or a PostgreSQL URL
+        (``postgres://…``, shared by several servers; default
         ``$CONSOR_DATA/homes.sqlite``, else ``consor/homes.sqlite`` in the XDG data
         folder), opened once by this Placer and kept.
 
