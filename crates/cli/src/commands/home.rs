@@ -104,20 +104,18 @@ pub fn home_name(name: &str) -> Result<HomeName, Failure> {
     HomeName::new(name).map_err(bad_input)
 }
 
-/// The store `store` names, or the default one. A server that cannot be reached, a
-/// bad URL or a store of a newer consor is the input's fault (exit 2).
+/// The store `store` names, or the default one. A server that cannot be reached or a
+/// bad URL is the input's fault (exit 2).
 pub fn open_store(store: &StoreArg) -> Result<HomeStore, Failure> {
     HomeStore::open_or_default(store.location()?.as_ref()).map_err(store_failure)
 }
 
-/// A store's error at opening: exit 2 where the store named cannot be used as named.
+/// A store's error at opening: exit 2 for a value that names no store and for a
+/// PostgreSQL server that cannot be reached; exit 1 otherwise (a SQLite file that
+/// cannot be opened, as before).
 pub fn store_failure(e: HomeError) -> Failure {
     match e {
-        HomeError::Unavailable { .. }
-        | HomeError::Location(_)
-        | HomeError::NewerSchema { .. }
-        | HomeError::Open { .. }
-        | HomeError::Folder { .. } => bad_input(e),
+        HomeError::Unavailable { .. } | HomeError::Location(_) => bad_input(e),
         e => Failure::Other(e.into()),
     }
 }
