@@ -154,8 +154,10 @@ const LOAD: &str = load!("", "", "");
 const LOAD_PART: &str = load!(
     r#",
     (SELECT count(*) FROM receptacles WHERE home_id = h.id),
-    (SELECT max(id) FROM memories WHERE home_id = h.id
-        AND NOT (receptacle_key = ANY ($2) OR object_key = ANY ($3))),
+    -- backwards along the primary key: most often its first row
+    (SELECT id FROM memories WHERE home_id = h.id
+        AND NOT (receptacle_key = ANY ($2) OR object_key = ANY ($3))
+        ORDER BY id DESC LIMIT 1),
     (SELECT max(seq) FROM receptacles WHERE home_id = h.id
         AND NOT (key = ANY ($2) OR key IN (SELECT receptacle_key FROM memories
             WHERE home_id = h.id AND object_key = ANY ($3))))"#,
@@ -742,7 +744,10 @@ impl PgStore {
         receptacle: bool,
     ) -> Result<usize, HomeError> {
         self.with_conn(|s, c| {
-            s.round_trips.fetch_add(5, Ordering::Relaxed);
+            // BEGIN, three or four statements (a prepare and an execute each), COMMIT
+            let statements = if receptacle { 4 } else { 3 };
+            s.round_trips
+                .fetch_add(2 + 2 * statements, Ordering::Relaxed);
             let run = |client: &mut Client| -> Result<i64, postgres::Error> {
                 let mut tx = client.transaction()?;
                 let Some(id) = tx
@@ -812,22 +817,30 @@ impl PgStore {
             m.id = i as i64 + 1;
         }
         self.with_conn(|s, c| {
-            s.round_trips.fetch_add(1, Ordering::Relaxed);
-            c.client
-                .execute("DELETE FROM homes WHERE name = $1", &[&home.as_str()])
-                .map_err(|e| s.error(&e))?;
-            let empty = Loaded {
-                id: None,
-                version: 0,
-                state: HomeState::default(),
-            };
-            if !s.commit(c, home, &empty, &fresh)? {
-                return Err(HomeError::Postgres {
-                    store: s.shown.clone(),
-                    reason: format!("home {home} was written by another server while imported"),
-                });
+            // BEGIN, a prepare and an execute, then the write and COMMIT: one transaction
+            s.round_trips.fetch_add(4, Ordering::Relaxed);
+            c.client.batch_execute("BEGIN").map_err(|e| s.error(&e))?;
+            let replaced = (|| {
+                c.client
+                    .execute("DELETE FROM homes WHERE name = $1", &[&home.as_str()])
+                    .map_err(|e| s.error(&e))?;
+                let empty = Loaded {
+                    id: None,
+                    version: 0,
+                    state: HomeState::default(),
+                };
+                if !s.commit(c, home, &empty, &fresh)? {
+                    return Err(HomeError::Postgres {
+                        store: s.shown.clone(),
+                        reason: format!("home {home} was written by another server while imported"),
+                    });
+                }
+                c.client.batch_execute("COMMIT").map_err(|e| s.error(&e))
+            })();
+            if replaced.is_err() {
+                let _ = c.client.batch_execute("ROLLBACK");
             }
-            Ok(())
+            replaced
         })
     }
 }
