@@ -18,7 +18,7 @@ pub enum StoreLocation {
 /// A PostgreSQL URL as given. Shown (`Display`, `Debug`) without its password.
 #[derive(Clone, PartialEq, Eq)]
 pub struct PostgresUrl {
-    url: String,
+    pub(crate) url: String,
 }
 
 impl PostgresUrl {

@@ -215,6 +215,15 @@ fn config(url: &PostgresUrl) -> Result<(Config, Tls), HomeError> {
     if config.get_application_name().is_none() {
         config.application_name("consor");
     }
+    // A server that vanishes inside a transaction (forget, import) would hold its
+    // home's row until TCP keepalive noticed, hours later: PostgreSQL ends such a
+    // session after 10 s instead. And no statement waits for ever.
+    if config.get_options().is_none() {
+        config.options(
+            "-c idle_in_transaction_session_timeout=10000 -c lock_timeout=10000 \
+             -c statement_timeout=60000",
+        );
+    }
     config.ssl_mode(tls.mode);
     Ok((config, tls))
 }
@@ -1070,4 +1079,40 @@ pub(crate) fn summary_of(
         limits,
         bytes: usize::try_from(h.bytes).unwrap_or(usize::MAX),
     }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testing::TestPostgres;
+
+    #[test]
+    fn the_stores_sessions_end_when_left_idle_in_a_transaction() {
+        let Some(server) = TestPostgres::shared() else {
+            return;
+        };
+        let url = crate::StoreLocation::parse(&server.fresh_database().unwrap()).unwrap();
+        let crate::StoreLocation::Postgres(url) = url else {
+            panic!("a PostgreSQL URL");
+        };
+        let store = PgStore::open(&url).unwrap();
+        let mut c = store.connect().unwrap();
+        for (setting, value) in [
+            ("idle_in_transaction_session_timeout", "10s"),
+            ("lock_timeout", "10s"),
+            ("statement_timeout", "1min"),
+            ("application_name", "consor"),
+        ] {
+            let row = c.client.query_one(&format!("SHOW {setting}"), &[]).unwrap();
+            assert_eq!(row.get::<_, String>(0), value, "{setting}");
+        }
+        // A URL's own options are kept as they are.
+        let own = PostgresUrl {
+            url: format!("{}?options=-c%20lock_timeout%3D2000", url.secret()),
+        };
+        let store = PgStore::open(&own).unwrap();
+        let mut c = store.connect().unwrap();
+        let row = c.client.query_one("SHOW lock_timeout", &[]).unwrap();
+        assert_eq!(row.get::<_, String>(0), "2s");
+    }
 }
