@@ -19,12 +19,18 @@
 //! Guarantees:
 //! - One write is one transaction, checked in full first: all of it is kept or none.
 //! - A committed write survives the process being killed and the machine losing
-//!   power (WAL journal, `synchronous = FULL`).
+//!   power (SQLite: WAL journal, `synchronous = FULL`; PostgreSQL: its commit, as
+//!   durable as the server is set to be).
+//! - Writers to one home, in any number of processes or servers, are serialised: a
+//!   PostgreSQL write commits only if the home is still as it read it (its row
+//!   locked), else it is read and run again; limits hold across servers.
 //! - Each home is bounded by [`Limits`]; the oldest memories go first, in the write
 //!   that passes a limit, and are counted ([`Recorded::evicted`], [`HomeSummary::evicted`]).
 //! - Every query is scoped to one home: one home's memories are never another's.
-//! - The layout is versioned (`PRAGMA user_version`); a store from a newer consor is
-//!   refused and left untouched.
+//! - The layout is versioned (`PRAGMA user_version`, PostgreSQL's `consor_schema`);
+//!   a store from a newer consor is refused and left untouched.
+//! - A PostgreSQL server that cannot be reached is [`HomeError::Unavailable`]; the
+//!   store connects again on the next call. A password is never shown.
 //! - No clock inside: every write is given its time, in Unix seconds.
 
 mod error;
