@@ -1516,3 +1516,53 @@ fn a_home_remembers_an_emptied_shelf_a_correction_and_forgets_on_request() {
     );
     assert!(e.contains("my kitchen"), "{e}");
 }
+
+#[test]
+fn bench_serve_names_its_store_as_every_command_does() {
+    // Several servers need one shared store: a PostgreSQL URL, never a SQLite file.
+    let e = bad_input(
+        &["bench", "--serve", "--homes", "5", "--servers", "2"],
+        None,
+    );
+    assert!(e.contains("needs a PostgreSQL --store"), "{e}");
+    let e = bad_input(
+        &[
+            "bench",
+            "--serve",
+            "--homes",
+            "5",
+            "--store",
+            "mysql://u:SECRET-3@h/d",
+        ],
+        None,
+    );
+    assert!(e.contains("scheme") && !e.contains("SECRET-3"), "{e}");
+    let e = bad_input(
+        &[
+            "bench",
+            "--serve",
+            "--homes",
+            "5",
+            "--store",
+            "homes.sqlite",
+        ],
+        None,
+    );
+    assert!(e.contains("takes a PostgreSQL URL"), "{e}");
+    // --store needs --homes (clap says so, exit 2)
+    bad_input(
+        &["bench", "--serve", "--store", "postgres://u@127.0.0.1:1/d"],
+        None,
+    );
+    let dead = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let url = format!("postgres://u:SECRET-3@127.0.0.1:{dead}/d");
+    let e = bad_input(&["bench", "--serve", "--homes", "5", "--store", &url], None);
+    assert!(
+        e.contains("unavailable") && e.contains("***") && !e.contains("SECRET-3"),
+        "{e}"
+    );
+}
