@@ -312,3 +312,34 @@ def test_a_store_url_of_another_scheme_or_unreachable_is_refused(tmp_path, monke
     assert "SECRET-9" not in str(caught.value)
     assert "***" in str(caught.value)
     assert list(tmp_path.iterdir()) == []
+
+
+def postgres_url():
+    """The throwaway PostgreSQL database scripts/test-python starts; a skip without one
+    outside CI (a failure under CI)."""
+    url = os.environ.get("CONSOR_TEST_POSTGRES_URL")
+    if not url:
+        if os.environ.get("CI"):
+            pytest.fail("CI is set and CONSOR_TEST_POSTGRES_URL is not: no PostgreSQL")
+        pytest.skip("no CONSOR_TEST_POSTGRES_URL (scripts/test-python starts PostgreSQL)")
+    return url
+
+
+def test_a_postgresql_store_is_one_with_the_clis(placer):
+    url = postgres_url()
+    home = "python-on-postgres"
+    placer.arrange(DAY_1, home=home, store=url)
+    placer.correct(home, {"oat milk": "fridge shelf"}, store=url)
+    view = placer.home(home, store=url)
+    fridge = {o["object"]: o for o in receptacle(view, "fridge shelf")["objects"]}
+    assert fridge["oat milk"]["source"] == "corrected"
+    # the CLI, another process, reads the same home from the same database
+    shown = json.loads(cli("home", "show", home, "--json", "--store", url))
+    assert shown == view
+    # and what the CLI corrects, Python's next arrangement rests on
+    cli("home", "correct", home, "oat milk", "door shelf", "--store", url)
+    later = emptied(DAY_1, "door shelf", ["oat milk"])
+    (oat,) = placer.arrange(later, home=home, store=url)["placements"]
+    assert oat["container"] == "door shelf"
+    assert "SECRET" not in json.dumps(view)
+    placer.forget(home, store=url)
