@@ -432,6 +432,7 @@ const PLACEHOLDER: i64 = 2;
 
 impl SqliteStore {
     /// Sets the limits each home is kept within.
+    #[cfg_attr(not(feature = "postgres"), allow(dead_code))]
     pub(crate) fn set_limits(&mut self, limits: Limits) {
         self.limits = limits;
     }
@@ -442,6 +443,7 @@ impl SqliteStore {
     /// receptacle `seq` of the rest; a placeholder of another home holds them, so
     /// that rows and receptacles made by a write take the ids they would take in the
     /// whole home (SQLite gives the highest id in use, plus one).
+    #[cfg_attr(not(feature = "postgres"), allow(dead_code))]
     pub(crate) fn load(
         &self,
         name: &HomeName,
