@@ -45,10 +45,19 @@ async fn arrange_answers_placements_with_reasons() {
         .unwrap();
     assert_eq!(coffee["container"], "pantry");
     assert_eq!(coffee["because"][0], "Folgers instant coffee");
-    assert_eq!(
-        coffee["principle"],
-        "things that say \u{201c}coffee\u{201d}"
-    );
+    // Each reason is its receptacle's rule, or says which rule it is not.
+    for p in placements {
+        let rule = v["rules"][p["container"].as_str().unwrap()].as_str().unwrap();
+        let principle = p["principle"].as_str().unwrap();
+        assert!(
+            principle == format!("the container's rule: {rule}")
+                || principle.ends_with(&format!(
+                    "the container's rule is {rule}, which the name does not tell"
+                )),
+            "{principle} against the rule {rule}"
+        );
+    }
+    assert_eq!(coffee["principle"], "the container's rule: pantry food");
     // A rule per receptacle that holds something, in the scene's order.
     let rules: Vec<&String> = v["rules"].as_object().unwrap().keys().collect();
     assert_eq!(rules, ["pantry", "top drawer"]);
