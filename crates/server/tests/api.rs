@@ -47,7 +47,9 @@ async fn arrange_answers_placements_with_reasons() {
     assert_eq!(coffee["because"][0], "Folgers instant coffee");
     // Each reason is its receptacle's rule, or says which rule it is not.
     for p in placements {
-        let rule = v["rules"][p["container"].as_str().unwrap()].as_str().unwrap();
+        let rule = v["rules"][p["container"].as_str().unwrap()]
+            .as_str()
+            .unwrap();
         let principle = p["principle"].as_str().unwrap();
         assert!(
             principle == format!("the container's rule: {rule}")

@@ -1,0 +1,5 @@
+//! The experiments' tests, one binary.
+
+mod distractors;
+mod report;
+mod rule_agreement;
