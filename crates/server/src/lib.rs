@@ -13,13 +13,11 @@
 //!   only while the server listens on a loopback address (403 bound elsewhere);
 //! - [`metrics`]: `/metrics` in the Prometheus text format;
 //! - [`serve`]: the accept loop (header timeout, graceful shutdown on SIGINT/SIGTERM);
-//! - [`load`]: the load benchmark's clients, good and hostile.
 //!
 //! Every request is answered by `consor_service`, the library the CLI calls too.
 
 pub mod api;
 pub mod homes;
-pub mod load;
 pub mod metrics;
 pub mod openapi;
 mod page;

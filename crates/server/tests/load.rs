@@ -5,11 +5,11 @@ mod common;
 
 use common::start;
 use consor_home::HomeStore;
-use consor_server::homes::{HomesConfig, Tokens};
-use consor_server::load::{
+use consor_load::{
     fill_homes, home_name, home_receptacles, home_scenes, home_token, home_view, run, scenes,
     token_file, HostileKind, LoadConfig, FILL_AT, RECEPTACLES_PER_HOME,
 };
+use consor_server::homes::{HomesConfig, Tokens};
 use consor_server::ServerConfig;
 use std::sync::atomic::AtomicUsize;
 use std::sync::Arc;

@@ -4,9 +4,9 @@
 use crate::Failure;
 use consor_dataset::{generate, DatasetConfig, SplitName};
 use consor_knowledge::Knowledge;
+use consor_load::HostileKind;
 use consor_model::bench::bench;
 use consor_model::config::{Preset, TrainConfig};
-use consor_server::load::HostileKind;
 
 /// Arguments of `consor bench`.
 #[derive(clap::Args)]
@@ -67,7 +67,7 @@ pub struct Args {
 pub fn run(args: Args) -> Result<(), Failure> {
     if args.serve {
         return super::bench_serve::run(
-            &consor_server::load::LoadConfig {
+            &consor_load::LoadConfig {
                 clients: args.clients,
                 requests: args.requests,
                 hostile: if args.quiet_only {

@@ -1,11 +1,11 @@
 //! `consor bench --serve`: starts `consor serve` as a child process on a free loopback
-//! port, drives it with `consor_server::load` and prints what was measured. With
+//! port, drives it with `consor_load` and prints what was measured. With
 //! `--homes N`, first fills a fresh store with N homes in a temporary folder and
 //! writes their token file, and the child serves them.
 
 use crate::{bad_input, Failure};
 use consor_home::{PostgresUrl, StoreLocation};
-use consor_server::load::{LoadConfig, LoadReport, Phase};
+use consor_load::{LoadConfig, LoadReport, Phase};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::{BufRead, BufReader, IsTerminal};
 use std::net::SocketAddr;
@@ -39,16 +39,15 @@ struct Filled {
 /// Homes filled in a batch, between updates of the progress bar.
 const FILL_BATCH: usize = 25;
 
-/// Fills a fresh store with `homes` homes ([`consor_server::load::fill_homes`]) and
+/// Fills a fresh store with `homes` homes ([`consor_load::fill_homes`]) and
 /// writes their token file, in a new temporary folder.
 fn fill(homes: usize, progress: bool, url: Option<&PostgresUrl>) -> Result<Filled, Failure> {
-    use consor_server::load;
     let dir = tempfile::Builder::new()
         .prefix("consor-bench-homes")
         .tempdir()?;
     let store_path = dir.path().join("homes.sqlite");
     let tokens = dir.path().join("tokens");
-    std::fs::write(&tokens, load::token_file(homes))?;
+    std::fs::write(&tokens, consor_load::token_file(homes))?;
     let bar = progress.then(|| {
         let bar = ProgressBar::new(homes as u64);
         bar.set_style(
@@ -66,8 +65,8 @@ fn fill(homes: usize, progress: bool, url: Option<&PostgresUrl>) -> Result<Fille
     let mut objects = 0;
     for first in (0..homes).step_by(FILL_BATCH) {
         let batch = first..(first + FILL_BATCH).min(homes);
-        objects +=
-            load::fill_homes(&store, batch.clone(), homes).map_err(|e| anyhow::anyhow!(e))?;
+        objects += consor_load::fill_homes(&store, batch.clone(), homes)
+            .map_err(|e| anyhow::anyhow!(e))?;
         if let Some(b) = &bar {
             b.set_position(batch.end as u64);
         }
@@ -82,7 +81,7 @@ fn fill(homes: usize, progress: bool, url: Option<&PostgresUrl>) -> Result<Fille
         bytes: if url.is_some() {
             0
         } else {
-            load::store_bytes(&store_path)
+            consor_load::store_bytes(&store_path)
         },
         _dir: dir,
         store: match url {
@@ -204,7 +203,7 @@ fn measure(
         println!(
             "filled {} homes × {} receptacles ({} objects) in {:.1} s: {kept}",
             config.homes,
-            consor_server::load::RECEPTACLES_PER_HOME,
+            consor_load::RECEPTACLES_PER_HOME,
             f.objects,
             f.seconds,
         );
@@ -237,7 +236,7 @@ fn measure(
                 }
             })
         };
-        let report = consor_server::load::run_on(&addrs, &pids, config, done.clone()).await;
+        let report = consor_load::run_on(&addrs, &pids, config, done.clone()).await;
         watcher.abort();
         report
     });
@@ -263,11 +262,7 @@ fn measure(
     let exit = exit.flatten();
     let stop_ms = stop.elapsed().as_secs_f64() * 1e3;
     let report = report.map_err(|e| anyhow::anyhow!(e))?;
-    let on_disk = |f: &Filled| {
-        f.path
-            .as_ref()
-            .map_or(0, |p| consor_server::load::store_bytes(p))
-    };
+    let on_disk = |f: &Filled| f.path.as_ref().map_or(0, |p| consor_load::store_bytes(p));
     if json {
         let mut v = serde_json::to_value(&report)?;
         v["store"] = serde_json::json!(if url.is_some() { "postgres" } else { "sqlite" });
@@ -423,7 +418,7 @@ fn print_report(
         match r.recalled_per_request {
             Some(n) => println!(
                 "  recall added {n:.1} remembered objects to a scene (mean of {} answers after the warm-up)",
-                consor_server::load::RECALL_SAMPLE
+                consor_load::RECALL_SAMPLE
             ),
             None => println!("  recall: NOT read (a sampled answer was not a 200 with `home.recalled`)"),
         }

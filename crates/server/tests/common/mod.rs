@@ -2,7 +2,7 @@
 
 #![allow(dead_code)]
 
-use consor_server::load::Connection;
+use consor_load::Connection;
 use consor_server::{AppState, ServerConfig};
 use consor_service::{Limits, ModelChoice, Placer};
 use std::net::SocketAddr;
