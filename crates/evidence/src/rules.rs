@@ -98,6 +98,36 @@ pub fn rules(
     kind_rules(vocabulary, scene)
 }
 
+/// Each receptacle's retail path prefix shared by all its objects, and whether every
+/// object of it is a known object (its section is the knowledge's own, not inferred);
+/// `described` holds the receptacles' objects in scene order.
+fn shop_sections(
+    scene: &NamedScene,
+    described: &[consor_knowledge::open::Description],
+) -> (Vec<Vec<String>>, Vec<bool>) {
+    let mut described = described.iter();
+    scene
+        .receptacles()
+        .iter()
+        .map(|r| {
+            let own: Vec<&consor_knowledge::open::Description> =
+                r.objects.iter().filter_map(|_| described.next()).collect();
+            let known = own.iter().all(|d| d.known.is_some());
+            let Some(first) = own.first().map(|d| &d.retail.best) else {
+                return (Vec::new(), known);
+            };
+            let depth = (0..first.len())
+                .take_while(|&k| {
+                    own[1..]
+                        .iter()
+                        .all(|d| d.retail.best.get(k) == first.get(k))
+                })
+                .count();
+            (first[..depth].to_vec(), known)
+        })
+        .unzip()
+}
+
 /// Each receptacle's kind of thing, by contrast with the other receptacles.
 fn kind_rules(
     vocabulary: &Vocabulary,
@@ -109,34 +139,7 @@ fn kind_rules(
         .flat_map(|r| r.objects.iter().map(String::as_str))
         .collect();
     let described = vocabulary.describe(&names)?;
-    let mut retail = described.iter().map(|d| &d.retail.best);
-    // Each receptacle's retail path prefix shared by all its objects.
-    let shelves: Vec<Vec<String>> = scene
-        .receptacles()
-        .iter()
-        .map(|r| {
-            let paths: Vec<&Vec<String>> = r.objects.iter().filter_map(|_| retail.next()).collect();
-            let Some(first) = paths.first() else {
-                return Vec::new();
-            };
-            let depth = (0..first.len())
-                .take_while(|&k| paths[1..].iter().all(|p| p.get(k) == first.get(k)))
-                .count();
-            first[..depth].to_vec()
-        })
-        .collect();
-    // Whether every object of each receptacle is a known object (its section is the
-    // knowledge's own, not inferred).
-    let mut known_objects = described.iter().map(|d| d.known.is_some());
-    let known: Vec<bool> = scene
-        .receptacles()
-        .iter()
-        .map(|r| {
-            r.objects
-                .iter()
-                .fold(true, |all, _| all & known_objects.next().unwrap_or(false))
-        })
-        .collect();
+    let (shelves, known) = shop_sections(scene, &described);
     let mut paths = described
         .iter()
         .map(|d| d.sense.as_ref().map(|s| &s.hypernym_path));

@@ -1005,6 +1005,48 @@ pub async fn run(
     run_on(&[addr], pid.as_slice(), config, done).await
 }
 
+/// Samples the summed resident memory of `pids` every 50 ms into the returned peak,
+/// until the returned flag is cleared.
+fn sample_peak_memory(pids: &[u32]) -> (Arc<Mutex<f64>>, Arc<AtomicBool>) {
+    let peak = Arc::new(Mutex::new(0f64));
+    let sampling = Arc::new(AtomicBool::new(true));
+    if !pids.is_empty() {
+        let (peak, sampling, pids) = (peak.clone(), sampling.clone(), pids.to_vec());
+        tokio::spawn(async move {
+            while sampling.load(Ordering::Relaxed) {
+                if let Some(m) = rss_sum(&pids) {
+                    let mut p = peak.lock().expect("no panics while held");
+                    *p = p.max(m);
+                }
+                tokio::time::sleep(Duration::from_millis(50)).await;
+            }
+        });
+    }
+    (peak, sampling)
+}
+
+/// The servers' CPU per good and per hostile request, from their CPU seconds before
+/// the quiet phase, after it and after the hostile phase.
+fn cpu_of(
+    seconds: [Option<f64>; 3],
+    quiet: &Phase,
+    attack: Option<&Phase>,
+    hostiles: &[Hostile],
+) -> Option<Cpu> {
+    let [Some(a), Some(b), Some(c)] = seconds else {
+        return None;
+    };
+    let attack = attack?;
+    let per_good = (b - a) / quiet.requests.max(1) as f64;
+    let attempts: usize = hostiles.iter().map(|h| h.attempts).sum();
+    Some(Cpu {
+        per_good_request_s: per_good,
+        per_hostile_request_s: ((c - b) - per_good * attack.requests as f64).max(0.0)
+            / attempts.max(1) as f64,
+        under_attack_s: c - b,
+    })
+}
+
 /// [`run`] against several servers of one store (loopback only): the good clients
 /// spread over them in turn, the hostile kinds too; `pids` are the servers' processes,
 /// their memory and CPU summed.
@@ -1022,20 +1064,7 @@ pub async fn run_on(
         }
     }
     let good = Arc::new(Good::new(config.homes));
-    let peak = Arc::new(Mutex::new(0f64));
-    let sampling = Arc::new(AtomicBool::new(true));
-    if !pids.is_empty() {
-        let (peak, sampling, pids) = (peak.clone(), sampling.clone(), pids.clone());
-        tokio::spawn(async move {
-            while sampling.load(Ordering::Relaxed) {
-                if let Some(m) = rss_sum(&pids) {
-                    let mut p = peak.lock().expect("no panics while held");
-                    *p = p.max(m);
-                }
-                tokio::time::sleep(Duration::from_millis(50)).await;
-            }
-        });
-    }
+    let (peak, sampling) = sample_peak_memory(&pids);
     // Warm-up: every scene once (names described and cached), then a short run.
     let warm = LoadConfig {
         requests: config.warm_up.unwrap_or(good.scenes() + 1000),
@@ -1079,24 +1108,12 @@ pub async fn run_on(
     };
     // Hostile work still running after its 408 would count here, in the phase's CPU.
     let cpu_after_attack = cpu_sum(&pids);
-    let cpu = match (
-        cpu_before_quiet,
-        cpu_after_quiet,
-        cpu_after_attack,
-        &under_attack,
-    ) {
-        (Some(a), Some(b), Some(c), Some(attack)) => {
-            let per_good = (b - a) / quiet.requests.max(1) as f64;
-            let attempts: usize = hostiles.iter().map(|h| h.attempts).sum();
-            Some(Cpu {
-                per_good_request_s: per_good,
-                per_hostile_request_s: ((c - b) - per_good * attack.requests as f64).max(0.0)
-                    / attempts.max(1) as f64,
-                under_attack_s: c - b,
-            })
-        }
-        _ => None,
-    };
+    let cpu = cpu_of(
+        [cpu_before_quiet, cpu_after_quiet, cpu_after_attack],
+        &quiet,
+        under_attack.as_ref(),
+        &hostiles,
+    );
     let healthy_after = all_healthy(addrs).await;
     sampling.store(false, Ordering::Relaxed);
     let memory = (!pids.is_empty()).then(|| Memory {

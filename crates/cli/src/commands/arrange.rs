@@ -171,6 +171,29 @@ fn text(initial: &NamedScene, arranged: &Arrangement) -> String {
         );
     }
     let _ = writeln!(s, "\n  + newly placed\n");
+    rules_section(&mut s, initial, arranged, width);
+    placements_section(&mut s, initial, arranged);
+    if !arranged.ask.is_empty() {
+        let _ = writeln!(s, "\n  left on the table, to ask:\n");
+        for q in &arranged.ask {
+            let _ = writeln!(s, "  {} ({:.3})", q.question, q.probability);
+        }
+    }
+    if let Some(h) = &arranged.home {
+        let _ = writeln!(
+            s,
+            "\n  home {}: {} remembered objects counted, {} memories overridden by today's \
+             view, {} dropped by its limits; today's view and these placements remembered",
+            h.name, h.recalled, h.overridden, h.evicted
+        );
+    }
+    s
+}
+
+/// "What each container holds": each receptacle's rule, aligned to `width`.
+fn rules_section(s: &mut String, initial: &NamedScene, arranged: &Arrangement, width: usize) {
+    use std::fmt::Write as _;
+    let label = |r: usize| receptacle_label(initial, r);
     if !arranged.rules.is_empty() {
         let _ = writeln!(s, "  what each container holds, read off its objects:\n");
         for (r, rec) in initial.receptacles().iter().enumerate() {
@@ -189,6 +212,13 @@ fn text(initial: &NamedScene, arranged: &Arrangement) -> String {
         }
         let _ = writeln!(s);
     }
+}
+
+/// Each placement: its container, probability, runner-up and why.
+fn placements_section(s: &mut String, initial: &NamedScene, arranged: &Arrangement) {
+    use std::fmt::Write as _;
+    let label = |r: usize| receptacle_label(initial, r);
+    let placed = &arranged.placements;
     let owidth = placed
         .iter()
         .map(|p| p.object.chars().count())
@@ -235,19 +265,4 @@ fn text(initial: &NamedScene, arranged: &Arrangement) -> String {
             let _ = writeln!(s, "  {:<owidth$}   {m}", "");
         }
     }
-    if !arranged.ask.is_empty() {
-        let _ = writeln!(s, "\n  left on the table, to ask:\n");
-        for q in &arranged.ask {
-            let _ = writeln!(s, "  {} ({:.3})", q.question, q.probability);
-        }
-    }
-    if let Some(h) = &arranged.home {
-        let _ = writeln!(
-            s,
-            "\n  home {}: {} remembered objects counted, {} memories overridden by today's \
-             view, {} dropped by its limits; today's view and these placements remembered",
-            h.name, h.recalled, h.overridden, h.evicted
-        );
-    }
-    s
 }

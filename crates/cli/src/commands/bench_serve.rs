@@ -381,6 +381,13 @@ fn print_report(
             ))
         );
     }
+    print_goals(r);
+    print_hostile(r);
+    print_costs(r, stop_ms, exit, store);
+}
+
+/// The phases' latencies against the goals, and with homes what recall added.
+fn print_goals(r: &LoadReport) {
     println!("{}", phase_line("quiet", &r.quiet));
     let verdict = |ok: bool| if ok { "met" } else { "NOT met" };
     if let Some(a) = &r.under_attack {
@@ -423,7 +430,11 @@ fn print_report(
             None => println!("  recall: NOT read (a sampled answer was not a 200 with `home.recalled`)"),
         }
     }
-    print_hostile(r);
+}
+
+/// What the run cost: database round trips and CPU, server CPU and memory, the store's
+/// size, and how the servers answered and stopped.
+fn print_costs(r: &LoadReport, stop_ms: f64, exit: Option<i32>, store: Option<(u64, u64)>) {
     if let Some(d) = &r.database {
         println!(
             "\n  PostgreSQL: {:.2} round trips per good request (quiet, all servers){}",
