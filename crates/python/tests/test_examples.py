@@ -58,8 +58,12 @@ def test_ros2_node_replies_with_the_placements():
     reply = json.loads(node.placements_message(placer, text))
     arranged = placer.arrange(text)
     assert reply == {key: arranged[key] for key in ("placements", "ask", "rules", "method")}
-    asked = json.loads(node.placements_message(placer, text, ask_below=0.99))
+    # Just above the least confident placement: that one, at least, is asked about.
+    least = min(p["probability"] for p in arranged["placements"])
+    asked = json.loads(node.placements_message(placer, text, ask_below=least + 1e-9))
     assert asked["ask"] and len(asked["ask"]) + len(asked["placements"]) == 6
+    assert all(q["probability"] < least + 1e-9 for q in asked["ask"])
+    assert all(p["probability"] >= least + 1e-9 for p in asked["placements"])
 
 
 def test_ros2_node_replies_with_errors_and_their_position():
