@@ -21,12 +21,12 @@ use std::path::Path;
 pub(crate) fn open_engine(
     path: Option<&Path>,
     vocabulary: &Vocabulary,
-) -> Result<(Engine, String), ServiceError> {
+) -> Result<(Box<dyn Engine>, String), ServiceError> {
     let model = load_open_model(path, vocabulary.model())?;
     let affinity = ReceptacleAffinity::builtin(vocabulary)?;
     let which = path.map_or_else(|| "shipped".to_string(), |p| p.display().to_string());
     Ok((
-        Engine::Open { model, affinity },
+        Box::new(OpenEngine { model, affinity }),
         format!(
             "consor-open (open-vocabulary model, {which} checkpoint, {} embedding)",
             vocabulary.model()
@@ -39,7 +39,7 @@ pub(crate) fn open_engine(
 pub(crate) fn benchmark_engine(
     path: Option<&Path>,
     sequential: bool,
-) -> Result<(Engine, String), ServiceError> {
+) -> Result<(Box<dyn Engine>, String), ServiceError> {
     let mut model = load_benchmark_model(path)?;
     model.sequential = sequential;
     model.check_knowledge(Knowledge::builtin())?;
@@ -52,31 +52,47 @@ pub(crate) fn benchmark_engine(
         PlacementRule::Dot => "dot product",
     };
     Ok((
-        Engine::Benchmark(model),
+        Box::new(BenchmarkEngine(model)),
         format!("consor-benchmark, {which} ({measure} to the container centroids)"),
     ))
 }
 
-/// `initial` placed by the open model.
-pub(crate) fn place_open(
-    model: &OpenModel,
-    vocabulary: &Vocabulary,
-    affinity: &ReceptacleAffinity,
-    initial: &NamedScene,
-) -> Result<Placed, ServiceError> {
-    let placer = OpenPlacer {
-        model,
-        encoder: OpenEncoder {
-            vocabulary,
-            affinity,
-        },
-    };
-    Ok((initial.clone(), placer.place(initial)?, None))
+/// The open-vocabulary model (`consor-open`) with the crowd votes it reads.
+struct OpenEngine {
+    model: OpenModel,
+    affinity: ReceptacleAffinity,
+}
+
+impl Engine for OpenEngine {
+    fn place(&self, vocabulary: &Vocabulary, initial: &NamedScene) -> Result<Placed, ServiceError> {
+        let placer = OpenPlacer {
+            model: &self.model,
+            encoder: OpenEncoder {
+                vocabulary,
+                affinity: &self.affinity,
+            },
+        };
+        Ok((initial.clone(), placer.place(initial)?, None))
+    }
+}
+
+/// The ConSOR-benchmark Transformer (`consor-benchmark`): similarities, not
+/// probabilities.
+struct BenchmarkEngine(Model);
+
+impl Engine for BenchmarkEngine {
+    fn place(&self, _: &Vocabulary, initial: &NamedScene) -> Result<Placed, ServiceError> {
+        place_benchmark(&self.0, initial)
+    }
+
+    fn gives_probabilities(&self) -> bool {
+        false
+    }
 }
 
 /// `initial` placed by the benchmark model: only scenes of known objects in the
 /// published key style, named back as the benchmark names its objects.
-pub(crate) fn place_benchmark(model: &Model, initial: &NamedScene) -> Result<Placed, ServiceError> {
+fn place_benchmark(model: &Model, initial: &NamedScene) -> Result<Placed, ServiceError> {
     let knowledge = Knowledge::builtin();
     let known = match initial.key_style() {
         KeyStyle::Numbered => initial.to_known(knowledge),

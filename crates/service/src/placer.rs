@@ -215,40 +215,96 @@ pub struct Arrangement {
     pub home: Option<crate::homes::HomeNote>,
 }
 
-// One per process: the variants' sizes do not matter.
-#[allow(clippy::large_enum_variant)]
-pub(crate) enum Engine {
-    Evidence {
-        affinity: ReceptacleAffinity,
-        weights: consor_evidence::Weights,
-        memory: consor_evidence::memory::MemoryWeights,
-    },
-    #[cfg(feature = "networks")]
-    Open {
-        model: consor_model::open::OpenModel,
-        affinity: ReceptacleAffinity,
-    },
-    #[cfg(feature = "networks")]
-    Benchmark(consor_model::Model),
+/// The evidence placement's parts a home's memory needs: the crowd votes, the evidence
+/// weights and the memory weights.
+pub(crate) type MemoryParts<'e> = (
+    &'e ReceptacleAffinity,
+    &'e consor_evidence::Weights,
+    &'e consor_evidence::memory::MemoryWeights,
+);
+
+/// One placement method as the service runs it: a new method is one type that
+/// implements this and one arm of [`ModelChoice::engine`].
+pub(crate) trait Engine: Send + Sync {
+    /// The scene as placed (benchmark scenes come back with canonical names), each
+    /// table object's receptacle, score and runner-up, and the receptacles' rules when
+    /// the method infers them.
+    fn place(&self, vocabulary: &Vocabulary, initial: &NamedScene) -> Result<Placed, ServiceError>;
+
+    /// Whether its scores are probabilities (so that questions can be asked below one).
+    fn gives_probabilities(&self) -> bool {
+        true
+    }
+
+    /// What a home's memory needs, for the methods that read one (a capability, not a
+    /// downcast): `None` for those that do not.
+    fn memory(&self) -> Option<MemoryParts<'_>> {
+        None
+    }
 }
 
-impl Engine {
-    /// The evidence placement's parts, when it is the engine.
-    pub(crate) fn evidence(
+/// The default method, `consor-evidence`, with its shipped weights.
+struct EvidenceEngine {
+    affinity: ReceptacleAffinity,
+    weights: consor_evidence::Weights,
+    memory: consor_evidence::memory::MemoryWeights,
+}
+
+impl EvidenceEngine {
+    /// The shipped weights for the vocabulary's embedding, and its name in words.
+    fn shipped(vocabulary: &Vocabulary) -> Result<(Box<dyn Engine>, String), ServiceError> {
+        let engine = EvidenceEngine {
+            weights: consor_evidence::Weights::shipped(vocabulary.model())?,
+            memory: consor_evidence::memory::MemoryWeights::shipped(vocabulary.model())?,
+            affinity: ReceptacleAffinity::builtin(vocabulary)?,
+        };
+        let name = format!(
+            "consor-evidence (the placed objects' evidence first, receptacle names and crowd \
+             votes as a prior; {} embedding)",
+            vocabulary.model()
+        );
+        Ok((Box::new(engine), name))
+    }
+}
+
+impl Engine for EvidenceEngine {
+    fn place(&self, vocabulary: &Vocabulary, initial: &NamedScene) -> Result<Placed, ServiceError> {
+        let placer = consor_evidence::EvidencePlacer {
+            vocabulary,
+            affinity: &self.affinity,
+            weights: &self.weights,
+            leave_own_category_out: false,
+        };
+        let placed = placer.place_with_rules(initial)?;
+        Ok((initial.clone(), placed.choices, Some(placed.rules)))
+    }
+
+    fn memory(&self) -> Option<MemoryParts<'_>> {
+        Some((&self.affinity, &self.weights, &self.memory))
+    }
+}
+
+impl ModelChoice {
+    /// The method chosen, loaded, and its name in words: the one place a choice
+    /// becomes a method.
+    fn engine(
         &self,
-    ) -> Option<(
-        &ReceptacleAffinity,
-        &consor_evidence::Weights,
-        &consor_evidence::memory::MemoryWeights,
-    )> {
+        vocabulary: &Vocabulary,
+        sequential: bool,
+    ) -> Result<(Box<dyn Engine>, String), ServiceError> {
         match self {
-            Engine::Evidence {
-                affinity,
-                weights,
-                memory,
-            } => Some((affinity, weights, memory)),
+            ModelChoice::Evidence => EvidenceEngine::shipped(vocabulary),
             #[cfg(feature = "networks")]
-            _ => None,
+            ModelChoice::Open(path) => crate::networks::open_engine(path.as_deref(), vocabulary),
+            #[cfg(feature = "networks")]
+            ModelChoice::Benchmark(path) => {
+                crate::networks::benchmark_engine(path.as_deref(), sequential)
+            }
+            #[cfg(not(feature = "networks"))]
+            ModelChoice::Open(_) | ModelChoice::Benchmark(_) => {
+                let _ = sequential;
+                Err(ServiceError::Unprocessable(WITHOUT_NETWORKS.into()))
+            }
         }
     }
 }
@@ -256,7 +312,7 @@ impl Engine {
 /// A loaded model with the knowledge it needs: built once, shared by every request
 /// (it is `Sync`; names described once are cached).
 pub struct Placer {
-    pub(crate) engine: Engine,
+    pub(crate) engine: Box<dyn Engine>,
     pub(crate) vocabulary: Vocabulary,
     name: String,
     limits: Limits,
@@ -335,36 +391,7 @@ impl Placer {
         limits: Limits,
     ) -> Result<Placer, ServiceError> {
         let vocabulary = Vocabulary::new()?;
-        let (engine, name) = match choice {
-            ModelChoice::Evidence => {
-                let weights = consor_evidence::Weights::shipped(vocabulary.model())?;
-                let memory = consor_evidence::memory::MemoryWeights::shipped(vocabulary.model())?;
-                let affinity = ReceptacleAffinity::builtin(&vocabulary)?;
-                (
-                    Engine::Evidence {
-                        affinity,
-                        weights,
-                        memory,
-                    },
-                    format!(
-                        "consor-evidence (the placed objects' evidence first, receptacle names \
-                         and crowd votes as a prior; {} embedding)",
-                        vocabulary.model()
-                    ),
-                )
-            }
-            #[cfg(feature = "networks")]
-            ModelChoice::Open(path) => crate::networks::open_engine(path.as_deref(), &vocabulary)?,
-            #[cfg(feature = "networks")]
-            ModelChoice::Benchmark(path) => {
-                crate::networks::benchmark_engine(path.as_deref(), sequential)?
-            }
-            #[cfg(not(feature = "networks"))]
-            ModelChoice::Open(_) | ModelChoice::Benchmark(_) => {
-                let _ = sequential;
-                return Err(ServiceError::Unprocessable(WITHOUT_NETWORKS.into()));
-            }
-        };
+        let (engine, name) = choice.engine(&vocabulary, sequential)?;
         Ok(Placer {
             engine,
             vocabulary,
@@ -396,11 +423,7 @@ impl Placer {
     /// Whether placements carry probabilities (the open model), so that questions can
     /// be asked below one.
     pub fn gives_probabilities(&self) -> bool {
-        match self.engine {
-            #[cfg(feature = "networks")]
-            Engine::Benchmark(_) => false,
-            _ => true,
-        }
+        self.engine.gives_probabilities()
     }
 
     /// The knowledge of names the placer uses.
@@ -563,25 +586,6 @@ impl Placer {
     /// table object's receptacle, score and runner-up, and the receptacles' rules when
     /// the method inferred them.
     fn place(&self, initial: &NamedScene) -> Result<Placed, ServiceError> {
-        match &self.engine {
-            Engine::Evidence {
-                affinity, weights, ..
-            } => {
-                let placer = consor_evidence::EvidencePlacer {
-                    vocabulary: &self.vocabulary,
-                    affinity,
-                    weights,
-                    leave_own_category_out: false,
-                };
-                let placed = placer.place_with_rules(initial)?;
-                Ok((initial.clone(), placed.choices, Some(placed.rules)))
-            }
-            #[cfg(feature = "networks")]
-            Engine::Open { model, affinity } => {
-                crate::networks::place_open(model, &self.vocabulary, affinity, initial)
-            }
-            #[cfg(feature = "networks")]
-            Engine::Benchmark(model) => crate::networks::place_benchmark(model, initial),
-        }
+        self.engine.place(&self.vocabulary, initial)
     }
 }
