@@ -28,6 +28,9 @@ pub struct Scenario {
     pub answers: Vec<Vec<String>>,
     /// Table objects whose category no training data named (Housekeep-style data).
     pub unseen_categories: Vec<String>,
+    /// The person's rule in words, when the record has one: for scoring and reading
+    /// only (every method is given [`Scenario::scene`] alone).
+    pub rule: Option<String>,
 }
 
 #[derive(Deserialize)]
@@ -46,6 +49,8 @@ struct RawScenario {
     answer: BTreeMap<String, RawAnswer>,
     #[serde(default)]
     unseen_categories: Vec<String>,
+    #[serde(default)]
+    rule: Option<String>,
 }
 
 /// True when a JSON Lines text is in this format (its first record has `answer`).
@@ -93,6 +98,7 @@ pub fn read_scenarios(text: &str, source: &str) -> Result<Vec<Scenario>, SceneEr
             scene: raw.scene,
             answers,
             unseen_categories: raw.unseen_categories,
+            rule: raw.rule,
         });
     }
     Ok(out)

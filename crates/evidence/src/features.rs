@@ -90,13 +90,6 @@ impl Feature {
         Feature::EmptyCoveredByRules,
     ];
 
-    /// What an empty receptacle competes against: how well the examples elsewhere and
-    /// their rules already cover the object.
-    pub const COVERED: [Feature; 2] = [
-        Feature::EmptyCoveredByExamples,
-        Feature::EmptyCoveredByRules,
-    ];
-
     /// The features the rule hypotheses add ([`crate::hypotheses`]).
     pub const HYPOTHESES: [Feature; 4] = [
         Feature::WordRule,

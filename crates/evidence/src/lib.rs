@@ -349,7 +349,8 @@ struct Examples<'e> {
 }
 
 /// An object's row with each empty receptacle told how well the receptacles with
-/// examples, and their rules, already cover the object ([`Feature::COVERED`]), and
+/// examples, and their rules, already cover the object ([`Feature::EmptyCoveredByExamples`],
+/// [`Feature::EmptyCoveredByRules`]), and
 /// each receptacle with examples how well an empty one's purpose fits it
 /// ([`Feature::PurposeElsewhere`]).
 fn covered(mut row: Vec<Features>) -> Vec<Features> {

@@ -112,18 +112,8 @@ fn shop_sections(
         .map(|r| {
             let own: Vec<&consor_knowledge::open::Description> =
                 r.objects.iter().filter_map(|_| described.next()).collect();
-            let known = own.iter().all(|d| d.known.is_some());
-            let Some(first) = own.first().map(|d| &d.retail.best) else {
-                return (Vec::new(), known);
-            };
-            let depth = (0..first.len())
-                .take_while(|&k| {
-                    own[1..]
-                        .iter()
-                        .all(|d| d.retail.best.get(k) == first.get(k))
-                })
-                .count();
-            (first[..depth].to_vec(), known)
+            let (section, known) = consor_knowledge::open::shared_section(&own);
+            (section.to_vec(), known)
         })
         .unzip()
 }

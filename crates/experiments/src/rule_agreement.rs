@@ -20,7 +20,6 @@ use consor_eval::household::Scenario;
 use consor_knowledge::open::Vocabulary;
 use consor_knowledge::properties::folded_words;
 use serde::Serialize;
-use std::collections::HashMap;
 
 /// Words every shown rule is phrased with: they name no concept.
 const PHRASING: &[&str] = &[
@@ -128,20 +127,19 @@ pub fn verdict(
     })
 }
 
-/// The agreement of the rules shown for `scenarios` with the people's `rules` (by
-/// scenario id), as one file's figures.
+/// The agreement of the rules shown for `scenarios` with their people's rules
+/// ([`Scenario::rule`]), as one file's figures.
 pub fn agreement(
     vocabulary: &Vocabulary,
     file: &str,
     scenarios: &[Scenario],
-    rules: &HashMap<String, String>,
 ) -> Result<RuleAgreement, ExperimentError> {
     let mut out = RuleAgreement {
         file: file.to_string(),
         ..RuleAgreement::default()
     };
     for s in scenarios {
-        let Some(rule) = rules.get(&s.id) else {
+        let Some(rule) = &s.rule else {
             continue;
         };
         let shown = consor_evidence::scene_rules(vocabulary, &s.scene)?;
@@ -163,17 +161,4 @@ pub fn agreement(
         }
     }
     Ok(out)
-}
-
-/// The `rule` sentence of every record of a development file, by id (for scoring only).
-pub fn read_rules(text: &str) -> HashMap<String, String> {
-    text.lines()
-        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
-        .filter_map(|v| {
-            Some((
-                v.get("id")?.as_str()?.to_string(),
-                v.get("rule")?.as_str()?.to_string(),
-            ))
-        })
-        .collect()
 }

@@ -79,6 +79,21 @@ impl SqliteStore {
         self.connection.lock().unwrap_or_else(|p| p.into_inner())
     }
 
+    /// One write of `home` at `at` in one transaction: `change` makes it and says how
+    /// many rows it wrote, then the limits are enforced and it commits.
+    fn write(
+        &self,
+        home: &HomeName,
+        at: i64,
+        change: impl FnOnce(&mut Write<'_>) -> Result<usize, HomeError>,
+    ) -> Result<Recorded, HomeError> {
+        let mut connection = self.connection();
+        let mut w = Write::begin(&mut connection, home, at)?;
+        let rows = change(&mut w)?;
+        let evicted = w.finish(self.limits)?;
+        Ok(Recorded { rows, evicted })
+    }
+
     /// Today's view of `home`: each receptacle in view with what it holds, at `at`.
     /// Every receptacle in view is marked seen; every object in view is remembered
     /// where it is seen (a correction there stays a correction) and forgotten
@@ -90,11 +105,7 @@ impl SqliteStore {
         at: i64,
     ) -> Result<Recorded, HomeError> {
         let view = View::checked(view)?;
-        let mut connection = self.connection();
-        let mut w = Write::begin(&mut connection, home, at)?;
-        let rows = w.view(&view, at)?;
-        let evicted = w.finish(self.limits)?;
-        Ok(Recorded { rows, evicted })
+        self.write(home, at, |w| Ok(w.view(&view, at)?))
     }
 
     /// An arrangement of `home`: today's view ([`SqliteStore::record_view`]) and the
@@ -108,11 +119,9 @@ impl SqliteStore {
     ) -> Result<Recorded, HomeError> {
         let view = View::checked(view)?;
         let items = checked_placements(placements)?;
-        let mut connection = self.connection();
-        let mut w = Write::begin(&mut connection, home, at)?;
-        let rows = w.view(&view, at)? + w.placements(&items, at)?;
-        let evicted = w.finish(self.limits)?;
-        Ok(Recorded { rows, evicted })
+        self.write(home, at, |w| {
+            Ok(w.view(&view, at)? + w.placements(&items, at)?)
+        })
     }
 
     /// consor's placements in `home`: (object, receptacle, probability), in order.
@@ -126,11 +135,7 @@ impl SqliteStore {
         at: i64,
     ) -> Result<Recorded, HomeError> {
         let items = checked_placements(placements)?;
-        let mut connection = self.connection();
-        let mut w = Write::begin(&mut connection, home, at)?;
-        let rows = w.placements(&items, at)?;
-        let evicted = w.finish(self.limits)?;
-        Ok(Recorded { rows, evicted })
+        self.write(home, at, |w| Ok(w.placements(&items, at)?))
     }
 
     /// A person's corrections (or confirmations) in `home`: (object, receptacle), in
@@ -151,27 +156,23 @@ impl SqliteStore {
                 ))
             })
             .collect::<Result<Vec<_>, HomeError>>()?;
-        let mut connection = self.connection();
-        let mut w = Write::begin(&mut connection, home, at)?;
-        for (object, receptacle) in &items {
-            w.receptacle(receptacle, false)?;
-            let mut here = None;
-            for row in w.rows_of(&object.key)? {
-                if row.receptacle_key == receptacle.key {
-                    here = Some(row);
-                } else {
-                    w.delete(&row)?;
+        self.write(home, at, |w| {
+            for (object, receptacle) in &items {
+                w.receptacle(receptacle, false)?;
+                let mut here = None;
+                for row in w.rows_of(&object.key)? {
+                    if row.receptacle_key == receptacle.key {
+                        here = Some(row);
+                    } else {
+                        w.delete(&row)?;
+                    }
+                }
+                match here {
+                    Some(row) => w.update(&row, &object.name, Source::Corrected, None, at)?,
+                    None => w.insert(object, receptacle, Source::Corrected, None)?,
                 }
             }
-            match here {
-                Some(row) => w.update(&row, &object.name, Source::Corrected, None, at)?,
-                None => w.insert(object, receptacle, Source::Corrected, None)?,
-            }
-        }
-        let evicted = w.finish(self.limits)?;
-        Ok(Recorded {
-            rows: items.len(),
-            evicted,
+            Ok(items.len())
         })
     }
 

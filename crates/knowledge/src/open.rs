@@ -235,6 +235,25 @@ pub struct Description {
     pub labels: Vec<String>,
 }
 
+/// The retail section several described names share (the longest common start of
+/// their best retail paths; empty when they share none or there are none), and whether
+/// every one is a known object: a section inferred from the nearest known objects is
+/// often wrong for the name, so only the known objects' own may be said.
+pub fn shared_section<'d>(described: &[&'d Description]) -> (&'d [String], bool) {
+    let known = described.iter().all(|d| d.known.is_some());
+    let Some(first) = described.first().map(|d| &d.retail.best[..]) else {
+        return (&[], known);
+    };
+    let depth = (0..first.len())
+        .take_while(|&k| {
+            described[1..]
+                .iter()
+                .all(|d| d.retail.best.get(k) == first.get(k))
+        })
+        .count();
+    (&first[..depth], known)
+}
+
 /// The known objects' embeddings and the retail tree, computed once.
 struct Anchors {
     objects: Vec<Arc<[f32]>>,

@@ -15,7 +15,7 @@
 //! - a question: the object with the placed objects of its two most likely receptacles.
 
 use crate::ServiceError;
-use consor_knowledge::open::Vocabulary;
+use consor_knowledge::open::{shared_section, Vocabulary};
 use consor_knowledge::words::{content_words, lemma, TOO_GENERAL};
 use consor_scene::{KeyStyle, NamedScene};
 use std::sync::Arc;
@@ -122,22 +122,11 @@ pub fn principle(
             });
         }
     }
-    // A shop section inferred from the nearest known objects is often wrong for the
-    // name: only the known objects' own sections are said.
-    let first = &described[0].retail.best;
-    let known = described.iter().all(|d| d.known.is_some());
-    let common = (0..first.len())
-        .take_while(|&i| {
-            described[1..]
-                .iter()
-                .all(|d| d.retail.best.get(i) == first.get(i))
-        })
-        .count();
-    if known && common > 0 {
-        return Ok(format!(
-            "the same shop section: {}",
-            first[..common].join(" > ")
-        ));
+    // Only the known objects' own sections are said ([`shared_section`]).
+    let all: Vec<&consor_knowledge::open::Description> = described.iter().collect();
+    let (section, known) = shared_section(&all);
+    if known && !section.is_empty() {
+        return Ok(format!("the same shop section: {}", section.join(" > ")));
     }
     Ok(format!("closest in meaning to {}", because[0]))
 }

@@ -40,6 +40,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     let vocabulary = Vocabulary::new()?;
     let affinity = ReceptacleAffinity::builtin(&vocabulary)?;
     let files = read_dev_files(&args.data)?;
+    let agreement = rule_agreement(&vocabulary, &files)?;
     let prepared = evidence::prepare(&vocabulary, &affinity, files, &Progress::new("scenes"))
         .map_err(experiment_failure)?;
     let all = FeatureMask::ALL;
@@ -51,7 +52,6 @@ pub fn run(args: Args) -> Result<(), Failure> {
     } else {
         Vec::new()
     };
-    let agreement = rule_agreement(&vocabulary, &args.data)?;
     let fitted = evidence::fit_all(&prepared, &all);
     let command = format!(
         "consor fit-evidence --embedding {} {}",
@@ -134,26 +134,15 @@ pub fn read_dev_files(
 /// (`consor_experiments::rule_agreement`).
 fn rule_agreement(
     vocabulary: &Vocabulary,
-    paths: &[PathBuf],
+    files: &[(String, Vec<consor_eval::household::Scenario>)],
 ) -> Result<Vec<RuleAgreement>, Failure> {
-    let mut out = Vec::new();
-    for path in paths {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| bad_input(anyhow::anyhow!("{}: {e}", path.display())))?;
-        let Some(scenarios) = read_household(path).map_err(experiment_failure)? else {
-            continue;
-        };
-        let name = path.file_name().map_or_else(
-            || path.display().to_string(),
-            |n| n.to_string_lossy().into_owned(),
-        );
-        let rules = consor_experiments::rule_agreement::read_rules(&text);
-        out.push(
-            consor_experiments::rule_agreement::agreement(vocabulary, &name, &scenarios, &rules)
-                .map_err(experiment_failure)?,
-        );
-    }
-    Ok(out)
+    files
+        .iter()
+        .map(|(name, scenarios)| {
+            consor_experiments::rule_agreement::agreement(vocabulary, name, scenarios)
+                .map_err(experiment_failure)
+        })
+        .collect()
 }
 
 fn print_agreement(files: &[RuleAgreement]) {
