@@ -8,7 +8,7 @@
 
 use crate::{DatasetError, Example};
 use consor_scene::map::FromJsonMap;
-use consor_scene::{scene_edit_distance, ObjectName, Scene, Schema};
+use consor_scene::{scene_edit_distance, KnownObject, Scene, Schema};
 use serde::de::{self, Deserializer, MapAccess, Visitor};
 use serde::{Deserialize, Serialize};
 use std::collections::HashSet;
@@ -47,7 +47,7 @@ struct ConsorRecord<'a> {
 
 #[derive(Serialize)]
 struct PublishedRecord<'a> {
-    objects: Vec<ObjectName>,
+    objects: Vec<KnownObject>,
     initial: &'a Scene,
     goal: &'a Scene,
     edit_distance: usize,
@@ -110,7 +110,12 @@ fn write_published(w: &mut impl Write, examples: &[Example]) -> std::io::Result<
     let mut map = serde::Serializer::serialize_map(&mut ser, Some(examples.len()))?;
     for e in examples {
         let rec = PublishedRecord {
-            objects: e.initial.objects().iter().map(|&o| ObjectName(o)).collect(),
+            objects: e
+                .initial
+                .objects()
+                .iter()
+                .map(|&o| KnownObject(o))
+                .collect(),
             initial: &e.initial,
             goal: &e.goal,
             edit_distance: e.edit_distance,
@@ -224,7 +229,7 @@ impl Visitor<'_> for AliasedVisitor {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawPublished {
-    objects: Vec<ObjectName>,
+    objects: Vec<KnownObject>,
     initial: Scene,
     goal: Scene,
     edit_distance: usize,

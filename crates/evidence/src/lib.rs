@@ -39,7 +39,7 @@ use std::sync::Arc;
 
 pub use features::{Feature, FeatureMask, Features, N_FEATURES};
 pub use rules::Rule;
-pub use weights::{Calibration, Weights};
+pub use weights::{Calibration, FeatureSet, FittedWeights, Weights};
 
 /// Errors of the evidence placement.
 #[derive(Debug, thiserror::Error)]
@@ -82,17 +82,53 @@ pub struct Placement {
     pub rules: Vec<Option<Rule>>,
 }
 
-/// The evidence placement with its knowledge and weights.
+/// The evidence placement with its knowledge and weights ([`EvidencePlacer::new`]).
 pub struct EvidencePlacer<'a> {
     /// Names' embeddings and descriptions.
-    pub vocabulary: &'a Vocabulary,
+    vocabulary: &'a Vocabulary,
     /// The Housekeep crowd votes.
-    pub affinity: &'a ReceptacleAffinity,
+    affinity: &'a ReceptacleAffinity,
     /// The fitted weights.
-    pub weights: &'a Weights,
+    weights: &'a Weights,
     /// Crowd votes of a category named like the object do not count (how an
     /// evaluation on Housekeep's own categories stays honest); false when placing.
-    pub leave_own_category_out: bool,
+    leave_own_category_out: bool,
+}
+
+impl<'a> EvidencePlacer<'a> {
+    /// The evidence placement with `weights` (the shipped ones: [`Weights::shipped`]),
+    /// as it places: every crowd vote counts.
+    pub fn new(
+        vocabulary: &'a Vocabulary,
+        affinity: &'a ReceptacleAffinity,
+        weights: &'a Weights,
+    ) -> EvidencePlacer<'a> {
+        EvidencePlacer {
+            vocabulary,
+            affinity,
+            weights,
+            leave_own_category_out: false,
+        }
+    }
+
+    /// As an evaluation on Housekeep's own categories places: crowd votes of a category
+    /// named like the object do not count.
+    pub fn leaving_own_category_out(self) -> EvidencePlacer<'a> {
+        EvidencePlacer {
+            leave_own_category_out: true,
+            ..self
+        }
+    }
+
+    /// Its weights.
+    pub fn weights(&self) -> &'a Weights {
+        self.weights
+    }
+
+    /// Its vocabulary.
+    pub fn vocabulary(&self) -> &'a Vocabulary {
+        self.vocabulary
+    }
 }
 
 impl PlaceScene for EvidencePlacer<'_> {

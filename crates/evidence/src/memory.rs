@@ -2,7 +2,7 @@
 //! today's scene counts as evidence beside what is in view.
 //!
 //! Today's scene is recalled into a larger one ([`Recall`]): each receptacle in view
-//! also holds the objects remembered in it (matched by [`name_key`]), except objects
+//! also holds the objects remembered in it (matched by [`home_key`]), except objects
 //! in view today (today's view wins: their memory elsewhere is stale) and objects on
 //! today's table (their memory is their own evidence, not an example). The evidence
 //! features are computed on the recalled scene, and [`MemoryFeature`]s add to each
@@ -14,15 +14,16 @@
 //! (`consor eval-memory`). With nothing remembered every memory feature is 0 and the
 //! recalled scene is today's: placement is exactly what it is without a home.
 
+use crate::weights::{FeatureSet, FittedWeights};
 use crate::{
     raw_choices_with, recalibrated, Calibration, EvidenceError, EvidencePlacer, Placement,
     SceneFeatures,
 };
 use consor_knowledge::open::EmbeddingModel;
-use consor_scene::memory::{name_key, Remembered, Source};
+use consor_scene::memory::{Remembered, Source};
+use consor_scene::names::home_key;
 use consor_scene::placing::Choice;
 use consor_scene::{NamedScene, Receptacle};
-use serde::{Deserialize, Serialize};
 use std::collections::{HashMap, HashSet};
 
 /// Seconds in a day: ages are in days.
@@ -122,26 +123,26 @@ impl Recall {
             .receptacles()
             .iter()
             .enumerate()
-            .map(|(i, r)| (name_key(&r.name), i))
+            .map(|(i, r)| (home_key(&r.name), i))
             .collect();
         let in_view: HashSet<String> = scene
             .receptacles()
             .iter()
-            .flat_map(|r| r.objects.iter().map(|o| name_key(o)))
+            .flat_map(|r| r.objects.iter().map(|o| home_key(o)))
             .collect();
-        let table: Vec<String> = scene.table().iter().map(|o| name_key(o)).collect();
+        let table: Vec<String> = scene.table().iter().map(|o| home_key(o)).collect();
         let n = scene.receptacles().len();
         let mut added: Vec<Vec<Remembered>> = vec![Vec::new(); n];
         let mut own: Vec<Vec<Option<Remembered>>> = vec![vec![None; n]; table.len()];
         let mut overridden = 0;
         for m in memory {
-            let object = name_key(&m.object);
+            let object = home_key(&m.object);
             if in_view.contains(&object) {
                 // Seen today: where it is now is in view.
                 overridden += usize::from(!held_in(scene, &index, m));
                 continue;
             }
-            let Some(&r) = index.get(&name_key(&m.receptacle)) else {
+            let Some(&r) = index.get(&home_key(&m.receptacle)) else {
                 continue;
             };
             let mut on_table = false;
@@ -151,7 +152,7 @@ impl Recall {
                     on_table = true;
                 }
             }
-            if !on_table && !added[r].iter().any(|a| name_key(&a.object) == object) {
+            if !on_table && !added[r].iter().any(|a| home_key(&a.object) == object) {
                 added[r].push(m.clone());
             }
         }
@@ -235,109 +236,53 @@ impl Recall {
 /// Whether `m`'s object is in view today in `m`'s own receptacle (a memory confirmed,
 /// not overridden).
 fn held_in(scene: &NamedScene, index: &HashMap<String, usize>, m: &Remembered) -> bool {
-    index.get(&name_key(&m.receptacle)).is_some_and(|&r| {
-        let key = name_key(&m.object);
+    index.get(&home_key(&m.receptacle)).is_some_and(|&r| {
+        let key = home_key(&m.object);
         scene.receptacles()[r]
             .objects
             .iter()
-            .any(|o| name_key(o) == key)
+            .any(|o| home_key(o) == key)
     })
 }
 
-/// The fitted weights of the memory features, with where they came from.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct MemoryWeights {
-    /// [`MemoryFeature::id`] → weight.
-    pub weights: serde_json::Map<String, serde_json::Value>,
-    /// The embedding the evidence features were computed with.
-    pub embedding: String,
-    /// The development files the simulated days were made from.
-    pub fitted_on: Vec<String>,
-    /// The command that fitted them.
-    pub command: String,
-    /// How the probability of a placement into the receptacle the table object was
-    /// seen in or corrected to is recalibrated (fitted on out-of-fold placements of simulated days);
-    /// every other placement keeps the evidence weights' recalibration.
-    #[serde(default)]
-    pub calibration: Option<Calibration>,
-}
+/// The fitted weights of the memory features, with where they came from
+/// (`data/memory-weights-*.json`): their calibration recalibrates a placement into the
+/// receptacle the table object was seen in or corrected to (fitted on out-of-fold
+/// placements of simulated days); every other placement keeps the evidence weights'.
+pub type MemoryWeights = FittedWeights<MemoryFeature>;
 
-const SHIPPED_MPNET: &str = include_str!("../../../data/memory-weights-mpnet.json");
-const SHIPPED_MINILM: &str = include_str!("../../../data/memory-weights-minilm.json");
+impl FeatureSet for MemoryFeature {
+    type Vector = MemoryFeatures;
+    type Calibration = Option<Calibration>;
+    const FIT_COMMAND: &'static str = "consor eval-memory";
 
-impl MemoryWeights {
-    /// Weights from a vector in [`MemoryFeature::ALL`] order.
-    pub fn from_vector(w: &MemoryFeatures, embedding: EmbeddingModel) -> MemoryWeights {
-        MemoryWeights {
-            weights: MemoryFeature::ALL
-                .iter()
-                .zip(w)
-                .map(|(f, w)| (f.id().to_string(), serde_json::json!(w)))
-                .collect(),
-            embedding: embedding.name().to_string(),
-            fitted_on: Vec::new(),
-            command: String::new(),
-            calibration: None,
-        }
+    fn ids() -> Vec<&'static str> {
+        MemoryFeature::ALL.iter().map(|f| f.id()).collect()
     }
 
-    /// The weights as a vector in [`MemoryFeature::ALL`] order; an error names a missing
-    /// or unknown feature.
-    pub fn vector(&self) -> Result<MemoryFeatures, String> {
-        if let Some(k) = self
-            .weights
-            .keys()
-            .find(|k| !MemoryFeature::ALL.iter().any(|f| f.id() == k.as_str()))
-        {
-            return Err(format!("unknown memory feature \"{k}\""));
-        }
-        let mut w = [0.0; N_MEMORY];
-        for (i, f) in MemoryFeature::ALL.iter().enumerate() {
-            w[i] = self
-                .weights
-                .get(f.id())
-                .and_then(serde_json::Value::as_f64)
-                .filter(|x| x.is_finite())
-                .ok_or_else(|| format!("no finite weight for \"{}\"", f.id()))?;
-        }
-        Ok(w)
+    fn describe(i: usize) -> &'static str {
+        MemoryFeature::ALL[i].id()
     }
 
-    /// Reads weights for `embedding`, refusing another embedding's or a file that does
-    /// not weigh exactly this build's memory features.
-    pub fn from_json(
-        text: &str,
-        source_name: &str,
-        embedding: EmbeddingModel,
-    ) -> Result<MemoryWeights, EvidenceError> {
-        let bad = |problem: String| EvidenceError::BadWeights {
-            source_name: source_name.to_string(),
-            problem,
-        };
-        let w: MemoryWeights = serde_json::from_str(text).map_err(|e| bad(e.to_string()))?;
-        if w.embedding != embedding.name() {
-            return Err(bad(format!(
-                "they were fitted with {} embeddings, and names are embedded here with {}",
-                w.embedding,
-                embedding.name()
-            )));
+    fn values(v: &MemoryFeatures) -> &[f64] {
+        v
+    }
+
+    fn values_mut(v: &mut MemoryFeatures) -> &mut [f64] {
+        v
+    }
+
+    fn shipped_file(embedding: EmbeddingModel) -> (&'static str, &'static str) {
+        match embedding {
+            EmbeddingModel::MpNet => (
+                include_str!("../../../data/memory-weights-mpnet.json"),
+                "data/memory-weights-mpnet.json",
+            ),
+            EmbeddingModel::MiniLm => (
+                include_str!("../../../data/memory-weights-minilm.json"),
+                "data/memory-weights-minilm.json",
+            ),
         }
-        w.vector().map_err(bad)?;
-        Ok(w)
-    }
-
-    /// The shipped memory weights for an embedding.
-    pub fn shipped(embedding: EmbeddingModel) -> Result<MemoryWeights, EvidenceError> {
-        let (text, name) = match embedding {
-            EmbeddingModel::MpNet => (SHIPPED_MPNET, "data/memory-weights-mpnet.json"),
-            EmbeddingModel::MiniLm => (SHIPPED_MINILM, "data/memory-weights-minilm.json"),
-        };
-        MemoryWeights::from_json(text, name, embedding)
-    }
-
-    /// The file's text.
-    pub fn to_json(&self) -> String {
-        serde_json::to_string_pretty(self).unwrap_or_default() + "\n"
     }
 }
 
@@ -361,12 +306,7 @@ impl EvidencePlacer<'_> {
         now: i64,
         weights: &MemoryWeights,
     ) -> Result<HomePlacement, EvidenceError> {
-        let w = weights
-            .vector()
-            .map_err(|problem| EvidenceError::BadWeights {
-                source_name: "memory weights".into(),
-                problem,
-            })?;
+        let w = weights.weights;
         let recall = Recall::of(scene, memory)?;
         let features = self.features(&recall.scene, self.leave_own_category_out)?;
         let memory_features = recall.features(now);
@@ -543,9 +483,9 @@ mod tests {
     fn the_shipped_memory_weights_read() {
         for e in [EmbeddingModel::MpNet, EmbeddingModel::MiniLm] {
             let w = MemoryWeights::shipped(e).expect("shipped weights read");
-            assert!(w.vector().is_ok());
+            assert!(w.weights.iter().any(|&x| x != 0.0));
         }
-        let other = MemoryWeights::from_vector(&[0.0; N_MEMORY], EmbeddingModel::MiniLm);
+        let other = MemoryWeights::fitted([0.0; N_MEMORY], EmbeddingModel::MiniLm);
         assert!(MemoryWeights::from_json(&other.to_json(), "x", EmbeddingModel::MpNet).is_err());
     }
 }

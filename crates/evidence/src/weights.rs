@@ -1,27 +1,14 @@
-//! Fitted weights with where they came from, as shipped in
-//! `data/evidence-weights-mpnet.json` and `data/evidence-weights-minilm.json`: one
-//! weight a feature, keyed by [`Feature::id`], the embedding they were fitted with
-//! (checked when they are loaded) and the recalibration.
+//! Fitted weights with where they came from, one file layout for every fit
+//! ([`FittedWeights`] of a [`FeatureSet`]): the evidence weights
+//! (`data/evidence-weights-*.json`) and the memory weights
+//! (`data/memory-weights-*.json`). One weight a feature, keyed by the feature's id,
+//! the embedding they were fitted with (checked when they are loaded), the data, the
+//! command and the recalibration.
 
 use crate::features::{Feature, Features};
 use crate::EvidenceError;
 use consor_knowledge::open::EmbeddingModel;
 use serde::{Deserialize, Serialize};
-
-/// Fitted weights, with where they came from.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Weights {
-    /// One weight a feature.
-    pub weights: Features,
-    /// The embedding the features were computed with.
-    pub embedding: EmbeddingModel,
-    /// The development files they were fitted on.
-    pub fitted_on: Vec<String>,
-    /// The command that fitted them.
-    pub command: String,
-    /// How a placement's probability is recalibrated.
-    pub calibration: Calibration,
-}
 
 /// A placement's probability recalibrated: `σ((slope + slope_per_log_places ·
 /// ln(places)) · logit(p) + offset + per_log_places · ln(places) + if_empty · [the
@@ -71,32 +58,111 @@ impl Calibration {
     }
 }
 
-/// The file's layout.
+/// The features a weights file weighs: the evidence features ([`Feature`]) and the
+/// memory features ([`crate::memory::MemoryFeature`]). One file layout
+/// ([`FittedWeights`]) carries either, read and checked once, when it is loaded.
+pub trait FeatureSet {
+    /// One weight per feature, in [`FeatureSet::ids`] order.
+    type Vector: Copy + Default + PartialEq + std::fmt::Debug;
+    /// How a fit's probabilities are recalibrated (written as the file's
+    /// `calibration`; a file without one reads as its default).
+    type Calibration: Clone
+        + Default
+        + PartialEq
+        + std::fmt::Debug
+        + Serialize
+        + serde::de::DeserializeOwned;
+    /// The command that fits them (named when a file cannot be used).
+    const FIT_COMMAND: &'static str;
+    /// Each feature's id (its weight's key in the file), in vector order.
+    fn ids() -> Vec<&'static str>;
+    /// What feature `i` measures, in words.
+    fn describe(i: usize) -> &'static str;
+    /// The vector's weights, in order.
+    fn values(v: &Self::Vector) -> &[f64];
+    /// The vector's weights, to be set.
+    fn values_mut(v: &mut Self::Vector) -> &mut [f64];
+    /// The shipped file for an embedding: its text and its path in the repository.
+    fn shipped_file(embedding: EmbeddingModel) -> (&'static str, &'static str);
+}
+
+/// Fitted weights with where they came from: one weight per feature of `F`, the
+/// embedding they were fitted with (checked at load), the development files, the
+/// command and the recalibration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FittedWeights<F: FeatureSet> {
+    /// One weight a feature.
+    pub weights: F::Vector,
+    /// The embedding the features were computed with.
+    pub embedding: EmbeddingModel,
+    /// The development files they were fitted on.
+    pub fitted_on: Vec<String>,
+    /// The command that fitted them.
+    pub command: String,
+    /// How a placement's probability is recalibrated.
+    pub calibration: F::Calibration,
+}
+
+/// The evidence placement's weights (`data/evidence-weights-*.json`).
+pub type Weights = FittedWeights<Feature>;
+
+/// The file's layout: weights keyed by feature id, in the feature set's order.
 #[derive(Serialize, Deserialize)]
-struct Stored {
-    /// [`Feature::id`] → weight.
+struct Stored<C> {
     weights: serde_json::Map<String, serde_json::Value>,
     /// The embedding's name ([`EmbeddingModel::name`]).
     embedding: String,
     fitted_on: Vec<String>,
     command: String,
     #[serde(default)]
-    calibration: Calibration,
+    calibration: C,
 }
 
-const SHIPPED_MPNET: &str = include_str!("../../../data/evidence-weights-mpnet.json");
-const SHIPPED_MINILM: &str = include_str!("../../../data/evidence-weights-minilm.json");
+impl FeatureSet for Feature {
+    type Vector = Features;
+    type Calibration = Calibration;
+    const FIT_COMMAND: &'static str = "consor fit-evidence";
 
-impl Weights {
+    fn ids() -> Vec<&'static str> {
+        Feature::ALL.iter().map(|f| f.id()).collect()
+    }
+
+    fn describe(i: usize) -> &'static str {
+        Feature::ALL[i].describe()
+    }
+
+    fn values(v: &Features) -> &[f64] {
+        &v.0
+    }
+
+    fn values_mut(v: &mut Features) -> &mut [f64] {
+        &mut v.0
+    }
+
+    fn shipped_file(embedding: EmbeddingModel) -> (&'static str, &'static str) {
+        match embedding {
+            EmbeddingModel::MpNet => (
+                include_str!("../../../data/evidence-weights-mpnet.json"),
+                "data/evidence-weights-mpnet.json",
+            ),
+            EmbeddingModel::MiniLm => (
+                include_str!("../../../data/evidence-weights-minilm.json"),
+                "data/evidence-weights-minilm.json",
+            ),
+        }
+    }
+}
+
+impl<F: FeatureSet> FittedWeights<F> {
     /// Weights just fitted for features computed with `embedding`, not yet recalibrated
     /// and with no record of their data.
-    pub fn fitted(weights: Features, embedding: EmbeddingModel) -> Weights {
-        Weights {
+    pub fn fitted(weights: F::Vector, embedding: EmbeddingModel) -> FittedWeights<F> {
+        FittedWeights {
             weights,
             embedding,
             fitted_on: Vec::new(),
             command: String::new(),
-            calibration: Calibration::default(),
+            calibration: F::Calibration::default(),
         }
     }
 
@@ -106,7 +172,7 @@ impl Weights {
         text: &str,
         source_name: &str,
         embedding: EmbeddingModel,
-    ) -> Result<Weights, EvidenceError> {
+    ) -> Result<FittedWeights<F>, EvidenceError> {
         let bad = |problem: String| EvidenceError::BadWeights {
             source_name: source_name.to_string(),
             problem,
@@ -117,24 +183,26 @@ impl Weights {
             .get("weights")
             .is_some_and(serde_json::Value::is_array)
         {
-            return Err(bad(
+            return Err(bad(format!(
                 "its weights are a list by position (an older consor's file), not keyed by \
-                 feature; fit them again with `consor fit-evidence`"
-                    .into(),
-            ));
+                 feature; fit them again with `{}`",
+                F::FIT_COMMAND
+            )));
         }
-        let stored: Stored = serde_json::from_value(value).map_err(|e| bad(e.to_string()))?;
+        let stored: Stored<F::Calibration> =
+            serde_json::from_value(value).map_err(|e| bad(e.to_string()))?;
         if stored.embedding != embedding.name() {
             return Err(bad(format!(
                 "they were fitted with {} embeddings, and names are embedded here with {}; use \
-                 weights fitted with it (`consor fit-evidence --embedding {}`)",
+                 weights fitted with it (`{} --embedding {}`)",
                 stored.embedding,
                 embedding.name(),
+                F::FIT_COMMAND,
                 embedding.key()
             )));
         }
-        Ok(Weights {
-            weights: weights_by_id(&stored.weights).map_err(bad)?,
+        Ok(FittedWeights {
+            weights: weights_by_id::<F>(&stored.weights).map_err(bad)?,
             embedding,
             fitted_on: stored.fitted_on,
             command: stored.command,
@@ -142,40 +210,40 @@ impl Weights {
         })
     }
 
-    /// The file's text: weights keyed by [`Feature::id`] in [`Feature::ALL`] order.
+    /// The shipped weights for an embedding.
+    pub fn shipped(embedding: EmbeddingModel) -> Result<FittedWeights<F>, EvidenceError> {
+        let (text, name) = F::shipped_file(embedding);
+        FittedWeights::from_json(text, name, embedding)
+    }
+
+    /// The file's text: weights keyed by feature id in the feature set's order.
     pub fn to_json(&self) -> String {
         serde_json::to_string_pretty(&self.stored()).unwrap_or_default() + "\n"
     }
 
-    fn stored(&self) -> Stored {
+    fn stored(&self) -> Stored<F::Calibration> {
         Stored {
-            weights: Feature::ALL
-                .iter()
-                .map(|f| (f.id().to_string(), serde_json::json!(self.weights[*f])))
+            weights: F::ids()
+                .into_iter()
+                .zip(F::values(&self.weights))
+                .map(|(id, w)| (id.to_string(), serde_json::json!(w)))
                 .collect(),
             embedding: self.embedding.name().to_string(),
             fitted_on: self.fitted_on.clone(),
             command: self.command.clone(),
-            calibration: self.calibration,
+            calibration: self.calibration.clone(),
         }
     }
+}
 
-    /// The shipped weights for an embedding.
-    pub fn shipped(embedding: EmbeddingModel) -> Result<Weights, EvidenceError> {
-        let (text, name) = match embedding {
-            EmbeddingModel::MpNet => (SHIPPED_MPNET, "data/evidence-weights-mpnet.json"),
-            EmbeddingModel::MiniLm => (SHIPPED_MINILM, "data/evidence-weights-minilm.json"),
-        };
-        Weights::from_json(text, name, embedding)
-    }
-
+impl Weights {
     /// `w · f`.
     pub fn score(&self, f: &Features) -> f64 {
         self.weights.iter().zip(f.iter()).map(|(w, x)| w * x).sum()
     }
 }
 
-impl Serialize for Weights {
+impl<F: FeatureSet> Serialize for FittedWeights<F> {
     fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
         self.stored().serialize(serializer)
     }
@@ -183,23 +251,26 @@ impl Serialize for Weights {
 
 /// One finite weight for every feature, and none for a feature this build does not
 /// compute.
-fn weights_by_id(stored: &serde_json::Map<String, serde_json::Value>) -> Result<Features, String> {
-    if let Some(unknown) = stored.keys().find(|k| Feature::from_id(k).is_none()) {
+fn weights_by_id<F: FeatureSet>(
+    stored: &serde_json::Map<String, serde_json::Value>,
+) -> Result<F::Vector, String> {
+    let ids = F::ids();
+    if let Some(unknown) = stored.keys().find(|k| !ids.contains(&k.as_str())) {
         return Err(format!(
             "they weigh the feature \"{unknown}\", which this build does not compute (it \
              computes {})",
-            Feature::ALL.map(Feature::id).join(", ")
+            ids.join(", ")
         ));
     }
-    let mut weights = Features::default();
-    for f in Feature::ALL {
-        let w = stored
-            .get(f.id())
-            .ok_or_else(|| format!("no weight for \"{}\" ({f})", f.id()))?;
-        weights[f] = w
+    let mut weights = F::Vector::default();
+    for (i, (id, w)) in ids.iter().zip(F::values_mut(&mut weights)).enumerate() {
+        let stored = stored
+            .get(*id)
+            .ok_or_else(|| format!("no weight for \"{id}\" ({})", F::describe(i)))?;
+        *w = stored
             .as_f64()
             .filter(|w| w.is_finite())
-            .ok_or_else(|| format!("the weight of \"{}\" is not a finite number", f.id()))?;
+            .ok_or_else(|| format!("the weight of \"{id}\" is not a finite number"))?;
     }
     Ok(weights)
 }

@@ -43,12 +43,7 @@ fn place(text: &str) -> Vec<(String, String, f64)> {
 /// `f` of the evidence placement with the shipped weights.
 fn with_placer<T>(f: impl FnOnce(&EvidencePlacer) -> T) -> T {
     let weights = Weights::shipped(vocabulary().model()).unwrap();
-    f(&EvidencePlacer {
-        vocabulary: vocabulary(),
-        affinity: affinity(),
-        weights: &weights,
-        leave_own_category_out: false,
-    })
+    f(&EvidencePlacer::new(vocabulary(), affinity(), &weights))
 }
 
 fn to<'a>(placed: &'a [(String, String, f64)], object: &str) -> &'a str {
@@ -286,12 +281,7 @@ fn an_empty_receptacle_with_a_purpose_says_it_and_takes_nothing_like_the_example
 /// Each receptacle's rule as the placement says it.
 fn placer_rules(scene: &consor_scene::NamedScene) -> Vec<Option<String>> {
     let weights = Weights::shipped(vocabulary().model()).unwrap();
-    let placer = EvidencePlacer {
-        vocabulary: vocabulary(),
-        affinity: affinity(),
-        weights: &weights,
-        leave_own_category_out: false,
-    };
+    let placer = EvidencePlacer::new(vocabulary(), affinity(), &weights);
     placer
         .place_with_rules(scene)
         .unwrap()

@@ -132,12 +132,7 @@ pub fn prepare(
 ) -> Result<Vec<DevFile>, ExperimentError> {
     // Features do not depend on the weights.
     let placeholder = Weights::fitted(Features::default(), vocabulary.model());
-    let placer = EvidencePlacer {
-        vocabulary,
-        affinity,
-        weights: &placeholder,
-        leave_own_category_out: true,
-    };
+    let placer = EvidencePlacer::new(vocabulary, affinity, &placeholder).leaving_own_category_out();
     let mut sets = Vec::new();
     for (source, (name, scenarios)) in files.into_iter().enumerate() {
         let copies = emptied(&scenarios);

@@ -178,12 +178,10 @@ pub fn evaluate_household(
         MethodName::ConsorEvidence => {
             votes = ReceptacleAffinity::builtin(&vocabulary)?;
             weights = consor_evidence::Weights::shipped(vocabulary.model())?;
-            boxed(consor_evidence::EvidencePlacer {
-                vocabulary: &vocabulary,
-                affinity: &votes,
-                weights: &weights,
-                leave_own_category_out: true,
-            })
+            boxed(
+                consor_evidence::EvidencePlacer::new(&vocabulary, &votes, &weights)
+                    .leaving_own_category_out(),
+            )
         }
         MethodName::ConsorOpen => {
             votes = ReceptacleAffinity::builtin(&vocabulary)?;

@@ -122,12 +122,7 @@ pub fn simulate(
     files: Vec<(String, Vec<Scenario>)>,
     observer: &dyn Observer,
 ) -> Result<Vec<MemoryFile>, ExperimentError> {
-    let placer = EvidencePlacer {
-        vocabulary,
-        affinity,
-        weights,
-        leave_own_category_out: true,
-    };
+    let placer = EvidencePlacer::new(vocabulary, affinity, weights).leaving_own_category_out();
     let total: usize = files.iter().map(|f| f.1.len()).sum();
     let mut done = 0;
     let mut out = Vec::new();
@@ -344,13 +339,13 @@ fn stale_in(today: &NamedScene, recall: &Recall) -> usize {
     let in_view: std::collections::HashSet<String> = today
         .receptacles()
         .iter()
-        .flat_map(|r| r.objects.iter().map(|o| consor_scene::memory::name_key(o)))
+        .flat_map(|r| r.objects.iter().map(|o| consor_scene::names::home_key(o)))
         .collect();
     recall
         .added
         .iter()
         .flatten()
-        .filter(|m| in_view.contains(&consor_scene::memory::name_key(&m.object)))
+        .filter(|m| in_view.contains(&consor_scene::names::home_key(&m.object)))
         .count()
 }
 
@@ -591,7 +586,7 @@ pub fn to_ship(
 ) -> MemoryWeights {
     let round = |x: f64| (x * 1e4).round() / 1e4;
     let rounded: MemoryFeatures = std::array::from_fn(|i| round(fitted[i]));
-    let mut w = MemoryWeights::from_vector(&rounded, weights.embedding);
+    let mut w = MemoryWeights::fitted(rounded, weights.embedding);
     w.calibration = Some(Calibration {
         slope: round(calibration.slope),
         offset: round(calibration.offset),

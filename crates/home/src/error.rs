@@ -75,3 +75,37 @@ pub enum HomeError {
     #[error("no folder for the home store: set CONSOR_DATA (or XDG_DATA_HOME or HOME)")]
     NoDataFolder,
 }
+
+/// Whose fault a store error is. Every interface answers from it, each in one place:
+/// the HTTP status (`consor-server`), the exit code (`consor` CLI) and the Python
+/// exception, all through `consor_service::ServiceError`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Fault {
+    /// The caller's input: a name the store does not accept, a line of a homes file, a
+    /// `--store` value that names no store (HTTP 422, exit 2).
+    Input,
+    /// The store's server cannot be reached for now; nothing was written (HTTP 503 with
+    /// `Retry-After`, exit 2).
+    Unavailable,
+    /// The store itself failed (HTTP 500, exit 1).
+    Store,
+}
+
+impl HomeError {
+    /// Whose fault it is.
+    pub fn fault(&self) -> Fault {
+        match self {
+            HomeError::Invalid(_) | HomeError::Import { .. } | HomeError::Location(_) => {
+                Fault::Input
+            }
+            HomeError::Unavailable { .. } => Fault::Unavailable,
+            HomeError::NewerSchema { .. }
+            | HomeError::Open { .. }
+            | HomeError::Folder { .. }
+            | HomeError::Sqlite(_)
+            | HomeError::Postgres { .. }
+            | HomeError::Io(_)
+            | HomeError::NoDataFolder => Fault::Store,
+        }
+    }
+}

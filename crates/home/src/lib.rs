@@ -8,7 +8,7 @@
 //! object remembered in a receptacle: seen there in a view of the home, placed there
 //! by consor (with its probability), or put there by a person ([`Source`]). An object
 //! may be remembered in several receptacles (two mugs). Names are matched by
-//! [`name_key`] and shown as last given.
+//! [`home_key`] and shown as last given.
 //!
 //! - A view wins: an object seen today is forgotten wherever it was not seen today,
 //!   whatever said it was there; a correction at a receptacle it is seen in stays a
@@ -50,11 +50,12 @@ mod types;
 
 pub(crate) use home_store::postgres_check;
 
-pub use consor_scene::memory::{name_key, Remembered, Source};
-pub use error::HomeError;
+pub use consor_scene::memory::{Remembered, Source};
+pub use consor_scene::names::{home_key, MAX_OBJECT_NAME, MAX_RECEPTACLE_NAME};
+pub use error::{Fault, HomeError};
 pub use home_store::HomeStore;
 pub use location::{PostgresUrl, StoreLocation};
-pub use name::{HomeName, MAX_HOME_NAME, MAX_OBJECT_NAME, MAX_RECEPTACLE_NAME};
+pub use name::{HomeName, MAX_HOME_NAME};
 pub use transfer::EXPORT_FORMAT;
 pub use types::{HomeSummary, Limits, ReceptacleMemory, Recorded};
 

@@ -1,16 +1,12 @@
 use crate::HomeError;
 use consor_knowledge::user_text;
-use consor_scene::memory::name_key;
+use consor_scene::names::{home_key, ObjectName, ReceptacleName};
 use serde::Serialize;
 use std::fmt;
 use std::str::FromStr;
 
 /// Longest home name accepted, in characters.
 pub const MAX_HOME_NAME: usize = 64;
-/// Longest receptacle name accepted, in characters (after trimming).
-pub const MAX_RECEPTACLE_NAME: usize = 200;
-/// Longest object name accepted, in characters (after trimming).
-pub const MAX_OBJECT_NAME: usize = 200;
 
 /// A home's name: 1 to [`MAX_HOME_NAME`] ASCII letters, digits, `-`, `_` and `.`,
 /// starting with a letter or digit, so that it is safe in a URL path and a file name.
@@ -80,69 +76,35 @@ impl FromStr for HomeName {
     }
 }
 
-/// Which kind of name a message is about.
+/// Which kind of name is checked.
 #[derive(Debug, Clone, Copy)]
 pub(crate) enum NameKind {
     Receptacle,
     Object,
 }
 
-impl NameKind {
-    fn word(self) -> &'static str {
-        match self {
-            NameKind::Receptacle => "receptacle",
-            NameKind::Object => "object",
-        }
-    }
-
-    fn max(self) -> usize {
-        match self {
-            NameKind::Receptacle => MAX_RECEPTACLE_NAME,
-            NameKind::Object => MAX_OBJECT_NAME,
-        }
-    }
-}
-
-/// `name` trimmed, as it is stored, if the store accepts it; otherwise why not.
+/// `name` trimmed, as it is stored, if it is a name of its kind
+/// ([`ObjectName`], [`ReceptacleName`]: the one rule scenes follow too); otherwise why
+/// not.
 pub(crate) fn checked(kind: NameKind, name: &str) -> Result<&str, HomeError> {
-    let word = kind.word();
-    let trimmed = name.trim();
-    if trimmed.is_empty() {
-        return Err(HomeError::Invalid(format!(
-            "{word} name {} is empty",
-            user_text(name, '"')
-        )));
+    match kind {
+        NameKind::Receptacle => ReceptacleName::check(name),
+        NameKind::Object => ObjectName::check(name),
     }
-    let n = trimmed.chars().count();
-    if n > kind.max() {
-        return Err(HomeError::Invalid(format!(
-            "{word} name {} is {n} characters long; at most {} are accepted",
-            user_text(name, '"'),
-            kind.max()
-        )));
-    }
-    // Checked on the name as given: a trailing newline is a mistake, not white space.
-    if let Some((i, c)) = name.chars().enumerate().find(|(_, c)| c.is_control()) {
-        return Err(HomeError::Invalid(format!(
-            "{word} name {} has a control character ({}) at position {}",
-            user_text(name, '"'),
-            user_text(c.encode_utf8(&mut [0; 4]), '\''),
-            i + 1
-        )));
-    }
-    Ok(trimmed)
+    .map_err(|e| HomeError::Invalid(e.to_string()))?;
+    Ok(name.trim())
 }
 
 /// The key of a receptacle's name, the name checked first.
 #[cfg_attr(not(feature = "postgres"), allow(dead_code))]
 pub(crate) fn receptacle_key(name: &str) -> Result<String, HomeError> {
-    Ok(name_key(checked(NameKind::Receptacle, name)?))
+    Ok(home_key(checked(NameKind::Receptacle, name)?))
 }
 
 /// The key of an object's name, the name checked first.
 #[cfg_attr(not(feature = "postgres"), allow(dead_code))]
 pub(crate) fn object_key(name: &str) -> Result<String, HomeError> {
-    Ok(name_key(checked(NameKind::Object, name)?))
+    Ok(home_key(checked(NameKind::Object, name)?))
 }
 
 #[cfg(test)]
@@ -176,18 +138,13 @@ mod tests {
     }
 
     #[test]
-    fn names_are_trimmed_bounded_and_printable() {
+    fn names_follow_the_scenes_rule() {
         assert_eq!(checked(NameKind::Object, "  mug ").unwrap(), "mug");
         let empty = message(checked(NameKind::Receptacle, "   "));
         assert_eq!(empty, "receptacle name \"   \" is empty");
-        let long = message(checked(NameKind::Object, &"é".repeat(201)));
-        assert!(long.starts_with("object name \""), "{long}");
-        assert!(long.contains("201 characters long; at most 200"), "{long}");
+        let table = message(checked(NameKind::Receptacle, "Table"));
+        assert!(table.contains("may not be named"), "{table}");
+        assert!(checked(NameKind::Receptacle, &"b".repeat(101)).is_err());
         assert!(checked(NameKind::Object, &"é".repeat(200)).is_ok());
-        let control = message(checked(NameKind::Object, "mug\n"));
-        assert_eq!(
-            control,
-            "object name \"mug\\u{a}\" has a control character ('\\u{a}') at position 4"
-        );
     }
 }

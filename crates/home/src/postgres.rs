@@ -15,7 +15,8 @@ use crate::sqlite::{Floor, HomeRow, HomeState, MemoryRow, ReceptacleRow, SqliteS
 use crate::tls::Tls;
 use crate::types::{HomeSummary, Limits, ReceptacleMemory, Recorded};
 use crate::{HomeError, HomeName, SCHEMA_VERSION};
-use consor_scene::memory::{name_key, Remembered, Source};
+use consor_scene::memory::{Remembered, Source};
+use consor_scene::names::home_key;
 use postgres::types::ToSql;
 use postgres::{Client, Config, NoTls, Row, Statement};
 use std::collections::HashMap;
@@ -697,7 +698,7 @@ impl PgStore {
         receptacles: &[&str],
         objects: &[&str],
     ) -> Result<Vec<Remembered>, HomeError> {
-        let keys = |names: &[&str]| names.iter().map(|n| name_key(n)).collect::<Vec<_>>();
+        let keys = |names: &[&str]| names.iter().map(|n| home_key(n)).collect::<Vec<_>>();
         let (r, o) = (keys(receptacles), keys(objects));
         self.with_conn(|s, c| {
             let rows = s.query(c, REMEMBERED_ABOUT, &[&home.as_str(), &r, &o])?;
@@ -869,16 +870,16 @@ impl Keys {
         let mut receptacles = Vec::new();
         let mut objects = Vec::new();
         for (r, held) in view {
-            receptacles.push(name_key(r));
-            objects.extend(held.iter().map(|o| name_key(o)));
+            receptacles.push(home_key(r));
+            objects.extend(held.iter().map(|o| home_key(o)));
         }
         for (o, r, _) in placements {
-            objects.push(name_key(o));
-            receptacles.push(name_key(r));
+            objects.push(home_key(o));
+            receptacles.push(home_key(r));
         }
         for (o, r) in corrections {
-            objects.push(name_key(o));
-            receptacles.push(name_key(r));
+            objects.push(home_key(o));
+            receptacles.push(home_key(r));
         }
         receptacles.sort();
         receptacles.dedup();

@@ -2,7 +2,8 @@ use crate::name::{checked, NameKind};
 use crate::types::{HomeSummary, Limits, ReceptacleMemory, Recorded};
 use crate::{schema, HomeError, HomeName};
 use consor_knowledge::user_text;
-use consor_scene::memory::{name_key, Remembered, Source};
+use consor_scene::memory::{Remembered, Source};
+use consor_scene::names::home_key;
 use rusqlite::{params, Connection, OptionalExtension, Transaction, TransactionBehavior};
 use std::collections::{HashMap, HashSet};
 use std::ffi::OsString;
@@ -204,7 +205,7 @@ impl SqliteStore {
         // for any number of names; each half of the union reads its own index, and the
         // keys are selected because a union orders only by its result columns.
         let keys = |names: &[&str]| {
-            serde_json::Value::from(names.iter().map(|n| name_key(n)).collect::<Vec<_>>())
+            serde_json::Value::from(names.iter().map(|n| home_key(n)).collect::<Vec<_>>())
                 .to_string()
         };
         let connection = self.connection();
@@ -306,7 +307,7 @@ impl SqliteStore {
 
     /// Forgets a receptacle of `home` (by key) and every row in it; the rows removed.
     pub fn forget_receptacle(&self, home: &HomeName, receptacle: &str) -> Result<usize, HomeError> {
-        let key = name_key(checked(NameKind::Receptacle, receptacle)?);
+        let key = home_key(checked(NameKind::Receptacle, receptacle)?);
         self.forget(
             home,
             &key,
@@ -321,7 +322,7 @@ impl SqliteStore {
     /// Forgets an object of `home` (by key) wherever it is remembered; the rows
     /// removed. Its receptacles stay.
     pub fn forget_object(&self, home: &HomeName, object: &str) -> Result<usize, HomeError> {
-        let key = name_key(checked(NameKind::Object, object)?);
+        let key = home_key(checked(NameKind::Object, object)?);
         self.forget(
             home,
             &key,
@@ -677,7 +678,7 @@ impl Named {
     fn checked(kind: NameKind, name: &str) -> Result<Named, HomeError> {
         let name = checked(kind, name)?;
         Ok(Named {
-            key: name_key(name),
+            key: home_key(name),
             name: name.to_string(),
         })
     }

@@ -4,7 +4,8 @@
 
 use crate::sqlite::{HomeRow, HomeState, MemoryRow, ReceptacleRow};
 use crate::{HomeError, HomeName, HomeStore};
-use consor_scene::memory::{name_key, Source};
+use consor_scene::memory::Source;
+use consor_scene::names::home_key;
 use serde::{Deserialize, Serialize};
 use std::collections::HashSet;
 use std::io::{BufRead, Write};
@@ -163,7 +164,7 @@ fn state_of(line: HomeLine) -> Result<(HomeName, HomeState), String> {
     let mut bytes = 0i64;
     for (i, m) in line.memories.into_iter().enumerate() {
         let object_key = crate::name::object_key(&m.object).map_err(|e| e.to_string())?;
-        let receptacle_key = name_key(&m.receptacle);
+        let receptacle_key = home_key(&m.receptacle);
         if !keys.contains(&receptacle_key) {
             return Err(format!(
                 "{:?} is in no receptacle of the home",

@@ -592,16 +592,17 @@ fn invalid_items_are_named_and_nothing_is_written() {
         100,
     ));
     assert!(
-        bad_object.starts_with("object name \"ink\\u{1b}[2J\" has a control character"),
+        bad_object.starts_with("object name \"ink\\u{1b}[2J\" contains a control character"),
         "{bad_object}"
     );
     let empty = invalid(store.record_view(&h, &view(&[(" \t ", &[])]), 100));
     assert!(empty.starts_with("receptacle name "), "{empty}");
     assert!(empty.ends_with("is empty"), "{empty}");
-    let long = "x".repeat(201);
+    // the scenes' limit: a receptacle name of at most 100 characters
+    let long = "x".repeat(101);
     let too_long = invalid(store.record_corrections(&h, &pairs(&[("mug", &long)]), 100));
     assert!(
-        too_long.contains("201 characters long; at most 200"),
+        too_long.contains("101 characters long; at most 100"),
         "{too_long}"
     );
     assert!(too_long.contains('…'), "a long name is cut: {too_long}");

@@ -134,8 +134,10 @@ struct RawObject {
 
 pub use user_text::{terminal_safe, user_message, user_text};
 
-/// The key under which names are looked up: lower case, without spaces, `_` or `-`.
-pub fn name_key(name: &str) -> String {
+/// The key under which the ConSOR catalogue's names are looked up: lower case, without
+/// spaces, `_` or `-` ("Soap Bottle", "soap_bottle" and "SoapBottle" are one). A
+/// home's free-text names keep their words apart instead: `consor_scene::names::home_key`.
+pub fn catalogue_key(name: &str) -> String {
     name.chars()
         .filter(|c| !matches!(c, ' ' | '_' | '-'))
         .flat_map(char::to_lowercase)
@@ -187,8 +189,8 @@ impl Knowledge {
         let mut lookup: HashMap<String, ObjectId> = HashMap::new();
         for (i, info) in objects.iter().enumerate() {
             let id = ObjectId(i as u16);
-            let mut keys = vec![name_key(&info.name), name_key(&info.display_name)];
-            keys.extend(info.aliases.iter().map(|a| name_key(a)));
+            let mut keys = vec![catalogue_key(&info.name), catalogue_key(&info.display_name)];
+            keys.extend(info.aliases.iter().map(|a| catalogue_key(a)));
             for key in keys {
                 if let Some(&other) = lookup.get(&key) {
                     if other != id {
@@ -208,7 +210,7 @@ impl Knowledge {
         // (AppleSliced shares Apple's concept).
         for (i, info) in objects.iter().enumerate() {
             lookup
-                .entry(name_key(&info.conceptnet))
+                .entry(catalogue_key(&info.conceptnet))
                 .or_insert(ObjectId(i as u16));
         }
         let similarity = similarity::Tables::build(&objects, &wordnet);
@@ -248,7 +250,7 @@ impl Knowledge {
     /// Resolves a name: canonical (`SoapBottle`), the paper's (`Soap Dispenser`), an
     /// alias or the ConceptNet concept, case-insensitively and ignoring spaces, `_`, `-`.
     pub fn lookup(&self, name: &str) -> Result<ObjectId, KnowledgeError> {
-        if let Some(&id) = self.lookup.get(&name_key(name)) {
+        if let Some(&id) = self.lookup.get(&catalogue_key(name)) {
             return Ok(id);
         }
         Err(KnowledgeError::UnknownObject {
@@ -259,7 +261,7 @@ impl Knowledge {
 
     /// The `n` canonical names closest to `name` (Jaro–Winkler over all accepted spellings).
     pub fn closest_names(&self, name: &str, n: usize) -> Vec<String> {
-        let key = name_key(name);
+        let key = catalogue_key(name);
         let mut best: HashMap<ObjectId, f64> = HashMap::new();
         for (k, &id) in &self.lookup {
             let score = strsim::jaro_winkler(&key, k);

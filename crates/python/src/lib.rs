@@ -107,7 +107,7 @@ impl Stores {
             // Keyed by the absolute path, so that a relative one still names the same
             // file after the working folder changes.
             StoreLocation::Path(_) => std::path::absolute(&path)
-                .map_err(|e| ServiceError::Home(format!("{}: {e}", path.display())))?,
+                .map_err(|e| ServiceError::Unprocessable(format!("{}: {e}", path.display())))?,
         };
         let mut open = self.0.lock().unwrap_or_else(|p| p.into_inner());
         if let Some(i) = open.iter().position(|(p, _)| *p == path) {

@@ -15,9 +15,9 @@ use std::fmt;
 
 /// An object category name, resolved on reading; written as its canonical name.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct ObjectName(pub ObjectId);
+pub struct KnownObject(pub ObjectId);
 
-impl<'de> Deserialize<'de> for ObjectName {
+impl<'de> Deserialize<'de> for KnownObject {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         d.deserialize_str(ObjectNameVisitor)
     }
@@ -28,27 +28,27 @@ impl<'de> Deserialize<'de> for ObjectName {
 struct ObjectNameVisitor;
 
 impl Visitor<'_> for ObjectNameVisitor {
-    type Value = ObjectName;
+    type Value = KnownObject;
 
     fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
         f.write_str("an object name (a string such as \"Bowl\")")
     }
 
-    fn visit_str<E: de::Error>(self, name: &str) -> Result<ObjectName, E> {
+    fn visit_str<E: de::Error>(self, name: &str) -> Result<KnownObject, E> {
         Knowledge::builtin()
             .lookup(name)
-            .map(ObjectName)
+            .map(KnownObject)
             .map_err(E::custom)
     }
 }
 
-impl Serialize for ObjectName {
+impl Serialize for KnownObject {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         s.serialize_str(Knowledge::builtin().name(self.0))
     }
 }
 
-fn ids(names: Vec<ObjectName>) -> Vec<ObjectId> {
+fn ids(names: Vec<KnownObject>) -> Vec<ObjectId> {
     names.into_iter().map(|n| n.0).collect()
 }
 
@@ -121,7 +121,7 @@ impl<'de> FromJsonMap<'de> for ContainerMap {
 #[serde(deny_unknown_fields)]
 struct RawScene {
     #[serde(default, deserialize_with = "crate::map::optional")]
-    objects: Option<Vec<ObjectName>>,
+    objects: Option<Vec<KnownObject>>,
     scene: ContainerMap,
     /// `consor arrange --json` adds its placements, questions, rules and method; reading its output back
     /// ignores them.
@@ -167,7 +167,7 @@ struct Names<'a>(&'a [ObjectId]);
 
 impl Serialize for Names<'_> {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        s.collect_seq(self.0.iter().map(|&id| ObjectName(id)))
+        s.collect_seq(self.0.iter().map(|&id| KnownObject(id)))
     }
 }
 

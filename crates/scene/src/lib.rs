@@ -13,17 +13,19 @@ mod json;
 pub mod map;
 pub mod memory;
 pub mod named;
+pub mod names;
 pub mod placing;
 pub mod schema;
 pub mod sed;
 mod text;
 
 pub use error::{json_message, SceneError};
-pub use json::{parse_scene, ObjectName};
+pub use json::{parse_scene, KnownObject};
 pub use named::{
     parse_named_scene, parse_named_scene_within, within_limits, KeyStyle, NamedScene, ReadLimits,
     Receptacle, SceneOptions, SceneWith,
 };
+pub use names::{home_key, NameError, ObjectName, ReceptacleName};
 pub use schema::{Partition, Schema};
 pub use sed::scene_edit_distance;
 pub use text::{decode_text, foreign_encoding, utf8_text, TextFault};

@@ -51,24 +51,16 @@ pub struct Remembered {
     pub at: i64,
 }
 
-/// The key names are matched by: trimmed, lower case, inner white space one space.
-/// "Top  Drawer" and "top drawer" are one receptacle of a home.
-pub fn name_key(name: &str) -> String {
-    name.split_whitespace()
-        .map(str::to_lowercase)
-        .collect::<Vec<_>>()
-        .join(" ")
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
     fn names_match_whatever_their_case_and_spacing() {
-        assert_eq!(name_key("  Top   Drawer "), "top drawer");
-        assert_eq!(name_key("Oat milk"), name_key("oat  MILK"));
-        assert_ne!(name_key("oat milk"), name_key("oatmilk"));
+        use crate::names::home_key;
+        assert_eq!(home_key("  Top   Drawer "), "top drawer");
+        assert_eq!(home_key("Oat milk"), home_key("oat  MILK"));
+        assert_ne!(home_key("oat milk"), home_key("oatmilk"));
     }
 
     #[test]

@@ -17,6 +17,7 @@
 //! - `objects`, if given, must be the multiset of everything in the scene.
 
 use crate::map::FromJsonMap;
+use crate::names::{ObjectName, ReceptacleName};
 use crate::{Scene, SceneError};
 use consor_knowledge::{Knowledge, ObjectId};
 use serde::de::{self, Deserializer, MapAccess, Visitor};
@@ -26,10 +27,7 @@ use std::cell::Cell;
 use std::collections::{BTreeMap, HashSet};
 use std::fmt;
 
-/// Longest receptacle name accepted, in characters.
-pub const MAX_RECEPTACLE_NAME: usize = 100;
-/// Longest object name accepted, in characters.
-pub const MAX_OBJECT_NAME: usize = 200;
+pub use crate::names::{MAX_OBJECT_NAME, MAX_RECEPTACLE_NAME};
 
 /// The most objects and receptacles a scene read under [`within_limits`] (or by
 /// [`parse_named_scene_within`]) may hold: reading stops where one is passed.
@@ -141,6 +139,12 @@ impl NamedScene {
         let mut seen: HashSet<&str> = HashSet::with_capacity(receptacles.len());
         for r in &receptacles {
             check_receptacle_name(&r.name).map_err(SceneError::Invalid)?;
+            if r.name.trim() != r.name {
+                return Err(SceneError::Invalid(format!(
+                    "receptacle name {} is not trimmed",
+                    shown(&r.name)
+                )));
+            }
             if !seen.insert(&r.name) {
                 return Err(SceneError::Invalid(format!(
                     "receptacle {} appears twice",
@@ -302,60 +306,19 @@ impl NamedScene {
     }
 }
 
-/// Why a receptacle name is refused, if it is.
-pub fn check_receptacle_name(name: &str) -> Result<(), String> {
-    if name.trim() != name || name.is_empty() {
-        return Err(format!(
-            "receptacle name {} is empty or not trimmed",
-            shown(name)
-        ));
-    }
-    if name.eq_ignore_ascii_case("table") {
-        return Err(format!(
-            "a receptacle may not be named {}: \"table\" is the table, where objects wait to be put away",
-            shown(name)
-        ));
-    }
-    let n = name.chars().count();
-    if n > MAX_RECEPTACLE_NAME {
-        return Err(format!(
-            "receptacle name {} is {n} characters long; at most {MAX_RECEPTACLE_NAME} are accepted",
-            shown(name)
-        ));
-    }
-    if name.chars().any(char::is_control) {
-        return Err(format!(
-            "receptacle name {} contains a control character",
-            shown(name)
-        ));
-    }
-    Ok(())
-}
-
 /// A name inside a message (escaped, bounded).
 fn shown(name: &str) -> String {
     consor_knowledge::user_text(name, '"')
 }
 
-/// Why an object name is refused, if it is.
-pub fn check_object_name(name: &str) -> Result<(), String> {
-    if name.trim().is_empty() {
-        return Err("an object name is empty".to_string());
-    }
-    let n = name.chars().count();
-    if n > MAX_OBJECT_NAME {
-        return Err(format!(
-            "object name {} is {n} characters long; at most {MAX_OBJECT_NAME} are accepted",
-            shown(name)
-        ));
-    }
-    if name.chars().any(char::is_control) {
-        return Err(format!(
-            "object name {} contains a control character",
-            shown(name)
-        ));
-    }
-    Ok(())
+/// Why a receptacle name is refused, if it is ([`ReceptacleName::check`]).
+fn check_receptacle_name(name: &str) -> Result<(), String> {
+    ReceptacleName::check(name).map_err(|e| e.to_string())
+}
+
+/// Why an object name is refused, if it is ([`ObjectName::check`]).
+fn check_object_name(name: &str) -> Result<(), String> {
+    ObjectName::check(name).map_err(|e| e.to_string())
 }
 
 fn counts<'a>(it: impl Iterator<Item = &'a String>) -> BTreeMap<&'a str, usize> {

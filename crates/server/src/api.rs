@@ -2,10 +2,10 @@
 
 use crate::{homes, metrics, openapi, page, AppState};
 use axum::error_handling::HandleErrorLayer;
-use axum::extract::{Request, State};
+use axum::extract::{FromRequest, Request, State};
 use axum::http::{header, HeaderMap, Method, StatusCode, Uri};
 use axum::response::{IntoResponse, Response};
-use axum::routing::{delete, get, post};
+use axum::routing::get;
 use axum::{Json, Router};
 use consor_knowledge::{user_text, Knowledge};
 use consor_scene::map::NotNull;
@@ -16,7 +16,9 @@ use serde::de::MapAccess;
 use serde::{Deserialize, Deserializer, Serialize};
 use serde_json::Value;
 use tower::ServiceBuilder;
-use utoipa::ToSchema;
+use utoipa::{OpenApi, ToSchema};
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
 
 /// An error answer: `{"error": "…"}`, with the line and column of malformed JSON.
 #[derive(Debug, Serialize, ToSchema)]
@@ -80,9 +82,9 @@ impl From<ServiceError> for ApiError {
     fn from(e: ServiceError) -> Self {
         if e.is_input() {
             ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, e.to_string())
-        } else if let ServiceError::Unavailable(m) = &e {
+        } else if e.is_unavailable() {
             // The one place a store that cannot be reached becomes an answer.
-            ApiError::new(StatusCode::SERVICE_UNAVAILABLE, m.clone())
+            ApiError::new(StatusCode::SERVICE_UNAVAILABLE, e.to_string())
                 .with_retry_after(STORE_RETRY_AFTER_S)
         } else {
             ApiError::internal(e)
@@ -252,7 +254,25 @@ pub struct Health {
     pub version: String,
 }
 
-/// All routes with their limits: the API, `/metrics` and the page.
+/// The API's routes, each declared once, with its handler's OpenAPI annotation: the
+/// router ([`router`]) and the OpenAPI document ([`crate::openapi::openapi`]) are both
+/// made from this one list. A new route is its handler and one line here.
+pub fn routes() -> OpenApiRouter<AppState> {
+    OpenApiRouter::with_openapi(openapi::Document::openapi())
+        .routes(routes!(arrange))
+        .routes(routes!(knowledge))
+        .routes(routes!(schemas))
+        .routes(routes!(draw))
+        .routes(routes!(health))
+        .routes(routes!(homes::show, homes::forget_home))
+        .routes(routes!(homes::arrange))
+        .routes(routes!(homes::correct))
+        .routes(routes!(homes::forget_receptacle))
+        .routes(routes!(homes::forget_object))
+}
+
+/// All routes with their limits: the API ([`routes`]), its OpenAPI document,
+/// `/metrics` and the page.
 pub fn router(state: AppState) -> Router {
     let config = state.config.clone();
     let limits = ServiceBuilder::new()
@@ -262,27 +282,10 @@ pub fn router(state: AppState) -> Router {
             config.concurrency,
         ))
         .timeout(config.request_timeout);
-    let api = Router::new()
-        .route("/v1/arrange", post(arrange))
-        .route("/v1/knowledge", post(knowledge))
-        .route("/v1/schemas", post(schemas))
-        .route("/v1/draw", post(draw))
-        .route("/v1/health", get(health))
-        .route("/v1/openapi.json", get(openapi::document))
-        .route(
-            "/v1/homes/{home}",
-            get(homes::show).delete(homes::forget_home),
-        )
-        .route("/v1/homes/{home}/arrange", post(homes::arrange))
-        .route("/v1/homes/{home}/corrections", post(homes::correct))
-        .route(
-            "/v1/homes/{home}/receptacles/{receptacle}",
-            delete(homes::forget_receptacle),
-        )
-        .route(
-            "/v1/homes/{home}/objects/{object}",
-            delete(homes::forget_object),
-        )
+    let (api, document) = routes().split_for_parts();
+    let document = Json(document);
+    let api = api
+        .route("/v1/openapi.json", get(move || async move { document }))
         .route("/", get(page::index))
         .route("/app.js", get(page::script))
         .route("/style.css", get(page::style))
@@ -401,33 +404,79 @@ fn parse<T: serde::de::DeserializeOwned>(body: &[u8], limits: Limits) -> Result<
     })
 }
 
-/// Reads and parses a JSON body ([`read_body`], then [`parse`]).
-async fn read_json<T: serde::de::DeserializeOwned>(
-    state: &AppState,
-    request: Request,
-) -> Result<T, ApiError> {
-    parse(&read_body(state, request).await?, state.placer.limits())
+/// A JSON request body, read under the server's limits: over the body limit 413,
+/// malformed JSON 400 (with line and column), valid JSON consor cannot take 422
+/// ([`read_body`], then [`parse`]). The one extractor of every JSON route.
+pub struct JsonBody<T>(pub T);
+
+impl<T: serde::de::DeserializeOwned> FromRequest<AppState> for JsonBody<T> {
+    type Rejection = ApiError;
+
+    async fn from_request(request: Request, state: &AppState) -> Result<Self, ApiError> {
+        let body = read_body(state, request).await?;
+        Ok(JsonBody(parse(&body, state.placer.limits())?))
+    }
+}
+
+/// The names a request may bring that the server has not embedded yet: what its token
+/// budget ([`crate::ServerConfig::max_new_tokens`]) is checked against, in [`answer`].
+pub(crate) trait NamesToEmbed {
+    /// The names it asks to embed (none for a request that embeds nothing).
+    fn names(&self) -> Vec<&str>;
+}
+
+impl NamesToEmbed for ArrangeRequest {
+    fn names(&self) -> Vec<&str> {
+        let scene = &self.scene;
+        let receptacles = scene.receptacles().iter().map(|r| r.name.as_str());
+        scene
+            .objects()
+            .iter()
+            .map(String::as_str)
+            .chain(receptacles)
+            .collect()
+    }
+}
+
+impl NamesToEmbed for KnowledgeRequest {
+    fn names(&self) -> Vec<&str> {
+        // Past the most names one request may ask about, the answer is that limit's.
+        if self.names.len() > answers::MAX_NAMES {
+            return Vec::new();
+        }
+        self.names.iter().map(String::as_str).collect()
+    }
+}
+
+impl NamesToEmbed for SchemasRequest {
+    // Known ConSOR objects only: nothing is embedded.
+    fn names(&self) -> Vec<&str> {
+        Vec::new()
+    }
 }
 
 /// A JSON route's answer.
 pub(crate) type Answer<T> = Result<Json<T>, ApiError>;
 
-/// Reads a JSON request and answers it with `f` on the blocking pool ([`work`]).
+/// Answers a request with `f` on the blocking pool ([`work`]), once its new names are
+/// within the token budget.
 pub(crate) async fn answer<R, T>(
     state: &AppState,
-    request: Request,
+    request: R,
     f: impl FnOnce(R) -> Result<T, ServiceError> + Send + 'static,
 ) -> Answer<T>
 where
-    R: serde::de::DeserializeOwned + Send + 'static,
+    R: NamesToEmbed + Send + 'static,
     T: Send + 'static,
 {
     // The request's time runs from here: once it has run out (the client got 408),
     // embedding new names stops within one pass.
     let deadline = std::time::Instant::now() + state.config.request_timeout;
-    let request: R = read_json(state, request).await?;
+    let placer = state.placer.clone();
+    let max = state.config.max_new_tokens;
     Ok(Json(
         work(state, move || {
+            within_embedding_budget(&placer, &request.names(), max)?;
             consor_embed::within_deadline(deadline, || f(request))
         })
         .await?,
@@ -478,17 +527,13 @@ pub(crate) enum RequestErrors {
         (status = 422, description = "Valid JSON that consor cannot take (not a scene, too many objects, …)", body = ApiError),
         RequestErrors,
     ))]
-pub async fn arrange(State(state): State<AppState>, request: Request) -> Answer<Arrangement> {
+pub async fn arrange(
+    State(state): State<AppState>,
+    JsonBody(request): JsonBody<ArrangeRequest>,
+) -> Answer<Arrangement> {
     let placer = state.placer.clone();
-    let max = state.config.max_new_tokens;
-    answer(&state, request, move |r: ArrangeRequest| {
-        let scene = &r.scene;
-        let names = scene
-            .objects()
-            .iter()
-            .chain(scene.receptacles().iter().map(|r| &r.name));
-        within_embedding_budget(&placer, names, max)?;
-        placer.arrange(scene, r.ask_below)
+    answer(&state, request, move |r| {
+        placer.arrange(&r.scene, r.ask_below)
     })
     .await
 }
@@ -496,12 +541,15 @@ pub async fn arrange(State(state): State<AppState>, request: Request) -> Answer<
 /// Refuses a request whose names new to the server would take more than `max` tokens
 /// to embed, before embedding any (embedding 500 new names of 200 characters took both
 /// cores for seconds): a lower bound first, then tokenizing only until `max` is passed.
-pub(crate) fn within_embedding_budget<'a>(
+fn within_embedding_budget(
     placer: &consor_service::Placer,
-    names: impl Iterator<Item = &'a String>,
+    names: &[&str],
     max: usize,
 ) -> Result<(), ServiceError> {
-    let names: Vec<&str> = names.map(|n| n.trim()).collect();
+    if names.is_empty() {
+        return Ok(());
+    }
+    let names: Vec<&str> = names.iter().map(|n| n.trim()).collect();
     if placer.vocabulary().uncached_tokens_exceed(&names, max)? {
         return Err(ServiceError::Limit(format!(
             "the names new to this server would take more than {max} tokens to embed, the \
@@ -519,13 +567,12 @@ pub(crate) fn within_embedding_budget<'a>(
         (status = 422, description = "A name consor cannot take (empty, too long, control characters), or too many", body = ApiError),
         RequestErrors,
     ))]
-pub async fn knowledge(State(state): State<AppState>, request: Request) -> Answer<Vec<Value>> {
+pub async fn knowledge(
+    State(state): State<AppState>,
+    JsonBody(request): JsonBody<KnowledgeRequest>,
+) -> Answer<Vec<Value>> {
     let placer = state.placer.clone();
-    let max = state.config.max_new_tokens;
-    answer(&state, request, move |r: KnowledgeRequest| {
-        if r.names.len() <= answers::MAX_NAMES {
-            within_embedding_budget(&placer, r.names.iter(), max)?;
-        }
+    answer(&state, request, move |r| {
         let v = placer.vocabulary();
         let described = answers::describe(v, &r.names)?;
         Ok(described
@@ -545,8 +592,11 @@ pub async fn knowledge(State(state): State<AppState>, request: Request) -> Answe
         (status = 422, description = "An unknown object (with the closest known names)", body = ApiError),
         RequestErrors,
     ))]
-pub async fn schemas(State(state): State<AppState>, request: Request) -> Answer<Value> {
-    answer(&state, request, |r: SchemasRequest| {
+pub async fn schemas(
+    State(state): State<AppState>,
+    JsonBody(request): JsonBody<SchemasRequest>,
+) -> Answer<Value> {
+    answer(&state, request, |r| {
         let knowledge = Knowledge::builtin();
         let objects = answers::resolve(knowledge, &r.objects)?;
         let goals = answers::schema_goals(knowledge, &objects)?;
@@ -563,8 +613,10 @@ pub async fn schemas(State(state): State<AppState>, request: Request) -> Answer<
         (status = 422, description = "Not a scene consor can take", body = ApiError),
         RequestErrors,
     ))]
-pub async fn draw(State(state): State<AppState>, request: Request) -> Result<Response, ApiError> {
-    let request: DrawRequest = read_json(&state, request).await?;
+pub async fn draw(
+    State(state): State<AppState>,
+    JsonBody(request): JsonBody<DrawRequest>,
+) -> Result<Response, ApiError> {
     state.placer.limits().check(&request.scene)?;
     let title = request.title.unwrap_or_else(|| "scene".to_string());
     let drawing = consor_report::SceneDrawing::of_named(&request.scene, &title);

@@ -12,9 +12,9 @@
 //! - without one: anyone, but only while the server listens on a loopback address;
 //!   bound elsewhere the home routes answer 403.
 
-use crate::api::{self, Answer, ApiError, ArrangeRequest, RequestErrors};
+use crate::api::{self, Answer, ApiError, ArrangeRequest, JsonBody, NamesToEmbed, RequestErrors};
 use crate::{AppState, ServerError};
-use axum::extract::{FromRequestParts, RawPathParams, Request, State};
+use axum::extract::{FromRequestParts, RawPathParams, State};
 use axum::http::request::Parts;
 use axum::http::{header, HeaderMap, StatusCode};
 use axum::Json;
@@ -228,12 +228,7 @@ impl HomeSlot {
         if let Some(store) = &*slot {
             return Ok(store.clone());
         }
-        let opened = HomeStore::open_or_default(self.location.as_ref()).map_err(|e| match e {
-            e @ consor_home::HomeError::Unavailable { .. } => {
-                ServiceError::Unavailable(e.to_string())
-            }
-            e => ServiceError::Home(e.to_string()),
-        })?;
+        let opened = HomeStore::open_or_default(self.location.as_ref())?;
         let store = Arc::new(opened.with_limits(self.limits));
         *slot = Some(store.clone());
         Ok(store)
@@ -386,6 +381,15 @@ enum BodylessErrors {
     Busy(ApiError),
 }
 
+impl NamesToEmbed for Corrections {
+    fn names(&self) -> Vec<&str> {
+        self.corrections
+            .iter()
+            .flat_map(|(o, r)| [o.trim(), r.trim()])
+            .collect()
+    }
+}
+
 /// Runs store work (and any embedding it needs) on the blocking pool within the
 /// request's time.
 async fn home_work<T: Send + 'static>(
@@ -423,21 +427,14 @@ fn no_home(home: &HomeName) -> ApiError {
 pub async fn arrange(
     State(state): State<AppState>,
     path: HomePath,
-    request: Request,
+    JsonBody(request): JsonBody<ArrangeRequest>,
 ) -> Answer<Arrangement> {
     let placer = state.placer.clone();
     let slot = state.homes.clone();
-    let max = state.config.max_new_tokens;
     let home = path.home;
-    api::answer(&state, request, move |r: ArrangeRequest| {
-        let scene = &r.scene;
-        let names = scene
-            .objects()
-            .iter()
-            .chain(scene.receptacles().iter().map(|r| &r.name));
-        api::within_embedding_budget(&placer, names, max)?;
+    api::answer(&state, request, move |r| {
         let store = slot.store()?;
-        placer.arrange_for_home(scene, r.ask_below, &store, &home, homes::now())
+        placer.arrange_for_home(&r.scene, r.ask_below, &store, &home, homes::now())
     })
     .await
 }
@@ -457,20 +454,16 @@ pub async fn arrange(
 pub async fn correct(
     State(state): State<AppState>,
     path: HomePath,
-    request: Request,
+    JsonBody(request): JsonBody<Corrections>,
 ) -> Answer<Updated> {
     let placer = state.placer.clone();
     let slot = state.homes.clone();
-    let max = state.config.max_new_tokens;
     let home = path.home;
-    api::answer(&state, request, move |c: Corrections| {
+    api::answer(&state, request, move |c| {
+        let updated = homes::correct(&*slot.store()?, &home, &c, homes::now())?;
         // The names are embedded now, within this request's budget, so that the home's
         // next arrangement or GET does not pay for names this request brought.
-        let names: Vec<&String> = c.corrections.iter().flat_map(|(o, r)| [o, r]).collect();
-        api::within_embedding_budget(&placer, names.iter().copied(), max)?;
-        let updated = homes::correct(&*slot.store()?, &home, &c, homes::now())?;
-        let names: Vec<&str> = names.iter().map(|n| n.trim()).collect();
-        placer.vocabulary().embed_by_name(&names)?;
+        placer.vocabulary().embed_by_name(&c.names())?;
         Ok(updated)
     })
     .await

@@ -1,7 +1,7 @@
-//! `/v1/openapi.json`, generated from the route annotations and types (utoipa).
+//! `/v1/openapi.json`: its title, security scheme, tags and types; the paths come from
+//! the routes themselves ([`crate::api::routes`], utoipa-axum).
 
-use crate::{api, homes};
-use axum::Json;
+use crate::api;
 use utoipa::OpenApi;
 
 #[derive(OpenApi)]
@@ -9,19 +9,6 @@ use utoipa::OpenApi;
     info(
         title = "consor",
         description = "Put objects away the way a household already organizes its things: the scene's placed objects say how; consor places the rest."
-    ),
-    paths(
-        api::arrange,
-        api::knowledge,
-        api::schemas,
-        api::draw,
-        api::health,
-        homes::arrange,
-        homes::correct,
-        homes::show,
-        homes::forget_home,
-        homes::forget_receptacle,
-        homes::forget_object,
     ),
     components(schemas(
         api::ApiError,
@@ -51,7 +38,7 @@ use utoipa::OpenApi;
         (name = "homes", description = "Homes that remember: with a token file, a bearer token of the home (or `*`); without one, on a loopback address only"),
     )
 )]
-struct Document;
+pub(crate) struct Document;
 
 /// The `bearer` security scheme of the home routes (`consor serve --token-file`).
 struct BearerToken;
@@ -76,12 +63,8 @@ impl utoipa::Modify for BearerToken {
     }
 }
 
-/// The OpenAPI document.
+/// The OpenAPI document: the routes' annotations ([`api::routes`], where each route is
+/// declared once) and the types they name.
 pub fn openapi() -> utoipa::openapi::OpenApi {
-    Document::openapi()
-}
-
-/// `GET /v1/openapi.json`.
-pub async fn document() -> Json<utoipa::openapi::OpenApi> {
-    Json(openapi())
+    api::routes().split_for_parts().1
 }

@@ -290,28 +290,16 @@ async fn knowledge_schemas_health_metrics_openapi_and_page() {
     let (status, text) = request(server.addr, "GET", "/v1/openapi.json", "").await;
     assert_eq!(status, 200);
     let doc: Value = serde_json::from_str(&text).unwrap();
-    for path in [
-        "/v1/arrange",
-        "/v1/knowledge",
-        "/v1/schemas",
-        "/v1/health",
-        "/v1/draw",
-        "/v1/homes/{home}",
-        "/v1/homes/{home}/arrange",
-        "/v1/homes/{home}/corrections",
-        "/v1/homes/{home}/receptacles/{receptacle}",
-        "/v1/homes/{home}/objects/{object}",
-    ] {
-        assert!(doc["paths"].get(path).is_some(), "{path} missing");
-    }
-    // Every home route: the bearer scheme and its errors.
-    for (path, methods) in [
-        ("/v1/homes/{home}", &["get", "delete"][..]),
-        ("/v1/homes/{home}/arrange", &["post"]),
-        ("/v1/homes/{home}/corrections", &["post"]),
-        ("/v1/homes/{home}/receptacles/{receptacle}", &["delete"]),
-        ("/v1/homes/{home}/objects/{object}", &["delete"]),
-    ] {
+    // Every home route (as the document lists them): the bearer scheme and its errors.
+    let home_routes: Vec<(&String, Vec<&String>)> = doc["paths"]
+        .as_object()
+        .unwrap()
+        .iter()
+        .filter(|(path, _)| path.starts_with("/v1/homes/"))
+        .map(|(path, ops)| (path, ops.as_object().unwrap().keys().collect()))
+        .collect();
+    assert_eq!(home_routes.len(), 5, "{home_routes:?}");
+    for (path, methods) in &home_routes {
         for method in methods {
             let op = &doc["paths"][path][method];
             assert!(op["security"][0].get("bearer").is_some(), "{path} {method}");
@@ -963,4 +951,44 @@ fn token_files_are_read_line_by_line() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("none"), "{e}");
+}
+
+/// The served router and the served OpenAPI document are one: every method of every
+/// documented path is answered by a route (not the router's own "no route" 404 or its
+/// 405), and every other method of those paths is not.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_router_serves_exactly_the_documented_operations() {
+    // With a token file, a home route answers 401 to a request without a token before
+    // its store is opened: the route is there, and nothing is written.
+    let tokens = Tokens::parse("kitchen 0123456789abcdef0123456789").unwrap();
+    let server = start(ServerConfig {
+        homes: HomesConfig {
+            tokens: Some(tokens),
+            ..HomesConfig::default()
+        },
+        ..ServerConfig::default()
+    })
+    .await;
+    let (status, text) = request(server.addr, "GET", "/v1/openapi.json", "").await;
+    assert_eq!(status, 200);
+    let doc: Value = serde_json::from_str(&text).unwrap();
+    let paths = doc["paths"].as_object().unwrap();
+    assert!(paths.len() >= 10, "{paths:?}");
+    for (path, operations) in paths {
+        let concrete = path
+            .replace("{home}", "kitchen")
+            .replace("{receptacle}", "pantry")
+            .replace("{object}", "rice");
+        for method in ["get", "post", "put", "patch", "delete"] {
+            let body = if method == "get" { "" } else { "{}" };
+            let (status, text) =
+                request(server.addr, &method.to_uppercase(), &concrete, body).await;
+            let routed = status != 405 && !(status == 404 && text.contains("no route"));
+            let documented = operations.get(method).is_some();
+            assert_eq!(
+                routed, documented,
+                "{method} {path}: {status} {text} (documented: {documented})"
+            );
+        }
+    }
 }

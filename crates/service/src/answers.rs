@@ -4,8 +4,8 @@
 use crate::ServiceError;
 use consor_knowledge::open::{Description, Provenance, Vocabulary};
 use consor_knowledge::{Knowledge, ObjectId};
-use consor_scene::named::check_object_name;
 use consor_scene::schema::SchemaGoals;
+use consor_scene::ObjectName;
 use consor_scene::{Partition, Schema};
 use serde_json::{json, Value};
 
@@ -24,7 +24,7 @@ pub fn describe(
         )));
     }
     for name in names {
-        check_object_name(name).map_err(ServiceError::Unprocessable)?;
+        ObjectName::check(name).map_err(|e| ServiceError::Unprocessable(e.to_string()))?;
     }
     let names: Vec<&str> = names.iter().map(|n| n.trim()).collect();
     Ok(vocabulary.describe(&names)?)

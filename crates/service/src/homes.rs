@@ -5,21 +5,11 @@
 
 use crate::placer::ToExplain;
 use crate::{Arrangement, Placer, ServiceError};
-use consor_home::{HomeError, HomeName, HomeStore, HomeSummary, Limits};
+use consor_home::{HomeName, HomeStore, HomeSummary, Limits};
 use consor_scene::memory::{Remembered, Source};
 use consor_scene::{KeyStyle, NamedScene, Receptacle};
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
-
-impl From<HomeError> for ServiceError {
-    fn from(e: HomeError) -> Self {
-        match e {
-            HomeError::Invalid(m) => ServiceError::Unprocessable(m),
-            e @ HomeError::Unavailable { .. } => ServiceError::Unavailable(e.to_string()),
-            other => ServiceError::Home(other.to_string()),
-        }
-    }
-}
 
 /// What a home's memory added to an arrangement, and what the arrangement made it
 /// remember.
@@ -120,7 +110,7 @@ pub struct Forgotten {
 /// The memory a placement rests on, in words.
 pub fn remembered_text(object: &str, m: &Remembered) -> String {
     let day = day_of(m.at);
-    let own = consor_scene::memory::name_key(object) == consor_scene::memory::name_key(&m.object);
+    let own = consor_scene::names::home_key(object) == consor_scene::names::home_key(&m.object);
     match (own, m.source) {
         (true, Source::Seen) => format!(
             "remembered: the {} was in the {} on {day}",
@@ -211,12 +201,7 @@ impl Placer {
             .flat_map(|r| r.objects.iter().map(String::as_str))
             .collect();
         let remembered = store.remembered_about(home, &receptacles, &in_view)?;
-        let placer = consor_evidence::EvidencePlacer {
-            vocabulary: &self.vocabulary,
-            affinity,
-            weights,
-            leave_own_category_out: false,
-        };
+        let placer = consor_evidence::EvidencePlacer::new(&self.vocabulary, affinity, weights);
         let placed = placer.place_remembering(initial, &remembered, now, memory)?;
         let recalled = placed.recall.added.iter().map(Vec::len).sum::<usize>()
             + placed.recall.own.iter().flatten().flatten().count();
@@ -379,7 +364,7 @@ pub fn forget(
 
 /// Whether `home` remembers `what`: the home at all, a receptacle of it (an empty one
 /// too) or an object in any of its receptacles, names matched by
-/// [`consor_home::name_key`].
+/// [`consor_home::home_key`].
 pub fn remembers(store: &HomeStore, home: &HomeName, what: &Forget) -> Result<bool, ServiceError> {
     let Some(summary) = store.summary(home)? else {
         return Ok(false);
@@ -387,19 +372,19 @@ pub fn remembers(store: &HomeStore, home: &HomeName, what: &Forget) -> Result<bo
     Ok(match what {
         Forget::Home => true,
         Forget::Receptacle(r) => {
-            let key = consor_home::name_key(r);
+            let key = consor_home::home_key(r);
             summary
                 .receptacles
                 .iter()
-                .any(|x| consor_home::name_key(&x.name) == key)
+                .any(|x| consor_home::home_key(&x.name) == key)
         }
         Forget::Object(o) => {
-            let key = consor_home::name_key(o);
+            let key = consor_home::home_key(o);
             summary
                 .receptacles
                 .iter()
                 .flat_map(|r| &r.objects)
-                .any(|m| consor_home::name_key(&m.object) == key)
+                .any(|m| consor_home::home_key(&m.object) == key)
         }
     })
 }

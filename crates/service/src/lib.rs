@@ -60,13 +60,20 @@ pub enum ServiceError {
     /// The evidence placement failed (its shipped weights, naming).
     #[error(transparent)]
     Evidence(#[from] consor_evidence::EvidenceError),
-    /// A home's store failed (not the caller's fault: HTTP 500, exit 1).
-    #[error("the home store: {0}")]
-    Home(String),
-    /// A home's store cannot be reached for now (its PostgreSQL server is down or
-    /// restarting): HTTP 503 with `Retry-After`; nothing of the request was written.
-    #[error("{0}")]
-    Unavailable(String),
+    /// A home's store refused or failed: whose fault it is ([`consor_home::Fault`])
+    /// decides the answer (a name it does not accept: HTTP 422, exit 2; its PostgreSQL
+    /// server down or restarting: HTTP 503 with `Retry-After`, exit 2, nothing of the
+    /// request written; the store failing: HTTP 500, exit 1).
+    #[error("{}", home_message(.0))]
+    Home(#[from] consor_home::HomeError),
+}
+
+/// A store error in words: the store's own failures say that it is the store.
+fn home_message(e: &consor_home::HomeError) -> String {
+    match e.fault() {
+        consor_home::Fault::Store => format!("the home store: {e}"),
+        _ => e.to_string(),
+    }
 }
 
 #[cfg(feature = "networks")]
@@ -90,8 +97,15 @@ impl ServiceError {
             }
             #[cfg(feature = "networks")]
             ServiceError::BadModel(_) => true,
+            ServiceError::Home(e) => e.fault() == consor_home::Fault::Input,
             _ => false,
         }
+    }
+
+    /// Whether a home's store cannot be reached for now (HTTP 503 with `Retry-After`;
+    /// exit 2): nothing of the request was written, and it may be asked again.
+    pub fn is_unavailable(&self) -> bool {
+        matches!(self, ServiceError::Home(e) if e.fault() == consor_home::Fault::Unavailable)
     }
 }
 

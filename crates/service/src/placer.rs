@@ -269,12 +269,8 @@ impl EvidenceEngine {
 
 impl Engine for EvidenceEngine {
     fn place(&self, vocabulary: &Vocabulary, initial: &NamedScene) -> Result<Placed, ServiceError> {
-        let placer = consor_evidence::EvidencePlacer {
-            vocabulary,
-            affinity: &self.affinity,
-            weights: &self.weights,
-            leave_own_category_out: false,
-        };
+        let placer =
+            consor_evidence::EvidencePlacer::new(vocabulary, &self.affinity, &self.weights);
         let placed = placer.place_with_rules(initial)?;
         Ok((initial.clone(), placed.choices, Some(placed.rules)))
     }

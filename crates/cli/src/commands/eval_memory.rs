@@ -66,8 +66,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
         return Ok(());
     }
     println!("memory weights fitted on every simulated day (evidence weights held fixed):");
-    let vector = shipped.vector().map_err(|e| anyhow::anyhow!(e))?;
-    for (f, w) in MemoryFeature::ALL.iter().zip(vector) {
+    for (f, w) in MemoryFeature::ALL.iter().zip(shipped.weights) {
         println!("  {w:>9.3}  {}", f.id());
     }
     let c = &calibration;

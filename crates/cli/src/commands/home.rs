@@ -110,14 +110,12 @@ pub fn open_store(store: &StoreArg) -> Result<HomeStore, Failure> {
     HomeStore::open_or_default(store.location()?.as_ref()).map_err(store_failure)
 }
 
-/// A store's error at opening: exit 2 for a value that names no store and for a
-/// PostgreSQL server that cannot be reached; exit 1 otherwise (a SQLite file that
-/// cannot be opened, as before).
+/// A store's error as a CLI failure, by whose fault it is (`consor_home::Fault`, the
+/// one mapping [`service_failure`] makes): exit 2 for a value that names no store, a
+/// name or homes-file line the store does not take, and a PostgreSQL server that cannot
+/// be reached; exit 1 when the store fails.
 pub fn store_failure(e: HomeError) -> Failure {
-    match e {
-        HomeError::Unavailable { .. } | HomeError::Location(_) => bad_input(e),
-        e => Failure::Other(e.into()),
-    }
+    service_failure(e.into())
 }
 
 /// Runs the command.
@@ -199,10 +197,7 @@ fn export(names: &[String], output: Option<PathBuf>, store: &StoreArg) -> Result
         None => Box::new(BufWriter::new(std::io::stdout().lock())),
     };
     let named = (!homes.is_empty()).then_some(homes.as_slice());
-    let n = store.export(named, &mut out).map_err(|e| match e {
-        HomeError::Invalid(_) => bad_input(e),
-        e => Failure::Other(e.into()),
-    })?;
+    let n = store.export(named, &mut out).map_err(store_failure)?;
     eprintln!("consor home export: {n} homes");
     Ok(())
 }
@@ -216,10 +211,7 @@ fn import(file: &std::path::Path, store: &StoreArg) -> Result<(), Failure> {
             bad_input(anyhow::anyhow!("{}: {e}", file.display()))
         })?))
     };
-    let n = store.import(&mut input).map_err(|e| match e {
-        HomeError::Import { .. } | HomeError::Invalid(_) => bad_input(e),
-        e => Failure::Other(e.into()),
-    })?;
+    let n = store.import(&mut input).map_err(store_failure)?;
     eprintln!("consor home import: {n} homes");
     Ok(())
 }

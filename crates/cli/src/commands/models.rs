@@ -7,9 +7,10 @@ use consor_model::Model;
 #[cfg(feature = "networks")]
 use std::path::Path;
 
-/// A service error as a CLI failure: the caller's fault exits 2.
+/// A service error as a CLI failure: the caller's fault, and a home store's server
+/// that cannot be reached, exit 2.
 pub fn service_failure(e: consor_service::ServiceError) -> Failure {
-    if e.is_input() {
+    if e.is_input() || e.is_unavailable() {
         Failure::Input(e.into())
     } else {
         Failure::Other(e.into())

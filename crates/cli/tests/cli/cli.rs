@@ -1017,7 +1017,7 @@ fn arrange_refuses_bad_scenes_with_exit_2() {
     for (scene, want) in [
         (
             r#"{"scene": {"bin": [""], "table": ["cup"]}}"#,
-            "object name is empty",
+            "object name \"\" is empty",
         ),
         (r#"{"scene": {"table": ["cup"]}}"#, "no receptacles"),
         (

@@ -71,8 +71,11 @@ fn bad_names_and_receptacles_are_refused_with_their_position() {
     let long_object = format!(r#"{{"scene": {{"bin": ["{}"]}}}}"#, "x".repeat(201));
     let long_bin = format!(r#"{{"scene": {{"{}": ["cup"]}}}}"#, "b".repeat(101));
     let cases: [(&str, &str); 10] = [
-        (r#"{"scene": {"bin": [""]}}"#, "an object name is empty"),
-        (r#"{"scene": {"bin": ["   "]}}"#, "an object name is empty"),
+        (r#"{"scene": {"bin": [""]}}"#, "object name \"\" is empty"),
+        (
+            r#"{"scene": {"bin": ["   "]}}"#,
+            "object name \"   \" is empty",
+        ),
         (&long_object, "201 characters long; at most 200"),
         (r#"{"scene": {"bin": ["cup\u0007"]}}"#, "control character"),
         (&long_bin, "101 characters long; at most 100"),
@@ -92,7 +95,10 @@ fn bad_names_and_receptacles_are_refused_with_their_position() {
             r#"{"scene": {"table": ["cup"]}}"#,
             "no receptacles besides the table",
         ),
-        (r#"{"scene": {"  ": ["cup"]}}"#, "empty or not trimmed"),
+        (
+            r#"{"scene": {"  ": ["cup"]}}"#,
+            "receptacle name \"\" is empty",
+        ),
     ];
     for (text, want) in cases {
         let e = parse(text).unwrap_err();
