@@ -229,7 +229,7 @@ fn mean(xs: &[f64]) -> f64 {
 
 /// How well placement probabilities are calibrated.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Calibration {
+pub struct CalibrationScore {
     /// Table objects scored.
     pub objects: usize,
     /// Expected calibration error over ten equal-width confidence bins.
@@ -265,12 +265,12 @@ pub fn expected_calibration_error(pairs: &[(f64, bool)], bins: usize) -> f64 {
         .sum()
 }
 
-/// Calibration of placements given as (receptacle index, probability) per table object.
+/// CalibrationScore of placements given as (receptacle index, probability) per table object.
 pub fn calibration(
     scenarios: &[Scenario],
     placed: &[Vec<(usize, f64)>],
     threshold: f64,
-) -> Result<Calibration, EvalError> {
+) -> Result<CalibrationScore, EvalError> {
     check_counts(scenarios, placed)?;
     let mut pairs = Vec::new();
     for (s, p) in scenarios.iter().zip(placed) {
@@ -284,7 +284,7 @@ pub fn calibration(
         .filter(|(p, _)| *p > threshold)
         .map(|(_, ok)| *ok)
         .collect();
-    Ok(Calibration {
+    Ok(CalibrationScore {
         objects: pairs.len(),
         expected_calibration_error: expected_calibration_error(&pairs, 10),
         threshold,

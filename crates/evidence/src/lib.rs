@@ -75,7 +75,7 @@ pub struct SceneFeatures {
 
 /// A scene placed: each table object's choice and each receptacle's rule.
 #[derive(Debug, Clone)]
-pub struct Placement {
+pub struct EvidencePlacement {
     /// In table order.
     pub choices: Vec<Choice>,
     /// Per receptacle (`None` when empty).
@@ -264,9 +264,9 @@ impl EvidencePlacer<'_> {
 
     /// Places every table object (each independently of the others' choices), with
     /// each receptacle's rule.
-    pub fn place_with_rules(&self, scene: &NamedScene) -> Result<Placement, EvidenceError> {
+    pub fn place_with_rules(&self, scene: &NamedScene) -> Result<EvidencePlacement, EvidenceError> {
         let features = self.features(scene, self.leave_own_category_out)?;
-        Ok(Placement {
+        Ok(EvidencePlacement {
             choices: choices(self.weights, &features),
             rules: features.rules,
         })

@@ -16,11 +16,11 @@
 
 use crate::weights::{FeatureSet, FittedWeights};
 use crate::{
-    raw_choices_with, recalibrated, Calibration, EvidenceError, EvidencePlacer, Placement,
+    raw_choices_with, recalibrated, Calibration, EvidenceError, EvidencePlacement, EvidencePlacer,
     SceneFeatures,
 };
 use consor_knowledge::open::EmbeddingModel;
-use consor_scene::memory::{Remembered, Source};
+use consor_scene::memory::{MemorySource, Remembered};
 use consor_scene::names::home_key;
 use consor_scene::placing::Choice;
 use consor_scene::{NamedScene, Receptacle};
@@ -197,12 +197,12 @@ impl Recall {
             .map(|(r, added)| {
                 let mut f = [0.0; N_MEMORY];
                 let total = r.objects.len().max(1) as f64;
-                let count = |s: Source| added.iter().filter(|m| m.source == s).count() as f64;
+                let count = |s: MemorySource| added.iter().filter(|m| m.source == s).count() as f64;
                 f[MemoryFeature::RecalledShare.index()] = added.len() as f64 / total;
                 f[MemoryFeature::RecalledByAge.index()] =
                     added.iter().map(age).sum::<f64>() / total;
-                f[MemoryFeature::CorrectedShare.index()] = count(Source::Corrected) / total;
-                f[MemoryFeature::PlacedShare.index()] = count(Source::Placed) / total;
+                f[MemoryFeature::CorrectedShare.index()] = count(MemorySource::Corrected) / total;
+                f[MemoryFeature::PlacedShare.index()] = count(MemorySource::Placed) / total;
                 f
             })
             .collect();
@@ -215,13 +215,13 @@ impl Recall {
                         let mut f = *share;
                         if let Some(m) = own {
                             let at = |x: MemoryFeature| x.index();
-                            if m.source == Source::Placed {
+                            if m.source == MemorySource::Placed {
                                 f[at(MemoryFeature::PlacedHere)] = m.probability.unwrap_or(0.5);
                             } else {
                                 f[at(MemoryFeature::KnownHere)] = 1.0;
                                 f[at(MemoryFeature::KnownHereByAge)] = age(m);
                             }
-                            if m.source == Source::Corrected {
+                            if m.source == MemorySource::Corrected {
                                 f[at(MemoryFeature::CorrectedHere)] = 1.0;
                             }
                         }
@@ -290,7 +290,7 @@ impl FeatureSet for MemoryFeature {
 #[derive(Debug, Clone)]
 pub struct HomePlacement {
     /// The placement: choices in table order and each receptacle's rule.
-    pub placement: Placement,
+    pub placement: EvidencePlacement,
     /// Per table object, the memory its placement rests on, if any.
     pub rests_on: Vec<Option<Remembered>>,
     /// What was recalled.
@@ -323,7 +323,7 @@ impl EvidencePlacer<'_> {
             .map(|(t, c)| rests_on(self, &recall, t, c))
             .collect::<Result<_, _>>()?;
         Ok(HomePlacement {
-            placement: Placement {
+            placement: EvidencePlacement {
                 choices,
                 rules: features.rules,
             },
@@ -424,12 +424,12 @@ mod tests {
         .expect("a valid scene")
     }
 
-    fn memory(object: &str, receptacle: &str, source: Source, at: i64) -> Remembered {
+    fn memory(object: &str, receptacle: &str, source: MemorySource, at: i64) -> Remembered {
         Remembered {
             object: object.into(),
             receptacle: receptacle.into(),
             source,
-            probability: (source == Source::Placed).then_some(0.8),
+            probability: (source == MemorySource::Placed).then_some(0.8),
             at,
         }
     }
@@ -441,10 +441,10 @@ mod tests {
             &["oat milk", "pasta"],
         );
         let m = [
-            memory("almond milk", "door shelf", Source::Seen, 0),
-            memory("rice", "door shelf", Source::Seen, 0),
-            memory("oat milk", "door  shelf", Source::Corrected, 0),
-            memory("ketchup", "garage", Source::Seen, 0),
+            memory("almond milk", "door shelf", MemorySource::Seen, 0),
+            memory("rice", "door shelf", MemorySource::Seen, 0),
+            memory("oat milk", "door  shelf", MemorySource::Corrected, 0),
+            memory("ketchup", "garage", MemorySource::Seen, 0),
         ];
         let recall = Recall::of(&today, &m).expect("recalled");
         assert_eq!(
@@ -455,7 +455,7 @@ mod tests {
         assert_eq!(recall.overridden, 1);
         assert_eq!(
             recall.own[0][0].as_ref().map(|x| x.source),
-            Some(Source::Corrected)
+            Some(MemorySource::Corrected)
         );
         assert!(recall.own[1].iter().all(Option::is_none));
         let f = recall.features(DAY as i64 * 3);

@@ -301,7 +301,7 @@ fn seen(text: &str, days: i64) -> Vec<consor_scene::memory::Remembered> {
             r.objects.iter().map(|o| consor_scene::memory::Remembered {
                 object: o.clone(),
                 receptacle: r.name.clone(),
-                source: consor_scene::memory::Source::Seen,
+                source: consor_scene::memory::MemorySource::Seen,
                 probability: None,
                 at: NOW - days * 86_400,
             })
@@ -391,7 +391,7 @@ fn a_correction_decides_where_the_object_goes_next_time_and_todays_view_wins() {
     let correction = consor_scene::memory::Remembered {
         object: "Oat Milk".into(),
         receptacle: "door shelf".into(),
-        source: consor_scene::memory::Source::Corrected,
+        source: consor_scene::memory::MemorySource::Corrected,
         probability: None,
         at: NOW - 5 * 86_400,
     };
@@ -401,7 +401,7 @@ fn a_correction_decides_where_the_object_goes_next_time_and_todays_view_wins() {
     // Seen today in the main shelf, the yogurt's memory in the door shelf is not used.
     let stale = consor_scene::memory::Remembered {
         object: "yogurt".into(),
-        source: consor_scene::memory::Source::Seen,
+        source: consor_scene::memory::MemorySource::Seen,
         ..correction
     };
     let (_, home) = place_remembering(text, &[stale]);

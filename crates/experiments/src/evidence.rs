@@ -14,7 +14,7 @@
 
 use crate::distractors;
 use crate::{ExperimentError, Observer};
-use consor_eval::household::{self, Calibration, HouseholdScores, Scenario};
+use consor_eval::household::{self, CalibrationScore, HouseholdScores, Scenario};
 use consor_evidence::fit::{self, Case, Group, Outcome};
 use consor_evidence::{
     Choice, EvidencePlacer, Feature, FeatureMask, Features, SceneFeatures, Weights,
@@ -260,9 +260,9 @@ pub struct FileScores {
     /// Accuracy overall and per tag.
     pub scores: HouseholdScores,
     /// Calibration of the probabilities.
-    pub calibration: Calibration,
+    pub calibration: CalibrationScore,
     /// The placements above each of [`CONFIDENCE_BINS`] and how many of them are right.
-    pub confident: Vec<Calibration>,
+    pub confident: Vec<CalibrationScore>,
 }
 
 /// The confidences above which placements are counted and scored (issue 37: at least
@@ -294,7 +294,7 @@ fn score_choices(file: &DevFile, choices: &[Vec<Choice>]) -> Result<FileScores, 
 pub(crate) fn scored(
     scenarios: &[Scenario],
     choices: &[Vec<Choice>],
-) -> Result<(HouseholdScores, Calibration), ExperimentError> {
+) -> Result<(HouseholdScores, CalibrationScore), ExperimentError> {
     let placed: Vec<Vec<usize>> = choices
         .iter()
         .map(|c| c.iter().map(|c| c.receptacle).collect())

@@ -6,7 +6,7 @@ use crate::{ExperimentError, Observer, UsageError};
 use consor_baselines::context::ContextPlacer;
 use consor_baselines::nearest_placed::NearestPlacer;
 use consor_baselines::receptacle_affinity::{AffinityPlacer, ReceptacleAffinity};
-use consor_eval::household::{self, Calibration, HouseholdScores, Scenario};
+use consor_eval::household::{self, CalibrationScore, HouseholdScores, Scenario};
 use consor_knowledge::open::Vocabulary;
 use consor_model::open::encoding::OpenEncoder;
 use consor_model::open::OpenPlacer;
@@ -33,7 +33,7 @@ pub struct HouseholdEvaluation {
     /// Accuracy overall, per tag and on unseen categories.
     pub scores: HouseholdScores,
     /// Calibration of the placements' probabilities (methods that give them).
-    pub calibration: Option<Calibration>,
+    pub calibration: Option<CalibrationScore>,
     /// Each scenario's chosen receptacles, in table order.
     #[serde(skip)]
     pub placed: Vec<Vec<usize>>,

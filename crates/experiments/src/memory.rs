@@ -379,7 +379,7 @@ pub struct SettingScores {
     /// Accuracy overall and per tag.
     pub scores: household::HouseholdScores,
     /// Calibration of the probabilities.
-    pub calibration: household::Calibration,
+    pub calibration: household::CalibrationScore,
     /// For [`Setting::MovedBack`]: placements where today's view put the object.
     pub todays_view_wins: Option<(usize, usize)>,
 }

@@ -5,7 +5,7 @@
 #[cfg(feature = "postgres")]
 use crate::postgres::PgStore;
 use crate::sqlite::{HomeState, SqliteStore};
-use crate::types::{HomeSummary, Limits, Recorded};
+use crate::types::{HomeSummary, MemoryLimits, Recorded};
 use crate::{HomeError, HomeName, StoreLocation};
 use consor_scene::memory::Remembered;
 use std::path::{Path, PathBuf};
@@ -101,7 +101,7 @@ impl HomeStore {
     }
 
     /// The store, keeping each home within `limits` from its next write on.
-    pub fn with_limits(self, limits: Limits) -> HomeStore {
+    pub fn with_limits(self, limits: MemoryLimits) -> HomeStore {
         let backend = match self.backend {
             Backend::Sqlite(s) => Backend::Sqlite(s.with_limits(limits)),
             #[cfg(feature = "postgres")]
@@ -111,7 +111,7 @@ impl HomeStore {
     }
 
     /// The limits each home is kept within.
-    pub fn limits(&self) -> Limits {
+    pub fn limits(&self) -> MemoryLimits {
         each!(self, s => s.limits())
     }
 

@@ -6,7 +6,7 @@
 //!
 //! A home (a [`HomeName`]) has receptacles, and one row ([`Remembered`]) for each
 //! object remembered in a receptacle: seen there in a view of the home, placed there
-//! by consor (with its probability), or put there by a person ([`Source`]). An object
+//! by consor (with its probability), or put there by a person ([`MemorySource`]). An object
 //! may be remembered in several receptacles (two mugs). Names are matched by
 //! [`home_key`] and shown as last given.
 //!
@@ -24,7 +24,7 @@
 //! - Writers to one home, in any number of processes or servers, are serialised: a
 //!   PostgreSQL write commits only if the home is still as it read it (its row
 //!   locked), else it is read and run again; limits hold across servers.
-//! - Each home is bounded by [`Limits`]; the oldest memories go first, in the write
+//! - Each home is bounded by [`MemoryLimits`]; the oldest memories go first, in the write
 //!   that passes a limit, and are counted ([`Recorded::evicted`], [`HomeSummary::evicted`]).
 //! - Every query is scoped to one home: one home's memories are never another's.
 //! - The layout is versioned (`PRAGMA user_version`, PostgreSQL's `consor_schema`);
@@ -50,14 +50,14 @@ mod types;
 
 pub(crate) use home_store::postgres_check;
 
-pub use consor_scene::memory::{Remembered, Source};
+pub use consor_scene::memory::{MemorySource, Remembered};
 pub use consor_scene::names::{home_key, MAX_OBJECT_NAME, MAX_RECEPTACLE_NAME};
 pub use error::{Fault, HomeError};
 pub use home_store::HomeStore;
 pub use location::{PostgresUrl, StoreLocation};
 pub use name::{HomeName, MAX_HOME_NAME};
 pub use transfer::EXPORT_FORMAT;
-pub use types::{HomeSummary, Limits, ReceptacleMemory, Recorded};
+pub use types::{HomeSummary, MemoryLimits, ReceptacleMemory, Recorded};
 
 /// The schema version this build reads and writes (SQLite's `PRAGMA user_version`,
 /// PostgreSQL's `consor_schema` table).

@@ -13,9 +13,9 @@
 use crate::location::PostgresUrl;
 use crate::sqlite::{Floor, HomeRow, HomeState, MemoryRow, ReceptacleRow, SqliteStore};
 use crate::tls::Tls;
-use crate::types::{HomeSummary, Limits, ReceptacleMemory, Recorded};
+use crate::types::{HomeSummary, MemoryLimits, ReceptacleMemory, Recorded};
 use crate::{HomeError, HomeName, SCHEMA_VERSION};
-use consor_scene::memory::{Remembered, Source};
+use consor_scene::memory::{MemorySource, Remembered};
 use consor_scene::names::home_key;
 use postgres::types::ToSql;
 use postgres::{Client, Config, NoTls, Row, Statement};
@@ -242,7 +242,7 @@ pub(crate) struct PgStore {
     config: Config,
     tls: Tls,
     shown: String,
-    limits: Limits,
+    limits: MemoryLimits,
     idle: Mutex<(Vec<Conn>, usize)>,
     freed: Condvar,
     round_trips: AtomicU64,
@@ -288,7 +288,7 @@ impl PgStore {
             config,
             tls,
             shown: url.redacted(),
-            limits: Limits::default(),
+            limits: MemoryLimits::default(),
             idle: Mutex::new((Vec::new(), 0)),
             freed: Condvar::new(),
             round_trips: AtomicU64::new(0),
@@ -298,12 +298,12 @@ impl PgStore {
     }
 
     /// The store keeping each home within `limits`.
-    pub(crate) fn with_limits(mut self, limits: Limits) -> PgStore {
+    pub(crate) fn with_limits(mut self, limits: MemoryLimits) -> PgStore {
         self.limits = limits;
         self
     }
 
-    pub(crate) fn limits(&self) -> Limits {
+    pub(crate) fn limits(&self) -> MemoryLimits {
         self.limits
     }
 
@@ -1030,8 +1030,8 @@ fn loaded_state(r: &Row) -> Result<HomeState, postgres::Error> {
     })
 }
 
-fn parse_source(name: &str) -> Result<Source, String> {
-    Source::parse(name).ok_or_else(|| format!("unknown source {name:?}"))
+fn parse_source(name: &str) -> Result<MemorySource, String> {
+    MemorySource::parse(name).ok_or_else(|| format!("unknown source {name:?}"))
 }
 
 /// The [`HomeSummary`] of a home's state, ordered as SQLite orders it (keys byte by
@@ -1039,7 +1039,7 @@ fn parse_source(name: &str) -> Result<Source, String> {
 pub(crate) fn summary_of(
     home: &HomeName,
     state: &HomeState,
-    limits: Limits,
+    limits: MemoryLimits,
 ) -> Result<Option<HomeSummary>, String> {
     let Some(h) = &state.home else {
         return Ok(None);

@@ -1,8 +1,8 @@
 use crate::name::{checked, NameKind};
-use crate::types::{HomeSummary, Limits, ReceptacleMemory, Recorded};
+use crate::types::{HomeSummary, MemoryLimits, ReceptacleMemory, Recorded};
 use crate::{schema, HomeError, HomeName};
 use consor_knowledge::user_text;
-use consor_scene::memory::{Remembered, Source};
+use consor_scene::memory::{MemorySource, Remembered};
 use consor_scene::names::home_key;
 use rusqlite::{params, Connection, OptionalExtension, Transaction, TransactionBehavior};
 use std::collections::{HashMap, HashSet};
@@ -10,7 +10,7 @@ use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 use std::sync::{Mutex, MutexGuard};
 
-/// The bytes a row counts against [`Limits::bytes`], in SQL.
+/// The bytes a row counts against [`MemoryLimits::bytes`], in SQL.
 macro_rules! row_bytes {
     () => {
         "length(CAST(object AS BLOB)) + length(CAST(receptacle AS BLOB))"
@@ -32,7 +32,7 @@ macro_rules! row_columns {
 #[derive(Debug)]
 pub struct SqliteStore {
     connection: Mutex<Connection>,
-    limits: Limits,
+    limits: MemoryLimits,
 }
 
 impl SqliteStore {
@@ -61,17 +61,17 @@ impl SqliteStore {
     fn with_connection(connection: Connection) -> SqliteStore {
         SqliteStore {
             connection: Mutex::new(connection),
-            limits: Limits::default(),
+            limits: MemoryLimits::default(),
         }
     }
 
     /// The store, keeping each home within `limits` from its next write on.
-    pub fn with_limits(self, limits: Limits) -> SqliteStore {
+    pub fn with_limits(self, limits: MemoryLimits) -> SqliteStore {
         SqliteStore { limits, ..self }
     }
 
     /// The limits each home is kept within.
-    pub fn limits(&self) -> Limits {
+    pub fn limits(&self) -> MemoryLimits {
         self.limits
     }
 
@@ -169,8 +169,8 @@ impl SqliteStore {
                     }
                 }
                 match here {
-                    Some(row) => w.update(&row, &object.name, Source::Corrected, None, at)?,
-                    None => w.insert(object, receptacle, Source::Corrected, None)?,
+                    Some(row) => w.update(&row, &object.name, MemorySource::Corrected, None, at)?,
+                    None => w.insert(object, receptacle, MemorySource::Corrected, None)?,
                 }
             }
             Ok(items.len())
@@ -435,7 +435,7 @@ const PLACEHOLDER: i64 = 2;
 impl SqliteStore {
     /// Sets the limits each home is kept within.
     #[cfg_attr(not(feature = "postgres"), allow(dead_code))]
-    pub(crate) fn set_limits(&mut self, limits: Limits) {
+    pub(crate) fn set_limits(&mut self, limits: MemoryLimits) {
         self.limits = limits;
     }
 
@@ -781,7 +781,7 @@ struct Row {
     id: i64,
     receptacle_key: String,
     object: String,
-    source: Source,
+    source: MemorySource,
     probability: Option<f64>,
     at: i64,
     bytes: i64,
@@ -929,7 +929,7 @@ impl<'c> Write<'c> {
         &mut self,
         object: &Named,
         receptacle: &Named,
-        source: Source,
+        source: MemorySource,
         probability: Option<f64>,
     ) -> rusqlite::Result<()> {
         self.tx
@@ -959,7 +959,7 @@ impl<'c> Write<'c> {
         &mut self,
         row: &Row,
         object: &str,
-        source: Source,
+        source: MemorySource,
         probability: Option<f64>,
         at: i64,
     ) -> rusqlite::Result<()> {
@@ -1016,12 +1016,12 @@ impl<'c> Write<'c> {
                 match kept.get(r.key.as_str()) {
                     Some(row) => {
                         let source = match row.source {
-                            Source::Corrected => Source::Corrected,
-                            Source::Placed | Source::Seen => Source::Seen,
+                            MemorySource::Corrected => MemorySource::Corrected,
+                            MemorySource::Placed | MemorySource::Seen => MemorySource::Seen,
                         };
                         self.update(row, &object.name, source, None, at)?;
                     }
-                    None => self.insert(object, r, Source::Seen, None)?,
+                    None => self.insert(object, r, MemorySource::Seen, None)?,
                 }
                 rows += 1;
             }
@@ -1037,7 +1037,7 @@ impl<'c> Write<'c> {
             for row in self.rows_of(&object.key)? {
                 if row.receptacle_key == receptacle.key {
                     here = Some(row);
-                } else if row.source == Source::Corrected {
+                } else if row.source == MemorySource::Corrected {
                     // Kept where a person put it, under the name as last given.
                     self.update(&row, &object.name, row.source, row.probability, row.at)?;
                 } else {
@@ -1046,7 +1046,9 @@ impl<'c> Write<'c> {
             }
             match here {
                 Some(row) => self.update(&row, &object.name, row.source, row.probability, at)?,
-                None => self.insert(object, receptacle, Source::Placed, Some(*probability))?,
+                None => {
+                    self.insert(object, receptacle, MemorySource::Placed, Some(*probability))?
+                }
             }
         }
         Ok(items.len())
@@ -1054,7 +1056,7 @@ impl<'c> Write<'c> {
 
     /// Brings the home within `limits`, stores its counts and commits; the rows
     /// dropped.
-    fn finish(mut self, limits: Limits) -> rusqlite::Result<usize> {
+    fn finish(mut self, limits: MemoryLimits) -> rusqlite::Result<usize> {
         let evicted = self.enforce(limits)?;
         self.tx
             .prepare_cached(
@@ -1066,7 +1068,7 @@ impl<'c> Write<'c> {
     }
 
     /// Drops the oldest of the home past each limit in turn; the rows dropped.
-    fn enforce(&mut self, limits: Limits) -> rusqlite::Result<i64> {
+    fn enforce(&mut self, limits: MemoryLimits) -> rusqlite::Result<i64> {
         let mut evicted = 0;
         let receptacles: i64 = self
             .tx
@@ -1158,10 +1160,10 @@ fn deleted(
     Ok((n, bytes))
 }
 
-/// The [`Source`] in column `i`.
-fn source(r: &rusqlite::Row<'_>, i: usize) -> rusqlite::Result<Source> {
+/// The [`MemorySource`] in column `i`.
+fn source(r: &rusqlite::Row<'_>, i: usize) -> rusqlite::Result<MemorySource> {
     let name = r.get_ref(i)?.as_str()?;
-    Source::parse(name).ok_or_else(|| {
+    MemorySource::parse(name).ok_or_else(|| {
         rusqlite::Error::FromSqlConversionFailure(
             i,
             rusqlite::types::Type::Text,
@@ -1222,7 +1224,7 @@ mod tests {
 
     #[test]
     fn the_counts_kept_by_writes_are_those_of_the_rows() {
-        let limits = Limits {
+        let limits = MemoryLimits {
             receptacles: 6,
             objects: 25,
             bytes: 600,

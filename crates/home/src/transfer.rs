@@ -4,7 +4,7 @@
 
 use crate::sqlite::{HomeRow, HomeState, MemoryRow, ReceptacleRow};
 use crate::{HomeError, HomeName, HomeStore};
-use consor_scene::memory::Source;
+use consor_scene::memory::MemorySource;
 use consor_scene::names::home_key;
 use serde::{Deserialize, Serialize};
 use std::collections::HashSet;
@@ -177,7 +177,7 @@ fn state_of(line: HomeLine) -> Result<(HomeName, HomeState), String> {
                 m.object, m.receptacle
             ));
         }
-        if Source::parse(&m.source).is_none() {
+        if MemorySource::parse(&m.source).is_none() {
             return Err(format!("unknown source {:?}", m.source));
         }
         if m.probability

@@ -5,7 +5,7 @@ use serde::Serialize;
 
 /// How much one home may remember; past a limit the oldest memories go.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-pub struct Limits {
+pub struct MemoryLimits {
     /// Receptacles (the least recently seen, or created, go first, with their rows).
     pub receptacles: usize,
     /// Remembered rows, over all receptacles.
@@ -14,9 +14,9 @@ pub struct Limits {
     pub bytes: usize,
 }
 
-impl Default for Limits {
-    fn default() -> Limits {
-        Limits {
+impl Default for MemoryLimits {
+    fn default() -> MemoryLimits {
+        MemoryLimits {
             receptacles: 500,
             objects: 5_000,
             bytes: 2 << 20,
@@ -58,7 +58,7 @@ pub struct HomeSummary {
     /// Rows dropped by the limits since the home was made.
     pub evicted: u64,
     /// The limits it is kept within.
-    pub limits: Limits,
-    /// Its rows' name bytes, as counted against [`Limits::bytes`].
+    pub limits: MemoryLimits,
+    /// Its rows' name bytes, as counted against [`MemoryLimits::bytes`].
     pub bytes: usize,
 }

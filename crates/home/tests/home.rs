@@ -8,8 +8,8 @@
 
 use consor_home::testing::TestPostgres;
 use consor_home::{
-    HomeError, HomeName, HomeStore, Limits, Recorded, Remembered, Source, StoreLocation,
-    SCHEMA_VERSION,
+    HomeError, HomeName, HomeStore, MemoryLimits, MemorySource, Recorded, Remembered,
+    StoreLocation, SCHEMA_VERSION,
 };
 use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader, Write};
@@ -112,7 +112,7 @@ fn placements(items: &[(&str, &str, f64)]) -> Vec<(String, String, f64)> {
 }
 
 /// (object, receptacle, source) of every row, in the store's order.
-fn rows(store: &HomeStore, name: &HomeName) -> Vec<(String, String, Source)> {
+fn rows(store: &HomeStore, name: &HomeName) -> Vec<(String, String, MemorySource)> {
     store
         .remembered(name)
         .unwrap()
@@ -137,7 +137,7 @@ fn places(remembered: Vec<Remembered>) -> Vec<(String, String)> {
         .collect()
 }
 
-fn row(object: &str, receptacle: &str, source: Source) -> (String, String, Source) {
+fn row(object: &str, receptacle: &str, source: MemorySource) -> (String, String, MemorySource) {
     (object.to_string(), receptacle.to_string(), source)
 }
 
@@ -173,21 +173,21 @@ fn a_view_remembers_what_is_seen_where_it_is_seen() {
             Remembered {
                 object: "eggs".into(),
                 receptacle: "fridge".into(),
-                source: Source::Seen,
+                source: MemorySource::Seen,
                 probability: None,
                 at: 100,
             },
             Remembered {
                 object: "Oat Milk".into(),
                 receptacle: "Pantry".into(),
-                source: Source::Seen,
+                source: MemorySource::Seen,
                 probability: None,
                 at: 100,
             },
             Remembered {
                 object: "rice".into(),
                 receptacle: "Pantry".into(),
-                source: Source::Seen,
+                source: MemorySource::Seen,
                 probability: None,
                 at: 100,
             },
@@ -200,9 +200,9 @@ fn a_view_remembers_what_is_seen_where_it_is_seen() {
     assert_eq!(
         rows(&store, &h),
         vec![
-            row("eggs", "fridge", Source::Seen),
-            row("rice", "fridge", Source::Seen),
-            row("Oat Milk", "Pantry", Source::Seen),
+            row("eggs", "fridge", MemorySource::Seen),
+            row("rice", "fridge", MemorySource::Seen),
+            row("Oat Milk", "Pantry", MemorySource::Seen),
         ]
     );
 }
@@ -217,7 +217,10 @@ fn todays_view_overrides_a_correction_elsewhere() {
     store
         .record_view(&h, &view(&[("sink", &["mug"])]), 200)
         .unwrap();
-    assert_eq!(rows(&store, &h), vec![row("mug", "sink", Source::Seen)]);
+    assert_eq!(
+        rows(&store, &h),
+        vec![row("mug", "sink", MemorySource::Seen)]
+    );
 }
 
 #[test]
@@ -232,7 +235,7 @@ fn a_correction_where_the_object_is_seen_stays_a_correction() {
         .unwrap();
     let remembered = store.remembered(&h).unwrap();
     assert_eq!(remembered.len(), 1);
-    assert_eq!(remembered[0].source, Source::Corrected);
+    assert_eq!(remembered[0].source, MemorySource::Corrected);
     assert_eq!(remembered[0].at, 200);
     // Names as last given.
     assert_eq!(remembered[0].object, "MUG");
@@ -257,10 +260,10 @@ fn empty_receptacles_and_objects_out_of_view_stay_remembered() {
     assert_eq!(
         rows(&store, &h),
         vec![
-            row("pen", "desk", Source::Seen),
-            row("bowl", "rack", Source::Seen),
-            row("plate", "rack", Source::Seen),
-            row("book", "shelf", Source::Seen),
+            row("pen", "desk", MemorySource::Seen),
+            row("bowl", "rack", MemorySource::Seen),
+            row("plate", "rack", MemorySource::Seen),
+            row("book", "shelf", MemorySource::Seen),
         ]
     );
     let summary = store.summary(&h).unwrap().unwrap();
@@ -340,8 +343,8 @@ fn an_object_may_be_remembered_in_several_receptacles() {
     assert_eq!(
         rows(&store, &h),
         vec![
-            row("mug", "desk", Source::Seen),
-            row("mug", "sink", Source::Seen),
+            row("mug", "desk", MemorySource::Seen),
+            row("mug", "sink", MemorySource::Seen),
         ]
     );
 }
@@ -378,7 +381,7 @@ fn a_placement_moves_what_consor_placed_or_saw_but_not_a_correction() {
         }
     );
     let remembered = store.remembered(&h).unwrap();
-    let found: Vec<(&str, &str, Source, Option<f64>)> = remembered
+    let found: Vec<(&str, &str, MemorySource, Option<f64>)> = remembered
         .iter()
         .map(|m| {
             (
@@ -392,10 +395,10 @@ fn a_placement_moves_what_consor_placed_or_saw_but_not_a_correction() {
     assert_eq!(
         found,
         vec![
-            ("flour", "cupboard", Source::Placed, Some(0.6)),
-            ("rice", "cupboard", Source::Placed, Some(0.8)),
-            ("tea", "cupboard", Source::Placed, Some(0.9)),
-            ("tea", "tin", Source::Corrected, None),
+            ("flour", "cupboard", MemorySource::Placed, Some(0.6)),
+            ("rice", "cupboard", MemorySource::Placed, Some(0.8)),
+            ("tea", "cupboard", MemorySource::Placed, Some(0.9)),
+            ("tea", "tin", MemorySource::Corrected, None),
         ]
     );
     // A receptacle first named by a placement has never been seen.
@@ -439,7 +442,7 @@ fn placing_where_an_object_is_remembered_only_refreshes_the_time() {
             300,
         )
         .unwrap();
-    let found: Vec<(String, Source, Option<f64>, i64)> = store
+    let found: Vec<(String, MemorySource, Option<f64>, i64)> = store
         .remembered(&h)
         .unwrap()
         .into_iter()
@@ -448,9 +451,9 @@ fn placing_where_an_object_is_remembered_only_refreshes_the_time() {
     assert_eq!(
         found,
         vec![
-            ("jam".to_string(), Source::Placed, Some(0.3), 300),
-            ("milk".to_string(), Source::Seen, None, 300),
-            ("tea".to_string(), Source::Corrected, None, 300),
+            ("jam".to_string(), MemorySource::Placed, Some(0.3), 300),
+            ("milk".to_string(), MemorySource::Seen, None, 300),
+            ("tea".to_string(), MemorySource::Corrected, None, 300),
         ]
     );
 }
@@ -490,14 +493,14 @@ fn a_correction_moves_the_object_from_everywhere() {
                 object: "Mug".into(),
                 // The receptacle as last given, in the second correction.
                 receptacle: "cupboard".into(),
-                source: Source::Corrected,
+                source: MemorySource::Corrected,
                 probability: None,
                 at: 200,
             },
             Remembered {
                 object: "plate".into(),
                 receptacle: "cupboard".into(),
-                source: Source::Corrected,
+                source: MemorySource::Corrected,
                 probability: None,
                 at: 200,
             },
@@ -518,7 +521,7 @@ fn a_correction_moves_the_object_from_everywhere() {
         .unwrap();
     assert_eq!(
         (jar.source, jar.probability, jar.at),
-        (Source::Corrected, None, 310)
+        (MemorySource::Corrected, None, 310)
     );
 }
 
@@ -534,7 +537,7 @@ fn names_match_by_key_and_show_as_last_given() {
         .unwrap();
     assert_eq!(
         rows(&store, &h),
-        vec![row("Oat  MILK", "Top   Drawer", Source::Seen)]
+        vec![row("Oat  MILK", "Top   Drawer", MemorySource::Seen)]
     );
     // Renaming a receptacle renames it in the rows a view does not touch.
     store
@@ -546,8 +549,8 @@ fn names_match_by_key_and_show_as_last_given() {
     assert_eq!(
         rows(&store, &h),
         vec![
-            row("Oat  MILK", "Top Drawer", Source::Seen),
-            row("tea", "Top Drawer", Source::Corrected),
+            row("Oat  MILK", "Top Drawer", MemorySource::Seen),
+            row("tea", "Top Drawer", MemorySource::Corrected),
         ]
     );
     let summary = store.summary(&h).unwrap().unwrap();
@@ -569,8 +572,8 @@ fn names_match_by_key_and_show_as_last_given() {
     assert_eq!(
         on_desk,
         vec![
-            row("ink", "DESK", Source::Seen),
-            row("Pen", "DESK", Source::Seen)
+            row("ink", "DESK", MemorySource::Seen),
+            row("Pen", "DESK", MemorySource::Seen)
         ]
     );
     let bytes: usize = store
@@ -682,8 +685,8 @@ fn homes_never_share_memories() {
     assert_eq!(
         rows(&store, &a),
         vec![
-            row("book", "shelf", Source::Seen),
-            row("mug", "shelf", Source::Seen)
+            row("book", "shelf", MemorySource::Seen),
+            row("mug", "shelf", MemorySource::Seen)
         ]
     );
     assert_eq!(store.forget_object(&b, "book").unwrap(), 1);
@@ -693,7 +696,7 @@ fn homes_never_share_memories() {
     assert_eq!(rows(&store, &a).len(), 2);
     assert_eq!(store.home_count().unwrap(), 1);
     // The limits are a home's own: b filling up evicts nothing of a's.
-    let store = store.with_limits(Limits {
+    let store = store.with_limits(MemoryLimits {
         receptacles: 2,
         objects: 3,
         bytes: 1 << 20,
@@ -721,8 +724,8 @@ fn forgetting_a_home_a_receptacle_or_an_object() {
     assert_eq!(
         rows(&store, &h),
         vec![
-            row("pen", "desk", Source::Seen),
-            row("book", "shelf", Source::Seen)
+            row("pen", "desk", MemorySource::Seen),
+            row("book", "shelf", MemorySource::Seen)
         ]
     );
     assert_eq!(store.forget_receptacle(&h, "Shelf").unwrap(), 1);
@@ -743,9 +746,9 @@ fn forgetting_a_home_a_receptacle_or_an_object() {
 
 #[test]
 fn past_the_receptacle_limit_the_least_recently_seen_go_with_their_rows() {
-    let store = fresh().unwrap().with_limits(Limits {
+    let store = fresh().unwrap().with_limits(MemoryLimits {
         receptacles: 2,
-        ..Limits::default()
+        ..MemoryLimits::default()
     });
     let h = home("flat");
     store
@@ -766,9 +769,9 @@ fn past_the_receptacle_limit_the_least_recently_seen_go_with_their_rows() {
     assert_eq!(
         rows(&store, &h),
         vec![
-            row("1", "a", Source::Seen),
-            row("2", "a", Source::Seen),
-            row("4", "c", Source::Corrected),
+            row("1", "a", MemorySource::Seen),
+            row("2", "a", MemorySource::Seen),
+            row("4", "c", MemorySource::Corrected),
         ]
     );
     let summary = store.summary(&h).unwrap().unwrap();
@@ -778,9 +781,9 @@ fn past_the_receptacle_limit_the_least_recently_seen_go_with_their_rows() {
 
 #[test]
 fn past_the_row_limit_the_oldest_rows_go_and_are_counted() {
-    let store = fresh().unwrap().with_limits(Limits {
+    let store = fresh().unwrap().with_limits(MemoryLimits {
         objects: 3,
-        ..Limits::default()
+        ..MemoryLimits::default()
     });
     let h = home("flat");
     store
@@ -802,9 +805,9 @@ fn past_the_row_limit_the_oldest_rows_go_and_are_counted() {
     assert_eq!(
         rows(&store, &h),
         vec![
-            row("d", "bin", Source::Seen),
-            row("e", "bin", Source::Seen),
-            row("c", "desk", Source::Seen),
+            row("d", "bin", MemorySource::Seen),
+            row("e", "bin", MemorySource::Seen),
+            row("c", "desk", MemorySource::Seen),
         ]
     );
     // A write larger than the limit by itself: its last rows stay.
@@ -821,9 +824,9 @@ fn past_the_row_limit_the_oldest_rows_go_and_are_counted() {
     assert_eq!(
         rows(&store, &h),
         vec![
-            row("h", "box", Source::Seen),
-            row("i", "box", Source::Seen),
-            row("j", "box", Source::Seen),
+            row("h", "box", MemorySource::Seen),
+            row("i", "box", MemorySource::Seen),
+            row("j", "box", MemorySource::Seen),
         ]
     );
     let summary = store.summary(&h).unwrap().unwrap();
@@ -834,9 +837,9 @@ fn past_the_row_limit_the_oldest_rows_go_and_are_counted() {
 #[test]
 fn past_the_byte_limit_the_oldest_rows_go() {
     // Each row below is 10 bytes: a 5-byte object in a 5-byte receptacle.
-    let store = fresh().unwrap().with_limits(Limits {
+    let store = fresh().unwrap().with_limits(MemoryLimits {
         bytes: 25,
-        ..Limits::default()
+        ..MemoryLimits::default()
     });
     let h = home("flat");
     store
@@ -850,8 +853,8 @@ fn past_the_byte_limit_the_oldest_rows_go() {
     assert_eq!(
         rows(&store, &h),
         vec![
-            row("obj-2", "box-a", Source::Corrected),
-            row("obj-3", "box-b", Source::Corrected),
+            row("obj-2", "box-a", MemorySource::Corrected),
+            row("obj-3", "box-b", MemorySource::Corrected),
         ]
     );
     // Bytes, not characters: "é" is two.
@@ -938,8 +941,8 @@ fn a_fresh_file_is_made_and_reopening_keeps_what_it_holds() {
     assert_eq!(
         rows(&store, &h),
         vec![
-            row("cup", "rack", Source::Placed),
-            row("mug", "shelf", Source::Seen)
+            row("cup", "rack", MemorySource::Placed),
+            row("mug", "shelf", MemorySource::Seen)
         ]
     );
     assert_eq!(store.summary(&h).unwrap().unwrap().updated, 110);
@@ -1067,7 +1070,7 @@ fn child_writer() {
     let location = StoreLocation::parse(path.to_str().unwrap()).unwrap();
     let store = HomeStore::open_location(&location)
         .unwrap()
-        .with_limits(Limits {
+        .with_limits(MemoryLimits {
             receptacles: usize::MAX,
             objects: usize::MAX,
             bytes: usize::MAX,

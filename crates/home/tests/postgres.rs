@@ -4,7 +4,7 @@
 //! restarted, the round trips of an arrangement, and homes moved between backends.
 
 use consor_home::testing::{TestPostgres, PASSWORD};
-use consor_home::{HomeError, HomeName, HomeStore, Limits, StoreLocation, SCHEMA_VERSION};
+use consor_home::{HomeError, HomeName, HomeStore, MemoryLimits, StoreLocation, SCHEMA_VERSION};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -127,7 +127,7 @@ fn what_one_store_commits_the_other_reads() {
 #[test]
 fn concurrent_writers_on_two_stores_lose_nothing_and_keep_the_limits() {
     let Some(url) = database() else { return };
-    let limits = Limits {
+    let limits = MemoryLimits {
         receptacles: 10,
         objects: 40,
         bytes: 1 << 20,
@@ -180,7 +180,7 @@ fn concurrent_writers_on_two_stores_lose_nothing_and_keep_the_limits() {
 #[test]
 fn two_stores_that_each_see_room_for_one_more_row_never_both_add_it() {
     let Some(url) = database() else { return };
-    let limits = Limits {
+    let limits = MemoryLimits {
         receptacles: 100,
         objects: 5,
         bytes: 1 << 20,
@@ -323,7 +323,7 @@ fn fill(store: &HomeStore) {
 #[test]
 fn homes_move_sqlite_to_postgres_to_sqlite_unchanged() {
     let Some(url) = database() else { return };
-    let limits = Limits {
+    let limits = MemoryLimits {
         receptacles: 4,
         objects: 9,
         bytes: 400,
@@ -410,7 +410,7 @@ fn both_backends_answer_every_write_the_same() {
 
 /// [`both_backends_answer_every_write_the_same`] with one seed.
 fn same_answers(url: &str, mut seed: u64) {
-    let limits = Limits {
+    let limits = MemoryLimits {
         receptacles: 6,
         objects: 25,
         bytes: 600,

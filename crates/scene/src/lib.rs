@@ -51,7 +51,7 @@ pub struct ObjectInstance {
 
 /// Where one object instance is, or is to be put.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub struct Placement {
+pub struct InstancePlacement {
     /// The instance.
     pub object: ObjectInstance,
     /// Its container (0 = table).
@@ -154,14 +154,14 @@ impl Scene {
 
     /// Every object instance with its container, in canonical order: containers
     /// `1..=k` in id order, then the table; the instance index counts each category.
-    pub fn placements(&self) -> Vec<Placement> {
+    pub fn placements(&self) -> Vec<InstancePlacement> {
         let mut seen: BTreeMap<ObjectId, usize> = BTreeMap::new();
         let mut out = Vec::with_capacity(self.objects.len());
         let places = (1..=self.containers.len()).chain(std::iter::once(TABLE));
         for c in places {
             for &category in self.container(c) {
                 let n = seen.entry(category).or_insert(0);
-                out.push(Placement {
+                out.push(InstancePlacement {
                     object: ObjectInstance {
                         category,
                         instance: *n,

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 /// How a remembered location became known, from the weakest to the strongest.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
-pub enum Source {
+pub enum MemorySource {
     /// consor placed it there (with a probability), and nobody has said otherwise.
     Placed,
     /// It was seen there in a scene.
@@ -15,22 +15,22 @@ pub enum Source {
     Corrected,
 }
 
-impl Source {
+impl MemorySource {
     /// Its name in JSON and in the store.
     pub fn as_str(self) -> &'static str {
         match self {
-            Source::Placed => "placed",
-            Source::Seen => "seen",
-            Source::Corrected => "corrected",
+            MemorySource::Placed => "placed",
+            MemorySource::Seen => "seen",
+            MemorySource::Corrected => "corrected",
         }
     }
 
     /// The source named `name` (`placed`, `seen`, `corrected`).
-    pub fn parse(name: &str) -> Option<Source> {
+    pub fn parse(name: &str) -> Option<MemorySource> {
         match name {
-            "placed" => Some(Source::Placed),
-            "seen" => Some(Source::Seen),
-            "corrected" => Some(Source::Corrected),
+            "placed" => Some(MemorySource::Placed),
+            "seen" => Some(MemorySource::Seen),
+            "corrected" => Some(MemorySource::Corrected),
             _ => None,
         }
     }
@@ -44,8 +44,8 @@ pub struct Remembered {
     /// The receptacle's name as last given.
     pub receptacle: String,
     /// How it became known.
-    pub source: Source,
-    /// consor's probability, for [`Source::Placed`].
+    pub source: MemorySource,
+    /// consor's probability, for [`MemorySource::Placed`].
     pub probability: Option<f64>,
     /// When it was last seen, placed or corrected there (Unix seconds).
     pub at: i64,
@@ -65,10 +65,17 @@ mod tests {
 
     #[test]
     fn sources_read_back_their_own_names() {
-        for s in [Source::Placed, Source::Seen, Source::Corrected] {
-            assert_eq!(Source::parse(s.as_str()), Some(s));
+        for s in [
+            MemorySource::Placed,
+            MemorySource::Seen,
+            MemorySource::Corrected,
+        ] {
+            assert_eq!(MemorySource::parse(s.as_str()), Some(s));
         }
-        assert_eq!(Source::parse("guessed"), None);
-        assert!(Source::Corrected > Source::Seen && Source::Seen > Source::Placed);
+        assert_eq!(MemorySource::parse("guessed"), None);
+        assert!(
+            MemorySource::Corrected > MemorySource::Seen
+                && MemorySource::Seen > MemorySource::Placed
+        );
     }
 }

@@ -38,7 +38,7 @@ pub struct HomesConfig {
     /// [`HomeStore::open_default`].
     pub store: Option<StoreLocation>,
     /// How much one home may remember (the oldest memories go past them).
-    pub limits: consor_home::Limits,
+    pub limits: consor_home::MemoryLimits,
     /// The tokens that may see homes; `None`: anyone, on a loopback address only.
     pub tokens: Option<Tokens>,
 }
@@ -201,7 +201,7 @@ impl Tokens {
 /// failed is tried again on the next.
 pub struct HomeSlot {
     location: Option<StoreLocation>,
-    limits: consor_home::Limits,
+    limits: consor_home::MemoryLimits,
     store: Mutex<Option<Arc<HomeStore>>>,
 }
 

@@ -5,8 +5,8 @@
 
 use crate::placer::ToExplain;
 use crate::{Arrangement, Placer, ServiceError};
-use consor_home::{HomeName, HomeStore, HomeSummary, Limits};
-use consor_scene::memory::{Remembered, Source};
+use consor_home::{HomeName, HomeStore, HomeSummary, MemoryLimits};
+use consor_scene::memory::{MemorySource, Remembered};
 use consor_scene::{KeyStyle, NamedScene, Receptacle};
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
@@ -89,7 +89,7 @@ pub struct HomeView {
     pub evicted: u64,
     /// The home's limits.
     #[schema(value_type = Object)]
-    pub limits: Limits,
+    pub limits: MemoryLimits,
     /// Bytes of names it keeps, against `limits.bytes`.
     pub bytes: usize,
 }
@@ -112,15 +112,15 @@ pub fn remembered_text(object: &str, m: &Remembered) -> String {
     let day = day_of(m.at);
     let own = consor_scene::names::home_key(object) == consor_scene::names::home_key(&m.object);
     match (own, m.source) {
-        (true, Source::Seen) => format!(
+        (true, MemorySource::Seen) => format!(
             "remembered: the {} was in the {} on {day}",
             m.object, m.receptacle
         ),
-        (true, Source::Corrected) => format!(
+        (true, MemorySource::Corrected) => format!(
             "remembered: a person said the {} goes in the {} on {day}",
             m.object, m.receptacle
         ),
-        (true, Source::Placed) => format!(
+        (true, MemorySource::Placed) => format!(
             "remembered: consor put the {} in the {} on {day}",
             m.object, m.receptacle
         ),

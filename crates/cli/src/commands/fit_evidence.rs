@@ -170,7 +170,7 @@ fn print_scores(files: &[FileScores]) {
         "file", "macro", "micro", "ECE", ">0.8 right", ">0.9 right", ">0.97 right"
     );
     for f in files {
-        let bin = |c: &consor_eval::household::Calibration| {
+        let bin = |c: &consor_eval::household::CalibrationScore| {
             format!("{:.1}% of {}", 100.0 * c.kept_accuracy, c.kept)
         };
         println!(

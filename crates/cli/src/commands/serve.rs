@@ -56,13 +56,13 @@ pub struct Args {
     #[arg(long, value_name = "FILE")]
     token_file: Option<PathBuf>,
     /// Most receptacles one home remembers (the least recently seen go first).
-    #[arg(long, default_value_t = consor_home::Limits::default().receptacles)]
+    #[arg(long, default_value_t = consor_home::MemoryLimits::default().receptacles)]
     home_max_receptacles: usize,
     /// Most objects one home remembers, over all its receptacles (the oldest go first).
-    #[arg(long, default_value_t = consor_home::Limits::default().objects)]
+    #[arg(long, default_value_t = consor_home::MemoryLimits::default().objects)]
     home_max_objects: usize,
     /// Most bytes of names one home keeps (the oldest memories go first).
-    #[arg(long, default_value_t = consor_home::Limits::default().bytes)]
+    #[arg(long, default_value_t = consor_home::MemoryLimits::default().bytes)]
     home_max_bytes: usize,
 }
 
@@ -82,7 +82,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     .location()?;
     let homes = HomesConfig {
         store: store.clone(),
-        limits: consor_home::Limits {
+        limits: consor_home::MemoryLimits {
             receptacles: args.home_max_receptacles,
             objects: args.home_max_objects,
             bytes: args.home_max_bytes,
