@@ -340,6 +340,10 @@ fn fold(word: &str) -> String {
     w
 }
 
+/// Fewest letters of a word read as a misspelling of a phrase word: shorter words are
+/// one edit from too many others ("pear", "peas", "pears").
+const MIN_RESPELLED: usize = 7;
+
 /// The folded words of a name: its runs of letters, digits, `%` and `'`.
 pub fn folded_words(name: &str) -> Vec<String> {
     name.split(|c: char| !(c.is_alphanumeric() || c == '%' || c == '\''))
@@ -425,6 +429,24 @@ impl PropertyLexicon {
         Ok(lexicon)
     }
 
+    /// The phrase word `word` is one edit (a letter added, dropped, changed or two
+    /// swapped) away from, when `word` begins no phrase, both have at least
+    /// [`MIN_RESPELLED`] letters, and exactly one such word exists.
+    fn respelled(&self, word: &str) -> Option<String> {
+        if word.chars().count() < MIN_RESPELLED || self.by_first_word.contains_key(word) {
+            return None;
+        }
+        let mut near = self
+            .by_first_word
+            .keys()
+            .filter(|k| k.chars().count() >= MIN_RESPELLED)
+            .filter(|k| strsim::damerau_levenshtein(word, k) == 1);
+        match (near.next(), near.next()) {
+            (Some(only), None) => Some(only.clone()),
+            _ => None,
+        }
+    }
+
     /// Every phrase of `sources` found in `words`: (entry, source, length, end).
     fn matches(&self, words: &[String], sources: &[Source]) -> Vec<(usize, Source, usize, usize)> {
         let mut found = Vec::new();
@@ -488,7 +510,16 @@ impl PropertyLexicon {
     /// (`hypernym_path`, most specific first) add for the properties its words leave
     /// open. One value per property, in [`Property::ALL`] order.
     pub fn object_properties(&self, name: &str, hypernym_path: &[String]) -> Vec<PropertyValue> {
-        let words = folded_words(name);
+        let mut words = folded_words(name);
+        // A name WordNet cannot read may be misspelled ("mayonaise"): its words that no
+        // phrase begins with are read as the one phrase word a single edit away.
+        if hypernym_path.is_empty() {
+            for w in words.iter_mut() {
+                if let Some(corrected) = self.respelled(w) {
+                    *w = corrected;
+                }
+            }
+        }
         let mut out = self.best_by_property(&words, &[Source::Marker, Source::Kind]);
         for synset in hypernym_path {
             let Some(entries) = self.by_synset.get(synset.as_str()) else {
@@ -731,6 +762,31 @@ pub fn score_properties(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_name_wordnet_cannot_read_is_read_one_edit_from_a_phrase_word() {
+        let l = PropertyLexicon::builtin();
+        let kind = |name: &str, path: &[String]| {
+            l.object_properties(name, path)
+                .into_iter()
+                .find(|v| v.property == Property::Kind)
+                .map(|v| (v.value, v.cue))
+        };
+        // a letter dropped, a letter changed, two letters swapped
+        for (misspelled, kind_of) in [
+            ("mayonaise", "condiments and sauces"),
+            ("cinnamin", "spices"),
+            ("spahgetti", "pasta, rice and grains"),
+        ] {
+            let (value, cue) = kind(misspelled, &[]).expect(misspelled);
+            assert_eq!(value, kind_of, "{misspelled}");
+            assert_ne!(cue, misspelled);
+        }
+        // two edits away, or a name WordNet reads, is not respelled
+        assert_eq!(kind("mayonase", &[]), None);
+        let path = ["entity.n.01".to_string()];
+        assert_eq!(kind("mayonaise", &path), None);
+    }
 
     #[test]
     fn the_shipped_lexicon_reads() {
