@@ -436,10 +436,15 @@ impl PropertyLexicon {
         if word.chars().count() < MIN_RESPELLED || self.by_first_word.contains_key(word) {
             return None;
         }
+        let n = word.chars().count();
+        // One edit changes the length by at most one: only those words are compared.
         let mut near = self
             .by_first_word
             .keys()
-            .filter(|k| k.chars().count() >= MIN_RESPELLED)
+            .filter(|k| {
+                let m = k.chars().count();
+                m >= MIN_RESPELLED && m.abs_diff(n) <= 1
+            })
             .filter(|k| strsim::damerau_levenshtein(word, k) == 1);
         match (near.next(), near.next()) {
             (Some(only), None) => Some(only.clone()),

@@ -17,7 +17,7 @@
 //! - `objects`, if given, must be the multiset of everything in the scene.
 
 use crate::map::FromJsonMap;
-use crate::names::{ObjectName, ReceptacleName};
+use crate::names::{shown, ObjectName, ReceptacleName};
 use crate::{Scene, SceneError};
 use consor_knowledge::{Knowledge, ObjectId};
 use serde::de::{self, Deserializer, MapAccess, Visitor};
@@ -304,11 +304,6 @@ impl NamedScene {
             style: self.style,
         })
     }
-}
-
-/// A name inside a message (escaped, bounded).
-fn shown(name: &str) -> String {
-    consor_knowledge::user_text(name, '"')
 }
 
 /// Why a receptacle name is refused, if it is ([`ReceptacleName::check`]).

@@ -30,7 +30,7 @@ pub struct ObjectName(String);
 pub struct ReceptacleName(String);
 
 /// A name inside a message (escaped, bounded).
-fn shown(name: &str) -> String {
+pub(crate) fn shown(name: &str) -> String {
     consor_knowledge::user_text(name, '"')
 }
 
@@ -60,26 +60,43 @@ fn check_text(kind: &str, name: &str, max: usize) -> Result<(), NameError> {
     Ok(())
 }
 
+/// What both kinds of name have besides their check: the trimmed name once checked,
+/// the name, its key and its display.
+macro_rules! free_text_name {
+    ($name:ident) => {
+        impl $name {
+            /// `name`, trimmed, if it is a name of this kind; otherwise why not.
+            pub fn new(name: &str) -> Result<$name, NameError> {
+                $name::check(name)?;
+                Ok($name(name.trim().to_string()))
+            }
+
+            /// The name.
+            pub fn as_str(&self) -> &str {
+                &self.0
+            }
+
+            /// The key it is compared by ([`home_key`]).
+            pub fn key(&self) -> String {
+                home_key(&self.0)
+            }
+        }
+
+        impl fmt::Display for $name {
+            fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str(&self.0)
+            }
+        }
+    };
+}
+
+free_text_name!(ObjectName);
+free_text_name!(ReceptacleName);
+
 impl ObjectName {
     /// Why `name` is not an object name, if it is not.
     pub fn check(name: &str) -> Result<(), NameError> {
         check_text("object", name, MAX_OBJECT_NAME)
-    }
-
-    /// `name`, trimmed, if it is an object name; otherwise why not.
-    pub fn new(name: &str) -> Result<ObjectName, NameError> {
-        ObjectName::check(name)?;
-        Ok(ObjectName(name.trim().to_string()))
-    }
-
-    /// The name.
-    pub fn as_str(&self) -> &str {
-        &self.0
-    }
-
-    /// The key it is compared by ([`home_key`]).
-    pub fn key(&self) -> String {
-        home_key(&self.0)
     }
 }
 
@@ -95,34 +112,6 @@ impl ReceptacleName {
             )));
         }
         Ok(())
-    }
-
-    /// `name`, trimmed, if it is a receptacle name; otherwise why not.
-    pub fn new(name: &str) -> Result<ReceptacleName, NameError> {
-        ReceptacleName::check(name)?;
-        Ok(ReceptacleName(name.trim().to_string()))
-    }
-
-    /// The name.
-    pub fn as_str(&self) -> &str {
-        &self.0
-    }
-
-    /// The key it is compared by ([`home_key`]).
-    pub fn key(&self) -> String {
-        home_key(&self.0)
-    }
-}
-
-impl fmt::Display for ObjectName {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl fmt::Display for ReceptacleName {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.0)
     }
 }
 

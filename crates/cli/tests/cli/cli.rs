@@ -1525,30 +1525,14 @@ fn bench_serve_names_its_store_as_every_command_does() {
         None,
     );
     assert!(e.contains("needs a PostgreSQL --store"), "{e}");
-    let e = bad_input(
-        &[
-            "bench",
-            "--serve",
-            "--homes",
-            "5",
-            "--store",
-            "mysql://u:SECRET-3@h/d",
-        ],
-        None,
-    );
-    assert!(e.contains("scheme") && !e.contains("SECRET-3"), "{e}");
-    let e = bad_input(
-        &[
-            "bench",
-            "--serve",
-            "--homes",
-            "5",
-            "--store",
-            "homes.sqlite",
-        ],
-        None,
-    );
-    assert!(e.contains("takes a PostgreSQL URL"), "{e}");
+    for (store, want) in [
+        ("mysql://u:SECRET-3@h/d", "scheme"),
+        ("homes.sqlite", "takes a PostgreSQL URL"),
+    ] {
+        let args = ["bench", "--serve", "--homes", "5", "--store", store];
+        let e = bad_input(&args, None);
+        assert!(e.contains(want) && !e.contains("SECRET-3"), "{store}: {e}");
+    }
     // --store needs --homes (clap says so, exit 2)
     bad_input(
         &["bench", "--serve", "--store", "postgres://u@127.0.0.1:1/d"],
