@@ -3,21 +3,13 @@
 
 use crate::methods::MethodName;
 use crate::{ExperimentError, Observer, UsageError};
-use consor_baselines::context::ContextPlacer;
-use consor_baselines::nearest_placed::NearestPlacer;
-use consor_baselines::receptacle_affinity::{AffinityPlacer, ReceptacleAffinity};
 use consor_eval::household::{self, CalibrationScore, HouseholdScores, Scenario};
 use consor_knowledge::open::Vocabulary;
-use consor_model::open::encoding::OpenEncoder;
-use consor_model::open::OpenPlacer;
-use consor_scene::placing::{boxed, BoxedPlacer, Score};
+use consor_scene::placing::Score;
 use serde::Serialize;
 use std::io::BufRead;
 use std::path::Path;
 
-/// Weight of the nearest placed object beside the receptacle-name affinity (chosen on
-/// Housekeep val, own categories left out: 0 → 44.8 %, 0.25 → 43.8, 0.5 → 44.7, 1 → 45.1 % macro).
-const PLACED_WEIGHT: f64 = 1.0;
 /// Placements more probable than this count as confident (issue 10: accuracy above 0.8).
 pub const CONFIDENT: f64 = 0.8;
 
@@ -158,54 +150,21 @@ pub fn evaluate_household(
     source: &str,
     observer: &dyn Observer,
 ) -> Result<HouseholdEvaluation, ExperimentError> {
-    if !matches!(
-        method,
-        MethodName::Nearest
-            | MethodName::Context
-            | MethodName::Affinity
-            | MethodName::ConsorOpen
-            | MethodName::ConsorEvidence
-    ) {
-        return Err(UsageError::BenchmarkOnly {
+    let choice = method
+        .scene_method(model)
+        .ok_or_else(|| UsageError::BenchmarkOnly {
             method: method.name(),
             source_name: source.to_string(),
-        }
-        .into());
-    }
-    let vocabulary = Vocabulary::new()?;
-    let (votes, open, weights);
-    let placer: BoxedPlacer<ExperimentError> = match method {
-        MethodName::ConsorEvidence => {
-            votes = ReceptacleAffinity::builtin(&vocabulary)?;
-            weights = consor_evidence::Weights::shipped(vocabulary.model())?;
-            boxed(
-                consor_evidence::EvidencePlacer::new(&vocabulary, &votes, &weights)
-                    .leaving_own_category_out(),
-            )
-        }
-        MethodName::ConsorOpen => {
-            votes = ReceptacleAffinity::builtin(&vocabulary)?;
-            open = consor_model::shipped::load_open_model(model, vocabulary.model())?;
-            boxed(OpenPlacer {
-                model: &open,
-                encoder: OpenEncoder {
-                    vocabulary: &vocabulary,
-                    affinity: &votes,
-                },
-            })
-        }
-        MethodName::Affinity => {
-            votes = ReceptacleAffinity::builtin(&vocabulary)?;
-            boxed(AffinityPlacer {
-                vocabulary: &vocabulary,
-                affinity: &votes,
-                placed_weight: PLACED_WEIGHT,
-                leave_own_category_out: true,
-            })
-        }
-        MethodName::Context => boxed(ContextPlacer(&vocabulary)),
-        _ => boxed(NearestPlacer(&vocabulary)),
-    };
+        })?;
+    let vocabulary = std::sync::Arc::new(Vocabulary::new()?);
+    let (placer, _) = consor_service::methods::load(
+        &choice,
+        &vocabulary,
+        consor_service::methods::Options {
+            leave_own_category_out: true,
+            ..Default::default()
+        },
+    )?;
     let probabilities = placer.score() == Score::Probability;
     let mut placed = Vec::with_capacity(scenarios.len());
     let mut confidences = Vec::new();

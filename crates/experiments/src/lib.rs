@@ -103,6 +103,9 @@ pub enum ExperimentError {
     /// The evidence placement failed or its weights are unusable.
     #[error(transparent)]
     Evidence(#[from] consor_evidence::EvidenceError),
+    /// A placement method of the registry failed to load or to place.
+    #[error(transparent)]
+    Method(#[from] consor_service::ServiceError),
     /// A home's store failed.
     #[error(transparent)]
     Home(#[from] consor_home::HomeError),
@@ -140,6 +143,7 @@ impl ExperimentError {
             ExperimentError::Checkpoint(e) => {
                 !matches!(e, consor_model::shipped::CheckpointError::Shipped(_))
             }
+            ExperimentError::Method(e) => e.is_input(),
             _ => false,
         }
     }

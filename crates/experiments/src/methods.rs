@@ -9,6 +9,7 @@ use consor_eval::{evaluate, evaluate_method, BayesOracle, Evaluation, Oracle};
 use consor_knowledge::Knowledge;
 use consor_model::encoding::TokenOrder;
 use consor_model::ModelMethod;
+use consor_service::methods::{self as scene_methods, ModelChoice};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -67,17 +68,31 @@ impl MethodName {
     /// Name in tables, JSON and on the command line.
     pub fn name(self) -> &'static str {
         match self {
-            MethodName::Consor => "consor",
+            MethodName::Consor => scene_methods::BENCHMARK,
             MethodName::AbdoCf => "abdo-cf",
             MethodName::AbdoCfContext => "abdo-cf-context",
             MethodName::Oracle => "oracle",
             MethodName::BayesOracle => "bayes-oracle",
             MethodName::Llm => "llm",
-            MethodName::Nearest => "nearest",
-            MethodName::Context => "context",
-            MethodName::Affinity => "affinity",
-            MethodName::ConsorOpen => "consor-open",
-            MethodName::ConsorEvidence => "consor-evidence",
+            MethodName::Nearest => scene_methods::NEAREST,
+            MethodName::Context => scene_methods::CONTEXT,
+            MethodName::Affinity => scene_methods::AFFINITY,
+            MethodName::ConsorOpen => scene_methods::OPEN,
+            MethodName::ConsorEvidence => scene_methods::EVIDENCE,
+        }
+    }
+
+    /// The placement method of the registry ([`consor_service::methods`]) that places
+    /// household scenes under this name (`checkpoint`: the open network's file, the
+    /// shipped one when `None`); `None` for the methods of benchmark examples only.
+    pub fn scene_method(self, checkpoint: Option<&Path>) -> Option<ModelChoice> {
+        match self {
+            MethodName::ConsorEvidence => Some(ModelChoice::Evidence),
+            MethodName::ConsorOpen => Some(ModelChoice::Open(checkpoint.map(Path::to_path_buf))),
+            MethodName::Nearest => Some(ModelChoice::Nearest),
+            MethodName::Context => Some(ModelChoice::Context),
+            MethodName::Affinity => Some(ModelChoice::Affinity),
+            _ => None,
         }
     }
 
@@ -180,7 +195,7 @@ pub fn evaluate_named(
                 model: &model,
                 knowledge,
                 order: setup.token_order.unwrap_or(model.config.token_order),
-                name: "consor".to_string(),
+                name: scene_methods::BENCHMARK.to_string(),
             };
             Ok(evaluate_method(knowledge, &method, examples)?)
         }

@@ -250,7 +250,7 @@ pub fn bench(
             model: &model,
             knowledge,
             order: config.model.token_order,
-            name: "consor".into(),
+            name: "consor-benchmark".into(),
         };
         method.predict(&test_set[..test_set.len().min(256)])?;
         let t = Instant::now();

@@ -180,7 +180,8 @@ fn to_python<'py>(py: Python<'py>, value: &impl serde::Serialize) -> PyResult<Bo
 ///
 /// ``model`` is ``"consor-evidence"`` (the default: any names, the placed objects'
 /// evidence first), ``"consor-open"`` (the open-vocabulary network),
-/// ``"consor-benchmark"`` (the 67 ConSOR objects, similarities) or the path of a
+/// ``"consor-benchmark"`` (the 67 ConSOR objects, similarities), the no-learning
+/// ``"nearest"``, ``"context"`` or ``"affinity"`` (similarities), or the path of a
 /// checkpoint file of either network. ``sequential`` applies to consor-benchmark:
 /// place one object at a time, most confident first (True) or all at once as the
 /// paper does (False). The GIL is released while loading and placing.

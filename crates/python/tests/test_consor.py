@@ -263,7 +263,8 @@ def test_ask_below_equals_the_cli(placer):
 
 def test_published_key_style_with_each_model():
     text = PUBLISHED.read_text(encoding="utf-8")
-    for model in ("consor-evidence", "consor-open", "consor-benchmark"):
+    models = ("consor-evidence", "consor-open", "consor-benchmark", "nearest", "context", "affinity")
+    for model in models:
         expected = json.loads(cli("arrange", "--json", "--model", model, PUBLISHED))
         got = consor.Placer(model).arrange(text)
         assert got == expected, model

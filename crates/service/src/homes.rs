@@ -174,7 +174,7 @@ impl Placer {
         now: i64,
     ) -> Result<Arrangement, ServiceError> {
         self.check(initial, ask_below)?;
-        let Some((affinity, weights, memory)) = self.engine.memory() else {
+        let Some((affinity, weights, memory)) = self.method.memory() else {
             return Err(ServiceError::Unprocessable(
                 "a home's memory is read by consor-evidence only; arrange with it (the \
                  default) or without a home"

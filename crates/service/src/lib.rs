@@ -3,8 +3,10 @@
 //! (`consor serve`) parse their input, call this crate and print or send its typed
 //! answers.
 //!
-//! - [`placer`]: a scene arranged by the method chosen by name (`consor-evidence`, the
-//!   default, `consor-open`, `consor-benchmark`, or a checkpoint file), each placement
+//! - [`methods`]: every placement method by its one name (`consor-evidence`, the
+//!   default, `consor-open`, `consor-benchmark`, `nearest`, `context`, `affinity`, or a
+//!   network's checkpoint file), loaded in one place;
+//! - [`placer`]: a scene arranged by the method chosen, each placement
 //!   with its probability, its runner-up, the placed objects behind it and its
 //!   principle, each receptacle's rule, and questions for the placements under a
 //!   probability a caller names;
@@ -17,15 +19,18 @@
 //! - [`answers`]: what consor knows about names, and schema goals of known objects.
 
 pub mod answers;
+#[cfg(feature = "baselines")]
+mod baselines;
 pub mod explain;
 pub mod homes;
+pub mod methods;
 #[cfg(feature = "networks")]
 mod networks;
 pub mod placer;
 
+pub use methods::ModelChoice;
 pub use placer::{
-    Arrangement, ContainerKey, Limits, ModelChoice, Placement, Placer, Question, RunnerUp,
-    SceneJson,
+    Arrangement, ContainerKey, Limits, Placement, Placer, Question, RunnerUp, SceneJson,
 };
 
 use thiserror::Error;

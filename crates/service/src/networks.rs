@@ -3,7 +3,7 @@
 //! checkpoints or a file, and how they place a scene. Only in builds with the
 //! `networks` feature (the default): burn is most of a release build's compile time.
 
-use crate::placer::{Engine, Placed};
+use crate::methods::{Placed, PlacementMethod};
 use crate::ServiceError;
 use consor_knowledge::open::Vocabulary;
 use consor_knowledge::receptacle_affinity::ReceptacleAffinity;
@@ -13,20 +13,25 @@ use consor_model::open::encoding::OpenEncoder;
 use consor_model::open::{OpenModel, OpenPlacer};
 use consor_model::shipped::{load_benchmark_model, load_open_model};
 use consor_model::{Model, ModelError};
-use consor_scene::placing::{Choice, PlaceScene};
+use consor_scene::placing::{Choice, PlaceScene, Score};
 use consor_scene::{KeyStyle, NamedScene};
 use std::path::Path;
+use std::sync::Arc;
 
-/// The open model's engine (the shipped checkpoint or `path`) and its name in words.
-pub(crate) fn open_engine(
+/// The open model (the shipped checkpoint or `path`) and its name in words.
+pub(crate) fn open_method(
     path: Option<&Path>,
-    vocabulary: &Vocabulary,
-) -> Result<(Box<dyn Engine>, String), ServiceError> {
+    vocabulary: &Arc<Vocabulary>,
+) -> Result<(Box<dyn PlacementMethod>, String), ServiceError> {
     let model = load_open_model(path, vocabulary.model())?;
     let affinity = ReceptacleAffinity::builtin(vocabulary)?;
     let which = path.map_or_else(|| "shipped".to_string(), |p| p.display().to_string());
     Ok((
-        Box::new(OpenEngine { model, affinity }),
+        Box::new(OpenMethod {
+            model,
+            affinity,
+            vocabulary: Arc::clone(vocabulary),
+        }),
         format!(
             "consor-open (open-vocabulary model, {which} checkpoint, {} embedding)",
             vocabulary.model()
@@ -34,12 +39,12 @@ pub(crate) fn open_engine(
     ))
 }
 
-/// The benchmark model's engine (the shipped checkpoint or `path`) and its name in
-/// words; `sequential`: one object at a time, most confident first.
-pub(crate) fn benchmark_engine(
+/// The benchmark model (the shipped checkpoint or `path`) and its name in words;
+/// `sequential`: one object at a time, most confident first.
+pub(crate) fn benchmark_method(
     path: Option<&Path>,
     sequential: bool,
-) -> Result<(Box<dyn Engine>, String), ServiceError> {
+) -> Result<(Box<dyn PlacementMethod>, String), ServiceError> {
     let mut model = load_benchmark_model(path)?;
     model.sequential = sequential;
     model.check_knowledge(Knowledge::builtin())?;
@@ -52,41 +57,58 @@ pub(crate) fn benchmark_engine(
         PlacementRule::Dot => "dot product",
     };
     Ok((
-        Box::new(BenchmarkEngine(model)),
+        Box::new(BenchmarkMethod(model)),
         format!("consor-benchmark, {which} ({measure} to the container centroids)"),
     ))
 }
 
-/// The open-vocabulary model (`consor-open`) with the crowd votes it reads.
-struct OpenEngine {
+/// The open-vocabulary model (`consor-open`) with the knowledge it reads.
+struct OpenMethod {
     model: OpenModel,
     affinity: ReceptacleAffinity,
+    vocabulary: Arc<Vocabulary>,
 }
 
-impl Engine for OpenEngine {
-    fn place(&self, vocabulary: &Vocabulary, initial: &NamedScene) -> Result<Placed, ServiceError> {
+impl PlaceScene for OpenMethod {
+    type Error = ServiceError;
+
+    fn score(&self) -> Score {
+        Score::Probability
+    }
+
+    fn place(&self, scene: &NamedScene) -> Result<Vec<Choice>, ServiceError> {
         let placer = OpenPlacer {
             model: &self.model,
             encoder: OpenEncoder {
-                vocabulary,
+                vocabulary: &self.vocabulary,
                 affinity: &self.affinity,
             },
         };
-        Ok((initial.clone(), placer.place(initial)?, None))
+        Ok(placer.place(scene)?)
     }
 }
 
+impl PlacementMethod for OpenMethod {}
+
 /// The ConSOR-benchmark Transformer (`consor-benchmark`): similarities, not
 /// probabilities.
-struct BenchmarkEngine(Model);
+struct BenchmarkMethod(Model);
 
-impl Engine for BenchmarkEngine {
-    fn place(&self, _: &Vocabulary, initial: &NamedScene) -> Result<Placed, ServiceError> {
-        place_benchmark(&self.0, initial)
+impl PlaceScene for BenchmarkMethod {
+    type Error = ServiceError;
+
+    fn score(&self) -> Score {
+        Score::Similarity
     }
 
-    fn gives_probabilities(&self) -> bool {
-        false
+    fn place(&self, scene: &NamedScene) -> Result<Vec<Choice>, ServiceError> {
+        Ok(place_benchmark(&self.0, scene)?.1)
+    }
+}
+
+impl PlacementMethod for BenchmarkMethod {
+    fn place_explained(&self, initial: &NamedScene) -> Result<Placed, ServiceError> {
+        place_benchmark(&self.0, initial)
     }
 }
 

@@ -2,64 +2,14 @@
 //! stack needs to trust or question each placement.
 
 use crate::explain::{self, Evidence};
+use crate::methods::{self, ModelChoice, Options, Placed, PlacementMethod};
 use crate::ServiceError;
 use consor_knowledge::open::Vocabulary;
-use consor_knowledge::receptacle_affinity::ReceptacleAffinity;
-use consor_scene::placing::Choice;
+use consor_scene::placing::{Choice, Score};
 use consor_scene::{KeyStyle, NamedScene};
 use serde::Serialize;
-use std::path::PathBuf;
+use std::sync::Arc;
 use utoipa::ToSchema;
-
-/// What a build without its networks says when one is asked for.
-#[cfg(not(feature = "networks"))]
-const WITHOUT_NETWORKS: &str = "consor-open, consor-benchmark and checkpoint files need the \
-     networks, and this consor was built without them (`--no-default-features`); build the \
-     whole tool with `cargo build --release -p consor-cli`, or use consor-evidence";
-
-/// Which model places scenes.
-#[derive(Debug, Clone, PartialEq)]
-pub enum ModelChoice {
-    /// The examples-first placement (`consor-evidence`, the default): any names and
-    /// receptacles, probabilities; the placed objects decide whenever they
-    /// discriminate, names and crowd votes are a prior (see `consor_evidence`).
-    Evidence,
-    /// The open-vocabulary model (`consor-open`): any names and receptacles,
-    /// probabilities; the shipped checkpoint or a file.
-    Open(Option<PathBuf>),
-    /// The ConSOR-benchmark model (`consor-benchmark`): scenes of the 67 ConSOR objects
-    /// in the published key style, similarities; the shipped checkpoint or a file.
-    Benchmark(Option<PathBuf>),
-}
-
-impl ModelChoice {
-    /// `consor-evidence`, `consor-open`, `consor-benchmark` or a checkpoint file of
-    /// either network (told apart by its magic bytes).
-    pub fn parse(model: &str) -> Result<ModelChoice, ServiceError> {
-        match model {
-            "consor-evidence" => Ok(ModelChoice::Evidence),
-            "consor-open" => Ok(ModelChoice::Open(None)),
-            "consor-benchmark" => Ok(ModelChoice::Benchmark(None)),
-            path => {
-                let path = PathBuf::from(path);
-                let mut magic = [0u8; 8];
-                let read = std::fs::File::open(&path).and_then(|mut f| {
-                    use std::io::Read;
-                    f.read(&mut magic)
-                });
-                match read {
-                    Err(e) => Err(ServiceError::Unprocessable(format!(
-                        "model {}: {e} (give consor-evidence, consor-open, consor-benchmark or a \
-                         checkpoint file)",
-                        path.display()
-                    ))),
-                    Ok(_) if &magic == b"CONSOROV" => Ok(ModelChoice::Open(Some(path))),
-                    Ok(_) => Ok(ModelChoice::Benchmark(Some(path))),
-                }
-            }
-        }
-    }
-}
 
 /// Most objects and receptacles a scene may hold.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, ToSchema)]
@@ -215,101 +165,11 @@ pub struct Arrangement {
     pub home: Option<crate::homes::HomeNote>,
 }
 
-/// The evidence placement's parts a home's memory needs: the crowd votes, the evidence
-/// weights and the memory weights.
-pub(crate) type MemoryParts<'e> = (
-    &'e ReceptacleAffinity,
-    &'e consor_evidence::Weights,
-    &'e consor_evidence::memory::MemoryWeights,
-);
-
-/// One placement method as the service runs it: a new method is one type that
-/// implements this and one arm of [`ModelChoice::engine`].
-pub(crate) trait Engine: Send + Sync {
-    /// The scene as placed (benchmark scenes come back with canonical names), each
-    /// table object's receptacle, score and runner-up, and the receptacles' rules when
-    /// the method infers them.
-    fn place(&self, vocabulary: &Vocabulary, initial: &NamedScene) -> Result<Placed, ServiceError>;
-
-    /// Whether its scores are probabilities (so that questions can be asked below one).
-    fn gives_probabilities(&self) -> bool {
-        true
-    }
-
-    /// What a home's memory needs, for the methods that read one (a capability, not a
-    /// downcast): `None` for those that do not.
-    fn memory(&self) -> Option<MemoryParts<'_>> {
-        None
-    }
-}
-
-/// The default method, `consor-evidence`, with its shipped weights.
-struct EvidenceEngine {
-    affinity: ReceptacleAffinity,
-    weights: consor_evidence::Weights,
-    memory: consor_evidence::memory::MemoryWeights,
-}
-
-impl EvidenceEngine {
-    /// The shipped weights for the vocabulary's embedding, and its name in words.
-    fn shipped(vocabulary: &Vocabulary) -> Result<(Box<dyn Engine>, String), ServiceError> {
-        let engine = EvidenceEngine {
-            weights: consor_evidence::Weights::shipped(vocabulary.model())?,
-            memory: consor_evidence::memory::MemoryWeights::shipped(vocabulary.model())?,
-            affinity: ReceptacleAffinity::builtin(vocabulary)?,
-        };
-        let name = format!(
-            "consor-evidence (the placed objects' evidence first, receptacle names and crowd \
-             votes as a prior; {} embedding)",
-            vocabulary.model()
-        );
-        Ok((Box::new(engine), name))
-    }
-}
-
-impl Engine for EvidenceEngine {
-    fn place(&self, vocabulary: &Vocabulary, initial: &NamedScene) -> Result<Placed, ServiceError> {
-        let placer =
-            consor_evidence::EvidencePlacer::new(vocabulary, &self.affinity, &self.weights);
-        let placed = placer.place_with_rules(initial)?;
-        Ok((initial.clone(), placed.choices, Some(placed.rules)))
-    }
-
-    fn memory(&self) -> Option<MemoryParts<'_>> {
-        Some((&self.affinity, &self.weights, &self.memory))
-    }
-}
-
-impl ModelChoice {
-    /// The method chosen, loaded, and its name in words: the one place a choice
-    /// becomes a method.
-    fn engine(
-        &self,
-        vocabulary: &Vocabulary,
-        sequential: bool,
-    ) -> Result<(Box<dyn Engine>, String), ServiceError> {
-        match self {
-            ModelChoice::Evidence => EvidenceEngine::shipped(vocabulary),
-            #[cfg(feature = "networks")]
-            ModelChoice::Open(path) => crate::networks::open_engine(path.as_deref(), vocabulary),
-            #[cfg(feature = "networks")]
-            ModelChoice::Benchmark(path) => {
-                crate::networks::benchmark_engine(path.as_deref(), sequential)
-            }
-            #[cfg(not(feature = "networks"))]
-            ModelChoice::Open(_) | ModelChoice::Benchmark(_) => {
-                let _ = sequential;
-                Err(ServiceError::Unprocessable(WITHOUT_NETWORKS.into()))
-            }
-        }
-    }
-}
-
 /// A loaded model with the knowledge it needs: built once, shared by every request
 /// (it is `Sync`; names described once are cached).
 pub struct Placer {
-    pub(crate) engine: Box<dyn Engine>,
-    pub(crate) vocabulary: Vocabulary,
+    pub(crate) method: Box<dyn PlacementMethod>,
+    pub(crate) vocabulary: Arc<Vocabulary>,
     name: String,
     limits: Limits,
 }
@@ -331,14 +191,6 @@ pub(crate) struct ToExplain<'s> {
     pub rests_on: Option<&'s [Option<consor_scene::memory::Remembered>]>,
     pub ask_below: Option<f64>,
 }
-
-/// A scene as placed: the scene, each table object's choice before explanation, the
-/// rules if the method inferred them.
-pub(crate) type Placed = (
-    NamedScene,
-    Vec<Choice>,
-    Option<Vec<Option<consor_evidence::Rule>>>,
-);
 
 impl Placer {
     /// Why table object `t` went to a receptacle whose rule is `rule`: the rule itself
@@ -386,10 +238,14 @@ impl Placer {
         sequential: bool,
         limits: Limits,
     ) -> Result<Placer, ServiceError> {
-        let vocabulary = Vocabulary::new()?;
-        let (engine, name) = choice.engine(&vocabulary, sequential)?;
+        let vocabulary = Arc::new(Vocabulary::new()?);
+        let options = Options {
+            sequential,
+            ..Options::default()
+        };
+        let (method, name) = methods::load(choice, &vocabulary, options)?;
         Ok(Placer {
-            engine,
+            method,
             vocabulary,
             name,
             limits,
@@ -419,7 +275,7 @@ impl Placer {
     /// Whether placements carry probabilities (the open model), so that questions can
     /// be asked below one.
     pub fn gives_probabilities(&self) -> bool {
-        self.engine.gives_probabilities()
+        self.method.score() == Score::Probability
     }
 
     /// The knowledge of names the placer uses.
@@ -582,6 +438,6 @@ impl Placer {
     /// table object's receptacle, score and runner-up, and the receptacles' rules when
     /// the method inferred them.
     fn place(&self, initial: &NamedScene) -> Result<Placed, ServiceError> {
-        self.engine.place(&self.vocabulary, initial)
+        self.method.place_explained(initial)
     }
 }

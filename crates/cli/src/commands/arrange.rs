@@ -23,7 +23,8 @@ pub struct Args {
     scene: Option<PathBuf>,
     /// `consor-evidence` (default: any names, the placed objects' evidence first),
     /// `consor-open` (the open-vocabulary network), `consor-benchmark` (the 67 ConSOR
-    /// objects), or a checkpoint file of either network.
+    /// objects), the no-learning `nearest`, `context` or `affinity`, or a checkpoint
+    /// file of either network.
     #[arg(long, default_value = "consor-evidence")]
     model: String,
     /// consor-benchmark: place one object at a time, most confident first, re-encoding

@@ -19,7 +19,7 @@ pub struct Args {
         long,
         value_parser = super::choices::methods(),
         value_delimiter = ',',
-        default_value = "consor,consor-open,abdo-cf,abdo-cf-context,oracle,bayes-oracle,llm"
+        default_value = "consor-benchmark,consor-open,abdo-cf,abdo-cf-context,oracle,bayes-oracle,llm"
     )]
     methods: Vec<MethodName>,
     /// ConSOR checkpoint (default: the shipped one).

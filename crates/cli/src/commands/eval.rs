@@ -93,7 +93,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     } else {
         let what = match method {
             MethodName::Consor => format!(
-                "consor ({}, {} token order)",
+                "consor-benchmark ({}, {} token order)",
                 model_name(args.model.as_deref().map(Path::new)),
                 args.token_order
                     .map_or("the model's own".to_string(), |o| format!("{o:?}"))

@@ -17,7 +17,8 @@ pub struct Args {
     addr: String,
     /// `consor-evidence` (default: any names, the placed objects' evidence first),
     /// `consor-open` (the open-vocabulary network), `consor-benchmark` (the 67 ConSOR
-    /// objects), or a checkpoint file of either network.
+    /// objects), the no-learning `nearest`, `context` or `affinity`, or a checkpoint
+    /// file of either network.
     #[arg(long, default_value = "consor-evidence")]
     model: String,
     /// Most objects per scene (placed and on the table).

@@ -100,7 +100,7 @@ fn train_eval_arrange() {
         "--json",
     ]))
     .unwrap();
-    assert_eq!(v["method"], "consor");
+    assert_eq!(v["method"], "consor-benchmark");
     let n = v["examples"].as_u64().unwrap();
     assert!(n > 0);
     let mut total = 0;
@@ -369,7 +369,7 @@ fn report_quick_makes_every_file_and_matches_eval() {
         "--json",
     ]))
     .unwrap();
-    assert_eq!(results["test"]["consor"], eval);
+    assert_eq!(results["test"]["consor-benchmark"], eval);
     let oracle: Value = serde_json::from_str(&ok(&[
         "eval",
         "--method",

@@ -366,7 +366,11 @@ fn curve_section(
         dashed,
     };
     let mut series = vec![
-        line("consor", &|i| points[i].consor, false),
+        line(
+            consor_service::methods::BENCHMARK,
+            &|i| points[i].consor,
+            false,
+        ),
         line("abdo-cf", &|i| points[i].abdo_cf, false),
     ];
     if let Some(l) = llm {
@@ -396,7 +400,7 @@ fn curve_section(
         categories: points.iter().map(|p| p.size.to_string()).collect(),
         series: vec![
             (
-                "consor".into(),
+                consor_service::methods::BENCHMARK.into(),
                 points.iter().map(|p| p.consor_failures.clone()).collect(),
             ),
             (
@@ -411,7 +415,7 @@ fn curve_section(
         "Non-zero scene edit distances of the same predictions (box: quartiles, whiskers: fences).",
     )?;
     doc.line(
-        "| goal scenes per schema | consor | abdo-cf | consor training time |\n|---|---|---|---|",
+        "| goal scenes per schema | consor-benchmark | abdo-cf | consor-benchmark training time |\n|---|---|---|---|",
     );
     for p in points {
         doc.line(&format!(
@@ -428,5 +432,5 @@ fn curve_section(
         ));
     }
     doc.md.push('\n');
-    Ok(json!(points.iter().map(|p| json!({"goal_scenes_per_schema": p.size, "goal_scenes": p.goal_scenes, "consor": p.consor, "abdo_cf": p.abdo_cf})).collect::<Vec<_>>()))
+    Ok(json!(points.iter().map(|p| json!({"goal_scenes_per_schema": p.size, "goal_scenes": p.goal_scenes, "consor-benchmark": p.consor, "abdo_cf": p.abdo_cf})).collect::<Vec<_>>()))
 }

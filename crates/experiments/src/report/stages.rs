@@ -80,7 +80,7 @@ pub fn tables(inputs: &ReportInputs) -> Result<Vec<TestTable>, ExperimentError> 
         model: &inputs.model,
         knowledge,
         order: inputs.model.config.token_order,
-        name: "consor".into(),
+        name: consor_service::methods::BENCHMARK.into(),
     };
     let mut tables = Vec::new();
     for (split, file, examples) in &inputs.test_sets {
@@ -268,7 +268,7 @@ pub fn leak(inputs: &ReportInputs, tables: &[TestTable]) -> Result<Option<Leak>,
     let mut rows = Vec::new();
     for (name, m) in [
         ("published-order model", &leaky),
-        ("consor (order-free)", &inputs.model),
+        ("consor-benchmark (order-free)", &inputs.model),
     ] {
         for order in [TokenOrder::Published, TokenOrder::Shuffled] {
             let mut row = Vec::new();
@@ -429,7 +429,7 @@ pub fn curve(
             model: &m,
             knowledge,
             order: m.config.token_order,
-            name: "consor".into(),
+            name: consor_service::methods::BENCHMARK.into(),
         };
         let c = score(knowledge, &cm, &curve_test)?;
         let a = AbdoCf::fit(knowledge, &subset, &FitConfig::default())?;

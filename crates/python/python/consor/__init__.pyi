@@ -26,7 +26,9 @@ Published (the ConSOR benchmark): receptacles keyed ``"1"`` .. ``"k"`` holding t
 ConSOR objects. ``"objects"`` (every object of the scene) is optional.
 """
 
-ModelName = Literal["consor-evidence", "consor-open", "consor-benchmark"]
+ModelName = Literal[
+    "consor-evidence", "consor-open", "consor-benchmark", "nearest", "context", "affinity"
+]
 """The shipped models a Placer loads by name (a checkpoint file's path also works)."""
 
 Container = Union[str, int]
@@ -201,7 +203,8 @@ class Placer:
 
     ``model`` is ``"consor-evidence"`` (the default: any names, the placed objects'
     evidence first), ``"consor-open"`` (the open-vocabulary network),
-    ``"consor-benchmark"`` (the 67 ConSOR objects, similarities) or the path of a
+    ``"consor-benchmark"`` (the 67 ConSOR objects, similarities), the no-learning
+    ``"nearest"``, ``"context"`` or ``"affinity"`` (similarities), or the path of a
     checkpoint file of either network. ``sequential`` applies to consor-benchmark:
     place one object at a time, most confident first (True) or all at once as the
     paper does (False). The GIL is released while loading and placing.
