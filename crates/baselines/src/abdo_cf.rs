@@ -12,7 +12,7 @@
 
 use crate::BaselineError;
 use consor_dataset::{write_atomic, Example};
-use consor_eval::{EvalError, Method};
+use consor_eval::{BenchmarkPredictor, EvalError};
 use consor_knowledge::{Knowledge, ObjectId, Split};
 use consor_scene::{Scene, SceneError, Schema};
 use linfa::traits::{Fit, Predict};
@@ -567,7 +567,7 @@ impl AbdoCfMethod<'_> {
     }
 }
 
-impl Method for AbdoCfMethod<'_> {
+impl BenchmarkPredictor for AbdoCfMethod<'_> {
     fn name(&self) -> String {
         match self.variant {
             Variant::Published => "abdo-cf".into(),

@@ -1,4 +1,4 @@
-//! The paper's baselines (docs/spec.md §7), as [`consor_eval::Method`]s:
+//! The paper's baselines (docs/spec.md §7), as [`consor_eval::BenchmarkPredictor`]s:
 //!
 //! - [`abdo_cf`]: Abdo et al.'s collaborative filtering of pairwise ratings, placing by
 //!   spectral clustering with the true schema given, and a variant that keeps the

@@ -23,7 +23,7 @@
 //! schemas that give the same partition); its expected success on `x` is that
 //! posterior, and the bound is its mean over the examples.
 
-use crate::Method;
+use crate::BenchmarkPredictor;
 use consor_dataset::{classify, Example, GeneratorPrior, SplitName};
 use consor_knowledge::{Knowledge, ObjectId};
 use consor_scene::sed::matched_objects;
@@ -206,7 +206,7 @@ impl<'a> BayesOracle<'a> {
     }
 }
 
-impl Method for BayesOracle<'_> {
+impl BenchmarkPredictor for BayesOracle<'_> {
     fn name(&self) -> String {
         "bayes-oracle".into()
     }

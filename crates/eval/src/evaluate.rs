@@ -8,9 +8,16 @@ use consor_scene::{scene_edit_distance, Scene, Schema};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
-/// Something that arranges the initial scenes of examples.
-pub trait Method {
-    /// A short name (`consor`, `abdo-cf`, `oracle` …).
+/// Something that arranges the initial scenes of ConSOR benchmark examples, given the
+/// whole examples: the predictors of `consor eval` on benchmark data (the
+/// ConSOR-benchmark network, Abdo-CF, the oracles, the open network by its objects'
+/// names). It is not [`consor_scene::placing::PlaceScene`], the one interface of the
+/// methods that place a scene, because two of them read more than a scene carries, on
+/// purpose: the network given the published token order reads the goal (SPEC §6, the
+/// leak the report measures) and Abdo-CF as published is given the true schema; and
+/// the networks predict thousands of examples in batches.
+pub trait BenchmarkPredictor {
+    /// A short name (`consor-benchmark`, `abdo-cf`, `oracle` …).
     fn name(&self) -> String;
     /// One predicted scene per example, with every table object placed.
     fn predict(&self, examples: &[Example]) -> Result<Vec<Scene>, EvalError>;
@@ -133,10 +140,10 @@ pub fn examples_by_schema(examples: &[Example]) -> Vec<(Schema, Vec<usize>)> {
         .collect()
 }
 
-/// Evaluates a method on examples.
-pub fn evaluate_method(
+/// Evaluates a predictor on examples.
+pub fn evaluate_predictor(
     knowledge: &Knowledge,
-    method: &dyn Method,
+    method: &dyn BenchmarkPredictor,
     examples: &[Example],
 ) -> Result<Evaluation, EvalError> {
     let predictions = method.predict(examples)?;

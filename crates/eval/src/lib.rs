@@ -14,7 +14,7 @@ pub use bayes::{bayes_bound, BayesBound, BayesOracle, BoundValue};
 pub use ceiling::{ceiling, consistent_schemas, example_ceiling};
 pub use error::EvalError;
 pub use evaluate::{
-    evaluate, evaluate_method, examples_by_schema, Evaluation, GroupResult, Method,
+    evaluate, evaluate_predictor, examples_by_schema, BenchmarkPredictor, Evaluation, GroupResult,
 };
 pub use oracle::{predict_each, Oracle};
 

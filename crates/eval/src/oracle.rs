@@ -7,7 +7,7 @@
 //! likely schemas is the uniform-prior consistency bound. The Bayes oracle
 //! ([`crate::BayesOracle`]) also knows the generator's prior.
 
-use crate::{consistent_schemas, EvalError, Method};
+use crate::{consistent_schemas, BenchmarkPredictor, EvalError};
 use consor_dataset::Example;
 use consor_knowledge::Knowledge;
 use consor_scene::{Partition, Scene, SceneError};
@@ -53,7 +53,7 @@ pub(crate) fn complete(initial: &Scene, goal: Option<&Partition>) -> Result<Scen
 }
 
 /// Each example's scene arranged by `arrange`, the first failure named (for
-/// [`Method::predict`] of methods that take one scene at a time).
+/// [`BenchmarkPredictor::predict`] of methods that take one scene at a time).
 pub fn predict_each<E: std::error::Error + Send + Sync + 'static>(
     method: &str,
     examples: &[Example],
@@ -72,7 +72,7 @@ pub fn predict_each<E: std::error::Error + Send + Sync + 'static>(
         .collect()
 }
 
-impl Method for Oracle<'_> {
+impl BenchmarkPredictor for Oracle<'_> {
     fn name(&self) -> String {
         "oracle".into()
     }

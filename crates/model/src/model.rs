@@ -532,7 +532,7 @@ pub struct ModelMethod<'a> {
     pub name: String,
 }
 
-impl consor_eval::Method for ModelMethod<'_> {
+impl consor_eval::BenchmarkPredictor for ModelMethod<'_> {
     fn name(&self) -> String {
         self.name.clone()
     }

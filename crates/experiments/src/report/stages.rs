@@ -8,7 +8,8 @@ use consor_baselines::abdo_cf::{AbdoCf, AbdoCfMethod, FitConfig, Variant};
 use consor_baselines::llm;
 use consor_dataset::{Example, SplitName};
 use consor_eval::{
-    bayes_bound, evaluate, example_ceiling, BayesOracle, EvalError, Evaluation, Method, Oracle,
+    bayes_bound, evaluate, example_ceiling, BayesOracle, BenchmarkPredictor, EvalError, Evaluation,
+    Oracle,
 };
 use consor_knowledge::Knowledge;
 use consor_model::config::{Preset, TrainConfig};
@@ -39,7 +40,7 @@ impl Scored {
 
 fn score(
     knowledge: &Knowledge,
-    method: &dyn Method,
+    method: &dyn BenchmarkPredictor,
     examples: &[Example],
 ) -> Result<Scored, EvalError> {
     let predictions = method.predict(examples)?;

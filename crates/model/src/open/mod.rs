@@ -427,7 +427,7 @@ pub struct OpenMethod<'a> {
     pub encoder: &'a OpenEncoder<'a>,
 }
 
-impl consor_eval::Method for OpenMethod<'_> {
+impl consor_eval::BenchmarkPredictor for OpenMethod<'_> {
     fn name(&self) -> String {
         "consor-open".to_string()
     }
