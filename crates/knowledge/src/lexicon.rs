@@ -26,6 +26,15 @@ const PHYSICAL_TIERS: [(u8, f64); 6] = [
     (5, 0.5),  // noun.animal
 ];
 
+/// Words for the package a product comes in, as the last word of a name.
+const PACKAGES: [&str; 16] = [
+    "bag", "box", "can", "tin", "jar", "bottle", "carton", "pack", "packet", "tub", "tube",
+    "pouch", "sachet", "jug", "canister", "container",
+];
+
+/// The lexicographer files of what a package holds: noun.food, noun.substance.
+const CONTENTS: [u8; 2] = [13, 27];
+
 /// Names of the 45 lexicographer files (WordNet's `lexnames`), by number.
 const LEXNAMES: [&str; 45] = [
     "adj.all",
@@ -267,9 +276,31 @@ impl Lexicon {
 
     /// The WordNet sense of a free-text name: the longest WordNet lemma that ends the
     /// name (after morphy), then the sense [`Lexicon::choose_sense`] prefers; `None`
-    /// when not even the last word is a WordNet noun.
+    /// when not even the last word is a WordNet noun. A name that ends in a word for
+    /// its package ("jasmine rice bag", "tomato soup can") is read as what the package
+    /// holds, when that is a food or a substance and the name is no WordNet compound
+    /// of its own ("tea bag" and "water bottle" stay a bag and a bottle).
     pub fn resolve(&self, name: &str, household: &[usize]) -> Option<SenseMatch> {
         let words = words(name);
+        let found = self.resolve_words(&words, household)?;
+        // A head-noun match of one word is the name's last word (the lemma, "bag",
+        // of "bags").
+        let package = found.head_noun && PACKAGES.contains(&found.lemma.as_str());
+        if package {
+            let contents = self
+                .resolve_words(&words[..words.len() - 1], household)
+                .filter(|m| CONTENTS.contains(&self.lexfile[m.synset]));
+            if let Some(m) = contents {
+                return Some(SenseMatch {
+                    head_noun: true,
+                    ..m
+                });
+            }
+        }
+        Some(found)
+    }
+
+    fn resolve_words(&self, words: &[String], household: &[usize]) -> Option<SenseMatch> {
         for start in 0..words.len() {
             let span = &words[start..];
             for joined in [span.join("_"), span.join("-")] {

@@ -85,6 +85,20 @@ fn multi_word_names_take_the_longest_lemma_then_the_head_noun() {
 }
 
 #[test]
+fn a_package_named_last_is_read_as_what_it_holds() {
+    // WordNet 3.0: rice is grain.n.02's hyponym, soup a dish.n.02.
+    assert_eq!(sense("jasmine rice bags"), "rice.n.01");
+    assert_eq!(sense("tomato soup can"), "soup.n.01");
+    assert_eq!(sense("sugar box"), "sugar.n.01");
+    // Compounds of their own, and a package of something that is no food or
+    // substance, stay packages.
+    assert!(sense("tea bag").starts_with("tea_bag.n."));
+    assert_eq!(sense("water bottle"), "water_bottle.n.01");
+    assert_eq!(sense("shoe box"), "box.n.01");
+    assert_eq!(sense("bag"), "bag.n.01");
+}
+
+#[test]
 fn senses_prefer_physical_household_things() {
     assert_eq!(sense("hammer"), "hammer.n.02"); // the tool, not the gun part (n.01)
     assert_eq!(sense("glass"), "glass.n.02"); // the container, not the substance
