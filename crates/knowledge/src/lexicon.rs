@@ -28,8 +28,22 @@ const PHYSICAL_TIERS: [(u8, f64); 6] = [
 
 /// Words for the package a product comes in, as the last word of a name.
 const PACKAGES: [&str; 16] = [
-    "bag", "box", "can", "tin", "jar", "bottle", "carton", "pack", "packet", "tub", "tube",
-    "pouch", "sachet", "jug", "canister", "container",
+    "bag",
+    "box",
+    "can",
+    "tin",
+    "jar",
+    "bottle",
+    "carton",
+    "pack",
+    "packet",
+    "tub",
+    "tube",
+    "pouch",
+    "sachet",
+    "jug",
+    "canister",
+    "container",
 ];
 
 /// The lexicographer files of what a package holds: noun.food, noun.substance.

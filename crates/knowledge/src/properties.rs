@@ -198,8 +198,108 @@ impl Property {
     }
 }
 
+/// Last words that say what form or package a product comes in, not what it is: a
+/// kind read off the words before them stands ("seasoning mix", "fish oil capsules").
+const PRODUCT_FORMS: &[&str] = &[
+    "mix",
+    "powder",
+    "spray",
+    "drop",
+    "tablet",
+    "pill",
+    "capsule",
+    "gummy",
+    "wipe",
+    "pod",
+    "sheet",
+    "bar",
+    "stick",
+    "cube",
+    "flake",
+    "chip",
+    "slice",
+    "piece",
+    "bite",
+    "paste",
+    "oil",
+    "liquid",
+    "gel",
+    "refill",
+    "pack",
+    "set",
+    "kit",
+    "box",
+    "bag",
+    "can",
+    "jar",
+    "bottle",
+    "tube",
+    "tub",
+    "roll",
+    "pouch",
+    "packet",
+    "carton",
+    "jug",
+    "canister",
+    "container",
+    "case",
+    "variety",
+    "flavor",
+    "flavour",
+    "size",
+    "brand",
+    "chew",
+    "lozenge",
+    "softgel",
+    "caplet",
+    "blade",
+    "collection",
+    "bundle",
+    "assortment",
+    "fillet",
+    "cutlet",
+    "loin",
+    "thigh",
+    "drumstick",
+    "patty",
+    "chop",
+    "mince",
+    "nugget",
+];
+
+/// Modifiers that say what a thing is whatever its head noun: a "toy dinosaur" is a
+/// toy, a "plush unicorn" a stuffed animal.
+const KIND_MODIFIERS: &[&str] = &["toy", "plush", "stuffed"];
+
+/// Words after which the rest of a name says what the thing is for or has, not what
+/// it is ("shampoo for dry hair").
+const PREPOSITIONS: &[&str] = &["for", "with", "of", "in", "from", "to", "on", "without"];
+
+/// Whether a kind's phrase `cue` is a modifier of the name's head noun, which names
+/// another thing ("baseball cap", "coffee table"): the phrase ends before the last
+/// word, the last word is a word of letters and no form or package, no preposition
+/// comes between, and the phrase is no modifier that says what the thing is ("toy"). The name's WordNet sense then says what it is.
+fn names_a_modifier(cue: &str, words: &[String]) -> bool {
+    let n = cue.split(' ').count();
+    let Some(end) = (n..=words.len())
+        .rev()
+        .find(|&e| words[e - n..e].join(" ") == cue)
+    else {
+        return false;
+    };
+    let last = &words[words.len() - 1];
+    end < words.len()
+        && !KIND_MODIFIERS.contains(&cue)
+        && last.chars().all(char::is_alphabetic)
+        && !PRODUCT_FORMS.contains(&last.as_str())
+        && !words[end..]
+            .iter()
+            .any(|w| PREPOSITIONS.contains(&w.as_str()))
+}
+
 /// The group a [`Property::Kind`] value belongs to: the kinds a pantry holds are
-/// pantry food; every other kind is its own group.
+/// pantry food, dental care and hair care are toiletries, stuffed animals are toys, and
+/// so on (the lexicon's finer kinds); every other kind is its own group.
 pub fn group(kind: &'static str) -> &'static str {
     match kind {
         "canned food"
@@ -211,6 +311,16 @@ pub fn group(kind: &'static str) -> &'static str {
         | "spreads"
         | "soup"
         | "coffee and tea" => "pantry food",
+        "dental care" | "hair care" | "skin care" | "makeup" | "shaving supplies" => "toiletries",
+        "laundry supplies" => "cleaning supplies",
+        "stuffed animals" | "building toys" | "games" | "puzzles" => "toys",
+        "baking tools" | "bar tools" | "grilling tools" | "coffee and tea gear" => "kitchen tools",
+        "medicine" | "first aid" | "vitamins and supplements" => "medicine and first aid",
+        "art supplies" | "sewing and knitting supplies" => "arts and crafts",
+        "tools" | "hardware" => "tools and hardware",
+        "sports equipment" | "camping gear" | "fishing gear" => "sports and outdoors",
+        "batteries" | "electronics accessories" | "light bulbs" => "electronics",
+        "candles" | "holiday decorations" => "home decor",
         other => other,
     }
 }
@@ -227,7 +337,9 @@ pub fn department(group: &'static str) -> &'static str {
         | "meat and fish"
         | "snacks"
         | "sweets" => "food",
-        "dishes" | "cutlery" | "cookware" | "kitchen tools" => "tableware and kitchenware",
+        "dishes" | "cutlery" | "cookware" | "kitchen tools" | "food storage" => {
+            "tableware and kitchenware"
+        }
         other => other,
     }
 }
@@ -526,6 +638,9 @@ impl PropertyLexicon {
             }
         }
         let mut out = self.best_by_property(&words, &[Source::Marker, Source::Kind]);
+        if !hypernym_path.is_empty() {
+            out.retain(|v| v.property != Property::Kind || !names_a_modifier(&v.cue, &words));
+        }
         for synset in hypernym_path {
             let Some(entries) = self.by_synset.get(synset.as_str()) else {
                 continue;

@@ -60,16 +60,17 @@ const KIND_FIXTURE: &str = include_str!("../data/kind-names.tsv");
 /// hand get their kind right (a name with no kind inferred counts as wrong).
 const KIND_FLOOR: f64 = 0.95;
 
-#[test]
-fn short_product_names_get_their_kind_right() {
-    let labelled = read_labelled_names(KIND_FIXTURE).unwrap();
-    assert!(labelled.len() >= 150, "{} names", labelled.len());
-    let kinds: std::collections::BTreeSet<&str> = labelled
+/// The share of `fixture`'s names whose kind (or its group) is the label, with at
+/// least `names` names of at least `kinds` kinds; each miss is printed.
+fn kind_accuracy(fixture: &str, names: usize, kinds: usize) -> f64 {
+    let labelled = read_labelled_names(fixture).unwrap();
+    assert!(labelled.len() >= names, "{} names", labelled.len());
+    let distinct: std::collections::BTreeSet<&str> = labelled
         .iter()
         .flat_map(|(_, l)| l.iter().filter(|(p, _)| *p == Property::Kind))
         .map(|(_, v)| v.as_str())
         .collect();
-    assert!(kinds.len() >= 12, "{} kinds", kinds.len());
+    assert!(distinct.len() >= kinds, "{} kinds", distinct.len());
     let vocabulary = Vocabulary::with_embedding(EmbeddingModel::MiniLm).unwrap();
     let names: Vec<&str> = labelled.iter().map(|(n, _)| n.as_str()).collect();
     let described = vocabulary.describe(&names).unwrap();
@@ -77,16 +78,13 @@ fn short_product_names_get_their_kind_right() {
     for ((name, labels), d) in labelled.iter().zip(&described) {
         let truth = &labels.iter().find(|(p, _)| *p == Property::Kind).unwrap().1;
         // Labelled at the kind or at its group ("pantry food" for canned soup).
-        let kind = d
-            .properties
-            .iter()
-            .find(|v| v.property == Property::Kind)
-            .map(|v| v.value);
-        let group = d
-            .properties
-            .iter()
-            .find(|v| v.property == Property::Group)
-            .map(|v| v.value);
+        let of = |property| {
+            d.properties
+                .iter()
+                .find(|v| v.property == property)
+                .map(|v| v.value)
+        };
+        let (kind, group) = (of(Property::Kind), of(Property::Group));
         if kind == Some(truth.as_str()) || group == Some(truth.as_str()) {
             right += 1;
         } else {
@@ -95,5 +93,28 @@ fn short_product_names_get_their_kind_right() {
     }
     let accuracy = right as f64 / labelled.len() as f64;
     eprintln!("kind: {right} of {} right ({accuracy:.3})", labelled.len());
+    accuracy
+}
+
+#[test]
+fn short_product_names_get_their_kind_right() {
+    let accuracy = kind_accuracy(KIND_FIXTURE, 150, 12);
     assert!(accuracy >= KIND_FLOOR, "kind accuracy {accuracy:.3}");
+}
+
+/// Names of the household things of the lexicon's finer kinds (dental care, tools,
+/// pet supplies, …), labelled by hand apart from it.
+const HOUSEHOLD_KIND_FIXTURE: &str = include_str!("../data/household-kind-names.tsv");
+
+/// 183 of the 198 names (92.4 %) were right when the fixture was written; the floor
+/// keeps the finer kinds from falling back (no issue sets one for them).
+const HOUSEHOLD_KIND_FLOOR: f64 = 0.9;
+
+#[test]
+fn household_things_get_their_kind_right() {
+    let accuracy = kind_accuracy(HOUSEHOLD_KIND_FIXTURE, 150, 30);
+    assert!(
+        accuracy >= HOUSEHOLD_KIND_FLOOR,
+        "kind accuracy {accuracy:.3}"
+    );
 }
