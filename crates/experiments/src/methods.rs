@@ -87,11 +87,11 @@ impl MethodName {
     /// shipped one when `None`); `None` for the methods of benchmark examples only.
     pub fn scene_method(self, checkpoint: Option<&Path>) -> Option<ModelChoice> {
         match self {
-            MethodName::ConsorEvidence => Some(ModelChoice::Evidence),
-            MethodName::ConsorOpen => Some(ModelChoice::Open(checkpoint.map(Path::to_path_buf))),
-            MethodName::Nearest => Some(ModelChoice::Nearest),
-            MethodName::Context => Some(ModelChoice::Context),
-            MethodName::Affinity => Some(ModelChoice::Affinity),
+            MethodName::ConsorOpen => Some(ModelChoice::open(checkpoint.map(Path::to_path_buf))),
+            MethodName::ConsorEvidence
+            | MethodName::Nearest
+            | MethodName::Context
+            | MethodName::Affinity => ModelChoice::parse(self.name()).ok(),
             _ => None,
         }
     }

@@ -447,7 +447,7 @@ fn default_placer(py: Python<'_>) -> PyResult<Arc<Placer>> {
             return Ok(placer.clone());
         }
         let placer = Arc::new(Placer::load(
-            &ModelChoice::Evidence,
+            &ModelChoice::evidence(),
             true,
             Limits::default(),
         )?);

@@ -1,7 +1,7 @@
 //! The no-learning baselines (`nearest`, `context`, `affinity`) as methods that own
 //! what they read. Only in builds with the `baselines` feature (the whole tool's).
 
-use crate::methods::{ModelChoice, Options, PlacementMethod};
+use crate::methods::{Options, PlacementMethod, AFFINITY, CONTEXT};
 use crate::ServiceError;
 use consor_baselines::context::ContextPlacer;
 use consor_baselines::nearest_placed::NearestPlacer;
@@ -16,25 +16,21 @@ use std::sync::Arc;
 /// 45.1 % macro).
 const PLACED_WEIGHT: f64 = 1.0;
 
-/// `nearest`, `context` or `affinity`, and its name in words.
+/// `nearest`, `context` or `affinity` (by its name), and its name in words.
 pub(crate) fn load(
-    choice: &ModelChoice,
+    name: &'static str,
     vocabulary: &Arc<Vocabulary>,
     options: Options,
 ) -> Result<(Box<dyn PlacementMethod>, String), ServiceError> {
-    let which = match choice {
-        ModelChoice::Context => Baseline::Context,
-        ModelChoice::Affinity => Baseline::Affinity {
+    let which = match name {
+        CONTEXT => Baseline::Context,
+        AFFINITY => Baseline::Affinity {
             votes: ReceptacleAffinity::builtin(vocabulary)?,
             leave_own_category_out: options.leave_own_category_out,
         },
         _ => Baseline::Nearest,
     };
-    let name = format!(
-        "{} (no learning; {} embedding)",
-        choice.name(),
-        vocabulary.model()
-    );
+    let name = format!("{name} (no learning; {} embedding)", vocabulary.model());
     let method = BaselineMethod {
         vocabulary: Arc::clone(vocabulary),
         which,

@@ -5,15 +5,15 @@
 //! A method is a [`PlaceScene`] that owns what it needs; [`PlacementMethod`] adds what
 //! an answer may ask of it beyond its choices (the receptacles' rules, the scene named
 //! as it places it, a home's memory), each with a default. A new method is one type
-//! that implements [`PlaceScene`] and [`PlacementMethod`], one entry of [`METHODS`]
-//! and one arm of [`load`].
+//! that implements [`PlaceScene`] and [`PlacementMethod`] and one entry of
+//! [`METHODS`].
 
 use crate::ServiceError;
 use consor_knowledge::open::Vocabulary;
 use consor_knowledge::receptacle_affinity::ReceptacleAffinity;
 use consor_scene::placing::{Choice, PlaceScene, Score};
 use consor_scene::NamedScene;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 /// The examples-first placement, the default.
@@ -29,38 +29,93 @@ pub const CONTEXT: &str = "context";
 /// The Housekeep crowd votes plus the nearest placed object.
 pub const AFFINITY: &str = "affinity";
 
-/// Every method's name and one line on it, in the order help lists them.
-pub const METHODS: [(&str, &str); 6] = [
-    (
-        EVIDENCE,
-        "the placed objects' evidence first, receptacle names and crowd votes as a prior; \
-         any names, probabilities (the default)",
-    ),
-    (
-        OPEN,
-        "the open-vocabulary network: any names, probabilities (the shipped checkpoint or a \
-         file)",
-    ),
-    (
-        BENCHMARK,
-        "the ConSOR-benchmark Transformer: scenes of the 67 ConSOR objects keyed \"1\"..\"k\", \
-         similarities (the shipped checkpoint or a file)",
-    ),
-    (
-        NEAREST,
-        "no learning: the receptacle of the most similar placed object (embedding cosine)",
-    ),
-    (
-        CONTEXT,
-        "no learning: the nearest placed object under the similarity the placed objects \
-         agree on most",
-    ),
-    (
-        AFFINITY,
-        "no learning: the Housekeep crowd votes for the receptacle's name plus the nearest \
-         placed object",
-    ),
+/// One method of the registry: its one name, a line on it, and how it is loaded (with
+/// the checkpoint file of a network, when one is given).
+pub struct MethodEntry {
+    /// Its name in the CLI, HTTP, Python and reports.
+    pub name: &'static str,
+    /// One line on what it is.
+    pub help: &'static str,
+    load: Loader,
+}
+
+/// What a loaded method is: the method, and its name and setup in words.
+type Loaded = Result<(Box<dyn PlacementMethod>, String), ServiceError>;
+
+/// How a method is loaded: from the knowledge of names, a checkpoint file (networks
+/// only) and the options.
+type Loader = fn(&Arc<Vocabulary>, Option<&Path>, Options) -> Loaded;
+
+/// Every placement method, in the order help lists them: a new method is one type
+/// implementing [`PlaceScene`] and [`PlacementMethod`] and one entry here.
+pub const METHODS: [MethodEntry; 6] = [
+    MethodEntry {
+        name: EVIDENCE,
+        help: "the placed objects' evidence first, receptacle names and crowd votes as a \
+               prior; any names, probabilities (the default)",
+        load: |vocabulary, _, options| EvidenceMethod::shipped(vocabulary, options),
+    },
+    MethodEntry {
+        name: OPEN,
+        help: "the open-vocabulary network: any names, probabilities (the shipped checkpoint \
+               or a file)",
+        load: open_network,
+    },
+    MethodEntry {
+        name: BENCHMARK,
+        help: "the ConSOR-benchmark Transformer: scenes of the 67 ConSOR objects keyed \
+               \"1\"..\"k\", similarities (the shipped checkpoint or a file)",
+        load: benchmark_network,
+    },
+    MethodEntry {
+        name: NEAREST,
+        help: "no learning: the receptacle of the most similar placed object (embedding \
+               cosine)",
+        load: |vocabulary, _, options| baseline(NEAREST, vocabulary, options),
+    },
+    MethodEntry {
+        name: CONTEXT,
+        help: "no learning: the nearest placed object under the similarity the placed \
+               objects agree on most",
+        load: |vocabulary, _, options| baseline(CONTEXT, vocabulary, options),
+    },
+    MethodEntry {
+        name: AFFINITY,
+        help: "no learning: the Housekeep crowd votes for the receptacle's name plus the \
+               nearest placed object",
+        load: |vocabulary, _, options| baseline(AFFINITY, vocabulary, options),
+    },
 ];
+
+#[cfg(feature = "networks")]
+fn open_network(vocabulary: &Arc<Vocabulary>, checkpoint: Option<&Path>, _: Options) -> Loaded {
+    crate::networks::open_method(checkpoint, vocabulary)
+}
+
+#[cfg(feature = "networks")]
+fn benchmark_network(_: &Arc<Vocabulary>, checkpoint: Option<&Path>, options: Options) -> Loaded {
+    crate::networks::benchmark_method(checkpoint, options.sequential)
+}
+
+#[cfg(not(feature = "networks"))]
+fn open_network(_: &Arc<Vocabulary>, _: Option<&Path>, _: Options) -> Loaded {
+    Err(not_built(OPEN))
+}
+
+#[cfg(not(feature = "networks"))]
+fn benchmark_network(_: &Arc<Vocabulary>, _: Option<&Path>, _: Options) -> Loaded {
+    Err(not_built(BENCHMARK))
+}
+
+#[cfg(feature = "baselines")]
+fn baseline(name: &'static str, vocabulary: &Arc<Vocabulary>, options: Options) -> Loaded {
+    crate::baselines::load(name, vocabulary, options)
+}
+
+#[cfg(not(feature = "baselines"))]
+fn baseline(name: &'static str, _: &Arc<Vocabulary>, _: Options) -> Loaded {
+    Err(not_built(name))
+}
 
 /// What a build without the whole tool says when a method it lacks is asked for.
 #[cfg(not(all(feature = "networks", feature = "baselines")))]
@@ -72,52 +127,53 @@ fn not_built(name: &str) -> ServiceError {
     ))
 }
 
-/// A method chosen by name (or a network by its checkpoint file).
+/// A method chosen by name, or a network by its checkpoint file.
 #[derive(Debug, Clone, PartialEq)]
-pub enum ModelChoice {
-    /// `consor-evidence`, the default: any names and receptacles, probabilities; the
-    /// placed objects decide whenever they discriminate, names and crowd votes are a
-    /// prior (see `consor_evidence`).
-    Evidence,
-    /// `consor-open`: any names and receptacles, probabilities; the shipped checkpoint
-    /// or a file.
-    Open(Option<PathBuf>),
-    /// `consor-benchmark`: scenes of the 67 ConSOR objects in the published key style,
-    /// similarities; the shipped checkpoint or a file.
-    Benchmark(Option<PathBuf>),
-    /// `nearest`, no learning.
-    Nearest,
-    /// `context`, no learning.
-    Context,
-    /// `affinity`, no learning.
-    Affinity,
+pub struct ModelChoice {
+    name: &'static str,
+    checkpoint: Option<PathBuf>,
 }
 
 impl ModelChoice {
+    /// `consor-evidence`, the default.
+    pub fn evidence() -> ModelChoice {
+        ModelChoice {
+            name: EVIDENCE,
+            checkpoint: None,
+        }
+    }
+
+    /// The open network with its checkpoint file (`None`: the shipped one).
+    pub fn open(checkpoint: Option<PathBuf>) -> ModelChoice {
+        ModelChoice {
+            name: OPEN,
+            checkpoint,
+        }
+    }
+
     /// A method's name ([`METHODS`]) or a checkpoint file of either network (told
     /// apart by its magic bytes).
     pub fn parse(model: &str) -> Result<ModelChoice, ServiceError> {
-        match model {
-            EVIDENCE => Ok(ModelChoice::Evidence),
-            OPEN => Ok(ModelChoice::Open(None)),
-            BENCHMARK => Ok(ModelChoice::Benchmark(None)),
-            NEAREST => Ok(ModelChoice::Nearest),
-            CONTEXT => Ok(ModelChoice::Context),
-            AFFINITY => Ok(ModelChoice::Affinity),
-            path => checkpoint(PathBuf::from(path)),
+        match METHODS.iter().find(|m| m.name == model) {
+            Some(m) => Ok(ModelChoice {
+                name: m.name,
+                checkpoint: None,
+            }),
+            None => checkpoint(PathBuf::from(model)),
         }
     }
 
     /// Its name ([`METHODS`]).
     pub fn name(&self) -> &'static str {
-        match self {
-            ModelChoice::Evidence => EVIDENCE,
-            ModelChoice::Open(_) => OPEN,
-            ModelChoice::Benchmark(_) => BENCHMARK,
-            ModelChoice::Nearest => NEAREST,
-            ModelChoice::Context => CONTEXT,
-            ModelChoice::Affinity => AFFINITY,
-        }
+        self.name
+    }
+
+    /// Its entry of the registry.
+    fn entry(&self) -> &'static MethodEntry {
+        METHODS
+            .iter()
+            .find(|m| m.name == self.name)
+            .expect("a choice is made of a name of the registry")
     }
 }
 
@@ -128,16 +184,22 @@ fn checkpoint(path: PathBuf) -> Result<ModelChoice, ServiceError> {
         use std::io::Read;
         f.read(&mut magic)
     });
-    let names: Vec<&str> = METHODS.iter().map(|(n, _)| *n).collect();
-    match read {
-        Err(e) => Err(ServiceError::Unprocessable(format!(
-            "model {}: {e} (give {} or a checkpoint file)",
-            path.display(),
-            names.join(", ")
-        ))),
-        Ok(_) if &magic == b"CONSOROV" => Ok(ModelChoice::Open(Some(path))),
-        Ok(_) => Ok(ModelChoice::Benchmark(Some(path))),
-    }
+    let name = match read {
+        Err(e) => {
+            let names: Vec<&str> = METHODS.iter().map(|m| m.name).collect();
+            return Err(ServiceError::Unprocessable(format!(
+                "model {}: {e} (give {} or a checkpoint file)",
+                path.display(),
+                names.join(", ")
+            )));
+        }
+        Ok(_) if &magic == b"CONSOROV" => OPEN,
+        Ok(_) => BENCHMARK,
+    };
+    Ok(ModelChoice {
+        name,
+        checkpoint: Some(path),
+    })
 }
 
 /// How a method is set up beyond its choice.
@@ -183,28 +245,9 @@ pub trait PlacementMethod: PlaceScene<Error = ServiceError> + Send + Sync {
     }
 }
 
-/// The method chosen, loaded with what it needs, and its name and setup in words: the
-/// one place a name becomes a method.
-pub fn load(
-    choice: &ModelChoice,
-    vocabulary: &Arc<Vocabulary>,
-    options: Options,
-) -> Result<(Box<dyn PlacementMethod>, String), ServiceError> {
-    match choice {
-        ModelChoice::Evidence => EvidenceMethod::shipped(vocabulary, options),
-        #[cfg(feature = "networks")]
-        ModelChoice::Open(path) => crate::networks::open_method(path.as_deref(), vocabulary),
-        #[cfg(feature = "networks")]
-        ModelChoice::Benchmark(path) => {
-            crate::networks::benchmark_method(path.as_deref(), options.sequential)
-        }
-        #[cfg(feature = "baselines")]
-        ModelChoice::Nearest | ModelChoice::Context | ModelChoice::Affinity => {
-            crate::baselines::load(choice, vocabulary, options)
-        }
-        #[cfg(not(all(feature = "networks", feature = "baselines")))]
-        other => Err(not_built(other.name())),
-    }
+/// The method chosen, loaded with what it needs, and its name and setup in words.
+pub fn load(choice: &ModelChoice, vocabulary: &Arc<Vocabulary>, options: Options) -> Loaded {
+    (choice.entry().load)(vocabulary, choice.checkpoint.as_deref(), options)
 }
 
 /// `consor-evidence` with its shipped weights.
@@ -218,10 +261,7 @@ struct EvidenceMethod {
 
 impl EvidenceMethod {
     /// The shipped weights for the vocabulary's embedding, and its name in words.
-    fn shipped(
-        vocabulary: &Arc<Vocabulary>,
-        options: Options,
-    ) -> Result<(Box<dyn PlacementMethod>, String), ServiceError> {
+    fn shipped(vocabulary: &Arc<Vocabulary>, options: Options) -> Loaded {
         let method = EvidenceMethod {
             weights: consor_evidence::Weights::shipped(vocabulary.model())?,
             memory: consor_evidence::memory::MemoryWeights::shipped(vocabulary.model())?,

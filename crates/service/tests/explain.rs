@@ -56,7 +56,7 @@ fn an_empty_receptacle_names_nothing_and_questions_say_so() {
 
 #[test]
 fn placements_and_questions_partition_the_table() {
-    let placer = Placer::load(&ModelChoice::Open(None), true, Limits::default()).unwrap();
+    let placer = Placer::load(&ModelChoice::open(None), true, Limits::default()).unwrap();
     let scene = parse_named_scene(
         r#"{"scene": {"pantry": ["rice", "pasta"], "top drawer": ["fork"], "table": ["flour", "spoon", "lentils", "stapler"]}}"#,
         "test",
@@ -88,7 +88,7 @@ fn placements_and_questions_partition_the_table() {
     assert_eq!(some.scene.objects(), scene.objects());
     // Over the limits: refused, naming the limit.
     let tight = Placer::load(
-        &ModelChoice::Open(None),
+        &ModelChoice::open(None),
         true,
         Limits {
             max_objects: 6,

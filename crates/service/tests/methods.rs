@@ -13,16 +13,24 @@ const SCENE: &str = r#"{"scene": {"drawer": ["spoon", "fork"], "shelf": ["mug", 
 
 #[test]
 fn every_listed_name_is_the_name_of_the_method_it_loads() {
-    for (name, help) in METHODS {
-        let choice = ModelChoice::parse(name).unwrap();
-        assert_eq!(choice.name(), name);
-        assert!(!help.is_empty(), "{name} has no line of help");
+    for method in &METHODS {
+        let choice = ModelChoice::parse(method.name).unwrap();
+        assert_eq!(choice.name(), method.name);
+        assert!(
+            !method.help.is_empty(),
+            "{} has no line of help",
+            method.name
+        );
     }
     let unknown = ModelChoice::parse("no-such-method")
         .unwrap_err()
         .to_string();
-    for (name, _) in METHODS {
-        assert!(unknown.contains(name), "{unknown} does not list {name}");
+    for method in &METHODS {
+        assert!(
+            unknown.contains(method.name),
+            "{unknown} does not list {}",
+            method.name
+        );
     }
 }
 

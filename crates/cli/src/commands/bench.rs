@@ -216,7 +216,7 @@ fn bench_scene(path: &std::path::Path, repeats: usize, json: bool) -> Result<(),
     // The default of `consor arrange` and `consor serve`, whole: placements, their
     // explanations and the receptacles' rules.
     let placer = consor_service::Placer::load(
-        &consor_service::ModelChoice::Evidence,
+        &consor_service::ModelChoice::evidence(),
         true,
         consor_service::Limits::default(),
     )

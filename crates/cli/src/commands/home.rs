@@ -220,7 +220,7 @@ fn show(name: &str, json: bool, store: &StoreArg) -> Result<(), Failure> {
     let home = home_name(name)?;
     let store = open_store(store)?;
     let placer =
-        Placer::load(&ModelChoice::Evidence, true, Limits::default()).map_err(service_failure)?;
+        Placer::load(&ModelChoice::evidence(), true, Limits::default()).map_err(service_failure)?;
     let view = placer
         .home_view(&store, &home)
         .map_err(service_failure)?

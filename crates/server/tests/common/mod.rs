@@ -23,7 +23,7 @@ pub async fn start(config: ServerConfig) -> Running {
 /// 127.0.0.1.
 pub async fn start_on(config: ServerConfig, bind: &str) -> Running {
     let placer = tokio::task::spawn_blocking(move || {
-        Placer::load(&ModelChoice::Evidence, true, Limits::default()).expect("the default method")
+        Placer::load(&ModelChoice::evidence(), true, Limits::default()).expect("the default method")
     })
     .await
     .unwrap();
