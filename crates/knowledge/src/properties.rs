@@ -337,9 +337,8 @@ pub fn department(group: &'static str) -> &'static str {
         | "meat and fish"
         | "snacks"
         | "sweets" => "food",
-        "dishes" | "cutlery" | "cookware" | "kitchen tools" | "food storage" => {
-            "tableware and kitchenware"
-        }
+        "dishes" | "cutlery" | "cookware" | "kitchen tools" | "food storage"
+        | "small appliances" => "tableware and kitchenware",
         other => other,
     }
 }
