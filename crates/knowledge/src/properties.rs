@@ -321,6 +321,7 @@ pub fn group(kind: &'static str) -> &'static str {
         "sports equipment" | "camping gear" | "fishing gear" => "sports and outdoors",
         "batteries" | "electronics accessories" | "light bulbs" => "electronics",
         "candles" | "holiday decorations" => "home decor",
+        "snacks" | "sweets" => "snacks and sweets",
         other => other,
     }
 }
@@ -335,8 +336,7 @@ pub fn department(group: &'static str) -> &'static str {
         | "bread and baked goods"
         | "pantry food"
         | "meat and fish"
-        | "snacks"
-        | "sweets" => "food",
+        | "snacks and sweets" => "food",
         "dishes" | "cutlery" | "cookware" | "kitchen tools" | "food storage"
         | "small appliances" => "tableware and kitchenware",
         other => other,
