@@ -33,7 +33,7 @@ use consor_evidence::memory::{
     Recall, DAY, N_MEMORY,
 };
 use consor_evidence::{Calibration, Choice, EvidencePlacer, Feature, SceneFeatures, Weights};
-use consor_home::{HomeName, HomeStore};
+use consor_home::{HomeError, HomeName, HomeStore, ObjectName, ReceptacleName};
 use consor_knowledge::open::Vocabulary;
 use consor_knowledge::receptacle_affinity::ReceptacleAffinity;
 use consor_scene::{NamedScene, Receptacle};
@@ -218,7 +218,7 @@ impl Simulation<'_, '_> {
             let age = AGES[(origin + j) % AGES.len()];
             let home = self.home()?;
             self.store
-                .record_view(&home, &view(&s.scene), START - age * DAY as i64)?;
+                .record_view(&home, &view(&s.scene)?, START - age * DAY as i64)?;
             self.day(Setting::Emptied, Memory::None, origin, today.clone(), None)?;
             self.day(
                 Setting::Emptied,
@@ -241,24 +241,26 @@ impl Simulation<'_, '_> {
         let placed = self.placer.place_with_rules(&first.scene)?.choices;
         let corrected = self.home()?;
         let uncorrected = self.home()?;
-        let placements: Vec<(String, String, f64)> = first
+        let placements = first
             .scene
             .table()
             .iter()
             .zip(&placed)
             .map(|(o, c)| {
                 let r = &first.scene.receptacles()[c.receptacle].name;
-                (o.clone(), r.clone(), c.score)
+                Ok((ObjectName::new(o)?, ReceptacleName::new(r)?, c.score))
             })
-            .collect();
-        let corrections: Vec<(String, String)> = placements
+            .collect::<Result<Vec<_>, HomeError>>()?;
+        let corrections = placements
             .iter()
             .zip(&first.answers)
-            .filter(|((_, r, _), answer)| !answer.contains(r))
-            .filter_map(|((o, _, _), answer)| Some((o.clone(), answer.first()?.clone())))
-            .collect();
+            .filter(|((_, r, _), answer)| !answer.iter().any(|a| a == r.as_str()))
+            .filter_map(|((o, _, _), answer)| Some((o.clone(), answer.first()?)))
+            .map(|(o, a)| Ok((o, ReceptacleName::new(a)?)))
+            .collect::<Result<Vec<_>, HomeError>>()?;
+        let today = view(&s.scene)?;
         for home in [&corrected, &uncorrected] {
-            self.store.record_view(home, &view(&s.scene), START)?;
+            self.store.record_view(home, &today, START)?;
             self.store.record_placements(home, &placements, START)?;
         }
         self.store
@@ -298,8 +300,7 @@ impl Simulation<'_, '_> {
         yesterday[from].objects.remove(0);
         yesterday[to].objects.push(object.clone());
         let home = self.home()?;
-        let yesterday_view: Vec<(String, Vec<String>)> =
-            yesterday.into_iter().map(|r| (r.name, r.objects)).collect();
+        let yesterday_view = view_of(&yesterday)?;
         let age = AGES[origin % AGES.len()] * DAY as i64;
         self.store
             .record_view(&home, &yesterday_view, START - age)?;
@@ -311,7 +312,7 @@ impl Simulation<'_, '_> {
             s.clone(),
             Some((&home, START)),
         )?;
-        self.store.record_view(&home, &view(&s.scene), START)?;
+        self.store.record_view(&home, &view(&s.scene)?, START)?;
         let mut after = receptacles.to_vec();
         after[from].objects.remove(0);
         let Ok(scene) = NamedScene::new(after, vec![object]) else {
@@ -350,11 +351,24 @@ fn stale_in(today: &NamedScene, recall: &Recall) -> usize {
 }
 
 /// A scene's receptacles as a view.
-fn view(scene: &NamedScene) -> Vec<(String, Vec<String>)> {
-    scene
-        .receptacles()
+fn view(scene: &NamedScene) -> Result<Vec<(ReceptacleName, Vec<ObjectName>)>, HomeError> {
+    view_of(scene.receptacles())
+}
+
+/// Receptacles with what they hold, as the home store takes them.
+fn view_of(
+    receptacles: &[Receptacle],
+) -> Result<Vec<(ReceptacleName, Vec<ObjectName>)>, HomeError> {
+    receptacles
         .iter()
-        .map(|r| (r.name.clone(), r.objects.clone()))
+        .map(|r| {
+            let objects = r
+                .objects
+                .iter()
+                .map(|o| ObjectName::new(o))
+                .collect::<Result<Vec<_>, _>>()?;
+            Ok((ReceptacleName::new(&r.name)?, objects))
+        })
         .collect()
 }
 

@@ -36,7 +36,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     let started = Instant::now();
     for (h, name) in names.iter().enumerate() {
-        store.record_view(name, &view(h, 0), 0)?;
+        store.record_view(name, &consor_home::view_of_names(&view(h, 0))?, 0)?;
     }
     let fill = started.elapsed();
     println!(
@@ -69,7 +69,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // Every object seen somewhere new: each view forgets 1,000 rows and writes 1,000.
     let started = Instant::now();
     for &h in &sample {
-        store.record_view(&names[h], &view(h, 1), 1)?;
+        store.record_view(&names[h], &consor_home::view_of_names(&view(h, 1))?, 1)?;
     }
     println!(
         "record_view() of a changed 100-receptacle view: {} a home",

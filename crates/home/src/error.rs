@@ -109,3 +109,10 @@ impl HomeError {
         }
     }
 }
+
+impl From<consor_scene::names::NameError> for HomeError {
+    /// A name that is no object's or receptacle's name: [`HomeError::Invalid`].
+    fn from(e: consor_scene::names::NameError) -> HomeError {
+        HomeError::Invalid(e.to_string())
+    }
+}

@@ -8,6 +8,7 @@ use crate::sqlite::{HomeState, SqliteStore};
 use crate::types::{HomeSummary, MemoryLimits, Recorded};
 use crate::{HomeError, HomeName, StoreLocation};
 use consor_scene::memory::Remembered;
+use consor_scene::names::{ObjectName, ReceptacleName};
 use std::path::{Path, PathBuf};
 
 /// The homes' memories, in a SQLite file or a PostgreSQL database, shared by the
@@ -161,7 +162,7 @@ impl HomeStore {
     pub fn record_view(
         &self,
         home: &HomeName,
-        view: &[(String, Vec<String>)],
+        view: &[(ReceptacleName, Vec<ObjectName>)],
         at: i64,
     ) -> Result<Recorded, HomeError> {
         each!(self, s => s.record_view(home, view, at))
@@ -172,8 +173,8 @@ impl HomeStore {
     pub fn record_arrangement(
         &self,
         home: &HomeName,
-        view: &[(String, Vec<String>)],
-        placements: &[(String, String, f64)],
+        view: &[(ReceptacleName, Vec<ObjectName>)],
+        placements: &[(ObjectName, ReceptacleName, f64)],
         at: i64,
     ) -> Result<Recorded, HomeError> {
         each!(self, s => s.record_arrangement(home, view, placements, at))
@@ -186,7 +187,7 @@ impl HomeStore {
     pub fn record_placements(
         &self,
         home: &HomeName,
-        placements: &[(String, String, f64)],
+        placements: &[(ObjectName, ReceptacleName, f64)],
         at: i64,
     ) -> Result<Recorded, HomeError> {
         each!(self, s => s.record_placements(home, placements, at))
@@ -198,7 +199,7 @@ impl HomeStore {
     pub fn record_corrections(
         &self,
         home: &HomeName,
-        corrections: &[(String, String)],
+        corrections: &[(ObjectName, ReceptacleName)],
         at: i64,
     ) -> Result<Recorded, HomeError> {
         each!(self, s => s.record_corrections(home, corrections, at))
@@ -216,8 +217,8 @@ impl HomeStore {
     pub fn remembered_about(
         &self,
         home: &HomeName,
-        receptacles: &[&str],
-        objects: &[&str],
+        receptacles: &[ReceptacleName],
+        objects: &[ObjectName],
     ) -> Result<Vec<Remembered>, HomeError> {
         each!(self, s => s.remembered_about(home, receptacles, objects))
     }
@@ -234,21 +235,25 @@ impl HomeStore {
     }
 
     /// Forgets a receptacle of `home` (by key) and every row in it; the rows removed.
-    pub fn forget_receptacle(&self, home: &HomeName, receptacle: &str) -> Result<usize, HomeError> {
+    pub fn forget_receptacle(
+        &self,
+        home: &HomeName,
+        receptacle: &ReceptacleName,
+    ) -> Result<usize, HomeError> {
         match &self.backend {
             Backend::Sqlite(s) => s.forget_receptacle(home, receptacle),
             #[cfg(feature = "postgres")]
-            Backend::Postgres(s) => s.forget(home, &crate::name::receptacle_key(receptacle)?, true),
+            Backend::Postgres(s) => s.forget(home, &receptacle.key(), true),
         }
     }
 
     /// Forgets an object of `home` (by key) wherever it is remembered; the rows
     /// removed. Its receptacles stay.
-    pub fn forget_object(&self, home: &HomeName, object: &str) -> Result<usize, HomeError> {
+    pub fn forget_object(&self, home: &HomeName, object: &ObjectName) -> Result<usize, HomeError> {
         match &self.backend {
             Backend::Sqlite(s) => s.forget_object(home, object),
             #[cfg(feature = "postgres")]
-            Backend::Postgres(s) => s.forget(home, &crate::name::object_key(object)?, false),
+            Backend::Postgres(s) => s.forget(home, &object.key(), false),
         }
     }
 

@@ -51,13 +51,15 @@ mod types;
 pub(crate) use home_store::postgres_check;
 
 pub use consor_scene::memory::{MemorySource, Remembered};
-pub use consor_scene::names::{home_key, MAX_OBJECT_NAME, MAX_RECEPTACLE_NAME};
+pub use consor_scene::names::{
+    home_key, ObjectName, ReceptacleName, MAX_OBJECT_NAME, MAX_RECEPTACLE_NAME,
+};
 pub use error::{Fault, HomeError};
 pub use home_store::HomeStore;
 pub use location::{PostgresUrl, StoreLocation};
 pub use name::{HomeName, MAX_HOME_NAME};
 pub use transfer::EXPORT_FORMAT;
-pub use types::{HomeSummary, MemoryLimits, ReceptacleMemory, Recorded};
+pub use types::{view_of_names, HomeSummary, MemoryLimits, ReceptacleMemory, Recorded};
 
 /// The schema version this build reads and writes (SQLite's `PRAGMA user_version`,
 /// PostgreSQL's `consor_schema` table).

@@ -1,6 +1,5 @@
 use crate::HomeError;
 use consor_knowledge::user_text;
-use consor_scene::names::{home_key, ObjectName, ReceptacleName};
 use serde::Serialize;
 use std::fmt;
 use std::str::FromStr;
@@ -76,37 +75,6 @@ impl FromStr for HomeName {
     }
 }
 
-/// Which kind of name is checked.
-#[derive(Debug, Clone, Copy)]
-pub(crate) enum NameKind {
-    Receptacle,
-    Object,
-}
-
-/// `name` trimmed, as it is stored, if it is a name of its kind
-/// ([`ObjectName`], [`ReceptacleName`]: the one rule scenes follow too); otherwise why
-/// not.
-pub(crate) fn checked(kind: NameKind, name: &str) -> Result<&str, HomeError> {
-    match kind {
-        NameKind::Receptacle => ReceptacleName::check(name),
-        NameKind::Object => ObjectName::check(name),
-    }
-    .map_err(|e| HomeError::Invalid(e.to_string()))?;
-    Ok(name.trim())
-}
-
-/// The key of a receptacle's name, the name checked first.
-#[cfg_attr(not(feature = "postgres"), allow(dead_code))]
-pub(crate) fn receptacle_key(name: &str) -> Result<String, HomeError> {
-    Ok(home_key(checked(NameKind::Receptacle, name)?))
-}
-
-/// The key of an object's name, the name checked first.
-#[cfg_attr(not(feature = "postgres"), allow(dead_code))]
-pub(crate) fn object_key(name: &str) -> Result<String, HomeError> {
-    Ok(home_key(checked(NameKind::Object, name)?))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -138,13 +106,15 @@ mod tests {
     }
 
     #[test]
-    fn names_follow_the_scenes_rule() {
-        assert_eq!(checked(NameKind::Object, "  mug ").unwrap(), "mug");
-        let empty = message(checked(NameKind::Receptacle, "   "));
+    fn names_the_store_refuses_are_invalid_with_the_scenes_message() {
+        use consor_scene::names::{ObjectName, ReceptacleName};
+        let receptacle = |n: &str| ReceptacleName::new(n).map_err(HomeError::from);
+        assert_eq!(ObjectName::new("  mug ").unwrap().as_str(), "mug");
+        let empty = message(receptacle("   "));
         assert_eq!(empty, "receptacle name \"   \" is empty");
-        let table = message(checked(NameKind::Receptacle, "Table"));
+        let table = message(receptacle("Table"));
         assert!(table.contains("may not be named"), "{table}");
-        assert!(checked(NameKind::Receptacle, &"b".repeat(101)).is_err());
-        assert!(checked(NameKind::Object, &"é".repeat(200)).is_ok());
+        assert!(receptacle(&"b".repeat(101)).is_err());
+        assert!(ObjectName::new(&"é".repeat(200)).is_ok());
     }
 }

@@ -16,7 +16,7 @@ use crate::tls::Tls;
 use crate::types::{HomeSummary, MemoryLimits, ReceptacleMemory, Recorded};
 use crate::{HomeError, HomeName, SCHEMA_VERSION};
 use consor_scene::memory::{MemorySource, Remembered};
-use consor_scene::names::home_key;
+use consor_scene::names::{ObjectName, ReceptacleName};
 use postgres::types::ToSql;
 use postgres::{Client, Config, NoTls, Row, Statement};
 use std::collections::HashMap;
@@ -645,7 +645,7 @@ impl PgStore {
     pub(crate) fn record_view(
         &self,
         home: &HomeName,
-        view: &[(String, Vec<String>)],
+        view: &[(ReceptacleName, Vec<ObjectName>)],
         at: i64,
     ) -> Result<Recorded, HomeError> {
         let keys = Keys::of(view, &[], &[]);
@@ -655,8 +655,8 @@ impl PgStore {
     pub(crate) fn record_arrangement(
         &self,
         home: &HomeName,
-        view: &[(String, Vec<String>)],
-        placements: &[(String, String, f64)],
+        view: &[(ReceptacleName, Vec<ObjectName>)],
+        placements: &[(ObjectName, ReceptacleName, f64)],
         at: i64,
     ) -> Result<Recorded, HomeError> {
         let keys = Keys::of(view, placements, &[]);
@@ -668,7 +668,7 @@ impl PgStore {
     pub(crate) fn record_placements(
         &self,
         home: &HomeName,
-        placements: &[(String, String, f64)],
+        placements: &[(ObjectName, ReceptacleName, f64)],
         at: i64,
     ) -> Result<Recorded, HomeError> {
         let keys = Keys::of(&[], placements, &[]);
@@ -678,7 +678,7 @@ impl PgStore {
     pub(crate) fn record_corrections(
         &self,
         home: &HomeName,
-        corrections: &[(String, String)],
+        corrections: &[(ObjectName, ReceptacleName)],
         at: i64,
     ) -> Result<Recorded, HomeError> {
         let keys = Keys::of(&[], &[], corrections);
@@ -695,11 +695,11 @@ impl PgStore {
     pub(crate) fn remembered_about(
         &self,
         home: &HomeName,
-        receptacles: &[&str],
-        objects: &[&str],
+        receptacles: &[ReceptacleName],
+        objects: &[ObjectName],
     ) -> Result<Vec<Remembered>, HomeError> {
-        let keys = |names: &[&str]| names.iter().map(|n| home_key(n)).collect::<Vec<_>>();
-        let (r, o) = (keys(receptacles), keys(objects));
+        let r: Vec<String> = receptacles.iter().map(ReceptacleName::key).collect();
+        let o: Vec<String> = objects.iter().map(ObjectName::key).collect();
         self.with_conn(|s, c| {
             let rows = s.query(c, REMEMBERED_ABOUT, &[&home.as_str(), &r, &o])?;
             rows.iter().map(|r| s.remembered_row(r)).collect()
@@ -863,23 +863,23 @@ struct Keys {
 
 impl Keys {
     fn of(
-        view: &[(String, Vec<String>)],
-        placements: &[(String, String, f64)],
-        corrections: &[(String, String)],
+        view: &[(ReceptacleName, Vec<ObjectName>)],
+        placements: &[(ObjectName, ReceptacleName, f64)],
+        corrections: &[(ObjectName, ReceptacleName)],
     ) -> Keys {
         let mut receptacles = Vec::new();
         let mut objects = Vec::new();
         for (r, held) in view {
-            receptacles.push(home_key(r));
-            objects.extend(held.iter().map(|o| home_key(o)));
+            receptacles.push(r.key());
+            objects.extend(held.iter().map(ObjectName::key));
         }
         for (o, r, _) in placements {
-            objects.push(home_key(o));
-            receptacles.push(home_key(r));
+            objects.push(o.key());
+            receptacles.push(r.key());
         }
         for (o, r) in corrections {
-            objects.push(home_key(o));
-            receptacles.push(home_key(r));
+            objects.push(o.key());
+            receptacles.push(r.key());
         }
         receptacles.sort();
         receptacles.dedup();

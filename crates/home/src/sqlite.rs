@@ -1,9 +1,8 @@
-use crate::name::{checked, NameKind};
 use crate::types::{HomeSummary, MemoryLimits, ReceptacleMemory, Recorded};
 use crate::{schema, HomeError, HomeName};
 use consor_knowledge::user_text;
 use consor_scene::memory::{MemorySource, Remembered};
-use consor_scene::names::home_key;
+use consor_scene::names::{ObjectName, ReceptacleName};
 use rusqlite::{params, Connection, OptionalExtension, Transaction, TransactionBehavior};
 use std::collections::{HashMap, HashSet};
 use std::ffi::OsString;
@@ -102,10 +101,10 @@ impl SqliteStore {
     pub fn record_view(
         &self,
         home: &HomeName,
-        view: &[(String, Vec<String>)],
+        view: &[(ReceptacleName, Vec<ObjectName>)],
         at: i64,
     ) -> Result<Recorded, HomeError> {
-        let view = View::checked(view)?;
+        let view = View::of(view);
         self.write(home, at, |w| Ok(w.view(&view, at)?))
     }
 
@@ -114,11 +113,11 @@ impl SqliteStore {
     pub fn record_arrangement(
         &self,
         home: &HomeName,
-        view: &[(String, Vec<String>)],
-        placements: &[(String, String, f64)],
+        view: &[(ReceptacleName, Vec<ObjectName>)],
+        placements: &[(ObjectName, ReceptacleName, f64)],
         at: i64,
     ) -> Result<Recorded, HomeError> {
-        let view = View::checked(view)?;
+        let view = View::of(view);
         let items = checked_placements(placements)?;
         self.write(home, at, |w| {
             Ok(w.view(&view, at)? + w.placements(&items, at)?)
@@ -132,7 +131,7 @@ impl SqliteStore {
     pub fn record_placements(
         &self,
         home: &HomeName,
-        placements: &[(String, String, f64)],
+        placements: &[(ObjectName, ReceptacleName, f64)],
         at: i64,
     ) -> Result<Recorded, HomeError> {
         let items = checked_placements(placements)?;
@@ -145,18 +144,13 @@ impl SqliteStore {
     pub fn record_corrections(
         &self,
         home: &HomeName,
-        corrections: &[(String, String)],
+        corrections: &[(ObjectName, ReceptacleName)],
         at: i64,
     ) -> Result<Recorded, HomeError> {
-        let items = corrections
+        let items: Vec<(Named, Named)> = corrections
             .iter()
-            .map(|(object, receptacle)| {
-                Ok((
-                    Named::checked(NameKind::Object, object)?,
-                    Named::checked(NameKind::Receptacle, receptacle)?,
-                ))
-            })
-            .collect::<Result<Vec<_>, HomeError>>()?;
+            .map(|(object, receptacle)| (Named::object(object), Named::receptacle(receptacle)))
+            .collect();
         self.write(home, at, |w| {
             for (object, receptacle) in &items {
                 w.receptacle(receptacle, false)?;
@@ -198,16 +192,15 @@ impl SqliteStore {
     pub fn remembered_about(
         &self,
         home: &HomeName,
-        receptacles: &[&str],
-        objects: &[&str],
+        receptacles: &[ReceptacleName],
+        objects: &[ObjectName],
     ) -> Result<Vec<Remembered>, HomeError> {
         // Keys as JSON arrays, read by json_each: one statement (and one cached plan)
         // for any number of names; each half of the union reads its own index, and the
         // keys are selected because a union orders only by its result columns.
-        let keys = |names: &[&str]| {
-            serde_json::Value::from(names.iter().map(|n| home_key(n)).collect::<Vec<_>>())
-                .to_string()
-        };
+        let receptacle_keys: Vec<String> = receptacles.iter().map(ReceptacleName::key).collect();
+        let object_keys: Vec<String> = objects.iter().map(ObjectName::key).collect();
+        let keys = |keys: &[String]| serde_json::Value::from(keys.to_vec()).to_string();
         let connection = self.connection();
         let Some(id) = home_id(&connection, home)? else {
             return Ok(Vec::new());
@@ -223,9 +216,10 @@ impl SqliteStore {
              ORDER BY receptacle_key, object_key",
         )?;
         let remembered = rows
-            .query_map(params![id, keys(receptacles), keys(objects)], |r| {
-                remembered_row(r, 0)
-            })?
+            .query_map(
+                params![id, keys(&receptacle_keys), keys(&object_keys)],
+                |r| remembered_row(r, 0),
+            )?
             .collect::<rusqlite::Result<_>>()?;
         Ok(remembered)
     }
@@ -306,11 +300,14 @@ impl SqliteStore {
     }
 
     /// Forgets a receptacle of `home` (by key) and every row in it; the rows removed.
-    pub fn forget_receptacle(&self, home: &HomeName, receptacle: &str) -> Result<usize, HomeError> {
-        let key = home_key(checked(NameKind::Receptacle, receptacle)?);
+    pub fn forget_receptacle(
+        &self,
+        home: &HomeName,
+        receptacle: &ReceptacleName,
+    ) -> Result<usize, HomeError> {
         self.forget(
             home,
-            &key,
+            &receptacle.key(),
             concat!(
                 "DELETE FROM memories WHERE home_id = ?1 AND receptacle_key = ?2 RETURNING ",
                 row_bytes!()
@@ -321,11 +318,10 @@ impl SqliteStore {
 
     /// Forgets an object of `home` (by key) wherever it is remembered; the rows
     /// removed. Its receptacles stay.
-    pub fn forget_object(&self, home: &HomeName, object: &str) -> Result<usize, HomeError> {
-        let key = home_key(checked(NameKind::Object, object)?);
+    pub fn forget_object(&self, home: &HomeName, object: &ObjectName) -> Result<usize, HomeError> {
         self.forget(
             home,
-            &key,
+            &object.key(),
             concat!(
                 "DELETE FROM memories WHERE home_id = ?1 AND object_key = ?2 RETURNING ",
                 row_bytes!()
@@ -675,16 +671,22 @@ struct Named {
 }
 
 impl Named {
-    fn checked(kind: NameKind, name: &str) -> Result<Named, HomeError> {
-        let name = checked(kind, name)?;
-        Ok(Named {
-            key: home_key(name),
-            name: name.to_string(),
-        })
+    fn object(name: &ObjectName) -> Named {
+        Named {
+            key: name.key(),
+            name: name.as_str().to_string(),
+        }
+    }
+
+    fn receptacle(name: &ReceptacleName) -> Named {
+        Named {
+            key: name.key(),
+            name: name.as_str().to_string(),
+        }
     }
 }
 
-/// A view checked and merged by key: receptacles in the order first given, and each
+/// A view merged by key: receptacles in the order first given, and each
 /// object with the receptacles (indices) it is seen in.
 struct View {
     receptacles: Vec<Named>,
@@ -702,14 +704,14 @@ impl View {
             .is_some_and(|&ri| self.pairs.contains(&(oi, ri)))
     }
 
-    fn checked(view: &[(String, Vec<String>)]) -> Result<View, HomeError> {
+    fn of(view: &[(ReceptacleName, Vec<ObjectName>)]) -> View {
         let mut receptacles: Vec<Named> = Vec::new();
         let mut receptacle_at: HashMap<String, usize> = HashMap::new();
         let mut objects: Vec<(Named, Vec<usize>)> = Vec::new();
         let mut object_at: HashMap<String, usize> = HashMap::new();
         let mut pairs = HashSet::new();
         for (receptacle, held) in view {
-            let r = Named::checked(NameKind::Receptacle, receptacle)?;
+            let r = Named::receptacle(receptacle);
             let ri = match receptacle_at.get(&r.key) {
                 Some(&i) => {
                     receptacles[i].name = r.name;
@@ -722,7 +724,7 @@ impl View {
                 }
             };
             for object in held {
-                let o = Named::checked(NameKind::Object, object)?;
+                let o = Named::object(object);
                 let oi = match object_at.get(&o.key) {
                     Some(&i) => {
                         objects[i].0.name = o.name;
@@ -739,23 +741,23 @@ impl View {
                 }
             }
         }
-        Ok(View {
+        View {
             receptacles,
             receptacle_at,
             objects,
             pairs,
-        })
+        }
     }
 }
 
-/// Placements with their names and probabilities checked.
+/// Placements with their probabilities checked (their names are checked by their types).
 fn checked_placements(
-    placements: &[(String, String, f64)],
+    placements: &[(ObjectName, ReceptacleName, f64)],
 ) -> Result<Vec<(Named, Named, f64)>, HomeError> {
     let mut items = Vec::with_capacity(placements.len());
     for (object, receptacle, probability) in placements {
-        let object = Named::checked(NameKind::Object, object)?;
-        let receptacle = Named::checked(NameKind::Receptacle, receptacle)?;
+        let object = Named::object(object);
+        let receptacle = Named::receptacle(receptacle);
         if !(probability.is_finite() && (0.0..=1.0).contains(probability)) {
             return Err(HomeError::Invalid(format!(
                 "the probability of placing {} in {} is {probability}; it must be in [0, 1]",
@@ -1247,10 +1249,11 @@ mod tests {
                     (name, objects)
                 })
                 .collect();
+            let view = crate::view_of_names(&view).unwrap();
             store.record_view(&h, &view, day * 10).unwrap();
             let placed = (
-                format!("Thing {}", day % 13),
-                format!("box {}", day % 4),
+                ObjectName::new(&format!("Thing {}", day % 13)).unwrap(),
+                ReceptacleName::new(&format!("box {}", day % 4)).unwrap(),
                 0.5,
             );
             store
@@ -1258,8 +1261,8 @@ mod tests {
                 .unwrap();
             if day % 4 == 0 {
                 let corrected = (
-                    format!("thing {}", (day + 3) % 13),
-                    format!("SHELF {}", day % 8),
+                    ObjectName::new(&format!("thing {}", (day + 3) % 13)).unwrap(),
+                    ReceptacleName::new(&format!("SHELF {}", day % 8)).unwrap(),
                 );
                 store
                     .record_corrections(&h, &[corrected], day * 10 + 2)
@@ -1267,12 +1270,18 @@ mod tests {
             }
             if day % 9 == 0 {
                 store
-                    .forget_object(&h, &format!("thing {}", day % 13))
+                    .forget_object(
+                        &h,
+                        &ObjectName::new(&format!("thing {}", day % 13)).unwrap(),
+                    )
                     .unwrap();
             }
             if day % 11 == 0 {
                 store
-                    .forget_receptacle(&h, &format!("box {}", day % 4))
+                    .forget_receptacle(
+                        &h,
+                        &ReceptacleName::new(&format!("box {}", day % 4)).unwrap(),
+                    )
                     .unwrap();
             }
             let c = store.connection();
@@ -1314,7 +1323,14 @@ mod tests {
         let (a, b) = (HomeName::new("a").unwrap(), HomeName::new("b").unwrap());
         for h in [&a, &b] {
             store
-                .record_view(h, &[("shelf".into(), vec!["mug".into()])], 1)
+                .record_view(
+                    h,
+                    &[(
+                        ReceptacleName::new("shelf").unwrap(),
+                        vec![ObjectName::new("mug").unwrap()],
+                    )],
+                    1,
+                )
                 .unwrap();
         }
         assert!(store.forget_home(&b).unwrap());

@@ -5,7 +5,7 @@
 use crate::sqlite::{HomeRow, HomeState, MemoryRow, ReceptacleRow};
 use crate::{HomeError, HomeName, HomeStore};
 use consor_scene::memory::MemorySource;
-use consor_scene::names::home_key;
+use consor_scene::names::{home_key, ObjectName, ReceptacleName};
 use serde::{Deserialize, Serialize};
 use std::collections::HashSet;
 use std::io::{BufRead, Write};
@@ -147,7 +147,9 @@ fn state_of(line: HomeLine) -> Result<(HomeName, HomeState), String> {
     let mut keys = HashSet::new();
     let mut receptacles = Vec::with_capacity(line.receptacles.len());
     for (i, r) in line.receptacles.into_iter().enumerate() {
-        let key = crate::name::receptacle_key(&r.name).map_err(|e| e.to_string())?;
+        let key = ReceptacleName::new(&r.name)
+            .map_err(|e| e.to_string())?
+            .key();
         if !keys.insert(key.clone()) {
             return Err(format!("receptacle {:?} is given twice", r.name));
         }
@@ -163,7 +165,7 @@ fn state_of(line: HomeLine) -> Result<(HomeName, HomeState), String> {
     let mut memories = Vec::with_capacity(line.memories.len());
     let mut bytes = 0i64;
     for (i, m) in line.memories.into_iter().enumerate() {
-        let object_key = crate::name::object_key(&m.object).map_err(|e| e.to_string())?;
+        let object_key = ObjectName::new(&m.object).map_err(|e| e.to_string())?.key();
         let receptacle_key = home_key(&m.receptacle);
         if !keys.contains(&receptacle_key) {
             return Err(format!(

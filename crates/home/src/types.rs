@@ -1,6 +1,8 @@
 //! What the store answers, whichever backend keeps it.
 
+use crate::HomeError;
 use consor_scene::memory::Remembered;
+use consor_scene::names::{ObjectName, ReceptacleName};
 use serde::Serialize;
 
 /// How much one home may remember; past a limit the oldest memories go.
@@ -61,4 +63,22 @@ pub struct HomeSummary {
     pub limits: MemoryLimits,
     /// Its rows' name bytes, as counted against [`MemoryLimits::bytes`].
     pub bytes: usize,
+}
+
+/// Today's view from names as text (each receptacle with what it holds), every name
+/// checked as an [`ObjectName`] or a [`ReceptacleName`]: what
+/// [`crate::HomeStore::record_view`] takes.
+pub fn view_of_names<R: AsRef<str>, O: AsRef<str>>(
+    items: &[(R, Vec<O>)],
+) -> Result<Vec<(ReceptacleName, Vec<ObjectName>)>, HomeError> {
+    items
+        .iter()
+        .map(|(r, held)| {
+            let objects = held
+                .iter()
+                .map(|o| ObjectName::new(o.as_ref()))
+                .collect::<Result<Vec<_>, _>>()?;
+            Ok((ReceptacleName::new(r.as_ref())?, objects))
+        })
+        .collect()
 }

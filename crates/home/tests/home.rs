@@ -8,8 +8,8 @@
 
 use consor_home::testing::TestPostgres;
 use consor_home::{
-    HomeError, HomeName, HomeStore, MemoryLimits, MemorySource, Recorded, Remembered,
-    StoreLocation, SCHEMA_VERSION,
+    view_of_names, HomeError, HomeName, HomeStore, MemoryLimits, MemorySource, ObjectName,
+    ReceptacleName, Recorded, Remembered, StoreLocation, SCHEMA_VERSION,
 };
 use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader, Write};
@@ -85,29 +85,32 @@ fn home(name: &str) -> HomeName {
     HomeName::new(name).unwrap()
 }
 
-fn view(receptacles: &[(&str, &[&str])]) -> Vec<(String, Vec<String>)> {
+fn receptacle(name: &str) -> ReceptacleName {
+    ReceptacleName::new(name).unwrap()
+}
+
+fn object(name: &str) -> ObjectName {
+    ObjectName::new(name).unwrap()
+}
+
+fn view(receptacles: &[(&str, &[&str])]) -> Vec<(ReceptacleName, Vec<ObjectName>)> {
     receptacles
         .iter()
-        .map(|(r, objects)| {
-            (
-                r.to_string(),
-                objects.iter().map(|o| o.to_string()).collect(),
-            )
-        })
+        .map(|(r, objects)| (receptacle(r), objects.iter().map(|o| object(o)).collect()))
         .collect()
 }
 
-fn pairs(items: &[(&str, &str)]) -> Vec<(String, String)> {
+fn pairs(items: &[(&str, &str)]) -> Vec<(ObjectName, ReceptacleName)> {
     items
         .iter()
-        .map(|(o, r)| (o.to_string(), r.to_string()))
+        .map(|(o, r)| (object(o), receptacle(r)))
         .collect()
 }
 
-fn placements(items: &[(&str, &str, f64)]) -> Vec<(String, String, f64)> {
+fn placements(items: &[(&str, &str, f64)]) -> Vec<(ObjectName, ReceptacleName, f64)> {
     items
         .iter()
-        .map(|(o, r, p)| (o.to_string(), r.to_string(), *p))
+        .map(|(o, r, p)| (object(o), receptacle(r), *p))
         .collect()
 }
 
@@ -293,7 +296,9 @@ fn a_scene_reads_only_the_rows_of_its_receptacles_and_objects() {
         .record_view(&home("other"), &view(&[("rack", &["cup"])]), 100)
         .unwrap();
     let about = |receptacles: &[&str], objects: &[&str]| {
-        places(store.remembered_about(&h, receptacles, objects).unwrap())
+        let receptacles: Vec<ReceptacleName> = receptacles.iter().map(|r| receptacle(r)).collect();
+        let objects: Vec<ObjectName> = objects.iter().map(|o| object(o)).collect();
+        places(store.remembered_about(&h, &receptacles, &objects).unwrap())
     };
     let pair = |o: &str, r: &str| (o.to_string(), r.to_string());
     // by receptacle (matched by key), and by object wherever it is
@@ -312,7 +317,7 @@ fn a_scene_reads_only_the_rows_of_its_receptacles_and_objects() {
     assert_eq!(about(&["garage"], &["hammer"]), vec![]);
     assert_eq!(about(&[], &[]), vec![]);
     assert!(store
-        .remembered_about(&home("nobody"), &["rack"], &["cup"])
+        .remembered_about(&home("nobody"), &[receptacle("rack")], &[object("cup")])
         .unwrap()
         .is_empty());
     // the same rows as the whole home's, in its order
@@ -589,21 +594,21 @@ fn names_match_by_key_and_show_as_last_given() {
 fn invalid_items_are_named_and_nothing_is_written() {
     let store = fresh().unwrap();
     let h = home("flat");
-    let bad_object = invalid(store.record_view(
-        &h,
-        &view(&[("shelf", &["book"]), ("desk", &["pen", "ink\u{1b}[2J"])]),
-        100,
-    ));
+    // Names are checked as the store's types are made, with the scenes' messages.
+    let bad_object = invalid(view_of_names(&[
+        ("shelf", vec!["book"]),
+        ("desk", vec!["pen", "ink\u{1b}[2J"]),
+    ]));
     assert!(
         bad_object.starts_with("object name \"ink\\u{1b}[2J\" contains a control character"),
         "{bad_object}"
     );
-    let empty = invalid(store.record_view(&h, &view(&[(" \t ", &[])]), 100));
+    let empty = invalid(view_of_names::<_, &str>(&[(" \t ", vec![])]));
     assert!(empty.starts_with("receptacle name "), "{empty}");
     assert!(empty.ends_with("is empty"), "{empty}");
     // the scenes' limit: a receptacle name of at most 100 characters
     let long = "x".repeat(101);
-    let too_long = invalid(store.record_corrections(&h, &pairs(&[("mug", &long)]), 100));
+    let too_long = invalid(ReceptacleName::new(&long).map_err(HomeError::from));
     assert!(
         too_long.contains("101 characters long; at most 100"),
         "{too_long}"
@@ -617,7 +622,7 @@ fn invalid_items_are_named_and_nothing_is_written() {
         ));
         assert!(m.contains("\"cup\"") && m.contains("[0, 1]"), "{m}");
     }
-    let empty_object = invalid(store.record_placements(&h, &placements(&[("", "rack", 0.5)]), 100));
+    let empty_object = invalid(ObjectName::new("").map_err(HomeError::from));
     assert!(
         empty_object.starts_with("object name \"\""),
         "{empty_object}"
@@ -643,8 +648,11 @@ fn reads_of_an_unknown_home_make_nothing() {
     assert!(store.remembered(&h).unwrap().is_empty());
     assert!(store.summary(&h).unwrap().is_none());
     assert!(!store.forget_home(&h).unwrap());
-    assert_eq!(store.forget_receptacle(&h, "shelf").unwrap(), 0);
-    assert_eq!(store.forget_object(&h, "mug").unwrap(), 0);
+    assert_eq!(
+        store.forget_receptacle(&h, &receptacle("shelf")).unwrap(),
+        0
+    );
+    assert_eq!(store.forget_object(&h, &object("mug")).unwrap(), 0);
     assert_eq!(store.home_count().unwrap(), 0);
 }
 
@@ -689,8 +697,11 @@ fn homes_never_share_memories() {
             row("mug", "shelf", MemorySource::Seen)
         ]
     );
-    assert_eq!(store.forget_object(&b, "book").unwrap(), 1);
-    assert_eq!(store.forget_receptacle(&b, "shelf").unwrap(), 0);
+    assert_eq!(store.forget_object(&b, &object("book")).unwrap(), 1);
+    assert_eq!(
+        store.forget_receptacle(&b, &receptacle("shelf")).unwrap(),
+        0
+    );
     assert_eq!(rows(&store, &a).len(), 2);
     assert!(store.forget_home(&b).unwrap());
     assert_eq!(rows(&store, &a).len(), 2);
@@ -720,7 +731,7 @@ fn forgetting_a_home_a_receptacle_or_an_object() {
         ("desk", &["mug", "pen"]),
         ("bin", &[]),
     ]);
-    assert_eq!(store.forget_object(&h, " MUG ").unwrap(), 2);
+    assert_eq!(store.forget_object(&h, &object(" MUG ")).unwrap(), 2);
     assert_eq!(
         rows(&store, &h),
         vec![
@@ -728,8 +739,11 @@ fn forgetting_a_home_a_receptacle_or_an_object() {
             row("book", "shelf", MemorySource::Seen)
         ]
     );
-    assert_eq!(store.forget_receptacle(&h, "Shelf").unwrap(), 1);
-    assert_eq!(store.forget_receptacle(&h, "bin").unwrap(), 0);
+    assert_eq!(
+        store.forget_receptacle(&h, &receptacle("Shelf")).unwrap(),
+        1
+    );
+    assert_eq!(store.forget_receptacle(&h, &receptacle("bin")).unwrap(), 0);
     let summary = store.summary(&h).unwrap().unwrap();
     let names: Vec<&str> = summary
         .receptacles
@@ -737,7 +751,7 @@ fn forgetting_a_home_a_receptacle_or_an_object() {
         .map(|r| r.name.as_str())
         .collect();
     assert_eq!(names, vec!["desk"]);
-    assert!(invalid(store.forget_object(&h, "")).starts_with("object name"));
+    assert!(invalid(ObjectName::new("").map_err(HomeError::from)).starts_with("object name"));
     assert!(store.forget_home(&h).unwrap());
     assert!(!store.forget_home(&h).unwrap());
     assert!(store.summary(&h).unwrap().is_none());
@@ -1019,7 +1033,11 @@ fn stores_open_on_one_file_in_several_threads_lose_nothing() {
                 for i in 0..25 {
                     let object = format!("thing {i}");
                     store
-                        .record_view(&h, &[(format!("shelf {i}"), vec![object])], i)
+                        .record_view(
+                            &h,
+                            &view_of_names(&[(format!("shelf {i}"), vec![object])]).unwrap(),
+                            i,
+                        )
                         .unwrap();
                 }
             })
@@ -1079,7 +1097,11 @@ fn child_writer() {
     let mut out = std::io::stdout().lock();
     for batch in first.. {
         store
-            .record_view(&h, &batch_view(batch), batch as i64)
+            .record_view(
+                &h,
+                &view_of_names(&batch_view(batch)).unwrap(),
+                batch as i64,
+            )
             .unwrap();
         // Once the parent is gone, the write fails and the writer stops.
         writeln!(out, "committed {batch}").unwrap();

@@ -4,12 +4,31 @@
 //! restarted, the round trips of an arrangement, and homes moved between backends.
 
 use consor_home::testing::{TestPostgres, PASSWORD};
-use consor_home::{HomeError, HomeName, HomeStore, MemoryLimits, StoreLocation, SCHEMA_VERSION};
+use consor_home::{
+    view_of_names, HomeError, HomeName, HomeStore, MemoryLimits, ObjectName, ReceptacleName,
+    StoreLocation, SCHEMA_VERSION,
+};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 fn home(name: &str) -> HomeName {
     HomeName::new(name).unwrap()
+}
+
+fn rec(name: &str) -> ReceptacleName {
+    ReceptacleName::new(name).unwrap()
+}
+
+fn obj(name: &str) -> ObjectName {
+    ObjectName::new(name).unwrap()
+}
+
+fn pairs(items: &[(String, String)]) -> Vec<(ObjectName, ReceptacleName)> {
+    items.iter().map(|(o, r)| (obj(o), rec(r))).collect()
+}
+
+fn placements(items: &[(String, String, f64)]) -> Vec<(ObjectName, ReceptacleName, f64)> {
+    items.iter().map(|(o, r, p)| (obj(o), rec(r), *p)).collect()
 }
 
 fn open(url: &str) -> HomeStore {
@@ -29,7 +48,7 @@ fn the_schema_is_versioned_and_a_newer_one_is_refused() {
     assert_eq!(store.schema_version().unwrap(), SCHEMA_VERSION);
     // Opening again migrates nothing and keeps what is there.
     store
-        .record_view(&home("flat"), &[("shelf".into(), vec!["mug".into()])], 1)
+        .record_view(&home("flat"), &[(rec("shelf"), vec![obj("mug")])], 1)
         .unwrap();
     let again = open(&url);
     assert_eq!(again.remembered(&home("flat")).unwrap().len(), 1);
@@ -56,7 +75,7 @@ fn a_unix_socket_folder_names_the_server_too() {
     let tcp = server.fresh_database().unwrap();
     let db = tcp.rsplit('/').next().unwrap();
     open(&tcp)
-        .record_corrections(&home("flat"), &[("mug".into(), "rack".into())], 5)
+        .record_corrections(&home("flat"), &[(obj("mug"), rec("rack"))], 5)
         .unwrap();
     let socket = open(&server.socket_url(db));
     assert_eq!(
@@ -109,15 +128,15 @@ fn what_one_store_commits_the_other_reads() {
     let Some(url) = database() else { return };
     let (a, b) = (open(&url), open(&url));
     let h = home("flat");
-    a.record_view(&h, &[("shelf".into(), vec!["mug".into()])], 1)
+    a.record_view(&h, &[(rec("shelf"), vec![obj("mug")])], 1)
         .unwrap();
-    b.record_corrections(&h, &[("mug".into(), "drawer".into())], 2)
+    b.record_corrections(&h, &[(obj("mug"), rec("drawer"))], 2)
         .unwrap();
     let rows = a.remembered(&h).unwrap();
     assert_eq!(rows.len(), 1);
     assert_eq!(rows[0].receptacle, "drawer");
     // The last acknowledged of two corrections of one object wins, whichever store.
-    a.record_corrections(&h, &[("mug".into(), "rack".into())], 3)
+    a.record_corrections(&h, &[(obj("mug"), rec("rack"))], 3)
         .unwrap();
     assert_eq!(b.remembered(&h).unwrap()[0].receptacle, "rack");
 }
@@ -146,7 +165,11 @@ fn concurrent_writers_on_two_stores_lose_nothing_and_keep_the_limits() {
                 for i in 0..15 {
                     let object = format!("thing {t} {i}");
                     store
-                        .record_corrections(&h, &[(object.clone(), format!("box {}", t % 3))], i)
+                        .record_corrections(
+                            &h,
+                            &[(obj(&object), rec(&format!("box {}", t % 3)))],
+                            i,
+                        )
                         .unwrap();
                     done.push(object);
                 }
@@ -194,7 +217,7 @@ fn two_stores_that_each_see_room_for_one_more_row_never_both_add_it() {
         let seed: Vec<(String, String)> = (0..4)
             .map(|i| (format!("old {i}"), "shelf".to_string()))
             .collect();
-        a.record_corrections(&h, &seed, 1).unwrap();
+        a.record_corrections(&h, &pairs(&seed), 1).unwrap();
         let barrier = Arc::new(std::sync::Barrier::new(2));
         let racers: Vec<_> = [a.clone(), b.clone()]
             .into_iter()
@@ -203,7 +226,7 @@ fn two_stores_that_each_see_room_for_one_more_row_never_both_add_it() {
                 let (h, barrier) = (h.clone(), barrier.clone());
                 std::thread::spawn(move || {
                     barrier.wait();
-                    s.record_corrections(&h, &[(format!("new {i}"), "shelf".into())], 2)
+                    s.record_corrections(&h, &[(obj(&format!("new {i}")), rec("shelf"))], 2)
                         .unwrap()
                 })
             })
@@ -224,18 +247,18 @@ fn an_arrangement_takes_at_most_four_round_trips() {
     let view: Vec<(String, Vec<String>)> = (0..100)
         .map(|r| (format!("shelf {r}"), vec![format!("thing {r}")]))
         .collect();
+    let view = view_of_names(&view).unwrap();
     store.record_view(&h, &view, 1).unwrap();
     let arrange = |at: i64| {
         store
-            .remembered_about(&h, &["shelf 1", "shelf 2", "shelf 3"], &["mug", "thing 7"])
+            .remembered_about(
+                &h,
+                &[rec("shelf 1"), rec("shelf 2"), rec("shelf 3")],
+                &[obj("mug"), obj("thing 7")],
+            )
             .unwrap();
         store
-            .record_arrangement(
-                &h,
-                &view[1..4],
-                &[("mug".into(), "shelf 2".into(), 0.75)],
-                at,
-            )
+            .record_arrangement(&h, &view[1..4], &[(obj("mug"), rec("shelf 2"), 0.75)], at)
             .unwrap();
     };
     // The first prepares its statements (once per connection).
@@ -261,13 +284,13 @@ fn while_the_server_is_down_the_store_is_unavailable_and_then_works_again() {
     let store = open(&url);
     let h = home("flat");
     store
-        .record_view(&h, &[("shelf".into(), vec!["mug".into()])], 1)
+        .record_view(&h, &[(rec("shelf"), vec![obj("mug")])], 1)
         .unwrap();
     server.stop();
     for _ in 0..3 {
         let started = Instant::now();
         let e = store
-            .record_corrections(&h, &[("mug".into(), "rack".into())], 2)
+            .record_corrections(&h, &[(obj("mug"), rec("rack"))], 2)
             .unwrap_err();
         assert!(matches!(e, HomeError::Unavailable { .. }), "{e:?}");
         assert!(!e.to_string().contains(PASSWORD));
@@ -279,7 +302,7 @@ fn while_the_server_is_down_the_store_is_unavailable_and_then_works_again() {
     }
     server.resume().unwrap();
     store
-        .record_corrections(&h, &[("mug".into(), "rack".into())], 3)
+        .record_corrections(&h, &[(obj("mug"), rec("rack"))], 3)
         .unwrap();
     assert_eq!(store.remembered(&h).unwrap()[0].receptacle, "rack");
 }
@@ -299,24 +322,28 @@ fn fill(store: &HomeStore) {
                     (format!("Shelf {shelf}"), objects)
                 })
                 .collect();
-            store.record_view(&h, &view, day * 10).unwrap();
+            store
+                .record_view(&h, &view_of_names(&view).unwrap(), day * 10)
+                .unwrap();
             let p = (
                 format!("Tässe {}", day % 3),
                 format!("box {n}"),
                 0.1 * (day % 9) as f64,
             );
-            store.record_placements(&h, &[p], day * 10 + 1).unwrap();
+            store
+                .record_placements(&h, &placements(&[p]), day * 10 + 1)
+                .unwrap();
             if day % 3 == 0 {
                 store
                     .record_corrections(
                         &h,
-                        &[(format!("thing {day}"), "shelf 1".into())],
+                        &[(obj(&format!("thing {day}")), rec("shelf 1"))],
                         day * 10 + 2,
                     )
                     .unwrap();
             }
         }
-        store.forget_object(&h, "thing 3").unwrap();
+        store.forget_object(&h, &obj("thing 3")).unwrap();
     }
 }
 
@@ -355,7 +382,7 @@ fn homes_move_sqlite_to_postgres_to_sqlite_unchanged() {
         let next = [("thing 5".to_string(), "Shelf 9".to_string())];
         let done: Vec<_> = [&a, &pg, &c]
             .iter()
-            .map(|s| s.record_corrections(&h, &next, 500).unwrap())
+            .map(|s| s.record_corrections(&h, &pairs(&next), 500).unwrap())
             .collect();
         assert_eq!(done[0], done[1]);
         assert_eq!(done[0], done[2]);
@@ -441,6 +468,7 @@ fn same_answers(url: &str, mut seed: u64) {
                         (name("shelf", next(9), next(3)), objects)
                     })
                     .collect();
+                let view = view_of_names(&view).unwrap();
                 (
                     sqlite.record_view(&h, &view, at),
                     pg.record_view(&h, &view, at),
@@ -457,6 +485,7 @@ fn same_answers(url: &str, mut seed: u64) {
                     })
                     .collect();
                 let view = [(name("shelf", next(9), 0), vec![name("thing", next(15), 0)])];
+                let (view, placed) = (view_of_names(&view).unwrap(), placements(&placed));
                 if next(2) == 0 {
                     (
                         sqlite.record_placements(&h, &placed, at),
@@ -478,19 +507,20 @@ fn same_answers(url: &str, mut seed: u64) {
                         )
                     })
                     .collect();
+                let corrected = pairs(&corrected);
                 (
                     sqlite.record_corrections(&h, &corrected, at),
                     pg.record_corrections(&h, &corrected, at),
                 )
             }
             8 => {
-                let o = name("thing", next(15), 0);
+                let o = obj(&name("thing", next(15), 0));
                 let (a, b) = (sqlite.forget_object(&h, &o), pg.forget_object(&h, &o));
                 assert_eq!(a.unwrap(), b.unwrap(), "step {step}");
                 continue;
             }
             _ => {
-                let r = name("shelf", next(9), 0);
+                let r = rec(&name("shelf", next(9), 0));
                 let (a, b) = (
                     sqlite.forget_receptacle(&h, &r),
                     pg.forget_receptacle(&h, &r),
@@ -561,7 +591,7 @@ fn tls_through_rustls_require_verify_ca_and_verify_full() {
         let store = open(&format!("{url}{query}"));
         let object = format!("mug {i}");
         store
-            .record_corrections(&h, &[(object.clone(), "rack".into())], i as i64)
+            .record_corrections(&h, &[(obj(&object), rec("rack"))], i as i64)
             .unwrap();
         assert!(
             store

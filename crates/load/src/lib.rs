@@ -527,7 +527,8 @@ pub fn fill_homes(
     let mut rows = 0;
     for i in which {
         let name = HomeName::new(&home_name(i, homes))?;
-        rows += store.record_view(&name, &home_view(i), FILL_AT)?.rows;
+        let view = consor_home::view_of_names(&home_view(i))?;
+        rows += store.record_view(&name, &view, FILL_AT)?.rows;
     }
     Ok(rows)
 }

@@ -329,8 +329,8 @@ impl PyPlacer {
                     "forget one receptacle or one object at a time, not both",
                 ))
             }
-            (Some(r), None) => Forget::Receptacle(r),
-            (None, Some(o)) => Forget::Object(o),
+            (Some(r), None) => Forget::receptacle(&r).map_err(service_error)?,
+            (None, Some(o)) => Forget::object(&o).map_err(service_error)?,
             (None, None) => Forget::Home,
         };
         let forgotten = py

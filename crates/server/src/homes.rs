@@ -497,11 +497,17 @@ async fn forget(state: &AppState, home: HomeName, what: Forget) -> Answer<Forgot
             Forget::Home => no_home(&home),
             Forget::Receptacle(r) => ApiError::new(
                 StatusCode::NOT_FOUND,
-                format!("home {home} remembers no receptacle {}", user_text(&r, '"')),
+                format!(
+                    "home {home} remembers no receptacle {}",
+                    user_text(r.as_str(), '"')
+                ),
             ),
             Forget::Object(o) => ApiError::new(
                 StatusCode::NOT_FOUND,
-                format!("home {home} remembers no object {}", user_text(&o, '"')),
+                format!(
+                    "home {home} remembers no object {}",
+                    user_text(o.as_str(), '"')
+                ),
             ),
         }),
     }
@@ -534,8 +540,8 @@ pub async fn forget_home(State(state): State<AppState>, path: HomePath) -> Answe
         BodylessErrors,
     ))]
 pub async fn forget_receptacle(State(state): State<AppState>, path: HomePath) -> Answer<Forgotten> {
-    let name = path.item.unwrap_or_default();
-    forget(&state, path.home, Forget::Receptacle(name)).await
+    let what = Forget::receptacle(&path.item.unwrap_or_default())?;
+    forget(&state, path.home, what).await
 }
 
 /// Forget one object of a home, wherever it is remembered (its receptacles stay).
@@ -550,6 +556,6 @@ pub async fn forget_receptacle(State(state): State<AppState>, path: HomePath) ->
         BodylessErrors,
     ))]
 pub async fn forget_object(State(state): State<AppState>, path: HomePath) -> Answer<Forgotten> {
-    let name = path.item.unwrap_or_default();
-    forget(&state, path.home, Forget::Object(name)).await
+    let what = Forget::object(&path.item.unwrap_or_default())?;
+    forget(&state, path.home, what).await
 }

@@ -210,6 +210,7 @@ async fn home_clients_arrange_in_their_homes_and_each_hostile_home_kind_gets_its
             })
             .collect();
         let home = consor_home::HomeName::new(&home_name(i, 3)).unwrap();
+        let view = consor_home::view_of_names(&view).unwrap();
         store.record_view(&home, &view, FILL_AT).unwrap();
     }
     drop(store);

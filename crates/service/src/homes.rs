@@ -7,6 +7,7 @@ use crate::placer::ToExplain;
 use crate::{Arrangement, Placer, ServiceError};
 use consor_home::{HomeName, HomeStore, HomeSummary, MemoryLimits};
 use consor_scene::memory::{MemorySource, Remembered};
+use consor_scene::names::{ObjectName, ReceptacleName};
 use consor_scene::{KeyStyle, NamedScene, Receptacle};
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
@@ -190,16 +191,9 @@ impl Placer {
         }
         // What the scene can use: its receptacles' rows, and where the objects in view
         // were remembered before (today's view overrides those).
-        let receptacles: Vec<&str> = initial
-            .receptacles()
-            .iter()
-            .map(|r| r.name.as_str())
-            .collect();
-        let in_view: Vec<&str> = initial
-            .receptacles()
-            .iter()
-            .flat_map(|r| r.objects.iter().map(String::as_str))
-            .collect();
+        let view = view_of(initial)?;
+        let receptacles: Vec<ReceptacleName> = view.iter().map(|(r, _)| r.clone()).collect();
+        let in_view: Vec<ObjectName> = view.iter().flat_map(|(_, o)| o.clone()).collect();
         let remembered = store.remembered_about(home, &receptacles, &in_view)?;
         let placer = consor_evidence::EvidencePlacer::new(&self.vocabulary, affinity, weights);
         let placed = placer.place_remembering(initial, &remembered, now, memory)?;
@@ -213,15 +207,17 @@ impl Placer {
             rests_on: Some(&placed.rests_on),
             ask_below,
         })?;
-        let view = view_of(initial);
-        let placements: Vec<(String, String, f64)> = arrangement
+        let placements = arrangement
             .placements
             .iter()
             .map(|p| {
-                let r = &initial.receptacles()[p.receptacle].name;
-                (p.object.clone(), r.clone(), p.probability.unwrap_or(0.0))
+                Ok((
+                    ObjectName::new(&p.object)?,
+                    view[p.receptacle].0.clone(),
+                    p.probability.unwrap_or(0.0),
+                ))
             })
-            .collect();
+            .collect::<Result<Vec<_>, ServiceError>>()?;
         let recorded = store.record_arrangement(home, &view, &placements, now)?;
         arrangement.home = Some(HomeNote {
             name: home.to_string(),
@@ -308,11 +304,11 @@ pub fn correct(
             "no corrections given: send {\"corrections\": {\"object\": \"receptacle\"}}".into(),
         ));
     }
-    let pairs: Vec<(String, String)> = corrections
+    let pairs = corrections
         .corrections
         .iter()
-        .map(|(o, r)| (o.clone(), r.clone()))
-        .collect();
+        .map(|(o, r)| Ok((ObjectName::new(o)?, ReceptacleName::new(r)?)))
+        .collect::<Result<Vec<_>, ServiceError>>()?;
     let recorded = store.record_corrections(home, &pairs, now)?;
     Ok(Updated {
         home: home.to_string(),
@@ -327,9 +323,21 @@ pub enum Forget {
     /// Everything.
     Home,
     /// One receptacle and what it is remembered to hold.
-    Receptacle(String),
+    Receptacle(ReceptacleName),
     /// One object, wherever it is remembered.
-    Object(String),
+    Object(ObjectName),
+}
+
+impl Forget {
+    /// One receptacle, if `name` is a receptacle's name.
+    pub fn receptacle(name: &str) -> Result<Forget, ServiceError> {
+        Ok(Forget::Receptacle(ReceptacleName::new(name)?))
+    }
+
+    /// One object, if `name` is an object's name.
+    pub fn object(name: &str) -> Result<Forget, ServiceError> {
+        Ok(Forget::Object(ObjectName::new(name)?))
+    }
 }
 
 /// Forgets part or all of `home`; `None` when the home was never written.
@@ -349,10 +357,10 @@ pub fn forget(
         }
         Forget::Receptacle(r) => (
             "receptacle",
-            Some(r.clone()),
+            Some(r.to_string()),
             store.forget_receptacle(home, r)?,
         ),
-        Forget::Object(o) => ("object", Some(o.clone()), store.forget_object(home, o)?),
+        Forget::Object(o) => ("object", Some(o.to_string()), store.forget_object(home, o)?),
     };
     Ok(Some(Forgotten {
         home: home.to_string(),
@@ -372,14 +380,14 @@ pub fn remembers(store: &HomeStore, home: &HomeName, what: &Forget) -> Result<bo
     Ok(match what {
         Forget::Home => true,
         Forget::Receptacle(r) => {
-            let key = consor_home::home_key(r);
+            let key = r.key();
             summary
                 .receptacles
                 .iter()
                 .any(|x| consor_home::home_key(&x.name) == key)
         }
         Forget::Object(o) => {
-            let key = consor_home::home_key(o);
+            let key = o.key();
             summary
                 .receptacles
                 .iter()
@@ -390,8 +398,8 @@ pub fn remembers(store: &HomeStore, home: &HomeName, what: &Forget) -> Result<bo
 }
 
 /// [`forget`], but `None` also when the home does not remember the receptacle or
-/// object (`DELETE /v1/homes/...` answers 404 then). The names are checked either way
-/// (a name the store does not accept is [`ServiceError::Unprocessable`]).
+/// object (`DELETE /v1/homes/...` answers 404 then). The names were checked when the
+/// [`Forget`] was made ([`Forget::receptacle`], [`Forget::object`]).
 pub fn forget_remembered(
     store: &HomeStore,
     home: &HomeName,
@@ -403,10 +411,17 @@ pub fn forget_remembered(
 }
 
 /// A scene's receptacles as the view a home remembers.
-fn view_of(scene: &NamedScene) -> Vec<(String, Vec<String>)> {
+fn view_of(scene: &NamedScene) -> Result<Vec<(ReceptacleName, Vec<ObjectName>)>, ServiceError> {
     scene
         .receptacles()
         .iter()
-        .map(|r| (r.name.clone(), r.objects.clone()))
+        .map(|r| {
+            let objects = r
+                .objects
+                .iter()
+                .map(|o| ObjectName::new(o))
+                .collect::<Result<Vec<_>, _>>()?;
+            Ok((ReceptacleName::new(&r.name)?, objects))
+        })
         .collect()
 }

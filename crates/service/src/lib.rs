@@ -93,6 +93,13 @@ impl From<consor_model::shipped::CheckpointError> for ServiceError {
     }
 }
 
+impl From<consor_scene::names::NameError> for ServiceError {
+    /// A name that is no object's or receptacle's name: the caller's, 422 and exit 2.
+    fn from(e: consor_scene::names::NameError) -> ServiceError {
+        ServiceError::Unprocessable(e.to_string())
+    }
+}
+
 impl ServiceError {
     /// Whether the caller's input caused it (HTTP 4xx, exit 2) rather than consor.
     pub fn is_input(&self) -> bool {

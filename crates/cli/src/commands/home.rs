@@ -160,10 +160,11 @@ pub fn run(args: Args) -> Result<(), Failure> {
             let home = home_name(&name)?;
             let store = open_store(&store)?;
             let what = match (receptacle, object) {
-                (Some(r), _) => Forget::Receptacle(r),
-                (None, Some(o)) => Forget::Object(o),
-                (None, None) => Forget::Home,
-            };
+                (Some(r), _) => Forget::receptacle(&r),
+                (None, Some(o)) => Forget::object(&o),
+                (None, None) => Ok(Forget::Home),
+            }
+            .map_err(service_failure)?;
             let forgotten = homes::forget(&store, &home, &what)
                 .map_err(service_failure)?
                 .ok_or_else(|| bad_input(anyhow::anyhow!("no home is called {home}")))?;

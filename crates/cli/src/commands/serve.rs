@@ -118,6 +118,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     runtime.block_on(async {
         let listener = consor_server::bind(&args.addr).await.map_err(bad_input)?;
         let addr = listener.local_addr()?;
+        let stop = consor_server::shutdown_signal();
         println!(
             "consor serve: listening on http://{addr} ({}); Ctrl-C stops",
             state.placer.method()
@@ -137,7 +138,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
             );
         }
         std::io::stdout().flush()?;
-        consor_server::serve(listener, state, consor_server::shutdown_signal()).await?;
+        consor_server::serve(listener, state, stop).await?;
         eprintln!("consor serve: stopped");
         Ok(())
     })
