@@ -198,9 +198,22 @@ impl Property {
     }
 }
 
-/// Last words that say what form or package a product comes in, not what it is: a
-/// kind read off the words before them stands ("seasoning mix", "fish oil capsules").
+/// Last words that say what form or package a product comes in, or what holds or
+/// serves it, not another thing: a kind read off the words before them stands
+/// ("seasoning mix", "fish oil capsules"; a "soap dispenser" goes with the soap).
 const PRODUCT_FORMS: &[&str] = &[
+    "holder",
+    "dispenser",
+    "rack",
+    "stand",
+    "caddy",
+    "organizer",
+    "organiser",
+    "tray",
+    "cover",
+    "sleeve",
+    "charger",
+    "cleaner",
     "mix",
     "powder",
     "spray",
