@@ -300,7 +300,7 @@ impl Simulation<'_, '_> {
         yesterday[from].objects.remove(0);
         yesterday[to].objects.push(object.clone());
         let home = self.home()?;
-        let yesterday_view = view_of(&yesterday)?;
+        let yesterday_view = consor_home::view_of_receptacles(&yesterday)?;
         let age = AGES[origin % AGES.len()] * DAY as i64;
         self.store
             .record_view(&home, &yesterday_view, START - age)?;
@@ -352,24 +352,7 @@ fn stale_in(today: &NamedScene, recall: &Recall) -> usize {
 
 /// A scene's receptacles as a view.
 fn view(scene: &NamedScene) -> Result<Vec<(ReceptacleName, Vec<ObjectName>)>, HomeError> {
-    view_of(scene.receptacles())
-}
-
-/// Receptacles with what they hold, as the home store takes them.
-fn view_of(
-    receptacles: &[Receptacle],
-) -> Result<Vec<(ReceptacleName, Vec<ObjectName>)>, HomeError> {
-    receptacles
-        .iter()
-        .map(|r| {
-            let objects = r
-                .objects
-                .iter()
-                .map(|o| ObjectName::new(o))
-                .collect::<Result<Vec<_>, _>>()?;
-            Ok((ReceptacleName::new(&r.name)?, objects))
-        })
-        .collect()
+    consor_home::view_of_receptacles(scene.receptacles())
 }
 
 /// The scenario with only the table objects in `keep` on the table.

@@ -59,7 +59,9 @@ pub use home_store::HomeStore;
 pub use location::{PostgresUrl, StoreLocation};
 pub use name::{HomeName, MAX_HOME_NAME};
 pub use transfer::EXPORT_FORMAT;
-pub use types::{view_of_names, HomeSummary, MemoryLimits, ReceptacleMemory, Recorded};
+pub use types::{
+    view_of_names, view_of_receptacles, HomeSummary, MemoryLimits, ReceptacleMemory, Recorded,
+};
 
 /// The schema version this build reads and writes (SQLite's `PRAGMA user_version`,
 /// PostgreSQL's `consor_schema` table).

@@ -71,14 +71,31 @@ pub struct HomeSummary {
 pub fn view_of_names<R: AsRef<str>, O: AsRef<str>>(
     items: &[(R, Vec<O>)],
 ) -> Result<Vec<(ReceptacleName, Vec<ObjectName>)>, HomeError> {
+    view_of(
+        items
+            .iter()
+            .map(|(r, held)| (r.as_ref(), held.iter().map(AsRef::as_ref))),
+    )
+}
+
+/// Today's view of a scene's receptacles, as [`view_of_names`] makes it.
+pub fn view_of_receptacles(
+    receptacles: &[consor_scene::Receptacle],
+) -> Result<Vec<(ReceptacleName, Vec<ObjectName>)>, HomeError> {
+    view_of(
+        receptacles
+            .iter()
+            .map(|r| (r.name.as_str(), r.objects.iter().map(String::as_str))),
+    )
+}
+
+fn view_of<'n, O: Iterator<Item = &'n str>>(
+    items: impl Iterator<Item = (&'n str, O)>,
+) -> Result<Vec<(ReceptacleName, Vec<ObjectName>)>, HomeError> {
     items
-        .iter()
         .map(|(r, held)| {
-            let objects = held
-                .iter()
-                .map(|o| ObjectName::new(o.as_ref()))
-                .collect::<Result<Vec<_>, _>>()?;
-            Ok((ReceptacleName::new(r.as_ref())?, objects))
+            let objects = held.map(ObjectName::new).collect::<Result<Vec<_>, _>>()?;
+            Ok((ReceptacleName::new(r)?, objects))
         })
         .collect()
 }

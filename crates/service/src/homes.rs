@@ -412,16 +412,5 @@ pub fn forget_remembered(
 
 /// A scene's receptacles as the view a home remembers.
 fn view_of(scene: &NamedScene) -> Result<Vec<(ReceptacleName, Vec<ObjectName>)>, ServiceError> {
-    scene
-        .receptacles()
-        .iter()
-        .map(|r| {
-            let objects = r
-                .objects
-                .iter()
-                .map(|o| ObjectName::new(o))
-                .collect::<Result<Vec<_>, _>>()?;
-            Ok((ReceptacleName::new(&r.name)?, objects))
-        })
-        .collect()
+    Ok(consor_home::view_of_receptacles(scene.receptacles())?)
 }
