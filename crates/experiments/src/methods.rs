@@ -91,7 +91,7 @@ impl MethodName {
             MethodName::ConsorEvidence
             | MethodName::Nearest
             | MethodName::Context
-            | MethodName::Affinity => ModelChoice::parse(self.name()).ok(),
+            | MethodName::Affinity => ModelChoice::named(self.name()),
             _ => None,
         }
     }

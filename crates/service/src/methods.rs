@@ -151,14 +151,22 @@ impl ModelChoice {
         }
     }
 
+    /// The method of the registry called `name` ([`METHODS`]), if there is one.
+    pub fn named(name: &str) -> Option<ModelChoice> {
+        METHODS
+            .iter()
+            .find(|m| m.name == name)
+            .map(|m| ModelChoice {
+                name: m.name,
+                checkpoint: None,
+            })
+    }
+
     /// A method's name ([`METHODS`]) or a checkpoint file of either network (told
     /// apart by its magic bytes).
     pub fn parse(model: &str) -> Result<ModelChoice, ServiceError> {
-        match METHODS.iter().find(|m| m.name == model) {
-            Some(m) => Ok(ModelChoice {
-                name: m.name,
-                checkpoint: None,
-            }),
+        match ModelChoice::named(model) {
+            Some(choice) => Ok(choice),
             None => checkpoint(PathBuf::from(model)),
         }
     }
