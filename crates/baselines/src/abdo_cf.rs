@@ -12,7 +12,7 @@
 
 use crate::BaselineError;
 use consor_dataset::{write_atomic, Example};
-use consor_eval::{BenchmarkPredictor, EvalError};
+use consor_eval::EvalError;
 use consor_knowledge::{Knowledge, ObjectId, Split};
 use consor_scene::{Scene, SceneError, Schema};
 use linfa::traits::{Fit, Predict};
@@ -567,15 +567,17 @@ impl AbdoCfMethod<'_> {
     }
 }
 
-impl BenchmarkPredictor for AbdoCfMethod<'_> {
-    fn name(&self) -> String {
+impl AbdoCfMethod<'_> {
+    /// The method's name in results and errors.
+    pub fn name(&self) -> String {
         match self.variant {
             Variant::Published => "abdo-cf".into(),
             Variant::Context => "abdo-cf-context".into(),
         }
     }
 
-    fn predict(&self, examples: &[Example]) -> Result<Vec<Scene>, EvalError> {
+    /// One predicted scene per example, with every table object placed.
+    pub fn predict(&self, examples: &[Example]) -> Result<Vec<Scene>, EvalError> {
         let seed = self.model.config.seed;
         examples
             .iter()

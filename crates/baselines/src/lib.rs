@@ -1,4 +1,5 @@
-//! The paper's baselines (docs/spec.md §7), as [`consor_eval::BenchmarkPredictor`]s:
+//! The paper's baselines (docs/spec.md §7), each predicting benchmark examples for
+//! [`consor_eval::evaluate`]:
 //!
 //! - [`abdo_cf`]: Abdo et al.'s collaborative filtering of pairwise ratings, placing by
 //!   spectral clustering with the true schema given, and a variant that keeps the

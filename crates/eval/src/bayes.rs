@@ -23,7 +23,6 @@
 //! schemas that give the same partition); its expected success on `x` is that
 //! posterior, and the bound is its mean over the examples.
 
-use crate::BenchmarkPredictor;
 use consor_dataset::{classify, Example, GeneratorPrior, SplitName};
 use consor_knowledge::{Knowledge, ObjectId};
 use consor_scene::sed::matched_objects;
@@ -206,12 +205,14 @@ impl<'a> BayesOracle<'a> {
     }
 }
 
-impl BenchmarkPredictor for BayesOracle<'_> {
-    fn name(&self) -> String {
+impl BayesOracle<'_> {
+    /// The method's name in results and errors.
+    pub fn name(&self) -> String {
         "bayes-oracle".into()
     }
 
-    fn predict(&self, examples: &[Example]) -> Result<Vec<Scene>, crate::EvalError> {
+    /// One predicted scene per example, with every table object placed.
+    pub fn predict(&self, examples: &[Example]) -> Result<Vec<Scene>, crate::EvalError> {
         crate::oracle::predict_each("bayes-oracle", examples, |s| self.arrange(s))
     }
 }

@@ -8,21 +8,6 @@ use consor_scene::{scene_edit_distance, Scene, Schema};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
-/// Something that arranges the initial scenes of ConSOR benchmark examples, given the
-/// whole examples: the predictors of `consor eval` on benchmark data (the
-/// ConSOR-benchmark network, Abdo-CF, the oracles, the open network by its objects'
-/// names). It is not [`consor_scene::placing::PlaceScene`], the one interface of the
-/// methods that place a scene, because two of them read more than a scene carries, on
-/// purpose: the network given the published token order reads the goal (SPEC §6, the
-/// leak the report measures) and Abdo-CF as published is given the true schema; and
-/// the networks predict thousands of examples in batches.
-pub trait BenchmarkPredictor {
-    /// A short name (`consor-benchmark`, `abdo-cf`, `oracle` …).
-    fn name(&self) -> String;
-    /// One predicted scene per example, with every table object placed.
-    fn predict(&self, examples: &[Example]) -> Result<Vec<Scene>, EvalError>;
-}
-
 /// Metrics of one group of examples with its bounds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GroupResult {
@@ -86,6 +71,16 @@ fn group(metrics: &Metrics, ceilings: &[f64]) -> GroupResult {
 }
 
 /// Scores predictions against the examples' goals (one prediction per example).
+///
+/// The predictors of ConSOR benchmark examples (the ConSOR-benchmark network, Abdo-CF,
+/// the oracles, the open network by its objects' names) each have an inherent
+/// `predict(&[Example]) -> Vec<Scene>` whose output comes here; `consor eval` picks
+/// one by name (`consor_experiments::methods`). They are not placement methods
+/// ([`consor_scene::placing::PlaceScene`]): Abdo-CF as published clusters every
+/// object of the scene again, placed ones included, so its answer is a whole scene,
+/// not a receptacle per table object; the network given the published token order
+/// reads the goal (SPEC §6, the leak the report measures); and the networks predict
+/// thousands of examples in batches.
 pub fn evaluate(
     knowledge: &Knowledge,
     method: &str,
@@ -138,16 +133,6 @@ pub fn examples_by_schema(examples: &[Example]) -> Vec<(Schema, Vec<usize>)> {
         })
         .filter(|(_, idx)| !idx.is_empty())
         .collect()
-}
-
-/// Evaluates a predictor on examples.
-pub fn evaluate_predictor(
-    knowledge: &Knowledge,
-    method: &dyn BenchmarkPredictor,
-    examples: &[Example],
-) -> Result<Evaluation, EvalError> {
-    let predictions = method.predict(examples)?;
-    evaluate(knowledge, &method.name(), examples, &predictions)
 }
 
 impl Evaluation {

@@ -13,9 +13,7 @@ pub mod published;
 pub use bayes::{bayes_bound, BayesBound, BayesOracle, BoundValue};
 pub use ceiling::{ceiling, consistent_schemas, example_ceiling};
 pub use error::EvalError;
-pub use evaluate::{
-    evaluate, evaluate_predictor, examples_by_schema, BenchmarkPredictor, Evaluation, GroupResult,
-};
+pub use evaluate::{evaluate, examples_by_schema, Evaluation, GroupResult};
 pub use oracle::{predict_each, Oracle};
 
 use consor_scene::Schema;

@@ -7,7 +7,7 @@
 //! likely schemas is the uniform-prior consistency bound. The Bayes oracle
 //! ([`crate::BayesOracle`]) also knows the generator's prior.
 
-use crate::{consistent_schemas, BenchmarkPredictor, EvalError};
+use crate::{consistent_schemas, EvalError};
 use consor_dataset::Example;
 use consor_knowledge::Knowledge;
 use consor_scene::{Partition, Scene, SceneError};
@@ -53,7 +53,7 @@ pub(crate) fn complete(initial: &Scene, goal: Option<&Partition>) -> Result<Scen
 }
 
 /// Each example's scene arranged by `arrange`, the first failure named (for
-/// [`BenchmarkPredictor::predict`] of methods that take one scene at a time).
+/// `predict` of the methods that take one scene at a time).
 pub fn predict_each<E: std::error::Error + Send + Sync + 'static>(
     method: &str,
     examples: &[Example],
@@ -72,12 +72,14 @@ pub fn predict_each<E: std::error::Error + Send + Sync + 'static>(
         .collect()
 }
 
-impl BenchmarkPredictor for Oracle<'_> {
-    fn name(&self) -> String {
+impl Oracle<'_> {
+    /// The method's name in results and errors.
+    pub fn name(&self) -> String {
         "oracle".into()
     }
 
-    fn predict(&self, examples: &[Example]) -> Result<Vec<Scene>, EvalError> {
+    /// One predicted scene per example, with every table object placed.
+    pub fn predict(&self, examples: &[Example]) -> Result<Vec<Scene>, EvalError> {
         predict_each("oracle", examples, |s| self.arrange(s))
     }
 }

@@ -5,7 +5,7 @@ use crate::{load, split_file, ExperimentError, Observer, UsageError};
 use consor_baselines::abdo_cf::{AbdoCf, AbdoCfMethod, FitConfig, Variant};
 use consor_baselines::llm::{self, LlmConfig, RunSummary};
 use consor_dataset::{DatasetConfig, Example, GeneratorPrior, SplitName};
-use consor_eval::{evaluate, evaluate_predictor, BayesOracle, Evaluation, Oracle};
+use consor_eval::{evaluate, BayesOracle, Evaluation, Oracle};
 use consor_knowledge::Knowledge;
 use consor_model::encoding::TokenOrder;
 use consor_model::ModelMethod;
@@ -197,7 +197,12 @@ pub fn evaluate_named(
                 order: setup.token_order.unwrap_or(model.config.token_order),
                 name: scene_methods::BENCHMARK.to_string(),
             };
-            Ok(evaluate_predictor(knowledge, &method, examples)?)
+            Ok(evaluate(
+                knowledge,
+                &method.name(),
+                examples,
+                &method.predict(examples)?,
+            )?)
         }
         MethodName::AbdoCf | MethodName::AbdoCfContext => {
             let path = setup.model.ok_or(UsageError::AbdoCfNeedsModel {
@@ -206,18 +211,24 @@ pub fn evaluate_named(
             let model = AbdoCf::load(knowledge, Path::new(path))?;
             evaluate_abdo(&model, name, examples)
         }
-        MethodName::Oracle => Ok(evaluate_predictor(
-            knowledge,
-            &Oracle::new(knowledge),
-            examples,
-        )?),
+        MethodName::Oracle => {
+            let oracle = Oracle::new(knowledge);
+            Ok(evaluate(
+                knowledge,
+                &oracle.name(),
+                examples,
+                &oracle.predict(examples)?,
+            )?)
+        }
         MethodName::BayesOracle => {
             let (prior, split) = generator_prior(setup.data)?;
             let split = split.ok_or(UsageError::BayesOracleNeedsSplit)?;
-            Ok(evaluate_predictor(
+            let oracle = BayesOracle::new(knowledge, &prior, split);
+            Ok(evaluate(
                 knowledge,
-                &BayesOracle::new(knowledge, &prior, split),
+                &oracle.name(),
                 examples,
+                &oracle.predict(examples)?,
             )?)
         }
         MethodName::ConsorOpen => {
@@ -236,7 +247,12 @@ pub fn evaluate_named(
                 model: &model,
                 encoder: &encoder,
             };
-            Ok(evaluate_predictor(knowledge, &method, examples)?)
+            Ok(evaluate(
+                knowledge,
+                &method.name(),
+                examples,
+                &method.predict(examples)?,
+            )?)
         }
         MethodName::Nearest
         | MethodName::Context
@@ -303,7 +319,12 @@ pub fn evaluate_abdo(
         Variant::Published
     };
     let method = AbdoCfMethod { model, variant };
-    Ok(evaluate_predictor(knowledge, &method, examples)?)
+    Ok(evaluate(
+        knowledge,
+        &method.name(),
+        examples,
+        &method.predict(examples)?,
+    )?)
 }
 
 /// Fits Abdo-CF on a dataset folder's training split.

@@ -11,7 +11,6 @@ use crate::ModelError;
 use burn::optim::AdamConfig;
 use burn::prelude::*;
 use consor_dataset::Example;
-use consor_eval::BenchmarkPredictor;
 use consor_knowledge::Knowledge;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

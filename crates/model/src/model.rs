@@ -532,12 +532,14 @@ pub struct ModelMethod<'a> {
     pub name: String,
 }
 
-impl consor_eval::BenchmarkPredictor for ModelMethod<'_> {
-    fn name(&self) -> String {
+impl ModelMethod<'_> {
+    /// The method's name in results and errors.
+    pub fn name(&self) -> String {
         self.name.clone()
     }
 
-    fn predict(
+    /// One predicted scene per example, with every table object placed.
+    pub fn predict(
         &self,
         examples: &[consor_dataset::Example],
     ) -> Result<Vec<Scene>, consor_eval::EvalError> {

@@ -3,7 +3,7 @@
 use consor_baselines::abdo_cf::{spectral_clustering, AbdoCf, AbdoCfMethod, FitConfig, Variant};
 use consor_baselines::BaselineError;
 use consor_dataset::{generate, DatasetConfig, GeneratedDataset, SplitName};
-use consor_eval::{evaluate_predictor, BenchmarkPredictor};
+use consor_eval::evaluate;
 use consor_knowledge::Knowledge;
 use consor_scene::Schema;
 use nalgebra::DMatrix;
@@ -67,7 +67,7 @@ fn abdo_cf_solves_the_similarity_schemas_and_not_one_of_everything() {
         model: model(),
         variant: Variant::Published,
     };
-    let ev = evaluate_predictor(k(), &method, test).unwrap();
+    let ev = evaluate(k(), &method.name(), test, &method.predict(test).unwrap()).unwrap();
     assert_eq!(ev.method, "abdo-cf");
     let sr = |s: Schema| ev.by_schema[&s].success_rate;
     for s in [Schema::Class, Schema::Utility, Schema::Affordance] {

@@ -4,7 +4,7 @@
 use consor_dataset::{
     classify, generate, DatasetConfig, GeneratedDataset, GeneratorPrior, PoolCounts, SplitName,
 };
-use consor_eval::{bayes_bound, evaluate_predictor, BayesOracle, Oracle};
+use consor_eval::{bayes_bound, evaluate, BayesOracle, Oracle};
 use consor_knowledge::{Knowledge, ObjectId};
 use consor_scene::{Scene, Schema};
 use rand::seq::SliceRandom;
@@ -258,8 +258,21 @@ fn bayes_oracle_scores_its_bound_and_no_worse_than_the_uniform_prior_oracle() {
         let examples = &data().splits[&split];
         let oracle = BayesOracle::new(k, prior(), split);
         let bound = bayes_bound(&oracle, examples);
-        let bayes = evaluate_predictor(k, &oracle, examples).unwrap();
-        let uniform = evaluate_predictor(k, &Oracle::new(k), examples).unwrap();
+        let bayes = evaluate(
+            k,
+            &oracle.name(),
+            examples,
+            &oracle.predict(examples).unwrap(),
+        )
+        .unwrap();
+        let uniform_oracle = Oracle::new(k);
+        let uniform = evaluate(
+            k,
+            &uniform_oracle.name(),
+            examples,
+            &uniform_oracle.predict(examples).unwrap(),
+        )
+        .unwrap();
         let o = bound.overall;
         assert!(
             o.error > 0.0 && o.error < 0.05,

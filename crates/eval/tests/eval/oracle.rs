@@ -1,7 +1,7 @@
 //! The schema oracle on a small generated dataset.
 
 use consor_dataset::{generate, DatasetConfig, SplitName};
-use consor_eval::{evaluate_predictor, example_ceiling, BenchmarkPredictor, Oracle};
+use consor_eval::{evaluate, example_ceiling, Oracle};
 use consor_knowledge::Knowledge;
 use consor_scene::scene_edit_distance;
 
@@ -31,7 +31,13 @@ fn oracle_never_fails_where_the_context_decides_and_tracks_the_ceiling() {
                 assert_eq!(scene_edit_distance(p, &e.goal), Some(0), "{:?}", e.key);
             }
         }
-        let ev = evaluate_predictor(k, &oracle, examples).unwrap();
+        let ev = evaluate(
+            k,
+            &oracle.name(),
+            examples,
+            &oracle.predict(examples).unwrap(),
+        )
+        .unwrap();
         assert_eq!(ev.method, "oracle");
         let gap = (ev.overall.success_rate - ev.overall.ceiling).abs();
         assert!(

@@ -8,8 +8,7 @@ use consor_baselines::abdo_cf::{AbdoCf, AbdoCfMethod, FitConfig, Variant};
 use consor_baselines::llm;
 use consor_dataset::{Example, SplitName};
 use consor_eval::{
-    bayes_bound, evaluate, example_ceiling, BayesOracle, BenchmarkPredictor, EvalError, Evaluation,
-    Oracle,
+    bayes_bound, evaluate, example_ceiling, BayesOracle, EvalError, Evaluation, Oracle,
 };
 use consor_knowledge::Knowledge;
 use consor_model::config::{Preset, TrainConfig};
@@ -38,15 +37,16 @@ impl Scored {
     }
 }
 
+/// `predictions` of the method `name` scored against `examples`.
 fn score(
     knowledge: &Knowledge,
-    method: &dyn BenchmarkPredictor,
+    name: String,
     examples: &[Example],
+    predictions: Vec<Scene>,
 ) -> Result<Scored, EvalError> {
-    let predictions = method.predict(examples)?;
-    let eval = evaluate(knowledge, &method.name(), examples, &predictions)?;
+    let eval = evaluate(knowledge, &name, examples, &predictions)?;
     Ok(Scored {
-        name: method.name(),
+        name,
         predictions,
         eval,
     })
@@ -86,7 +86,12 @@ pub fn tables(inputs: &ReportInputs) -> Result<Vec<TestTable>, ExperimentError> 
     let mut tables = Vec::new();
     for (split, file, examples) in &inputs.test_sets {
         let seen = *split == SplitName::Test;
-        let mut scored = vec![score(knowledge, &consor_method, examples)?];
+        let mut scored = vec![score(
+            knowledge,
+            consor_method.name(),
+            examples,
+            consor_method.predict(examples)?,
+        )?];
         let mut not_run = Vec::new();
         if seen {
             for variant in [Variant::Published, Variant::Context] {
@@ -94,7 +99,7 @@ pub fn tables(inputs: &ReportInputs) -> Result<Vec<TestTable>, ExperimentError> 
                     model: &inputs.abdo,
                     variant,
                 };
-                scored.push(score(knowledge, &m, examples)?);
+                scored.push(score(knowledge, m.name(), examples, m.predict(examples)?)?);
             }
         } else {
             for name in ["abdo-cf", "abdo-cf-context"] {
@@ -104,7 +109,15 @@ pub fn tables(inputs: &ReportInputs) -> Result<Vec<TestTable>, ExperimentError> 
                 ));
             }
         }
-        scored.push(score(knowledge, &Oracle::new(knowledge), examples)?);
+        scored.push({
+            let oracle = Oracle::new(knowledge);
+            score(
+                knowledge,
+                oracle.name(),
+                examples,
+                oracle.predict(examples)?,
+            )?
+        });
         let log = inputs
             .models
             .join("llm")
@@ -122,7 +135,12 @@ pub fn tables(inputs: &ReportInputs) -> Result<Vec<TestTable>, ExperimentError> 
         }
         let (prior, _) = generator_prior(file)?;
         let bayes = BayesOracle::new(knowledge, &prior, *split);
-        scored.push(score(knowledge, &bayes, examples)?);
+        scored.push(score(
+            knowledge,
+            bayes.name(),
+            examples,
+            bayes.predict(examples)?,
+        )?);
         let bound = bayes_bound(&bayes, examples);
         for s in &mut scored {
             s.eval.attach_bayes_bound(&bound);
@@ -281,10 +299,15 @@ pub fn leak(inputs: &ReportInputs, tables: &[TestTable]) -> Result<Option<Leak>,
                     name: name.into(),
                 };
                 row.push(
-                    score(inputs.knowledge, &method, &table.examples)?
-                        .eval
-                        .overall
-                        .success_rate,
+                    score(
+                        inputs.knowledge,
+                        method.name(),
+                        &table.examples,
+                        method.predict(&table.examples)?,
+                    )?
+                    .eval
+                    .overall
+                    .success_rate,
                 );
             }
             rows.push((name, order, row));
@@ -432,13 +455,13 @@ pub fn curve(
             order: m.config.token_order,
             name: consor_service::methods::BENCHMARK.into(),
         };
-        let c = score(knowledge, &cm, &curve_test)?;
+        let c = score(knowledge, cm.name(), &curve_test, cm.predict(&curve_test)?)?;
         let a = AbdoCf::fit(knowledge, &subset, &FitConfig::default())?;
         let am = AbdoCfMethod {
             model: &a,
             variant: Variant::Published,
         };
-        let ab = score(knowledge, &am, &curve_test)?;
+        let ab = score(knowledge, am.name(), &curve_test, am.predict(&curve_test)?)?;
         let failures = |s: &Scored| -> Vec<f64> {
             s.predictions
                 .iter()

@@ -427,12 +427,14 @@ pub struct OpenMethod<'a> {
     pub encoder: &'a OpenEncoder<'a>,
 }
 
-impl consor_eval::BenchmarkPredictor for OpenMethod<'_> {
-    fn name(&self) -> String {
+impl OpenMethod<'_> {
+    /// The method's name in results and errors.
+    pub fn name(&self) -> String {
         "consor-open".to_string()
     }
 
-    fn predict(
+    /// One predicted scene per example, with every table object placed.
+    pub fn predict(
         &self,
         examples: &[consor_dataset::Example],
     ) -> Result<Vec<consor_scene::Scene>, consor_eval::EvalError> {
