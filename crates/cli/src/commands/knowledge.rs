@@ -3,6 +3,7 @@
 use super::models::service_failure;
 use crate::Failure;
 use consor_knowledge::open::{Description, Vocabulary};
+use consor_knowledge::properties::Property;
 use consor_knowledge::terminal_safe;
 use consor_service::answers;
 use serde_json::Value;
@@ -65,6 +66,49 @@ fn read_names() -> Result<Vec<String>, Failure> {
     Ok(names)
 }
 
+/// The shop section: a known object's own; else the department, group and kind the
+/// property lexicon reads off the name, with the section of the nearest known objects
+/// marked as a guess (by hand, 103 of 200 such guesses for development names were
+/// right, against 135 of 146 lexicon departments: docs/report/open-vocabulary.md).
+fn print_sections(d: &Description) {
+    let shown: Vec<String> = d
+        .retail
+        .best
+        .iter()
+        .zip(&d.retail_confidences)
+        .map(|(n, c)| format!("{n} ({c:.2})"))
+        .collect();
+    if d.known.is_some() {
+        println!("  retail      {}", shown.join(" > "));
+        return;
+    }
+    let lexicon = |p: Property| d.properties.iter().find(|v| v.property == p);
+    match (
+        lexicon(Property::Department),
+        lexicon(Property::Group),
+        lexicon(Property::Kind),
+    ) {
+        (Some(department), Some(group), Some(kind)) => {
+            let mut path = vec![department.value];
+            for v in [group.value, kind.value] {
+                if path.last() != Some(&v) {
+                    path.push(v);
+                }
+            }
+            println!(
+                "  section     {}   (the property lexicon, from '{}')",
+                path.join(" > "),
+                terminal_safe(&kind.cue)
+            );
+        }
+        _ => println!("  section     unknown to the property lexicon"),
+    }
+    println!(
+        "  retail      a guess from the nearest known objects: {}",
+        shown.join(" > ")
+    );
+}
+
 fn print_text(v: &Vocabulary, d: &Description) {
     let k = v.knowledge();
     match d.known {
@@ -92,24 +136,7 @@ fn print_text(v: &Vocabulary, d: &Description) {
         .map(|(id, c)| format!("{} {c:.3}", k.name(*id)))
         .collect();
     println!("  nearest     {}", near.join(", "));
-    let shown: Vec<String> = d
-        .retail
-        .best
-        .iter()
-        .zip(&d.retail_confidences)
-        .map(|(n, c)| format!("{n} ({c:.2})"))
-        .collect();
-    match &d.retail.value {
-        Some(p) if p.len() == d.retail.best.len() => {
-            println!("  retail      {}", shown.join(" > "))
-        }
-        Some(p) => println!(
-            "  retail      {}   (below the threshold from level {})",
-            shown.join(" > "),
-            p.len() + 1
-        ),
-        None => println!("  retail      unknown (best guess {})", shown.join(" > ")),
-    }
+    print_sections(d);
     let affs: Vec<String> = d
         .affordances
         .iter()

@@ -118,3 +118,49 @@ fn household_things_get_their_kind_right() {
         "kind accuracy {accuracy:.3}"
     );
 }
+
+/// A hand check of 200 development names' shop sections (issue 37): the section the
+/// nearest known objects gave each, judged, and the department it belongs in,
+/// labelled by hand. Read to measure only.
+const SECTION_HAND_CHECK: &str = include_str!("../data/section-hand-check.tsv");
+
+/// 135 of the 146 departments the lexicon stated were right when the check was made
+/// (92.5 %; the issue's goal of 95 % is not met); the floor keeps them from falling.
+const SECTION_FLOOR: f64 = 0.9;
+
+#[test]
+fn departments_the_lexicon_states_for_development_names_are_mostly_right() {
+    let rows: Vec<(&str, Vec<&str>)> = SECTION_HAND_CHECK
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with("name\t"))
+        .map(|l| {
+            let cells: Vec<&str> = l.split('\t').collect();
+            assert_eq!(cells.len(), 4, "{l}");
+            (cells[0], cells[3].split('|').collect())
+        })
+        .collect();
+    assert_eq!(rows.len(), 200);
+    let vocabulary = Vocabulary::with_embedding(EmbeddingModel::MiniLm).unwrap();
+    let names: Vec<&str> = rows.iter().map(|(n, _)| *n).collect();
+    let described = vocabulary.describe(&names).unwrap();
+    let (mut stated, mut right) = (0, 0);
+    for ((name, labels), d) in rows.iter().zip(&described) {
+        let Some(department) = d
+            .properties
+            .iter()
+            .find(|v| v.property == Property::Department)
+        else {
+            continue;
+        };
+        stated += 1;
+        if labels.contains(&department.value) {
+            right += 1;
+        } else {
+            eprintln!("{name}: labelled {labels:?}, stated {}", department.value);
+        }
+    }
+    let share = right as f64 / stated as f64;
+    eprintln!("departments: {right} of {stated} stated right ({share:.3})");
+    assert!(stated >= 120, "{stated} stated");
+    assert!(share >= SECTION_FLOOR, "{share:.3}");
+}
