@@ -44,6 +44,15 @@ const EMPTIED_SHARE: f64 = 0.0;
 /// its 16 named empty receptacles lose to what the plain places teach.
 const DISTRACTOR_SHARE: f64 = 0.5;
 
+/// The share of its file's one share that a household file's copies with a purpose
+/// receptacle added ([`crate::purposes`]) take in the fit; the file itself keeps what
+/// the plain places' copies leave. Chosen on the five development files by `consor
+/// fit-evidence` (mean left-out macro; household-properties is the only file with
+/// purpose receptacles of its own): share 0 → household-properties 79.6 % left out,
+/// mean 77.4 %; 0.05 → 83.8 %, 78.3 %; 0.1 → 84.3 %, 78.4 %; 0.2 → 84.3 %, 78.3 %
+/// (Housekeep val 41.0 %); 0.35 → 84.3 %, 78.3 % (40.8 %).
+const PURPOSE_SHARE: f64 = 0.1;
+
 /// Plain places added to each scene of a distractor copy.
 pub const DISTRACTORS: usize = 2;
 
@@ -59,16 +68,20 @@ pub enum Copies {
     /// [`DISTRACTORS`] plain places added, named from [`distractors::EVALUATION_NAMES`]
     /// (measured only: what `consor eval --distractors 2` measures, out of fold).
     EvaluationPlaces,
+    /// A purpose receptacle added with table objects of its condition
+    /// ([`crate::purposes`]; fitted on).
+    Purposes,
 }
 
 impl Copies {
     /// Its share of the fit, in a file whose own share is 1.
     fn share(self, has_fit_places: bool) -> f64 {
         match self {
-            Copies::None if has_fit_places => 1.0 - DISTRACTOR_SHARE,
+            Copies::None if has_fit_places => 1.0 - DISTRACTOR_SHARE - PURPOSE_SHARE,
             Copies::None => 1.0,
             Copies::Emptied | Copies::EvaluationPlaces => EMPTIED_SHARE,
             Copies::FitPlaces => DISTRACTOR_SHARE,
+            Copies::Purposes => PURPOSE_SHARE,
         }
     }
 }
@@ -136,6 +149,11 @@ pub fn prepare(
     let mut sets = Vec::new();
     for (source, (name, scenarios)) in files.into_iter().enumerate() {
         let copies = emptied(&scenarios);
+        let purposed = if distractors::applies(&scenarios) {
+            Some(crate::purposes::added(vocabulary, &scenarios)?)
+        } else {
+            None
+        };
         let origins: Vec<usize> = (0..scenarios.len()).collect();
         let mut plain = Vec::new();
         if distractors::applies(&scenarios) {
@@ -172,6 +190,15 @@ pub fn prepare(
         }
         for (label, scenes, kind) in plain {
             sets.push((label, scenes, origins.clone(), source, kind));
+        }
+        if let Some((copies, origins)) = purposed {
+            sets.push((
+                format!("{name}, a purpose place added"),
+                copies,
+                origins,
+                source,
+                Copies::Purposes,
+            ));
         }
     }
     let total: usize = sets.iter().map(|f| f.1.len()).sum();

@@ -19,6 +19,7 @@ pub mod evidence;
 pub mod household;
 pub mod memory;
 pub mod methods;
+pub mod purposes;
 pub mod report;
 pub mod rule_agreement;
 
