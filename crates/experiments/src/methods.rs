@@ -181,6 +181,10 @@ pub fn evaluate_named(
     observer: &dyn Observer,
 ) -> Result<Evaluation, ExperimentError> {
     let knowledge = Knowledge::builtin();
+    // A benchmark predictor's scenes (its inherent `predict`) scored under its name.
+    let scored = |name: String, predictions: Vec<consor_scene::Scene>| {
+        evaluate(knowledge, &name, examples, &predictions).map_err(ExperimentError::from)
+    };
     match name {
         MethodName::Consor => {
             let mut model =
@@ -197,12 +201,7 @@ pub fn evaluate_named(
                 order: setup.token_order.unwrap_or(model.config.token_order),
                 name: scene_methods::BENCHMARK.to_string(),
             };
-            Ok(evaluate(
-                knowledge,
-                &method.name(),
-                examples,
-                &method.predict(examples)?,
-            )?)
+            scored(method.name(), method.predict(examples)?)
         }
         MethodName::AbdoCf | MethodName::AbdoCfContext => {
             let path = setup.model.ok_or(UsageError::AbdoCfNeedsModel {
@@ -213,23 +212,13 @@ pub fn evaluate_named(
         }
         MethodName::Oracle => {
             let oracle = Oracle::new(knowledge);
-            Ok(evaluate(
-                knowledge,
-                &oracle.name(),
-                examples,
-                &oracle.predict(examples)?,
-            )?)
+            scored(oracle.name(), oracle.predict(examples)?)
         }
         MethodName::BayesOracle => {
             let (prior, split) = generator_prior(setup.data)?;
             let split = split.ok_or(UsageError::BayesOracleNeedsSplit)?;
             let oracle = BayesOracle::new(knowledge, &prior, split);
-            Ok(evaluate(
-                knowledge,
-                &oracle.name(),
-                examples,
-                &oracle.predict(examples)?,
-            )?)
+            scored(oracle.name(), oracle.predict(examples)?)
         }
         MethodName::ConsorOpen => {
             let vocabulary = consor_knowledge::open::Vocabulary::new()?;
@@ -247,12 +236,7 @@ pub fn evaluate_named(
                 model: &model,
                 encoder: &encoder,
             };
-            Ok(evaluate(
-                knowledge,
-                &method.name(),
-                examples,
-                &method.predict(examples)?,
-            )?)
+            scored(method.name(), method.predict(examples)?)
         }
         MethodName::Nearest
         | MethodName::Context
@@ -319,12 +303,8 @@ pub fn evaluate_abdo(
         Variant::Published
     };
     let method = AbdoCfMethod { model, variant };
-    Ok(evaluate(
-        knowledge,
-        &method.name(),
-        examples,
-        &method.predict(examples)?,
-    )?)
+    let predictions = method.predict(examples)?;
+    Ok(evaluate(knowledge, &method.name(), examples, &predictions)?)
 }
 
 /// Fits Abdo-CF on a dataset folder's training split.
