@@ -41,7 +41,9 @@ const EMPTIED_SHARE: f64 = 0.0;
 /// points with two evaluation-named places added, household-properties 84.0 %, Housekeep
 /// val 13.8 % left out of the fit; 0.2 → 0.0 / 0.8 / 0.9 points, 82.1 %, 41.3 %; 0.5 →
 /// 0.0 / 0.4 / 0.0 points, 81.7 %, 41.3 %. No share kept household-properties' 84 %:
-/// its 16 named empty receptacles lose to what the plain places teach.
+/// its 16 named empty receptacles lose to what the plain places teach (the purpose
+/// copies, [`PURPOSE_SHARE`], now teach those). With the purpose copies in, 0.3 gave
+/// the same figures within 0.2 points (Housekeep val left out 41.0 against 41.2 %).
 const DISTRACTOR_SHARE: f64 = 0.5;
 
 /// The share of its file's one share that a household file's copies with a purpose
