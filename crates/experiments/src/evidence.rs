@@ -76,10 +76,10 @@ pub enum Copies {
 }
 
 impl Copies {
-    /// Its share of the fit, in a file whose own share is 1.
-    fn share(self, has_fit_places: bool) -> f64 {
+    /// The share of its file's one share that copies of this kind take (the file
+    /// itself keeps what its copies leave: [`grouped`]).
+    fn share(self) -> f64 {
         match self {
-            Copies::None if has_fit_places => 1.0 - DISTRACTOR_SHARE - PURPOSE_SHARE,
             Copies::None => 1.0,
             Copies::Emptied | Copies::EvaluationPlaces => EMPTIED_SHARE,
             Copies::FitPlaces => DISTRACTOR_SHARE,
@@ -151,14 +151,15 @@ pub fn prepare(
     let mut sets = Vec::new();
     for (source, (name, scenarios)) in files.into_iter().enumerate() {
         let copies = emptied(&scenarios);
-        let purposed = if distractors::applies(&scenarios) {
+        let household = distractors::applies(&scenarios);
+        let purposed = if household {
             Some(crate::purposes::added(vocabulary, &scenarios)?)
         } else {
             None
         };
         let origins: Vec<usize> = (0..scenarios.len()).collect();
         let mut plain = Vec::new();
-        if distractors::applies(&scenarios) {
+        if household {
             for (kind, names, said) in [
                 (Copies::FitPlaces, &distractors::FIT_NAMES[..], "fit names"),
                 (
@@ -487,11 +488,20 @@ fn grouped<T>(files: &[DevFile], items: impl Fn(&DevFile) -> Vec<T>) -> Vec<Grou
     files
         .iter()
         .map(|f| {
-            let has_fit_places = files
-                .iter()
-                .any(|g| g.source == f.source && g.copies == Copies::FitPlaces);
+            // A given file keeps what the copies made from it leave.
+            let share = match f.copies {
+                Copies::None => {
+                    let copies: f64 = files
+                        .iter()
+                        .filter(|g| g.source == f.source && g.copies != Copies::None)
+                        .map(|g| g.copies.share())
+                        .sum();
+                    1.0 - copies
+                }
+                copies => copies.share(),
+            };
             Group {
-                share: f.copies.share(has_fit_places),
+                share,
                 items: items(f),
             }
         })
