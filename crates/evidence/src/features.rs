@@ -59,14 +59,25 @@ pub enum Feature {
     /// object (its best word, property or attribute rule fit over the receptacles with
     /// examples, at least 0).
     EmptyCoveredByRules,
+    /// Log of the crowd votes' share for the receptacle (plus [`VOTE_SHARE_FLOOR`]; a
+    /// receptacle the votes do not know takes the mean of those they know, and a scene
+    /// of none they know is 0): the votes as a probability, whose weight a fit starts
+    /// from 1 and is drawn to
+    /// ([`Feature::prior_weight`]), so a fit without Housekeep-style scenes keeps them
+    /// at face value.
+    VotesLogShare,
 }
+
+/// Added to a vote share before its log ([`Feature::VotesLogShare`]): a receptacle no
+/// similar object was voted into is not ruled out.
+pub const VOTE_SHARE_FLOOR: f64 = 0.01;
 
 /// Number of features.
 pub const N_FEATURES: usize = Feature::ALL.len();
 
 impl Feature {
     /// Every feature, in the order of a [`Features`] vector.
-    pub const ALL: [Feature; 21] = [
+    pub const ALL: [Feature; 22] = [
         Feature::Holds,
         Feature::TopTwo,
         Feature::Contrast,
@@ -88,6 +99,7 @@ impl Feature {
         Feature::PurposeElsewhere,
         Feature::EmptyCoveredByExamples,
         Feature::EmptyCoveredByRules,
+        Feature::VotesLogShare,
     ];
 
     /// The features the rule hypotheses add ([`crate::hypotheses`]).
@@ -136,6 +148,7 @@ impl Feature {
             Feature::PurposeElsewhere => "purpose_elsewhere",
             Feature::EmptyCoveredByExamples => "empty_covered_by_examples",
             Feature::EmptyCoveredByRules => "empty_covered_by_rules",
+            Feature::VotesLogShare => "votes_log_share",
         }
     }
 
@@ -183,6 +196,17 @@ impl Feature {
             Feature::EmptyCoveredByRules => {
                 "empty receptacle: the examples' rules elsewhere already cover the object"
             }
+            Feature::VotesLogShare => "log of the crowd votes' share (drawn to weight 1)",
+        }
+    }
+
+    /// The weight a fit starts from and its ridge draws to: 1 for a log-probability
+    /// ([`Feature::VotesLogShare`]), taken at face value where no scene tells otherwise;
+    /// 0 for the rest.
+    pub fn prior_weight(self) -> f64 {
+        match self {
+            Feature::VotesLogShare => 1.0,
+            _ => 0.0,
         }
     }
 }

@@ -9,7 +9,7 @@
 //! a set of alternatives.
 
 use crate::memory::{MemoryFeatures, N_MEMORY};
-use crate::{FeatureMask, Features, N_FEATURES};
+use crate::{Feature, FeatureMask, Features, N_FEATURES};
 use consor_knowledge::softmax;
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 
@@ -48,7 +48,8 @@ fn used<T>(groups: &[Group<T>]) -> Vec<(f64, &Vec<T>)> {
         .collect()
 }
 
-/// Ridge on the weights (per unit of mean log-likelihood).
+/// Ridge on the weights' distance from their prior weights ([`Feature::prior_weight`];
+/// per unit of mean log-likelihood).
 pub const RIDGE: f64 = 1e-4;
 
 /// The objective, its gradient and Hessian at `w`.
@@ -96,7 +97,8 @@ fn evaluate(groups: &[Group<Case>], w: &[f64], ridge: f64) -> (f64, Vector, Matr
             hess += scale * (cov_right - cov_all);
         }
     }
-    let wv = Vector::from_row_slice(w);
+    let prior = Vector::from_iterator(Feature::ALL.iter().map(|f| f.prior_weight()));
+    let wv = Vector::from_row_slice(w) - prior;
     value -= ridge * wv.norm_squared();
     grad -= 2.0 * ridge * wv;
     hess -= 2.0 * ridge * Matrix::identity();
@@ -114,7 +116,8 @@ pub struct Fitted {
     pub steps: usize,
 }
 
-/// Fits the weights on groups of cases, starting from zero. Features `mask` leaves
+/// Fits the weights on groups of cases, starting from each feature's prior weight
+/// ([`Feature::prior_weight`]). Features `mask` leaves
 /// out are held at zero (how a feature is measured by leaving it out).
 pub fn fit(groups: &[Group<Case>], mask: &FeatureMask) -> Fitted {
     let free: Vec<usize> = (0..N_FEATURES).filter(|&i| mask.uses_index(i)).collect();
@@ -122,7 +125,17 @@ pub fn fit(groups: &[Group<Case>], mask: &FeatureMask) -> Fitted {
         improvement: 1e-10,
         gradient_norm: 1e-8,
     };
-    let (w, objective, steps) = solver.maximize(vec![0.0; N_FEATURES], &free, |w| {
+    let start: Vec<f64> = Feature::ALL
+        .iter()
+        .map(|f| {
+            if mask.uses_index(f.index()) {
+                f.prior_weight()
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let (w, objective, steps) = solver.maximize(start, &free, |w| {
         let (value, grad, hess) = evaluate(groups, w, RIDGE);
         (
             value,
@@ -394,6 +407,37 @@ mod tests {
         assert!(fitted.weights.0[5].abs() < 1e-6, "{:?}", fitted.weights);
         // The ridge keeps the weight finite, so the fit stops short of certainty.
         assert!(fitted.objective > (0.8f64).ln(), "{}", fitted.objective);
+    }
+
+    /// A feature no case tells apart stays at its prior weight (the votes' log share at
+    /// 1, the rest at 0), and at 0 when the mask leaves it out.
+    #[test]
+    fn a_feature_the_cases_do_not_inform_keeps_its_prior_weight() {
+        let cases: Vec<Case> = (0..20)
+            .map(|i| {
+                let mut a = [0.0; N_FEATURES];
+                a[Feature::TopTwo.index()] = 0.6 + 0.01 * f64::from(i % 3);
+                let b = [0.0; N_FEATURES];
+                Case {
+                    features: vec![Features(a), Features(b)],
+                    right: vec![i % 4 != 0, i % 4 == 0],
+                }
+            })
+            .collect();
+        let groups = [Group {
+            share: 1.0,
+            items: cases,
+        }];
+        let votes = Feature::VotesLogShare.index();
+        let fitted = fit(&groups, &FeatureMask::ALL);
+        assert_eq!(Feature::VotesLogShare.prior_weight(), 1.0);
+        assert!((fitted.weights.0[votes] - 1.0).abs() < 1e-9, "{:?}", fitted.weights);
+        assert!(fitted.weights.0[Feature::TopTwo.index()] > 0.0);
+        let without = fit(
+            &groups,
+            &FeatureMask::ALL.without(&[Feature::VotesLogShare]),
+        );
+        assert_eq!(without.weights.0[votes], 0.0);
     }
 
     /// Placements said to be 90 % sure that are right half the time: the recalibrated

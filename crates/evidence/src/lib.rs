@@ -37,7 +37,7 @@ use consor_scene::{KeyStyle, NamedScene};
 use std::collections::HashMap;
 use std::sync::Arc;
 
-pub use features::{Feature, FeatureMask, Features, N_FEATURES};
+pub use features::{Feature, FeatureMask, Features, N_FEATURES, VOTE_SHARE_FLOOR};
 pub use rules::Rule;
 pub use weights::{Calibration, FeatureSet, FittedWeights, Weights};
 
@@ -201,6 +201,7 @@ impl EvidencePlacer<'_> {
                 facts: &facts.of[object.as_str()],
                 description: &facts.descriptions[object.as_str()],
             };
+            let log_shares = self.log_vote_shares(&pair.voters, receptacles);
             let row = receptacles
                 .iter()
                 .enumerate()
@@ -232,6 +233,11 @@ impl EvidencePlacer<'_> {
                         held_features(&pair, &examples, vector, prior)
                     }
                 })
+                .zip(&log_shares)
+                .map(|(mut f, &s)| {
+                    f[Feature::VotesLogShare] = s;
+                    f
+                })
                 .collect();
             objects.push(covered(row));
         }
@@ -240,6 +246,29 @@ impl EvidencePlacer<'_> {
             rules,
             places,
         })
+    }
+
+    /// Per receptacle, the log of the voters' share for it plus [`VOTE_SHARE_FLOOR`]; a
+    /// receptacle the votes do not know takes the mean share of those they know (they
+    /// say nothing of it), and a scene of none they know is all 0.
+    fn log_vote_shares(
+        &self,
+        voters: &consor_knowledge::receptacle_affinity::Voters,
+        receptacles: &[consor_scene::Receptacle],
+    ) -> Vec<f64> {
+        let shares: Vec<Option<f64>> = receptacles
+            .iter()
+            .map(|r| self.affinity.affinity_of(voters, &r.name))
+            .collect();
+        let known: Vec<f64> = shares.iter().flatten().copied().collect();
+        if known.is_empty() {
+            return vec![0.0; receptacles.len()];
+        }
+        let mean = known.iter().sum::<f64>() / known.len() as f64;
+        shares
+            .iter()
+            .map(|s| (s.unwrap_or(mean) + VOTE_SHARE_FLOOR).ln())
+            .collect()
     }
 
     /// Each receptacle's place: receptacles named as the same kind in the same room

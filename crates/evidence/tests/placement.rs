@@ -128,6 +128,39 @@ fn in_an_empty_home_the_names_and_crowd_votes_decide() {
 }
 
 #[test]
+fn crowd_votes_enter_as_log_shares_where_they_know_a_receptacle() {
+    use consor_evidence::{Feature, VOTE_SHARE_FLOOR};
+    let features = |text: &str| {
+        let scene = parse_named_scene(text, "test").unwrap();
+        with_placer(|p| p.features(&scene, false).unwrap())
+    };
+    // "hallway shelf" is no receptacle the votes know: it takes the mean share of the
+    // two they know.
+    let housekeep = features(
+        r#"{"scene": {"kitchen 0 fridge 0": [], "bedroom 0 bed 0": [], "hallway shelf": [],
+                      "table": ["milk carton"]}}"#,
+    );
+    let logs: Vec<f64> = housekeep.objects[0]
+        .iter()
+        .map(|f| f[Feature::VotesLogShare])
+        .collect();
+    let shares: Vec<f64> = logs.iter().map(|l| l.exp() - VOTE_SHARE_FLOOR).collect();
+    assert!(shares[0] > shares[1], "milk is voted into the fridge: {shares:?}");
+    assert!(shares.iter().all(|s| (-1e-9..=1.0 + 1e-9).contains(s)), "{shares:?}");
+    assert!(
+        (shares[2] - (shares[0] + shares[1]) / 2.0).abs() < 1e-9,
+        "{shares:?}"
+    );
+    // A home whose receptacles the votes do not know: nothing from them.
+    let household = features(
+        r#"{"scene": {"fridge": ["butter"], "pantry": ["rice"], "table": ["milk carton"]}}"#,
+    );
+    assert!(household.objects[0]
+        .iter()
+        .all(|f| f[Feature::VotesLogShare] == 0.0));
+}
+
+#[test]
 fn a_colour_rule_is_read_off_the_examples_and_followed_whatever_the_object() {
     let scene = r#"{"scene": {
             "bin 1": ["red toy car", "red crayon", "red building block"],
