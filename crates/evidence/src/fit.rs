@@ -431,7 +431,11 @@ mod tests {
         let votes = Feature::VotesLogShare.index();
         let fitted = fit(&groups, &FeatureMask::ALL);
         assert_eq!(Feature::VotesLogShare.prior_weight(), 1.0);
-        assert!((fitted.weights.0[votes] - 1.0).abs() < 1e-9, "{:?}", fitted.weights);
+        assert!(
+            (fitted.weights.0[votes] - 1.0).abs() < 1e-9,
+            "{:?}",
+            fitted.weights
+        );
         assert!(fitted.weights.0[Feature::TopTwo.index()] > 0.0);
         let without = fit(
             &groups,

@@ -145,8 +145,14 @@ fn crowd_votes_enter_as_log_shares_where_they_know_a_receptacle() {
         .map(|f| f[Feature::VotesLogShare])
         .collect();
     let shares: Vec<f64> = logs.iter().map(|l| l.exp() - VOTE_SHARE_FLOOR).collect();
-    assert!(shares[0] > shares[1], "milk is voted into the fridge: {shares:?}");
-    assert!(shares.iter().all(|s| (-1e-9..=1.0 + 1e-9).contains(s)), "{shares:?}");
+    assert!(
+        shares[0] > shares[1],
+        "milk is voted into the fridge: {shares:?}"
+    );
+    assert!(
+        shares.iter().all(|s| (-1e-9..=1.0 + 1e-9).contains(s)),
+        "{shares:?}"
+    );
     assert!(
         (shares[2] - (shares[0] + shares[1]) / 2.0).abs() < 1e-9,
         "{shares:?}"
