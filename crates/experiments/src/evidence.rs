@@ -22,6 +22,7 @@ use consor_evidence::{
 use consor_knowledge::open::{EmbeddingModel, Vocabulary};
 use consor_knowledge::receptacle_affinity::ReceptacleAffinity;
 use serde::Serialize;
+use std::collections::HashMap;
 
 /// Folds of the cross-validation.
 pub const FOLDS: usize = 5;
@@ -339,11 +340,18 @@ pub(crate) fn scored(
     ))
 }
 
-/// Every scene placed by weights fitted without its fold (raw probabilities).
-fn out_of_fold(files: &[DevFile], mask: &FeatureMask) -> Placed {
+/// Every scene placed by weights fitted without its fold, and without the file `without`
+/// and its copies when given (raw probabilities).
+fn out_of_fold(files: &[DevFile], mask: &FeatureMask, without: Option<usize>) -> Placed {
     let fold_weights: Vec<Weights> = (0..FOLDS)
         .map(|k| {
-            let groups = grouped(files, |f| cases(f, |i| i % FOLDS != k));
+            let groups = grouped(files, |f| {
+                if Some(f.source) == without {
+                    Vec::new()
+                } else {
+                    cases(f, |i| i % FOLDS != k)
+                }
+            });
             as_weights(files, fit::fit(&groups, mask))
         })
         .collect();
@@ -406,32 +414,57 @@ fn recalibrate(files: &[DevFile], raw: &Placed) -> (consor_evidence::Calibration
     let placed = files
         .iter()
         .zip(raw)
-        .map(|(f, scenes)| {
-            scenes
-                .iter()
-                .enumerate()
-                .map(|(i, choices)| {
-                    let places = consor_evidence::place_count(&f.features[i]);
-                    let scene = &f.scenarios[i].scene;
-                    choices
-                        .iter()
-                        .map(|c| Choice {
-                            score: per_fold[f.origins[i] % FOLDS].apply(
-                                c.score,
-                                places,
-                                scene.receptacles()[c.receptacle].objects.is_empty(),
-                            ),
-                            ..c.clone()
-                        })
-                        .collect()
-                })
-                .collect()
-        })
+        .map(|(f, scenes)| recalibrated(f, scenes, |i| &per_fold[f.origins[i] % FOLDS]))
         .collect();
     (
         fit::fit_calibration(&outcomes(files, raw, |_| true)),
         placed,
     )
+}
+
+/// One file's placements, scene `i`'s recalibrated by `calibration(i)`.
+fn recalibrated<'c>(
+    f: &DevFile,
+    scenes: &[Vec<Choice>],
+    calibration: impl Fn(usize) -> &'c consor_evidence::Calibration,
+) -> Vec<Vec<Choice>> {
+    scenes
+        .iter()
+        .enumerate()
+        .map(|(i, choices)| {
+            let places = consor_evidence::place_count(&f.features[i]);
+            let scene = &f.scenarios[i].scene;
+            choices
+                .iter()
+                .map(|c| Choice {
+                    score: calibration(i).apply(
+                        c.score,
+                        places,
+                        scene.receptacles()[c.receptacle].objects.is_empty(),
+                    ),
+                    ..c.clone()
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The recalibration the shipped fit would have without the file `source` and the
+/// copies made from it: fitted on the other files' out-of-fold placements, whose fold
+/// weights are fitted without it too.
+fn calibration_without(
+    files: &[DevFile],
+    mask: &FeatureMask,
+    source: usize,
+) -> consor_evidence::Calibration {
+    let raw = out_of_fold(files, mask, Some(source));
+    let mut groups = outcomes(files, &raw, |_| true);
+    for (g, f) in groups.iter_mut().zip(files) {
+        if f.source == source {
+            g.items.clear();
+        }
+    }
+    fit::fit_calibration(&groups)
 }
 
 /// Cross-validated scores of the features `mask` keeps, per file (weights and
@@ -441,7 +474,7 @@ pub fn cross_validate(
     files: &[DevFile],
     mask: &FeatureMask,
 ) -> Result<(Vec<FileScores>, consor_evidence::Calibration), ExperimentError> {
-    let raw = out_of_fold(files, mask);
+    let raw = out_of_fold(files, mask, None);
     let (calibration, placed) = recalibrate(files, &raw);
     let scores = files
         .iter()
@@ -452,12 +485,19 @@ pub fn cross_validate(
 }
 
 /// Scores of each file placed with weights fitted on the other files only (and not on
-/// scenes made from it; raw probabilities: no recalibration was fitted without the
-/// held file).
+/// scenes made from it), its probabilities recalibrated by a recalibration fitted
+/// without it too ([`calibration_without`]): the whole fit as shipped, without the file.
 pub fn leave_one_file_out(
     files: &[DevFile],
     mask: &FeatureMask,
 ) -> Result<Vec<FileScores>, ExperimentError> {
+    let mut sources: Vec<usize> = files.iter().map(|f| f.source).collect();
+    sources.sort_unstable();
+    sources.dedup();
+    let calibrations: HashMap<usize, consor_evidence::Calibration> = sources
+        .into_iter()
+        .map(|s| (s, calibration_without(files, mask, s)))
+        .collect();
     (0..files.len())
         .map(|held| {
             let groups = grouped(files, |f| {
@@ -468,12 +508,16 @@ pub fn leave_one_file_out(
                 }
             });
             let w = as_weights(files, fit::fit(&groups, mask));
-            let placed: Vec<Vec<Choice>> = files[held]
+            let raw: Vec<Vec<Choice>> = files[held]
                 .features
                 .iter()
                 .map(|x| consor_evidence::raw_choices(&w, x))
                 .collect();
-            score_choices(&files[held], &placed)
+            let calibration = &calibrations[&files[held].source];
+            score_choices(
+                &files[held],
+                &recalibrated(&files[held], &raw, |_| calibration),
+            )
         })
         .collect()
 }

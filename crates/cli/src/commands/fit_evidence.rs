@@ -95,7 +95,10 @@ pub fn run(args: Args) -> Result<(), Failure> {
         evidence::FOLDS
     );
     print_scores(&cross);
-    println!("\nfitted on the other files only (probabilities not recalibrated):");
+    println!(
+        "\nfitted on the other files only (weights, and the recalibration on their out-of-fold \
+         placements):"
+    );
     print_scores(&transfer);
     print_agreement(&agreement);
     if !ablation.is_empty() {
