@@ -11,8 +11,8 @@
 //! 2. The shown rule's concept words are its content words less the words every rule
 //!    is phrased with ("things", "kinds", "made", "kept", "WordNet", …).
 //! 3. It **names the person's concept** when a concept word, folded (plurals), is a
-//!    word of those clauses, or the WordNet sense of one is a hypernym of the other's
-//!    ("cutlery" for "forks"). It **only lists examples** when it is "things like …".
+//!    word of those clauses, or the WordNet sense of one (folded or as written) is a
+//!    hypernym of the other's ("cutlery" for "forks", "clothing" for "clothes"). It **only lists examples** when it is "things like …".
 //!    Otherwise it **names another concept**.
 
 use crate::ExperimentError;
@@ -83,6 +83,20 @@ pub fn concept_words(shown: &str) -> Vec<String> {
         .collect()
 }
 
+/// The words of `text` as written (lowercase, at least three letters), less
+/// [`PHRASING`] (compared folded).
+fn written_words(text: &str) -> Vec<String> {
+    text.split(|c: char| !c.is_alphanumeric())
+        .filter(|w| w.chars().count() >= 3)
+        .map(str::to_lowercase)
+        .filter(|w| {
+            folded_words(w)
+                .first()
+                .is_none_or(|f| !PHRASING.contains(&f.as_str()))
+        })
+        .collect()
+}
+
 /// The verdict on `shown` against the person's `clauses`.
 pub fn verdict(
     vocabulary: &Vocabulary,
@@ -97,12 +111,24 @@ pub fn verdict(
     if ours.iter().any(|w| theirs.contains(w)) {
         return Ok(Verdict::Concept);
     }
-    let theirs: Vec<&str> = theirs
-        .iter()
-        .map(String::as_str)
-        .filter(|w| w.chars().count() >= 3 && !PHRASING.contains(w))
-        .collect();
-    let ours: Vec<&str> = ours.iter().map(String::as_str).collect();
+    // A folded word may be none WordNet knows ("clothes" is not "clothe"), and a word as
+    // written may take another sense than its singular: both.
+    let both = |folded: Vec<String>, written: Vec<String>| {
+        let mut words: Vec<String> = folded
+            .into_iter()
+            .filter(|w| w.chars().count() >= 3 && !PHRASING.contains(&w.as_str()))
+            .chain(written)
+            .collect();
+        words.sort();
+        words.dedup();
+        words
+    };
+    let theirs = both(theirs, written_words(&clauses.join(" ")));
+    let ours = both(ours, written_words(shown));
+    let (theirs, ours): (Vec<&str>, Vec<&str>) = (
+        theirs.iter().map(String::as_str).collect(),
+        ours.iter().map(String::as_str).collect(),
+    );
     if ours.is_empty() || theirs.is_empty() {
         return Ok(Verdict::Other);
     }

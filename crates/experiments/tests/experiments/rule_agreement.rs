@@ -39,4 +39,15 @@ fn a_shared_word_names_the_concept_and_a_list_of_examples_does_not() {
         verdict(&vocabulary, "cutlery", &cutlery).unwrap(),
         Verdict::Concept
     );
+    // Read as written: folded, "clothes" would be "clothe", which WordNet has no noun
+    // for.
+    let clothes = vec!["clothes hang on the  ".to_string()];
+    assert_eq!(
+        verdict(&vocabulary, "kinds of clothing (WordNet)", &clothes).unwrap(),
+        Verdict::Concept
+    );
+    assert_eq!(
+        verdict(&vocabulary, "things made of paper", &clothes).unwrap(),
+        Verdict::Other
+    );
 }
