@@ -62,9 +62,8 @@ pub enum Feature {
     /// Log of the crowd votes' share for the receptacle (plus [`VOTE_SHARE_FLOOR`]; a
     /// receptacle the votes do not know takes the mean of those they know, and a scene
     /// of none they know is 0): the votes as a probability, whose weight a fit starts
-    /// from 1 and is drawn to
-    /// ([`Feature::prior_weight`]), so a fit without Housekeep-style scenes keeps them
-    /// at face value.
+    /// from 1 and is drawn to ([`Feature::prior_weight`]), so a fit without
+    /// Housekeep-style scenes keeps them at face value.
     VotesLogShare,
 }
 

@@ -117,8 +117,8 @@ pub struct Fitted {
 }
 
 /// Fits the weights on groups of cases, starting from each feature's prior weight
-/// ([`Feature::prior_weight`]). Features `mask` leaves
-/// out are held at zero (how a feature is measured by leaving it out).
+/// ([`Feature::prior_weight`]). Features `mask` leaves out are held at zero (how a
+/// feature is measured by leaving it out).
 pub fn fit(groups: &[Group<Case>], mask: &FeatureMask) -> Fitted {
     let free: Vec<usize> = (0..N_FEATURES).filter(|&i| mask.uses_index(i)).collect();
     let solver = Newton {

@@ -149,6 +149,22 @@ fn cosine(a: &[f32], b: &[f32]) -> f64 {
     f64::from(consor_embed::cosine(a, b))
 }
 
+/// Per receptacle, the log of the voters' share for it (`None` where the votes do not
+/// know it) plus [`VOTE_SHARE_FLOOR`]; a receptacle they do not know takes the mean
+/// share of those they know (they say nothing of it), and a scene of none they know is
+/// all 0 ([`Feature::VotesLogShare`]).
+fn log_vote_shares(shares: &[Option<f64>]) -> Vec<f64> {
+    let known: Vec<f64> = shares.iter().flatten().copied().collect();
+    if known.is_empty() {
+        return vec![0.0; shares.len()];
+    }
+    let mean = known.iter().sum::<f64>() / known.len() as f64;
+    shares
+        .iter()
+        .map(|s| (s.unwrap_or(mean) + VOTE_SHARE_FLOOR).ln())
+        .collect()
+}
+
 /// Cosine of two vectors that need not be unit length (0 when either is zero).
 fn cosine_any(a: &[f64], b: &[f64]) -> f64 {
     let dot: f64 = a.iter().zip(b).map(|(x, y)| x * y).sum();
@@ -201,7 +217,11 @@ impl EvidencePlacer<'_> {
                 facts: &facts.of[object.as_str()],
                 description: &facts.descriptions[object.as_str()],
             };
-            let log_shares = self.log_vote_shares(&pair.voters, receptacles);
+            let shares: Vec<Option<f64>> = receptacles
+                .iter()
+                .map(|r| self.affinity.affinity_of(&pair.voters, &r.name))
+                .collect();
+            let log_shares = log_vote_shares(&shares);
             let row = receptacles
                 .iter()
                 .enumerate()
@@ -211,10 +231,7 @@ impl EvidencePlacer<'_> {
                     } else {
                         0.0
                     };
-                    let votes = self
-                        .affinity
-                        .affinity_of(&pair.voters, &r.name)
-                        .unwrap_or(0.0);
+                    let votes = shares[i].unwrap_or(0.0);
                     let prior = Prior {
                         name,
                         votes,
@@ -246,29 +263,6 @@ impl EvidencePlacer<'_> {
             rules,
             places,
         })
-    }
-
-    /// Per receptacle, the log of the voters' share for it plus [`VOTE_SHARE_FLOOR`]; a
-    /// receptacle the votes do not know takes the mean share of those they know (they
-    /// say nothing of it), and a scene of none they know is all 0.
-    fn log_vote_shares(
-        &self,
-        voters: &consor_knowledge::receptacle_affinity::Voters,
-        receptacles: &[consor_scene::Receptacle],
-    ) -> Vec<f64> {
-        let shares: Vec<Option<f64>> = receptacles
-            .iter()
-            .map(|r| self.affinity.affinity_of(voters, &r.name))
-            .collect();
-        let known: Vec<f64> = shares.iter().flatten().copied().collect();
-        if known.is_empty() {
-            return vec![0.0; receptacles.len()];
-        }
-        let mean = known.iter().sum::<f64>() / known.len() as f64;
-        shares
-            .iter()
-            .map(|s| (s.unwrap_or(mean) + VOTE_SHARE_FLOOR).ln())
-            .collect()
     }
 
     /// Each receptacle's place: receptacles named as the same kind in the same room
