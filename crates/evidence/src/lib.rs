@@ -586,7 +586,7 @@ fn calibrated(weights: &Weights, features: &SceneFeatures, raw: Vec<Choice>) -> 
 
 /// One raw choice recalibrated by `calibration` (the runner-up's probability scaled
 /// with the rest).
-fn recalibrated(calibration: &Calibration, features: &SceneFeatures, c: Choice) -> Choice {
+pub fn recalibrated(calibration: &Calibration, features: &SceneFeatures, c: Choice) -> Choice {
     let empty = features.objects[0][c.receptacle][Feature::Holds] == 0.0;
     let p = calibration.apply(c.score, place_count(features), empty);
     let rest = if c.score < 1.0 {

@@ -22,7 +22,6 @@ use consor_evidence::{
 use consor_knowledge::open::{EmbeddingModel, Vocabulary};
 use consor_knowledge::receptacle_affinity::ReceptacleAffinity;
 use serde::Serialize;
-use std::collections::HashMap;
 
 /// Folds of the cross-validation.
 pub const FOLDS: usize = 5;
@@ -422,7 +421,8 @@ fn recalibrate(files: &[DevFile], raw: &Placed) -> (consor_evidence::Calibration
     )
 }
 
-/// One file's placements, scene `i`'s recalibrated by `calibration(i)`.
+/// One file's placements, scene `i`'s recalibrated by `calibration(i)`
+/// ([`consor_evidence::recalibrated`], as placement does).
 fn recalibrated<'c>(
     f: &DevFile,
     scenes: &[Vec<Choice>],
@@ -430,20 +430,12 @@ fn recalibrated<'c>(
 ) -> Vec<Vec<Choice>> {
     scenes
         .iter()
+        .zip(&f.features)
         .enumerate()
-        .map(|(i, choices)| {
-            let places = consor_evidence::place_count(&f.features[i]);
-            let scene = &f.scenarios[i].scene;
+        .map(|(i, (choices, x))| {
             choices
                 .iter()
-                .map(|c| Choice {
-                    score: calibration(i).apply(
-                        c.score,
-                        places,
-                        scene.receptacles()[c.receptacle].objects.is_empty(),
-                    ),
-                    ..c.clone()
-                })
+                .map(|c| consor_evidence::recalibrated(calibration(i), x, c.clone()))
                 .collect()
         })
         .collect()
@@ -491,33 +483,34 @@ pub fn leave_one_file_out(
     files: &[DevFile],
     mask: &FeatureMask,
 ) -> Result<Vec<FileScores>, ExperimentError> {
-    let mut sources: Vec<usize> = files.iter().map(|f| f.source).collect();
-    sources.sort_unstable();
-    sources.dedup();
-    let calibrations: HashMap<usize, consor_evidence::Calibration> = sources
-        .into_iter()
-        .map(|s| (s, calibration_without(files, mask, s)))
-        .collect();
-    (0..files.len())
-        .map(|held| {
+    // Per source file (a file and the copies made from it): the weights and the
+    // recalibration fitted without it, once for all its copies.
+    let sources = files.iter().map(|f| f.source).max().map_or(0, |s| s + 1);
+    let without: Vec<(Weights, consor_evidence::Calibration)> = (0..sources)
+        .map(|source| {
             let groups = grouped(files, |f| {
-                if f.source == files[held].source {
+                if f.source == source {
                     Vec::new()
                 } else {
                     cases(f, |_| true)
                 }
             });
-            let w = as_weights(files, fit::fit(&groups, mask));
-            let raw: Vec<Vec<Choice>> = files[held]
+            (
+                as_weights(files, fit::fit(&groups, mask)),
+                calibration_without(files, mask, source),
+            )
+        })
+        .collect();
+    files
+        .iter()
+        .map(|held| {
+            let (w, calibration) = &without[held.source];
+            let raw: Vec<Vec<Choice>> = held
                 .features
                 .iter()
-                .map(|x| consor_evidence::raw_choices(&w, x))
+                .map(|x| consor_evidence::raw_choices(w, x))
                 .collect();
-            let calibration = &calibrations[&files[held].source];
-            score_choices(
-                &files[held],
-                &recalibrated(&files[held], &raw, |_| calibration),
-            )
+            score_choices(held, &recalibrated(held, &raw, |_| calibration))
         })
         .collect()
 }

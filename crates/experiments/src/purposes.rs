@@ -53,17 +53,24 @@ pub fn added(
     vocabulary: &Vocabulary,
     scenarios: &[Scenario],
 ) -> Result<(Vec<Scenario>, Vec<usize>), ExperimentError> {
+    let chosen: Vec<Vec<&str>> = scenarios
+        .iter()
+        .map(|s| {
+            s.scene
+                .table()
+                .iter()
+                .take(CONDITIONED)
+                .map(String::as_str)
+                .collect()
+        })
+        .collect();
+    // Every scene's chosen objects described at once.
+    let all: Vec<&str> = chosen.iter().flatten().copied().collect();
+    let mut described = vocabulary.describe(&all)?.into_iter();
     let mut out = Vec::new();
     let mut origins = Vec::new();
-    for (i, s) in scenarios.iter().enumerate() {
-        let chosen: Vec<&str> = s
-            .scene
-            .table()
-            .iter()
-            .take(CONDITIONED)
-            .map(String::as_str)
-            .collect();
-        let described = vocabulary.describe(&chosen)?;
+    for (i, (s, chosen)) in scenarios.iter().zip(&chosen).enumerate() {
+        let described: Vec<_> = described.by_ref().take(chosen.len()).collect();
         let food = described.iter().all(|d| {
             d.properties
                 .iter()
@@ -74,7 +81,7 @@ pub fn added(
         } else {
             &OTHER[i % OTHER.len()]
         };
-        if let Some(copy) = with_purpose(s, purpose, &chosen) {
+        if let Some(copy) = with_purpose(s, purpose, chosen) {
             out.push(copy);
             origins.push(i);
         }
