@@ -368,6 +368,10 @@ pub fn fit_calibration(groups: &[Group<Outcome>]) -> crate::Calibration {
         per_log_places: w[2],
         if_empty: w[3],
         slope_per_log_places: w[4],
+        most_places: used
+            .iter()
+            .flat_map(|(_, g)| g.iter().map(|o| o.places))
+            .max(),
     }
 }
 
@@ -462,5 +466,35 @@ mod tests {
         }]);
         let p = c.apply(0.9, 10, false);
         assert!((p - 0.5).abs() < 0.05, "{p} {c:?}");
+    }
+
+    #[test]
+    fn the_recalibration_is_not_extrapolated_past_the_largest_scene_it_saw() {
+        let outcomes: Vec<Outcome> = (0..300)
+            .map(|i| Outcome {
+                probability: 0.7,
+                right: i % 4 != 0,
+                places: [3, 6, 12][i % 3],
+                empty: false,
+            })
+            .collect();
+        let c = fit_calibration(&[Group {
+            share: 1.0,
+            items: outcomes,
+        }]);
+        assert_eq!(c.most_places, Some(12));
+        let sharp = crate::Calibration {
+            slope_per_log_places: 0.5,
+            most_places: Some(12),
+            ..crate::Calibration::default()
+        };
+        // A house of 60 places counts as 12; below 12 the places still count.
+        assert_eq!(sharp.apply(0.8, 60, false), sharp.apply(0.8, 12, false));
+        assert!(sharp.apply(0.8, 12, false) > sharp.apply(0.8, 6, false));
+        let unbounded = crate::Calibration {
+            most_places: None,
+            ..sharp
+        };
+        assert!(unbounded.apply(0.8, 60, false) > sharp.apply(0.8, 60, false));
     }
 }

@@ -16,6 +16,9 @@ use serde::{Deserialize, Serialize};
 /// `places` the scene's number of distinct places (a house of 60 receptacles is not as
 /// sure as a closet of three; a placement on names alone not as sure as one on
 /// examples). Fitted on out-of-fold placements ([`crate::fit::fit_calibration`]).
+/// A scene of more places than [`Calibration::most_places`] counts as that many: the
+/// recalibration is not extrapolated past the scenes it was fitted on (a fit on
+/// households of a dozen places does not sharpen a house of sixty).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Calibration {
     /// Multiplies the log-odds.
@@ -29,6 +32,10 @@ pub struct Calibration {
     /// Added to the slope per unit of the log of the number of places.
     #[serde(default)]
     pub slope_per_log_places: f64,
+    /// The most places of any scene of the placements it was fitted on (`None`: no
+    /// bound).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub most_places: Option<usize>,
 }
 
 impl Default for Calibration {
@@ -40,6 +47,7 @@ impl Default for Calibration {
             per_log_places: 0.0,
             if_empty: 0.0,
             slope_per_log_places: 0.0,
+            most_places: None,
         }
     }
 }
@@ -49,12 +57,33 @@ impl Calibration {
     /// receptacle that holds nothing yet when `empty`.
     pub fn apply(&self, p: f64, places: usize, empty: bool) -> f64 {
         let p = p.clamp(1e-9, 1.0 - 1e-9);
-        let log_places = (places.max(1) as f64).ln();
+        let log_places = self.log_places(places);
         let z = (self.slope + self.slope_per_log_places * log_places) * (p / (1.0 - p)).ln()
             + self.offset
             + self.per_log_places * log_places
             + if empty { self.if_empty } else { 0.0 };
         1.0 / (1.0 + (-z).exp())
+    }
+
+    /// The log of a scene's number of places, at most that of [`Calibration::most_places`].
+    fn log_places(&self, places: usize) -> f64 {
+        (places.min(self.most_places.unwrap_or(usize::MAX)).max(1) as f64).ln()
+    }
+}
+
+impl std::fmt::Display for Calibration {
+    /// "slope 1.105 + -0.067 per log place, offset 0.301, per log place -0.071, if empty
+    /// 0.327, scenes counted up to 58 places".
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "slope {:.3} + {:.3} per log place, offset {:.3}, per log place {:.3}, if empty {:.3}",
+            self.slope, self.slope_per_log_places, self.offset, self.per_log_places, self.if_empty
+        )?;
+        match self.most_places {
+            Some(n) => write!(f, ", scenes counted up to {n} places"),
+            None => Ok(()),
+        }
     }
 }
 

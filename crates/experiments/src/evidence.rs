@@ -270,6 +270,7 @@ pub fn to_ship(
         per_log_places: round(calibration.per_log_places),
         if_empty: round(calibration.if_empty),
         slope_per_log_places: round(calibration.slope_per_log_places),
+        most_places: calibration.most_places,
     };
     weights
 }

@@ -69,12 +69,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     for (f, w) in MemoryFeature::ALL.iter().zip(shipped.weights) {
         println!("  {w:>9.3}  {}", f.id());
     }
-    let c = &calibration;
-    println!(
-        "  own-memory recalibration: slope {:.3} + {:.3} per log place, offset {:.3}, per log \
-         place {:.3}, if empty {:.3}",
-        c.slope, c.slope_per_log_places, c.offset, c.per_log_places, c.if_empty
-    );
+    println!("  own-memory recalibration: {calibration}");
     println!(
         "\ncross-validated ({} folds of every file's scenes):",
         consor_experiments::evidence::FOLDS

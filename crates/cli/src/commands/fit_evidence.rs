@@ -84,12 +84,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     for f in Feature::ALL {
         println!("  {:>9.3}  {f}", weights.weights[f]);
     }
-    let c = &weights.calibration;
-    println!(
-        "  recalibration: slope {:.3} + {:.3} per log place, offset {:.3}, per log place {:.3}, \
-         if empty {:.3}",
-        c.slope, c.slope_per_log_places, c.offset, c.per_log_places, c.if_empty
-    );
+    println!("  recalibration: {}", weights.calibration);
     println!(
         "\ncross-validated ({} folds of every file):",
         evidence::FOLDS
