@@ -225,6 +225,7 @@ const PRODUCT_FORMS: &[&str] = &[
     "wipe",
     "pod",
     "sheet",
+    "pad",
     "bar",
     "stick",
     "cube",
