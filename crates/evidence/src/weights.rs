@@ -73,7 +73,7 @@ impl Calibration {
 
 impl std::fmt::Display for Calibration {
     /// "slope 1.105 + -0.067 per log place, offset 0.301, per log place -0.071, if empty
-    /// 0.327, scenes counted up to 58 places".
+    /// 0.327, scenes counted up to 65 places".
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,

@@ -944,6 +944,22 @@ mod tests {
     }
 
     #[test]
+    fn a_kind_before_a_form_stands_and_one_before_another_thing_does_not() {
+        let l = PropertyLexicon::builtin();
+        let kind = |name: &str, sense: &str| {
+            l.object_properties(name, &[sense.to_string()])
+                .into_iter()
+                .find(|v| v.property == Property::Kind)
+                .map(|v| v.value)
+        };
+        assert_eq!(
+            kind("steel wool pad", "pad.n.01"),
+            Some("cleaning supplies")
+        );
+        assert_eq!(kind("coffee table", "table.n.02"), None);
+    }
+
+    #[test]
     fn wordnet_hypernyms_fill_what_the_words_leave_open() {
         let l = PropertyLexicon::builtin();
         let path = vec!["camembert.n.01".to_string(), "cheese.n.01".to_string()];
