@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 /// examples). Fitted on out-of-fold placements ([`crate::fit::fit_calibration`]).
 /// A scene of more places than [`Calibration::most_places`] counts as that many: the
 /// recalibration is not extrapolated past the scenes it was fitted on (a fit on
-/// households of a dozen places does not sharpen a house of sixty).
+/// households of a few places does not sharpen a house of sixty).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Calibration {
     /// Multiplies the log-odds.
