@@ -208,6 +208,11 @@ impl Feature {
             _ => 0.0,
         }
     }
+
+    /// Every feature's [`Feature::prior_weight`], in [`Feature::ALL`] order.
+    pub fn prior_weights() -> [f64; N_FEATURES] {
+        Feature::ALL.map(Feature::prior_weight)
+    }
 }
 
 impl std::fmt::Display for Feature {

@@ -97,7 +97,7 @@ fn evaluate(groups: &[Group<Case>], w: &[f64], ridge: f64) -> (f64, Vector, Matr
             hess += scale * (cov_right - cov_all);
         }
     }
-    let prior = Vector::from_iterator(Feature::ALL.iter().map(|f| f.prior_weight()));
+    let prior = Vector::from_row_slice(&Feature::prior_weights());
     let wv = Vector::from_row_slice(w) - prior;
     value -= ridge * wv.norm_squared();
     grad -= 2.0 * ridge * wv;
@@ -125,15 +125,10 @@ pub fn fit(groups: &[Group<Case>], mask: &FeatureMask) -> Fitted {
         improvement: 1e-10,
         gradient_norm: 1e-8,
     };
-    let start: Vec<f64> = Feature::ALL
+    let start: Vec<f64> = Feature::prior_weights()
         .iter()
-        .map(|f| {
-            if mask.uses_index(f.index()) {
-                f.prior_weight()
-            } else {
-                0.0
-            }
-        })
+        .enumerate()
+        .map(|(i, &w)| if mask.uses_index(i) { w } else { 0.0 })
         .collect();
     let (w, objective, steps) = solver.maximize(start, &free, |w| {
         let (value, grad, hess) = evaluate(groups, w, RIDGE);
@@ -321,7 +316,7 @@ pub fn fit_calibration(groups: &[Group<Outcome>]) -> crate::Calibration {
     let row = |o: &Outcome| {
         let p = o.probability.clamp(1e-9, 1.0 - 1e-9);
         let z = (p / (1.0 - p)).ln();
-        let places = (o.places.max(1) as f64).ln();
+        let places = crate::log_places(o.places);
         nalgebra::Vector5::new(z, 1.0, places, f64::from(u8::from(o.empty)), z * places)
     };
     let objective = |w: &nalgebra::Vector5<f64>| -> f64 {

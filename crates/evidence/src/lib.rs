@@ -39,7 +39,7 @@ use std::sync::Arc;
 
 pub use features::{Feature, FeatureMask, Features, N_FEATURES, VOTE_SHARE_FLOOR};
 pub use rules::Rule;
-pub use weights::{Calibration, FeatureSet, FittedWeights, Weights};
+pub use weights::{log_places, Calibration, FeatureSet, FittedWeights, Weights};
 
 /// Errors of the evidence placement.
 #[derive(Debug, thiserror::Error)]
@@ -200,7 +200,7 @@ impl EvidencePlacer<'_> {
         let hypotheses = facts.hypotheses(receptacles);
         let rules = decided_rules(self.vocabulary, scene, &hypotheses)?;
         let places = self.places(receptacles);
-        let log_places = (place_count_of(&places).max(1) as f64).ln();
+        let log_places = log_places(place_count_of(&places));
         let mut objects = Vec::with_capacity(scene.table().len());
         for object in scene.table() {
             let v = vector(object);

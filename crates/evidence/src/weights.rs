@@ -67,8 +67,14 @@ impl Calibration {
 
     /// The log of a scene's number of places, at most that of [`Calibration::most_places`].
     fn log_places(&self, places: usize) -> f64 {
-        (places.min(self.most_places.unwrap_or(usize::MAX)).max(1) as f64).ln()
+        log_places(places.min(self.most_places.unwrap_or(usize::MAX)))
     }
+}
+
+/// The log of a scene's number of places (0 for a scene of none): what the features and
+/// the recalibration that grow with the places multiply.
+pub fn log_places(places: usize) -> f64 {
+    (places.max(1) as f64).ln()
 }
 
 impl std::fmt::Display for Calibration {

@@ -12,7 +12,8 @@
 //!    is phrased with ("things", "kinds", "made", "kept", "WordNet", …).
 //! 3. It **names the person's concept** when a concept word, folded (plurals), is a
 //!    word of those clauses, or the WordNet sense of one (folded or as written) is a
-//!    hypernym of the other's ("cutlery" for "forks", "clothing" for "clothes"). It **only lists examples** when it is "things like …".
+//!    hypernym of the other's ("cutlery" for "forks", "clothing" for "clothes"). It
+//!    **only lists examples** when it is "things like …".
 //!    Otherwise it **names another concept**.
 
 use crate::ExperimentError;
